@@ -1,0 +1,115 @@
+# The paper's Section V mission (Ferrari, Foderaro, Tremblay): 12 AUVs, 5 obstacles, a 90 x 82.51 km
+# ROI off New Jersey, 9 h at 1 s steps. SI units; positions in the local ROI frame (x east, y north,
+# origin at the ROI's south-west corner, lon 74.1 W / lat 38.6 N).
+name: paper_new_jersey
+seed: 7
+
+roi:
+  length_x_m: 90000.0          # L1
+  length_y_m: 82510.0          # L2
+  lon_west_deg: -74.1
+  lon_east_deg: -72.7
+  lat_south_deg: 38.6
+  lat_north_deg: 39.5
+
+time:
+  start_s: 0.0                 # t_0
+  end_s: 32400.0               # t_f = 9 h
+  step_s: 1.0                  # t_s
+
+fleet:
+  count: 12                    # n
+  speed_mps: 2.0               # speed over ground, PID reference
+  fov_radius_m: 5000.0         # r
+  # "deployed at arbitrary positions" (Fig. 5a): a line off the coast, west side of the ROI.
+  initial_positions_m:
+    - [8000.0, 8000.0]
+    - [8000.0, 14500.0]
+    - [8000.0, 21000.0]
+    - [8000.0, 27500.0]
+    - [8000.0, 34000.0]
+    - [8000.0, 40500.0]
+    - [8000.0, 47000.0]
+    - [8000.0, 53500.0]
+    - [8000.0, 60000.0]
+    - [8000.0, 66500.0]
+    - [14500.0, 73000.0]
+    - [21000.0, 73000.0]
+
+obstacles:                     # m = 5 fixed convex obstacles (squares), vertices CCW
+  sensing_range_m: 10000.0     # an obstacle becomes known when an AUV comes this close
+  polygons_m:
+    - [[22000.0, 28000.0], [26000.0, 28000.0], [26000.0, 32000.0], [22000.0, 32000.0]]
+    - [[44000.0, 56000.0], [48000.0, 56000.0], [48000.0, 60000.0], [44000.0, 60000.0]]
+    - [[46000.0, 26000.0], [50000.0, 26000.0], [50000.0, 30000.0], [46000.0, 30000.0]]
+    - [[66000.0, 34000.0], [70000.0, 34000.0], [70000.0, 38000.0], [66000.0, 38000.0]]
+    - [[70000.0, 62000.0], [74000.0, 62000.0], [74000.0, 66000.0], [70000.0, 66000.0]]
+
+track_detection:               # P_t of eqs. 5-8
+  required_detections: 3       # k
+  track_duration_s: 3600.0     # Delta T over which a target keeps speed and heading
+  target_speed_min_mps: 1.0    # V_min
+  target_speed_max_mps: 5.0    # V_max
+  speed_samples: 4
+  heading_samples: 36
+  heading_distribution: uniform
+  formula: binomial            # binomial (exact) or poisson (the paper's eq. 8)
+  grid_cells: [128, 128]
+
+mixture:                       # time-varying Gaussian mixture of eq. 9, m = 12 components
+  collocation_count: 18        # M: every 30 min over 9 h
+  components:
+    - key_frames:
+        - {time_s: 0.0, mean_m: [7100.0, 11600.0], covariance_m2: [[2.916e+07, -7.24e+05], [-7.24e+05, 4.489e+07]]}
+        - {time_s: 32400.0, mean_m: [11900.0, 13000.0], covariance_m2: [[4.489e+07, 7.24e+05], [7.24e+05, 2.916e+07]]}
+    - key_frames:
+        - {time_s: 0.0, mean_m: [30300.0, 15600.0], covariance_m2: [[5.041e+07, 3.33e+06], [3.33e+06, 4.489e+07]]}
+        - {time_s: 32400.0, mean_m: [24200.0, 13900.0], covariance_m2: [[4.489e+07, -3.33e+06], [-3.33e+06, 5.041e+07]]}
+    - key_frames:
+        - {time_s: 0.0, mean_m: [58600.0, 17400.0], covariance_m2: [[6.084e+07, -1.934e+07], [-1.934e+07, 3.844e+07]]}
+        - {time_s: 32400.0, mean_m: [55200.0, 19800.0], covariance_m2: [[3.844e+07, 1.934e+07], [1.934e+07, 6.084e+07]]}
+    - key_frames:
+        - {time_s: 0.0, mean_m: [83500.0, 12100.0], covariance_m2: [[5.329e+07, 1.108e+07], [1.108e+07, 4.761e+07]]}
+        - {time_s: 32400.0, mean_m: [80500.0, 18400.0], covariance_m2: [[4.761e+07, -1.108e+07], [-1.108e+07, 5.329e+07]]}
+    - key_frames:
+        - {time_s: 0.0, mean_m: [6600.0, 42900.0], covariance_m2: [[5.776e+07, -1.521e+07], [-1.521e+07, 7.569e+07]]}
+        - {time_s: 32400.0, mean_m: [4500.0, 36400.0], covariance_m2: [[7.569e+07, 1.521e+07], [1.521e+07, 5.776e+07]]}
+    - key_frames:
+        - {time_s: 0.0, mean_m: [35100.0, 39600.0], covariance_m2: [[3.481e+07, 6.366e+06], [6.366e+06, 6.889e+07]]}
+        - {time_s: 32400.0, mean_m: [38900.0, 43200.0], covariance_m2: [[6.889e+07, -6.366e+06], [-6.366e+06, 3.481e+07]]}
+    - key_frames:
+        - {time_s: 0.0, mean_m: [58100.0, 43800.0], covariance_m2: [[7.225e+07, 1.285e+07], [1.285e+07, 2.916e+07]]}
+        - {time_s: 32400.0, mean_m: [56900.0, 48000.0], covariance_m2: [[2.916e+07, -1.285e+07], [-1.285e+07, 7.225e+07]]}
+    - key_frames:
+        - {time_s: 0.0, mean_m: [77700.0, 41100.0], covariance_m2: [[3.844e+07, -9.486e+06], [-9.486e+06, 7.225e+07]]}
+        - {time_s: 32400.0, mean_m: [72000.0, 44300.0], covariance_m2: [[7.225e+07, 9.486e+06], [9.486e+06, 3.844e+07]]}
+    - key_frames:
+        - {time_s: 0.0, mean_m: [11900.0, 68000.0], covariance_m2: [[3.249e+07, 9.12e+06], [9.12e+06, 6.4e+07]]}
+        - {time_s: 32400.0, mean_m: [13700.0, 63100.0], covariance_m2: [[6.4e+07, -9.12e+06], [-9.12e+06, 3.249e+07]]}
+    - key_frames:
+        - {time_s: 0.0, mean_m: [34400.0, 72100.0], covariance_m2: [[3.249e+07, 5.073e+06], [5.073e+06, 7.921e+07]]}
+        - {time_s: 32400.0, mean_m: [29700.0, 77700.0], covariance_m2: [[7.921e+07, -5.073e+06], [-5.073e+06, 3.249e+07]]}
+    - key_frames:
+        - {time_s: 0.0, mean_m: [57300.0, 72500.0], covariance_m2: [[2.704e+07, -1.115e+07], [-1.115e+07, 4.225e+07]]}
+        - {time_s: 32400.0, mean_m: [61900.0, 77200.0], covariance_m2: [[4.225e+07, 1.115e+07], [1.115e+07, 2.704e+07]]}
+    - key_frames:
+        - {time_s: 0.0, mean_m: [75700.0, 66500.0], covariance_m2: [[3.844e+07, 1.215e+07], [1.215e+07, 4.9e+07]]}
+        - {time_s: 32400.0, mean_m: [81400.0, 60500.0], covariance_m2: [[4.9e+07, -1.215e+07], [-1.215e+07, 3.844e+07]]}
+
+optimizer:                     # NLP 10-12 by SLSQP
+  random_starts: 4
+  max_weight_change_per_step: null   # coupling: max |w_ik - w_i,k-1|, null for none
+
+current:                       # ocean current, ground truth and the NN model of eq. 20
+  source: synthetic            # synthetic or hfradar
+  hidden_units: 20             # s
+  training_grid: [25, 25]
+  training_interval_s: 1800.0
+
+planner:                       # potential of eq. 21
+  attraction_weight: 1.0       # w_f
+  energy_weight: 1.0           # w_E
+  repulsion_gain: 200.0        # eta
+  auv_influence_m: 10000.0     # rho_0 between AUVs
+  obstacle_influence_m: 5000.0 # rho_0 from obstacles and the ROI boundary
+  auv_radius_m: 50.0           # grows obstacles into C-obstacles

@@ -1,0 +1,1 @@
+"""PDF-guided path planning for fleets of AUVs (Ferrari, Foderaro and Tremblay)."""

@@ -1,0 +1,1 @@
+"""Plain numerical core (numpy/scipy only, never rclpy): every formula of the paper lives here."""

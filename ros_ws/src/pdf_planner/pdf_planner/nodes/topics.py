@@ -1,0 +1,28 @@
+"""Topic and service names and their QoS, shared by every node (one place for the wiring)."""
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+CLOCK = '/clock'                        # rosgraph_msgs/Clock, owned by the simulator
+FLEET_STATE = '/fleet_state'            # FleetState, one per simulation step
+HEADING_COMMAND = 'heading_command'     # HeadingCommand, relative: /auv_<id>/heading_command
+GOAL_PDF = '/goal_pdf'                  # GaussianMixture snapshots, latched
+OBSTACLES = '/obstacles'                # ObstacleMap of every obstacle sensed so far, latched
+COLLISIONS = '/collisions'              # CollisionEvent
+CURRENT_MODEL = '/current_model'        # CurrentModelInfo, latched
+CURRENT_VELOCITY = '/current_velocity'  # CurrentVelocity service
+
+LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Late joiners get the last message (the goal PDF, the obstacle map, the current model)."""
+
+STEPPED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+"""Lockstep traffic (fleet states, heading commands): reliable, deep enough never to drop a step."""
+
+
+def auv_namespace(auv_id: int) -> str:
+    """The namespace of AUV auv_id's planner, e.g. /auv_3."""
+    return f'/auv_{auv_id}'
