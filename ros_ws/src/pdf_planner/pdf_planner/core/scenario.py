@@ -25,7 +25,7 @@ def require(section: Mapping[str, Any], key: str, where: str) -> Any:
 
 def as_float(value: Any, field: str, *, minimum: float | None = None,
              maximum: float | None = None, strictly_positive: bool = False) -> float:
-    """Convert a YAML scalar to a finite float within bounds, or raise ScenarioError naming field."""
+    """Convert a YAML scalar to a finite float within bounds, or raise ScenarioError."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f'{field}: expected a number, got {value!r}')
     number = float(value)
@@ -50,7 +50,7 @@ def as_int(value: Any, field: str, *, minimum: int | None = None) -> int:
 
 
 def as_points(value: Any, field: str, *, count: int | None = None) -> np.ndarray:
-    """Convert a YAML list of [x, y] pairs to a finite (N, 2) float array, or raise ScenarioError."""
+    """Convert a YAML list of [x, y] pairs to a finite (N, 2) float array, or ScenarioError."""
     try:
         points = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as error:
@@ -94,7 +94,7 @@ class TimeSpan:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated mission: the shared sections typed, every section also kept raw for its owner."""
+    """A validated mission: shared sections typed, every section also kept raw for its owner."""
 
     name: str
     seed: int
@@ -133,7 +133,8 @@ def parse_time(section: Mapping[str, Any]) -> TimeSpan:
 def scenario_from_mapping(raw: Mapping[str, Any], source_path: Path | None = None) -> Scenario:
     """Validate a scenario already parsed from YAML."""
     if not isinstance(raw, Mapping):
-        raise ScenarioError(f'scenario: expected a mapping at the top level, got {type(raw).__name__}')
+        raise ScenarioError(
+            f'scenario: expected a mapping at the top level, got {type(raw).__name__}')
     name = require(raw, 'name', 'scenario')
     if not isinstance(name, str) or not name:
         raise ScenarioError(f'name: expected a non-empty string, got {name!r}')

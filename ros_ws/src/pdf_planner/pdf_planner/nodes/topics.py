@@ -20,7 +20,7 @@ LATCHED = QoSProfile(
 STEPPED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=100,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-"""Lockstep traffic (fleet states, heading commands): reliable, deep enough never to drop a step."""
+"""Lockstep traffic (fleet states, heading commands): reliable, deep enough to drop no step."""
 
 
 def auv_namespace(auv_id: int) -> str:

@@ -1,0 +1,62 @@
+"""Scenario loading: the paper's mission loads, bad shared sections are refused by field name."""
+from __future__ import annotations
+
+import pytest
+import yaml
+
+from pdf_planner.core.scenario import (ScenarioError, apply_overrides, default_scenario_path,
+                                       load_scenario, scenario_from_mapping)
+
+
+def paper_raw() -> dict:
+    return yaml.safe_load(default_scenario_path().read_text(encoding='utf-8'))
+
+
+def test_paper_mission_loads_with_the_papers_numbers():
+    scenario = load_scenario(default_scenario_path())
+    assert (scenario.roi.length_x_m, scenario.roi.length_y_m) == (90000.0, 82510.0)
+    assert scenario.time.step_count == 9 * 3600
+    assert scenario.section('fleet')['count'] == 12
+    assert scenario.section('fleet')['fov_radius_m'] == 5000.0
+    assert scenario.section('planner')['repulsion_gain'] == 200.0
+
+
+@pytest.mark.parametrize(('path', 'value', 'message'), [
+    (('roi', 'length_x_m'), -5.0, r'roi\.length_x_m: must be > 0'),
+    (('roi', 'length_y_m'), 'wide', r'roi\.length_y_m: expected a number'),
+    (('time', 'end_s'), -1.0, r'time\.end_s: must be > time\.start_s'),
+    (('time', 'step_s'), 0.0, r'time\.step_s: must be > 0'),
+    (('seed',), -3, r'seed: must be >= 0'),
+    (('name',), '', r'name: expected a non-empty string'),
+])
+def test_bad_shared_fields_are_refused_by_name(path, value, message):
+    raw = paper_raw()
+    section = raw
+    for key in path[:-1]:
+        section = section[key]
+    section[path[-1]] = value
+    with pytest.raises(ScenarioError, match=message):
+        scenario_from_mapping(raw)
+
+
+def test_missing_section_and_unreadable_file(tmp_path):
+    raw = paper_raw()
+    del raw['time']
+    with pytest.raises(ScenarioError, match=r'scenario\.time: missing'):
+        scenario_from_mapping(raw)
+    with pytest.raises(ScenarioError, match='cannot read'):
+        load_scenario(tmp_path / 'absent.yaml')
+    broken = tmp_path / 'broken.yaml'
+    broken.write_text('roi: [unclosed', encoding='utf-8')
+    with pytest.raises(ScenarioError, match='not valid YAML'):
+        load_scenario(broken)
+
+
+def test_overrides_set_nested_fields_and_refuse_unknown_ones():
+    raw = apply_overrides(paper_raw(), ['planner.energy_weight=4', 'fleet.count=3'])
+    assert raw['planner']['energy_weight'] == 4
+    assert raw['fleet']['count'] == 3
+    with pytest.raises(ScenarioError, match="no field 'bogus'"):
+        apply_overrides(paper_raw(), ['planner.bogus=1'])
+    with pytest.raises(ScenarioError, match='expected key=value'):
+        apply_overrides(paper_raw(), ['planner.energy_weight'])

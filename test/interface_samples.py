@@ -1,0 +1,51 @@
+"""One fully populated instance of every custom message, shared by the interface tests."""
+from __future__ import annotations
+
+from builtin_interfaces.msg import Time
+from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
+                                  HeadingCommand, ObstacleDetection, ObstacleMap, VehicleState)
+
+
+def vehicle_state(auv_id: int) -> VehicleState:
+    """A VehicleState whose every field differs from its default."""
+    return VehicleState(
+        stamp=Time(sec=12, nanosec=500), auv_id=auv_id, step=12, x=1000.5 + auv_id, y=2000.25,
+        ground_velocity_x=1.5, ground_velocity_y=-0.5, surge_velocity=1.8, sway_velocity=0.1,
+        heading_rad=0.3, yaw_rate=-0.01, energy=42.0, active=True)
+
+
+def obstacle(obstacle_id: int) -> ObstacleDetection:
+    """A square obstacle detected by AUV 3."""
+    return ObstacleDetection(
+        stamp=Time(sec=7), obstacle_id=obstacle_id, detected_by_auv_id=3,
+        vertices_x=[0.0, 4000.0, 4000.0, 0.0], vertices_y=[0.0, 0.0, 4000.0, 4000.0])
+
+
+def all_messages() -> dict[str, object]:
+    """Every custom message type, populated with non-default values."""
+    return {
+        'GaussianMixture': GaussianMixture(
+            stamp=Time(sec=1800), time_s=1800.0, collocation_index=1, roi_x_min=0.0,
+            roi_x_max=90000.0, roi_y_min=0.0, roi_y_max=82510.0, mean_x=[1.0e4, 5.0e4],
+            mean_y=[2.0e4, 6.0e4], cov_xx=[4.0e7, 3.0e7], cov_xy=[1.0e6, -2.0e6],
+            cov_yy=[5.0e7, 2.0e7], weights=[0.25, 0.75], track_detection_probability=0.4,
+            uniform_track_detection_probability=0.3),
+        'ObstacleDetection': obstacle(2),
+        'ObstacleMap': ObstacleMap(stamp=Time(sec=9), obstacles=[obstacle(0), obstacle(4)]),
+        'HeadingCommand': HeadingCommand(
+            stamp=Time(sec=3), auv_id=5, step=3, heading_rad=1.25, speed_mps=2.0,
+            gradient_x=0.1, gradient_y=-0.2, attraction_gradient_x=0.3,
+            attraction_gradient_y=0.4, obstacle_gradient_x=0.5, obstacle_gradient_y=0.6,
+            repulsion_gradient_x=0.7, repulsion_gradient_y=0.8, flow_gradient_x=0.9,
+            flow_gradient_y=1.1, escaping=True),
+        'VehicleState': vehicle_state(7),
+        'FleetState': FleetState(stamp=Time(sec=12), step=12,
+                                 vehicles=[vehicle_state(0), vehicle_state(1)]),
+        'CollisionEvent': CollisionEvent(
+            stamp=Time(sec=20), step=20, kind=CollisionEvent.KIND_VEHICLE, auv_id=1,
+            other_id=2, x=10.0, y=20.0, distance=3.5),
+        'CurrentModelInfo': CurrentModelInfo(
+            model_id='abc123', version=2, data_source='synthetic seed 7',
+            trained_at='2026-12-13T08:00:00Z', hidden_units=20, training_rmse=0.01,
+            effective_parameters=80.5, time_min_s=0.0, time_max_s=32400.0),
+    }
