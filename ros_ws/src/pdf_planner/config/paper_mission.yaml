@@ -103,8 +103,29 @@ optimizer:                     # NLP 10-12 by SLSQP
 current:                       # ocean current, ground truth and the NN model of eq. 20
   source: synthetic            # synthetic or hfradar
   hidden_units: 20             # s
-  training_grid: [25, 25]
-  training_interval_s: 1800.0
+  training_grid: [25, 25]      # forecast samples along x and y over W
+  training_interval_s: 1800.0  # forecast sampled every 30 min over [t_0, t_f]
+  max_epochs: 400              # trainbr Levenberg-Marquardt epochs
+  init_seed: 0                 # initial NN weights (Nguyen-Widrow)
+  query_margin_m: 10000.0      # the service refuses points farther than this outside W
+  query_margin_s: 3600.0       # ... and times farther than this outside the training data
+  synthetic:                   # ground truth: shelf flow + M2 tide + eddies (ocean.py), scenario seed
+    mean_speed_mps: 0.27       # along-shelf current at the ROI centre
+    mean_heading_deg: 215.0    # flows toward the south-west, clockwise from north
+    mean_shear_fraction: 0.15  # and strengthens offshore by up to this fraction
+    tide_major_mps: 0.08       # M2 tidal ellipse, semi-major axis
+    tide_minor_mps: 0.03       # semi-minor axis (> 0: counter-clockwise)
+    tide_heading_deg: 125.0    # major axis across the shelf
+    tide_period_s: 44714.2     # M2, 12.42 h
+    eddy_count: 3
+    eddy_speed_mps: 0.06       # peak swirl speed
+    eddy_radius_m: 18000.0     # radius of peak swirl
+    eddy_drift_mps: 0.05       # down-shelf drift
+  hfradar:                     # used when source is hfradar
+    path: ''                   # IOOS HFRNet CF netCDF totals (time, lat, lon, u, v, DOPx, DOPy),
+                               # relative to this file; lon/lat mapped by the roi bounds
+    gdop_max: 1.25             # cells with sqrt(DOPx^2 + DOPy^2) above this are masked
+    start_time: null           # ISO 8601 UTC of t_0, null for the file's first time
 
 planner:                       # potential of eq. 21
   attraction_weight: 1.0       # w_f
