@@ -22,6 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'current_field = pdf_planner.nodes.current_field:main',
         ],
     },
 )
