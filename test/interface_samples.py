@@ -25,9 +25,10 @@ def all_messages() -> dict[str, object]:
     """Every custom message type, populated with non-default values."""
     return {
         'GaussianMixture': GaussianMixture(
-            stamp=Time(sec=1800), time_s=1800.0, collocation_index=1, roi_x_min=0.0,
-            roi_x_max=90000.0, roi_y_min=0.0, roi_y_max=82510.0, mean_x=[1.0e4, 5.0e4],
-            mean_y=[2.0e4, 6.0e4], cov_xx=[4.0e7, 3.0e7], cov_xy=[1.0e6, -2.0e6],
+            stamp=Time(sec=1800), time_s=1800.0, valid_until_s=1860.0, collocation_index=1,
+            roi_x_min=0.0, roi_x_max=90000.0, roi_y_min=0.0, roi_y_max=82510.0,
+            mean_x=[1.0e4, 5.0e4], mean_y=[2.0e4, 6.0e4], cov_xx=[4.0e7, 3.0e7],
+            cov_xy=[1.0e6, -2.0e6],
             cov_yy=[5.0e7, 2.0e7], weights=[0.25, 0.75], track_detection_probability=0.4,
             uniform_track_detection_probability=0.3),
         'ObstacleDetection': obstacle(2),
@@ -39,7 +40,7 @@ def all_messages() -> dict[str, object]:
             repulsion_gradient_x=0.7, repulsion_gradient_y=0.8, flow_gradient_x=0.9,
             flow_gradient_y=1.1, escaping=True),
         'VehicleState': vehicle_state(7),
-        'FleetState': FleetState(stamp=Time(sec=12), step=12,
+        'FleetState': FleetState(stamp=Time(sec=12), step=12, obstacles_known=2,
                                  vehicles=[vehicle_state(0), vehicle_state(1)]),
         'CollisionEvent': CollisionEvent(
             stamp=Time(sec=20), step=20, kind=CollisionEvent.KIND_VEHICLE, auv_id=1,

@@ -4,6 +4,7 @@
 
 builtin_interfaces/Time stamp        # simulated time t of the snapshot (the /clock time)
 float64 time_s                       # [s] simulated time t of the snapshot, from t_0 = 0
+float64 valid_until_s                # [s] time of the next snapshot: planners at t >= this wait for it
 int32 collocation_index              # k of the collocation time t_k this snapshot is, -1 if interpolated
 float64 roi_x_min                    # [m] ROI lower x bound (0 in the local frame)
 float64 roi_x_max                    # [m] ROI upper x bound (L1)

@@ -11,5 +11,5 @@ float64 surge_velocity               # [m/s] body-frame velocity relative to the
 float64 sway_velocity                # [m/s] body-frame velocity relative to the water, port
 float64 heading_rad                  # [rad] yaw of the body x axis, ENU (0 = +x, CCW positive)
 float64 yaw_rate                     # [rad/s] body yaw rate
-float64 energy                       # [m^2/s] cumulative energy of eq. 3 since t_0 (w_E included)
+float64 energy                       # [m^2/s] integral of |x_dot - v|^2 since t_0 (eq. 3, R = I)
 bool active                          # false once the AUV has collided or left the ROI
