@@ -3,9 +3,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import yaml
 
-from pdf_planner.core.current_model import (CurrentModel, TrainbrOptions, _Network,
-                                            train_trainbr)
+from pdf_planner.core.current_model import (CurrentModel, CurrentSettings, TrainbrOptions,
+                                            _Network, query_refusal, train_trainbr,
+                                            training_cache_key, training_set)
+from pdf_planner.core.ocean import ocean_from_scenario
+from pdf_planner.core.scenario import ScenarioError, default_scenario_path, scenario_from_mapping
 
 L1, L2, TF = 90000.0, 82510.0, 32400.0
 
@@ -129,3 +133,37 @@ def test_bad_input_is_refused(tmp_path):
     (tmp_path / 'junk.npz').write_bytes(b'not a model')
     with pytest.raises(ValueError, match='not a current model'):
         CurrentModel.load(tmp_path / 'junk.npz')
+
+
+def _scenario(**current):
+    raw = yaml.safe_load(default_scenario_path().read_text(encoding='utf-8'))
+    raw['current'].update(current)
+    return scenario_from_mapping(raw)
+
+
+def test_settings_training_set_and_cache_key_follow_the_scenario():
+    scenario = _scenario(training_grid=[3, 4], training_interval_s=16200.0)
+    settings = CurrentSettings.from_scenario(scenario)
+    assert settings.training_grid == (3, 4) and settings.hidden_units == 20
+    inputs, targets = training_set(scenario, ocean_from_scenario(scenario), settings)
+    assert inputs.shape == (3 * 4 * 3, 3) and targets.shape == (36, 2)
+    assert sorted(set(inputs[:, 2])) == [0.0, 16200.0, 32400.0]
+    key = training_cache_key(scenario)
+    assert key == training_cache_key(_scenario(training_grid=[3, 4], training_interval_s=16200.0))
+    assert key != training_cache_key(_scenario(training_grid=[3, 5], training_interval_s=16200.0))
+    with pytest.raises(ScenarioError, match='current.hidden_units'):
+        CurrentSettings.from_scenario(_scenario(hidden_units=0))
+    with pytest.raises(ScenarioError, match='current.training_grid'):
+        CurrentSettings.from_scenario(_scenario(training_grid=[3]))
+
+
+def test_query_refusal_names_the_problem():
+    model = _tiny_model()
+    scenario = _scenario()
+    settings = CurrentSettings.from_scenario(scenario)
+    ok = np.array([[0.0, 0.0], [90000.0 + 9000.0, 82510.0]])
+    check = dict(roi=scenario.roi, model=model, settings=settings)
+    assert query_refusal(ok, np.array([0.0, 32400.0]), **check) == ''
+    assert 'point 1' in query_refusal(ok + [0.0, 20000.0], np.zeros(2), **check)
+    assert 'time 0' in query_refusal(ok, np.array([-7200.0, 0.0]), **check)
+    assert 'NaN' in query_refusal(ok, np.array([np.nan, 0.0]), **check)

@@ -12,6 +12,9 @@ from typing import Any, Callable
 
 import numpy as np
 
+from pdf_planner.core.ocean import OceanField, sample_grid
+from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, as_int, require
+
 ARRAYS = ('w1', 'b1', 'w2', 'b2', 'input_min', 'input_max', 'target_min', 'target_max')
 
 
@@ -285,3 +288,101 @@ def train_trainbr(inputs: np.ndarray, targets: np.ndarray, *, hidden_units: int,
     model = CurrentModel(w1=w1, b1=b1, w2=w2, b2=b2, input_min=input_min, input_max=input_max,
                          target_min=target_min, target_max=target_max, metadata=metadata)
     return model, final
+
+
+CACHE_FORMAT = 1   # bump when training changes, so cached models are not reused
+
+
+@dataclass(frozen=True)
+class CurrentSettings:
+    """The scenario's `current` section: what to train eq. 20 on and which queries to answer."""
+
+    hidden_units: int
+    training_grid: tuple[int, int]
+    training_interval_s: float
+    max_epochs: int
+    init_seed: int
+    query_margin_m: float
+    query_margin_s: float
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> CurrentSettings:
+        """Validate the `current` section (the ocean's own fields are read by ocean.py)."""
+        section = scenario.section('current')
+        grid = require(section, 'training_grid', 'current')
+        if not isinstance(grid, (list, tuple)) or len(grid) != 2:
+            raise ScenarioError(f'current.training_grid: expected [nx, ny], got {grid!r}')
+        return cls(
+            hidden_units=as_int(require(section, 'hidden_units', 'current'),
+                                'current.hidden_units', minimum=1),
+            training_grid=(as_int(grid[0], 'current.training_grid[0]', minimum=2),
+                           as_int(grid[1], 'current.training_grid[1]', minimum=2)),
+            training_interval_s=as_float(
+                require(section, 'training_interval_s', 'current'), 'current.training_interval_s',
+                strictly_positive=True),
+            max_epochs=as_int(section.get('max_epochs', TrainbrOptions.max_epochs),
+                              'current.max_epochs', minimum=1),
+            init_seed=as_int(section.get('init_seed', 0), 'current.init_seed', minimum=0),
+            query_margin_m=as_float(section.get('query_margin_m', 10000.0),
+                                    'current.query_margin_m', minimum=0.0),
+            query_margin_s=as_float(section.get('query_margin_s', 3600.0),
+                                    'current.query_margin_s', minimum=0.0))
+
+
+def training_set(scenario: Scenario, ocean: OceanField,
+                 settings: CurrentSettings) -> tuple[np.ndarray, np.ndarray]:
+    """The forecast eq. 20 is trained on: the ocean on the training grid every interval.
+
+    Times run over [t_0, t_f], clipped to the data's time span when the ocean has one.
+    """
+    start, end = scenario.time.start_s, scenario.time.end_s
+    span = getattr(ocean, 'time_span_s', None)
+    if span is not None:
+        start, end = max(start, span[0]), min(end, span[1])
+        if end < start:
+            raise ScenarioError(
+                f'current: the data ({span[0]:g} to {span[1]:g} s) miss the mission time '
+                f'[{scenario.time.start_s:g}, {scenario.time.end_s:g}] s')
+    times = np.arange(start, end + 1e-9, settings.training_interval_s)
+    return sample_grid(ocean, length_x_m=scenario.roi.length_x_m,
+                       length_y_m=scenario.roi.length_y_m, grid=settings.training_grid,
+                       times_s=times)
+
+
+def training_cache_key(scenario: Scenario) -> str:
+    """Hash of everything the trained model depends on (16 hex digits), to key a model cache."""
+    current = scenario.section('current')
+    hfradar = current.get('hfradar') or {}
+    data_file = None
+    if current.get('source') == 'hfradar' and hfradar.get('path'):
+        path = Path(str(hfradar['path'])).expanduser()
+        if scenario.source_path is not None:
+            path = scenario.source_path.parent / path
+        stat = path.stat() if path.is_file() else None
+        data_file = [str(path.resolve()), stat.st_size, stat.st_mtime_ns] if stat else str(path)
+    key = {'format': CACHE_FORMAT, 'seed': scenario.seed, 'current': current,
+           'roi': scenario.section('roi'), 'time': scenario.section('time'),
+           'data_file': data_file}
+    text = json.dumps(key, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode('utf-8')).hexdigest()[:16]
+
+
+def query_refusal(points: np.ndarray, times: np.ndarray, *, roi: Roi, model: CurrentModel,
+                  settings: CurrentSettings) -> str:
+    """Why a batched query should be refused ('' if it is fine): NaN, far outside W or the data."""
+    if not (np.all(np.isfinite(points)) and np.all(np.isfinite(times))):
+        return 'x, y, t: contain NaN or inf'
+    margin = settings.query_margin_m
+    outside = ((points[:, 0] < -margin) | (points[:, 0] > roi.length_x_m + margin)
+               | (points[:, 1] < -margin) | (points[:, 1] > roi.length_y_m + margin))
+    if outside.any():
+        index = int(np.flatnonzero(outside)[0])
+        return (f'x, y: point {index} ({points[index, 0]:g}, {points[index, 1]:g}) m is more than '
+                f'{margin:g} m outside W = [0, {roi.length_x_m:g}] x [0, {roi.length_y_m:g}] m')
+    low, high = model.time_span_s
+    late = (times < low - settings.query_margin_s) | (times > high + settings.query_margin_s)
+    if late.any():
+        index = int(np.flatnonzero(late)[0])
+        return (f't: time {index} ({times[index]:g} s) is more than {settings.query_margin_s:g} s '
+                f'outside the model data [{low:g}, {high:g}] s')
+    return ''
