@@ -30,7 +30,7 @@ def default_cache_dir() -> Path:
 
 
 def _doubles(values: np.ndarray) -> array.array:
-    """A float64 array as the array.array a ROS sequence field takes without a per-element check."""
+    """A float64 array as an array.array, which a ROS sequence field takes without checks."""
     return array.array('d', np.ascontiguousarray(values, dtype=float).tobytes())
 
 
