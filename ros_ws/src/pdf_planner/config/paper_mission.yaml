@@ -54,7 +54,8 @@ track_detection:               # P_t of eqs. 5-8
   heading_samples: 36
   heading_distribution: uniform
   formula: binomial            # binomial (exact) or poisson (the paper's eq. 8)
-  grid_cells: [128, 128]
+  grid_cells: [128, 128]       # density grid over W for the FFT correlation
+  start_stride: 4              # target start points every 4th cell in x and y (32 x 32)
 
 mixture:                       # time-varying Gaussian mixture of eq. 9, m = 12 components
   collocation_count: 18        # M: every 30 min over 9 h
