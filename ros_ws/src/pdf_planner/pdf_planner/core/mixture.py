@@ -173,6 +173,24 @@ class GaussianMixture:
         xs, ys, points = self.grid_points(nx, ny)
         return xs, ys, self.density(points)
 
+    def sample(self, count: int, rng: np.random.Generator) -> np.ndarray:
+        """Draw count points (count, 2) [m] from f_x.
+
+        Each point picks component i with probability w_i, then redraws from that Gaussian until
+        it falls in W (sampling the truncated f_i exactly).
+        """
+        labels = rng.choice(self.component_count, size=count, p=self.weights)
+        factors = np.linalg.cholesky(self.covariances)
+        points = np.empty((count, 2))
+        pending = np.arange(count)
+        while len(pending):
+            draws = self.means[labels[pending]] + np.einsum(
+                'nij,nj->ni', factors[labels[pending]], rng.standard_normal((len(pending), 2)))
+            inside = self.roi.contains(draws)
+            points[pending[inside]] = draws[inside]
+            pending = pending[~inside]
+        return points
+
     def with_weights(self, weights: np.ndarray) -> GaussianMixture:
         """The same components with other mixing proportions."""
         return GaussianMixture(means=self.means, covariances=self.covariances, weights=weights,
