@@ -23,6 +23,7 @@ setup(
     entry_points={
         'console_scripts': [
             'current_field = pdf_planner.nodes.current_field:main',
+            'mixture_optimizer = pdf_planner.nodes.mixture_optimizer:main',
         ],
     },
 )
