@@ -63,20 +63,22 @@ def test_trainbr_gamma_is_below_parameter_count_and_rises_with_data():
     assert gammas[0] < 0.5 * gammas[-1]
 
 
-def test_analytic_jacobian_matches_finite_differences():
+def test_gauss_newton_terms_match_a_finite_difference_jacobian():
     rng = np.random.default_rng(7)
     net = _Network(rng.uniform(-1.0, 1.0, size=(15, 3)), hidden_units=4)
     params = rng.normal(size=6 * 4 + 2)
+    err = rng.normal(size=2 * 15)
     hidden, _ = net.forward(params)
-    analytic = net.jacobian(params, hidden)
-    numeric = np.empty_like(analytic)
+    jtj, jte = net.gauss_newton(params, hidden, err)
+    numeric = np.empty((2 * 15, len(params)))
     step = 1e-6
     for i in range(len(params)):
         delta = np.zeros_like(params)
         delta[i] = step
         numeric[:, i] = (net.forward(params + delta)[1].T.ravel()
                          - net.forward(params - delta)[1].T.ravel()) / (2.0 * step)
-    np.testing.assert_allclose(analytic, numeric, atol=1e-8)
+    np.testing.assert_allclose(jtj, numeric.T @ numeric, atol=1e-7)
+    np.testing.assert_allclose(jte, numeric.T @ err, atol=1e-7)
 
 
 def _tiny_model() -> CurrentModel:

@@ -149,8 +149,16 @@ class _Network:
     """The normalized one-hidden-layer network and its analytic Jacobian, for training."""
 
     def __init__(self, inputs: np.ndarray, hidden_units: int) -> None:
+        s = hidden_units
         self.inputs = inputs          # (N, 3) in [-1, 1]
-        self.s = hidden_units
+        self.s = s
+        self._inputs_1 = np.column_stack([inputs, np.ones(len(inputs))])
+        # Parameter index of (j, i): W1[j, i] for i < 3, b1[j] for i = 3; then the output
+        # layer's [W2[k, :], b2[k]] for k = 0, 1.
+        j, i = np.meshgrid(np.arange(s), np.arange(4), indexing='ij')
+        self._hidden_columns = np.where(i < 3, 3 * j + i, 3 * s + j).ravel()
+        self._own_columns = [np.append(np.arange((4 + k) * s, (5 + k) * s), 6 * s + k)
+                             for k in range(2)]
 
     def unpack(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
         """Split the parameter vector [W1 (row-major), b1, W2 (row-major), b2]."""
@@ -163,19 +171,37 @@ class _Network:
         hidden = _sigmoid(self.inputs @ w1.T + b1)
         return hidden, hidden @ w2.T + b2
 
-    def jacobian(self, x: np.ndarray, hidden: np.ndarray) -> np.ndarray:
-        """d outputs / d parameters, (2 N, P): rows are output 0 of every sample, then output 1."""
+    def gauss_newton(self, x: np.ndarray, hidden: np.ndarray,
+                     err: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """J'J (P, P) and J'e (P,) for J = d outputs / d parameters, without forming J.
+
+        err stacks output 0 of every sample, then output 1. With x~ = [x 1] and
+        Q[n, (j, i)] = sigma'(n_j) x~_i, the hidden-layer columns of output k are
+        Q[n, (j, i)] W2[k, j], so their block of J'J is (Q'Q) * (W2'W2 per j, j'); the output
+        layer's columns are H = [sigma(n) 1], shared by both outputs at different places.
+        """
         s, count = self.s, len(self.inputs)
         _, _, w2, _ = self.unpack(x)
-        slope = hidden * (1.0 - hidden)                       # sigma' = sigma (1 - sigma)
-        jac = np.zeros((2, count, 6 * s + 2))
+        slope = hidden * (1.0 - hidden)                          # sigma' = sigma (1 - sigma)
+        q = (slope[:, :, None] * self._inputs_1[:, None, :]).reshape(count, 4 * s)
+        own = np.column_stack([hidden, np.ones(count)])          # H, (N, s + 1)
+        errors = err.reshape(2, count).T                         # (N, 2)
+        qq, qh, hh = q.T @ q, q.T @ own, own.T @ own
+        w2_rep = np.repeat(w2, 4, axis=1)                        # W2[k, j] for every (j, i)
+        jtj = np.zeros((6 * s + 2, 6 * s + 2))
+        jte = np.zeros(6 * s + 2)
+        hidden_cols = self._hidden_columns
+        jtj[np.ix_(hidden_cols, hidden_cols)] = qq * (w2_rep.T @ w2_rep)
+        jte[hidden_cols] = ((q.T @ errors) * w2_rep.T).sum(axis=1)
+        own_errors = own.T @ errors
         for k in range(2):
-            delta = slope * w2[k]                             # d y_k / d net_j, (N, s)
-            jac[k, :, :3 * s] = (delta[:, :, None] * self.inputs[:, None, :]).reshape(count, -1)
-            jac[k, :, 3 * s:4 * s] = delta
-            jac[k, :, (4 + k) * s:(5 + k) * s] = hidden
-            jac[k, :, 6 * s + k] = 1.0
-        return jac.reshape(2 * count, -1)
+            own_cols = self._own_columns[k]
+            cross = qh * w2_rep[k][:, None]
+            jtj[np.ix_(hidden_cols, own_cols)] = cross
+            jtj[np.ix_(own_cols, hidden_cols)] = cross.T
+            jtj[np.ix_(own_cols, own_cols)] = hh
+            jte[own_cols] = own_errors[:, k]
+        return jtj, jte
 
 
 def _nguyen_widrow(hidden_units: int, rng: np.random.Generator) -> np.ndarray:
@@ -251,10 +277,10 @@ def train_trainbr(inputs: np.ndarray, targets: np.ndarray, *, hidden_units: int,
             training_rmse_mps=rmse, seconds=time.perf_counter() - started)
 
     while epoch < options.max_epochs:
-        jac = net.jacobian(x, hidden)
-        eigenvalues, eigenvectors = np.linalg.eigh(jac.T @ jac)
+        jtj, jte = net.gauss_newton(x, hidden, err)
+        eigenvalues, eigenvectors = np.linalg.eigh(jtj)
         eigenvalues = np.maximum(eigenvalues, 0.0)
-        rhs = eigenvectors.T @ (beta * (jac.T @ err) - alpha * x)   # -grad F / 2, rotated
+        rhs = eigenvectors.T @ (beta * jte - alpha * x)     # -grad F / 2, in J'J's eigenbasis
         if 2.0 * float(np.linalg.norm(rhs)) < options.min_grad:
             stop = 'min_grad'
             break
