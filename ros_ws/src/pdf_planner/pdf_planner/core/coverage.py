@@ -272,20 +272,22 @@ class CoverageModel:
         where = 'track_detection'
         heading_samples = as_int(require(section, 'heading_samples', where),
                                  f'{where}.heading_samples', minimum=1)
+        speed_min = as_float(require(section, 'target_speed_min_mps', where),
+                             f'{where}.target_speed_min_mps', minimum=0.0)
+        speed_max = as_float(require(section, 'target_speed_max_mps', where),
+                             f'{where}.target_speed_max_mps', minimum=0.0)
+        if speed_max < speed_min:
+            raise ScenarioError(f'{where}.target_speed_max_mps: must be >= target_speed_min_mps '
+                                f'({speed_min:g}), got {speed_max:g}')
         track = TrackModel.create(
             duration_s=as_float(require(section, 'track_duration_s', where),
                                 f'{where}.track_duration_s', strictly_positive=True),
-            speed_min_mps=as_float(require(section, 'target_speed_min_mps', where),
-                                   f'{where}.target_speed_min_mps', minimum=0.0),
-            speed_max_mps=as_float(require(section, 'target_speed_max_mps', where),
-                                   f'{where}.target_speed_max_mps', minimum=0.0),
+            speed_min_mps=speed_min, speed_max_mps=speed_max,
             speed_samples=as_int(require(section, 'speed_samples', where),
                                  f'{where}.speed_samples', minimum=1),
             heading_samples=heading_samples,
             heading_weights=_heading_weights(require(section, 'heading_distribution', where),
                                              heading_samples))
-        if track.speed_max_mps < track.speed_min_mps:
-            raise ScenarioError(f'{where}.target_speed_max_mps: must be >= target_speed_min_mps')
         cells = require(section, 'grid_cells', where)
         if not isinstance(cells, list) or len(cells) != 2:
             raise ScenarioError(f'{where}.grid_cells: expected [nx, ny], got {cells!r}')

@@ -1,4 +1,4 @@
-"""Time-varying Gaussian mixture of paper eq. 9, each component truncated to and normalized on W."""
+"""Time-varying Gaussian mixture of paper eq. 9, its components truncated to W and normalized."""
 from __future__ import annotations
 
 import math
@@ -377,4 +377,3 @@ def _parse_weights(raw: Any, *, count: int, component_count: int) -> np.ndarray:
     if np.any(sums <= 0.0):
         raise ScenarioError('mixture.weights: cannot normalize, a row sums to 0')
     return weights / sums
-

@@ -174,4 +174,3 @@ def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
                               optimized_probability=optimized,
                               uniform_probability=uniform_probability,
                               evaluations=evaluations, elapsed_s=time.perf_counter() - began)
-

@@ -1,0 +1,152 @@
+"""mixture_optimizer node: optimizes the eq. 9 weights, latches goal-PDF snapshots on /clock."""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from pdf_planner.core.coverage import CoverageModel
+from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.optimizer import OptimizationResult, OptimizerSettings, optimize_schedule
+from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
+from pdf_planner.nodes import topics
+from pdf_planner.nodes.mixture_messages import mixture_to_msg
+from pdf_planner_msgs.msg import GaussianMixture as GaussianMixtureMsg
+
+COLLOCATION_MATCH_S = 1e-6
+"""A snapshot this close to a collocation time t_k is that t_k's (and carries its P_t)."""
+
+
+class _Stopped(Exception):
+    """Raised inside the optimization when the node is being destroyed."""
+
+
+class MixtureOptimizerNode(Node):
+    """Solves NLP 10-12 for the scenario, then publishes the time-varying PDF.
+
+    Snapshots go to topics.GOAL_PDF (latched): one as soon as the optimization ends, at the
+    latest /clock time (t_0 if none yet), then one at every multiple of snapshot_period_s of
+    simulated time; each is valid until the next.
+    """
+
+    def __init__(self, **kwargs) -> None:
+        """Declare the parameters, validate the scenario and start the optimization thread.
+
+        Raises:
+            ScenarioError: for a scenario that cannot be used, naming the field.
+        """
+        super().__init__('mixture_optimizer', **kwargs)
+        scenario_path = self.declare_parameter(
+            'scenario', str(default_scenario_path()),
+            ParameterDescriptor(description='Path of the scenario YAML file')).value
+        self.period_s = float(self.declare_parameter(
+            'snapshot_period_s', 60.0,
+            ParameterDescriptor(description='Simulated seconds between goal-PDF snapshots',
+                                floating_point_range=[FloatingPointRange(
+                                    from_value=1e-3, to_value=1e6)])).value)
+        self.scenario = load_scenario(scenario_path)
+        self.schedule = MixtureSchedule.from_scenario(self.scenario)
+        self.coverage = CoverageModel.from_scenario(self.scenario)
+        self.settings = OptimizerSettings.from_scenario(self.scenario)
+        self.result: OptimizationResult | None = None
+        self._lock = threading.Lock()
+        self._stopping = threading.Event()
+        self._latest_clock_s: float | None = None
+        self._next_snapshot_s = math.inf
+        self.publisher = self.create_publisher(GaussianMixtureMsg, topics.GOAL_PDF,
+                                               topics.LATCHED)
+        self.create_subscription(Clock, topics.CLOCK, self._on_clock,
+                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.get_logger().info(
+            f'optimizing {self.schedule.component_count} weights at '
+            f'{self.schedule.collocation_count} collocation times for {self.scenario.name}')
+        self._worker = threading.Thread(target=self._optimize, daemon=True)
+        self._worker.start()
+
+    def _progress(self, index: int, count: int, optimized: float, uniform: float) -> None:
+        """Log one finished collocation time; abort if the node is going away."""
+        if self._stopping.is_set():
+            raise _Stopped
+        self.get_logger().info(f't_{index + 1}/{count}: P_t = {optimized:.6f} '
+                               f'(uniform weights {uniform:.6f})')
+
+    def _optimize(self) -> None:
+        """Worker thread: solve, then publish the first snapshot."""
+        try:
+            result = optimize_schedule(self.schedule, self.coverage, settings=self.settings,
+                                       rng=np.random.default_rng(self.scenario.seed),
+                                       progress=self._progress)
+        except _Stopped:
+            return
+        self.get_logger().info(
+            f'optimized in {result.elapsed_s:.2f} s: time-integrated P_t '
+            f'{result.time_integrated_probability:.6f} against '
+            f'{result.uniform_time_integrated_probability:.6f} with uniform weights')
+        with self._lock:
+            self.result = result
+            start_s = (self._latest_clock_s if self._latest_clock_s is not None
+                       else self.scenario.time.start_s)
+            self._publish(start_s)
+
+    def _on_clock(self, msg: Clock) -> None:
+        """Publish a snapshot whenever simulated time reaches the next multiple of the period."""
+        now_s = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        with self._lock:
+            self._latest_clock_s = now_s
+            if self.result is not None and now_s >= self._next_snapshot_s:
+                self._publish(math.floor(now_s / self.period_s) * self.period_s)
+
+    def _publish(self, time_s: float) -> None:
+        """Publish the snapshot at time_s (lock held)."""
+        assert self.result is not None
+        schedule = self.result.schedule
+        valid_until_s = (math.floor(time_s / self.period_s) + 1.0) * self.period_s
+        matches = np.flatnonzero(np.abs(schedule.times_s - time_s) <= COLLOCATION_MATCH_S)
+        index = int(matches[0]) if len(matches) else -1
+        optimized = float(self.result.optimized_probability[index]) if index >= 0 else math.nan
+        uniform = float(self.result.uniform_probability[index]) if index >= 0 else math.nan
+        seconds = math.floor(time_s)
+        stamp = Time(sec=int(seconds), nanosec=int(round((time_s - seconds) * 1e9)) % 10**9)
+        self.publisher.publish(mixture_to_msg(
+            schedule.at(time_s), time_s=time_s, valid_until_s=valid_until_s, stamp=stamp,
+            collocation_index=index, track_detection_probability=optimized,
+            uniform_track_detection_probability=uniform))
+        self._next_snapshot_s = valid_until_s
+
+    def destroy_node(self) -> None:
+        """Stop the optimization thread (at its next collocation time) and destroy the node."""
+        self._stopping.set()
+        self._worker.join()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the node until shutdown; exit 1 with the reason for a bad scenario."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = MixtureOptimizerNode()
+        rclpy.spin(node)
+    except ScenarioError as error:
+        print(f'mixture_optimizer: bad scenario: {error}', file=sys.stderr)
+        rclpy.try_shutdown()
+        sys.exit(1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

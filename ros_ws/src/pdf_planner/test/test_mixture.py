@@ -1,0 +1,147 @@
+"""Tests of the truncated, time-varying Gaussian mixture (eq. 9) and its scenario validation."""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from scipy import integrate
+from scipy.stats import multivariate_normal
+
+from pdf_planner.core.mixture import GaussianMixture, MixtureSchedule, rectangle_masses
+from pdf_planner.core.scenario import (
+    Roi, ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
+
+ROI = Roi(length_x_m=10.0, length_y_m=8.0)
+
+
+def small_mixture(weights=(0.5, 0.3, 0.2)) -> GaussianMixture:
+    return GaussianMixture(
+        means=np.array([[1.0, 7.0], [5.0, 4.0], [9.5, 0.5]]),
+        covariances=np.array([[[4.0, 3.6], [3.6, 4.0]], [[9.0, -2.0], [-2.0, 3.0]],
+                              [[1.0, 0.2], [0.2, 0.5]]]),
+        weights=np.array(weights), roi=ROI)
+
+
+def test_rectangle_masses_match_numerical_integration():
+    means = np.array([[1.0, 7.0], [0.0, 0.0], [10.0, 3.0], [5.0, 0.0]])
+    covariances = np.array([[[4.0, 3.9], [3.9, 4.0]], [[1.0, 0.0], [0.0, 1.0]],
+                            [[2.0, -1.3], [-1.3, 1.0]], [[25.0, -4.0], [-4.0, 1.0]]])
+    masses = rectangle_masses(means, covariances, ROI)
+    for mean, covariance, mass in zip(means, covariances, masses):
+        density = multivariate_normal(mean, covariance).pdf
+        expected, error = integrate.dblquad(lambda y, x: density([x, y]), 0.0, 10.0, 0.0, 8.0,
+                                            epsabs=1e-11, epsrel=1e-11)
+        assert mass == pytest.approx(expected, abs=1e-9)
+    assert masses[1] == pytest.approx(0.25, abs=1e-12)
+
+
+def test_density_normalized_over_roi_and_zero_outside():
+    mixture = small_mixture()
+    total, _ = integrate.dblquad(lambda y, x: float(mixture.density(np.array([x, y]))),
+                                 0.0, 10.0, 0.0, 8.0, epsabs=1e-9)
+    assert total == pytest.approx(1.0, abs=1e-6)
+    outside = np.array([[-0.1, 4.0], [10.1, 4.0], [5.0, -1e-6], [5.0, 8.2]])
+    assert np.all(mixture.density(outside) == 0.0)
+    assert np.all(mixture.gradient(outside) == 0.0)
+
+
+def test_grid_sums_to_one_and_has_shape_ny_nx():
+    xs, ys, values = small_mixture().grid(200, 160)
+    assert values.shape == (160, 200)
+    assert xs[0] == pytest.approx(0.025) and ys[-1] == pytest.approx(8.0 - 0.025)
+    assert values.sum() * (10.0 / 200) * (8.0 / 160) == pytest.approx(1.0, abs=2e-4)
+
+
+def test_gradient_matches_finite_differences():
+    mixture = small_mixture()
+    points = np.array([[[2.0, 6.0], [5.5, 3.0]], [[9.0, 1.0], [0.3, 7.7]]])
+    step = 1e-6
+    numeric = np.stack([(mixture.density(points + [step, 0]) - mixture.density(points - [step, 0]))
+                        / (2 * step),
+                        (mixture.density(points + [0, step]) - mixture.density(points - [0, step]))
+                        / (2 * step)], axis=-1)
+    assert mixture.gradient(points).shape == (2, 2, 2)
+    np.testing.assert_allclose(mixture.gradient(points), numeric, rtol=1e-6, atol=1e-12)
+
+
+def test_sampling_follows_the_truncated_density():
+    mixture = small_mixture()
+    samples = mixture.sample(40000, np.random.default_rng(3))
+    assert np.all(ROI.contains(samples))
+    left = np.mean(samples[:, 0] < 5.0)
+    expected, _ = integrate.dblquad(lambda y, x: float(mixture.density(np.array([x, y]))),
+                                    0.0, 5.0, 0.0, 8.0, epsabs=1e-9)
+    assert left == pytest.approx(expected, abs=0.01)
+
+
+@pytest.mark.parametrize('change, message', [
+    ({'weights': [0.5, 0.6, 0.2]}, 'weights: must sum to 1'),
+    ({'weights': [1.2, -0.2, 0.0]}, r'weights: each must be in \[0, 1\]'),
+    ({'weights': [np.nan, 0.5, 0.5]}, 'weights: contains NaN'),
+    ({'means': [[1.0, 7.0], [11.0, 4.0], [9.5, 0.5]]}, r'means\[1\].*outside the ROI'),
+    ({'covariances': [[[4.0, 5.0], [5.0, 4.0]], [[9.0, 0], [0, 3.0]], [[1.0, 0], [0, 1.0]]]},
+     r'covariances\[0\]: not positive definite'),
+    ({'covariances': [[[4.0, 1.0], [0.0, 4.0]], [[9.0, 0], [0, 3.0]], [[1.0, 0], [0, 1.0]]]},
+     r'covariances\[0\]: not symmetric'),
+])
+def test_snapshot_rejects_bad_input(change, message):
+    arguments = {'means': [[1.0, 7.0], [5.0, 4.0], [9.5, 0.5]],
+                 'covariances': [[[4.0, 0.0], [0.0, 4.0]]] * 3, 'weights': [0.5, 0.3, 0.2]}
+    arguments.update(change)
+    with pytest.raises(ValueError, match=message):
+        GaussianMixture(means=np.array(arguments['means']),
+                        covariances=np.array(arguments['covariances']),
+                        weights=np.array(arguments['weights']), roi=ROI)
+
+
+def paper_raw() -> dict:
+    return copy.deepcopy(dict(load_scenario(default_scenario_path()).raw))
+
+
+def test_schedule_interpolates_components_and_weights():
+    raw = paper_raw()
+    raw['mixture']['collocation_count'] = 4
+    schedule = MixtureSchedule.from_scenario(scenario_from_mapping(raw))
+    np.testing.assert_allclose(schedule.times_s, [8100.0, 16200.0, 24300.0, 32400.0])
+    frames = raw['mixture']['components'][0]['key_frames']
+    middle = schedule.at(16200.0)
+    np.testing.assert_allclose(middle.means[0], 0.5 * (np.array(frames[0]['mean_m'])
+                                                       + np.array(frames[1]['mean_m'])))
+    np.testing.assert_allclose(middle.covariances[0], 0.5 * (
+        np.array(frames[0]['covariance_m2']) + np.array(frames[1]['covariance_m2'])))
+    weights = np.tile(np.eye(12)[[0, 1, 2, 3]], (1, 1))
+    changed = schedule.with_weights(weights)
+    np.testing.assert_allclose(changed.weights_at(12150.0), 0.5 * (np.eye(12)[0] + np.eye(12)[1]))
+    np.testing.assert_allclose(changed.weights_at(0.0), np.eye(12)[0])
+    assert changed.at(12150.0).weights.sum() == pytest.approx(1.0)
+
+
+def test_scenario_weights_are_normalized():
+    raw = paper_raw()
+    raw['mixture']['weights'] = [2.0] * 12
+    schedule = MixtureSchedule.from_scenario(scenario_from_mapping(raw))
+    np.testing.assert_allclose(schedule.weights, 1.0 / 12)
+
+
+@pytest.mark.parametrize('edit, message', [
+    (lambda m: m.update(weights=[0.0] * 12), 'mixture.weights: cannot normalize'),
+    (lambda m: m.update(weights=[-1.0] + [1.0] * 11), r'mixture.weights: must be >= 0'),
+    (lambda m: m.update(weights=[1.0] * 5), 'mixture.weights: expected 12 weights'),
+    (lambda m: m.update(collocation_count=0), 'mixture.collocation_count: must be >= 1'),
+    (lambda m: m['components'][2]['key_frames'][1].update(
+        covariance_m2=[[1.0, 2.0], [2.0, 1.0]]),
+     r'mixture.components\[2\].key_frames\[1\].covariance_m2: not positive definite'),
+    (lambda m: m['components'][4]['key_frames'][0].update(mean_m=[-5.0, 100.0]),
+     r'mixture.components\[4\].key_frames\[0\].mean_m: .* outside the ROI'),
+    (lambda m: m['components'][1]['key_frames'][0].update(mean_m=[float('nan'), 1.0]),
+     r'mixture.components\[1\].key_frames\[0\].mean_m: contains NaN'),
+    (lambda m: m['components'][1]['key_frames'][1].update(time_s=0.0),
+     r'mixture.components\[1\].key_frames\[1\].time_s: key frames must be in increasing'),
+    (lambda m: m.update(components=[]), 'mixture.components: expected a non-empty list'),
+])
+def test_scenario_validation_names_the_field(edit, message):
+    raw = paper_raw()
+    edit(raw['mixture'])
+    with pytest.raises(ScenarioError, match=message):
+        MixtureSchedule.from_scenario(scenario_from_mapping(raw))

@@ -1,0 +1,120 @@
+"""Tests of the multi-start SLSQP solve of NLP 10-12 and of the optimizer's scenario section."""
+from __future__ import annotations
+
+import copy
+import itertools
+
+import numpy as np
+import pytest
+
+from pdf_planner.core.coverage import CoverageModel
+from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.optimizer import (
+    OptimizerSettings, optimize_schedule, project_to_bounds_simplex, starting_points)
+from pdf_planner.core.scenario import (
+    ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
+
+
+def small_raw(*, components=4, collocations=3, change=None, sensors=12) -> dict:
+    """The paper's scenario cut down: fewer components, a coarse grid, few kernels."""
+    raw = copy.deepcopy(dict(load_scenario(default_scenario_path()).raw))
+    raw['mixture']['components'] = raw['mixture']['components'][:components]
+    raw['mixture']['collocation_count'] = collocations
+    raw['track_detection'].update(grid_cells=[48, 44], heading_samples=8, speed_samples=2,
+                                  start_stride=2)
+    raw['fleet']['count'] = sensors
+    raw['optimizer'].update(random_starts=3, max_weight_change_per_step=change)
+    return raw
+
+
+def solve(raw: dict):
+    scenario = scenario_from_mapping(raw)
+    schedule = MixtureSchedule.from_scenario(scenario)
+    coverage = CoverageModel.from_scenario(scenario)
+    settings = OptimizerSettings.from_scenario(scenario)
+    reports = []
+    result = optimize_schedule(schedule, coverage, settings=settings,
+                               rng=np.random.default_rng(scenario.seed),
+                               progress=lambda *report: reports.append(report))
+    return schedule, coverage, result, reports
+
+
+def test_optimized_weights_are_feasible_and_never_below_uniform():
+    schedule, coverage, result, reports = solve(small_raw())
+    weights = result.schedule.weights
+    assert weights.shape == (3, 4)
+    assert np.all(weights >= 0.0) and np.all(weights <= 1.0)
+    np.testing.assert_allclose(weights.sum(axis=1), 1.0, atol=1e-12)
+    assert np.all(result.optimized_probability >= result.uniform_probability)
+    assert result.time_integrated_probability > result.uniform_time_integrated_probability
+    assert [report[0] for report in reports] == [0, 1, 2]
+    for index, time_s in enumerate(schedule.times_s):
+        phi = coverage.component_phi(schedule.snapshot(time_s, np.full(4, 0.25)))
+        assert coverage.probability(phi, weights[index]) == pytest.approx(
+            result.optimized_probability[index], rel=1e-12)
+        assert coverage.probability(phi, np.full(4, 0.25)) == pytest.approx(
+            result.uniform_probability[index], rel=1e-12)
+
+
+def test_optimum_beats_a_grid_search_over_the_simplex():
+    raw = small_raw(components=3, collocations=1)
+    schedule, coverage, result, _ = solve(raw)
+    phi = coverage.component_phi(schedule.snapshot(schedule.times_s[0], np.full(3, 1 / 3)))
+    steps = 20
+    best = max(coverage.probability(phi, np.array([a, b, steps - a - b]) / steps)
+               for a, b in itertools.product(range(steps + 1), repeat=2) if a + b <= steps)
+    assert result.optimized_probability[0] >= best - 1e-12
+
+
+def test_coupling_limits_the_weight_change_between_collocation_times():
+    free = solve(small_raw(components=6, collocations=4))[2]
+    coupled = solve(small_raw(components=6, collocations=4, change=0.05))[2]
+    assert np.max(np.abs(np.diff(free.schedule.weights, axis=0))) > 0.05
+    assert np.max(np.abs(np.diff(coupled.schedule.weights, axis=0))) <= 0.05 + 1e-9
+    np.testing.assert_allclose(coupled.schedule.weights[0], free.schedule.weights[0])
+    np.testing.assert_allclose(coupled.schedule.weights.sum(axis=1), 1.0, atol=1e-12)
+    assert coupled.time_integrated_probability <= free.time_integrated_probability + 1e-12
+
+
+def test_projection_onto_bounded_simplex():
+    lower, upper = np.array([0.0, 0.1, 0.2]), np.array([0.5, 0.6, 0.9])
+    projected = project_to_bounds_simplex(np.array([2.0, -1.0, 0.3]), lower, upper)
+    assert projected.sum() == pytest.approx(1.0)
+    assert np.all(projected >= lower - 1e-12) and np.all(projected <= upper + 1e-12)
+    inside = np.array([0.3, 0.3, 0.4])
+    np.testing.assert_allclose(project_to_bounds_simplex(inside, lower, upper), inside)
+
+
+def test_starting_points_include_uniform_previous_vertices_and_interiors():
+    previous = np.array([0.7, 0.2, 0.1])
+    starts = starting_points(3, previous=previous, random_starts=4,
+                             rng=np.random.default_rng(0))
+    assert len(starts) == 6
+    np.testing.assert_allclose(starts[0], 1 / 3)
+    np.testing.assert_allclose(starts[1], previous)
+    assert sorted(starts[2]) == [0.0, 0.0, 1.0] and sorted(starts[4]) == [0.0, 0.0, 1.0]
+    assert np.all(starts[3] > 0.0) and starts[3].sum() == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize('section, field, value, message', [
+    ('optimizer', 'random_starts', -1, 'optimizer.random_starts: must be >= 0'),
+    ('optimizer', 'max_weight_change_per_step', 0.0,
+     'optimizer.max_weight_change_per_step: must be > 0'),
+    ('optimizer', 'max_weight_change_per_step', float('nan'),
+     'optimizer.max_weight_change_per_step: must be finite'),
+    ('track_detection', 'required_detections', 0,
+     'track_detection.required_detections: must be >= 1'),
+    ('track_detection', 'formula', 'normal', 'track_detection.formula: expected one of'),
+    ('track_detection', 'heading_distribution', [1.0, 2.0],
+     "track_detection.heading_distribution: expected 'uniform' or a list of 8"),
+    ('track_detection', 'target_speed_max_mps', 0.5,
+     'track_detection.target_speed_max_mps: must be >= target_speed_min_mps'),
+    ('track_detection', 'grid_cells', [1, 40], 'track_detection.grid_cells: must be >= 2'),
+])
+def test_scenario_validation_names_the_field(section, field, value, message):
+    raw = small_raw()
+    raw[section][field] = value
+    scenario = scenario_from_mapping(raw)
+    with pytest.raises(ScenarioError, match=message):
+        CoverageModel.from_scenario(scenario)
+        OptimizerSettings.from_scenario(scenario)
