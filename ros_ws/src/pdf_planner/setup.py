@@ -26,6 +26,7 @@ setup(
             'mixture_optimizer = pdf_planner.nodes.mixture_optimizer:main',
             'recorder = pdf_planner.nodes.recorder:main',
             'replay = pdf_planner.nodes.replay:main',
+            'simulator = pdf_planner.nodes.simulator:main',
         ],
     },
 )

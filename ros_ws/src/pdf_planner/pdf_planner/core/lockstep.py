@@ -1,0 +1,74 @@
+"""Lockstep bookkeeping of the simulator: which planners answered a step, which went stale."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Answer:
+    """Why a heading command was accepted or dropped by the barrier."""
+
+    accepted: bool
+    reason: str = ''
+
+
+class LockstepBarrier:
+    """Collects one heading per AUV per step; missing planners past the deadline go stale.
+
+    A stale planner's AUV keeps its last command and the barrier stops waiting for it; the
+    planner is taken back as soon as it answers the current step again. With no stale planner
+    the simulation is deterministic whatever the scheduling, since each step integrates only once
+    every planner has answered that very step.
+    """
+
+    def __init__(self, *, auv_count: int, initial_course_rad: np.ndarray, speed_mps: float):
+        if auv_count < 1:
+            raise ValueError(f'auv_count: must be >= 1, got {auv_count}')
+        self.auv_count = auv_count
+        self.course_rad = np.array(initial_course_rad, dtype=float).reshape(auv_count)
+        self.speed_mps = np.full(auv_count, float(speed_mps))
+        self.stale = np.zeros(auv_count, dtype=bool)
+        self.answered = np.zeros(auv_count, dtype=bool)
+        self.step = -1
+        self.deadline_s = math.inf
+
+    def begin_step(self, step: int, *, deadline_s: float) -> None:
+        """Open step `step`; answers must arrive before wall time deadline_s."""
+        self.step = step
+        self.deadline_s = deadline_s
+        self.answered[:] = False
+
+    def record(self, *, auv_id: int, step: int, course_rad: float, speed_mps: float) -> Answer:
+        """Take a planner's command for the open step; refuse unknown ids, other steps, NaN."""
+        if not 0 <= auv_id < self.auv_count:
+            return Answer(False, f'unknown auv_id {auv_id} (fleet has {self.auv_count})')
+        if step != self.step:
+            return Answer(False,
+                          f'auv {auv_id}: command for step {step}, open step is {self.step}')
+        if not (math.isfinite(course_rad) and math.isfinite(speed_mps)) or speed_mps < 0.0:
+            return Answer(False, f'auv {auv_id}: invalid command ({course_rad}, {speed_mps})')
+        if self.answered[auv_id]:
+            return Answer(False, f'auv {auv_id}: step {step} answered twice')
+        self.answered[auv_id] = True
+        self.course_rad[auv_id] = course_rad
+        self.speed_mps[auv_id] = speed_mps
+        if self.stale[auv_id]:
+            self.stale[auv_id] = False
+            return Answer(True, f'auv {auv_id}: planner back after being stale')
+        return Answer(True)
+
+    def complete(self, active: np.ndarray) -> bool:
+        """True once every active AUV with a live planner has answered the open step."""
+        waiting = np.asarray(active, dtype=bool) & ~self.stale & ~self.answered
+        return not waiting.any()
+
+    def expire(self, now_s: float, active: np.ndarray) -> list[int]:
+        """Mark planners that missed the deadline stale; return the ids newly marked."""
+        if now_s < self.deadline_s:
+            return []
+        late = np.asarray(active, dtype=bool) & ~self.stale & ~self.answered
+        self.stale |= late
+        return [int(index) for index in np.flatnonzero(late)]

@@ -1,0 +1,123 @@
+"""The simulated world of a mission: AUVs in the true ocean, sensing, collisions, statistics."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.distance import pdist, squareform
+
+from pdf_planner.core.ocean import OceanField, ocean_from_scenario
+from pdf_planner.core.scenario import Scenario, as_float, as_int, as_points, require
+from pdf_planner.core.sensing import (BOUNDARY, OBSTACLE, CollisionEvent, CollisionMonitor,
+                                      ObstacleSensor, scenario_polygons)
+from pdf_planner.core.vehicle import FleetDynamics, VehicleParameters
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What one integration step produced: obstacles newly sensed, collision onsets."""
+
+    detections: list[tuple[int, int]]   # (obstacle index, AUV index)
+    collisions: list[CollisionEvent]
+
+
+class MissionSetup:
+    """The ground truth of a run: the AUVs (eq. 1) in the true current, obstacles, sensing."""
+
+    def __init__(self, *, scenario: Scenario, dynamics: FleetDynamics, ocean: OceanField,
+                 sensor: ObstacleSensor, monitor: CollisionMonitor, speed_mps: float,
+                 obstacle_polygons: list[np.ndarray]) -> None:
+        self.scenario = scenario
+        self.dynamics = dynamics
+        self.ocean = ocean
+        self.sensor = sensor
+        self.monitor = monitor
+        self.speed_mps = speed_mps
+        self.obstacle_polygons = obstacle_polygons
+        self.auv_count = dynamics.count
+        self.start_s = scenario.time.start_s
+        self.active = np.ones(self.auv_count, dtype=bool)
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> MissionSetup:
+        """Build from the fleet, vehicle, obstacles and current sections (errors name fields)."""
+        fleet = scenario.section('fleet')
+        count = as_int(require(fleet, 'count', 'fleet'), 'fleet.count', minimum=1)
+        positions = as_points(require(fleet, 'initial_positions_m', 'fleet'),
+                              'fleet.initial_positions_m', count=count)
+        outside = ~scenario.roi.contains(positions)
+        if outside.any():
+            raise ValueError(f'fleet.initial_positions_m[{int(np.flatnonzero(outside)[0])}]: '
+                             'outside the ROI W')
+        speed = as_float(require(fleet, 'speed_mps', 'fleet'), 'fleet.speed_mps',
+                         strictly_positive=True)
+        centre = np.array([scenario.roi.length_x_m, scenario.roi.length_y_m]) / 2.0
+        towards_centre = np.arctan2(centre[1] - positions[:, 1], centre[0] - positions[:, 0])
+        dynamics = FleetDynamics(params=VehicleParameters.from_scenario(scenario),
+                                 positions_m=positions, headings_rad=towards_centre,
+                                 energy_weight=1.0)
+        return cls(scenario=scenario, dynamics=dynamics, ocean=ocean_from_scenario(scenario),
+                   sensor=ObstacleSensor.from_scenario(scenario),
+                   monitor=CollisionMonitor.from_scenario(scenario), speed_mps=speed,
+                   obstacle_polygons=scenario_polygons(scenario))
+
+    def integrate(self, *, course_cmd_rad: np.ndarray, speed_cmd_mps: np.ndarray,
+                  time_s: float, dt_s: float) -> StepResult:
+        """Advance every active AUV by dt_s in the current at time_s, then sense and check.
+
+        An AUV that hits an obstacle or leaves W stops (inactive); AUV-AUV contacts are
+        reported and both go on.
+        """
+        current = self.ocean.velocity(self.dynamics.positions_m, time_s)
+        self.dynamics.step(course_cmd_rad=course_cmd_rad, speed_cmd_mps=speed_cmd_mps,
+                           current_mps=current, dt_s=dt_s, active=self.active)
+        positions = self.dynamics.positions_m
+        detections = self.sensor.update(positions)
+        collisions = self.monitor.check(positions, self.active)
+        for event in collisions:
+            if event.kind in (OBSTACLE, BOUNDARY):
+                self.active[event.auv] = False
+        return StepResult(detections=detections, collisions=collisions)
+
+
+class MissionStatistics:
+    """Running minima of separations and the collision log of a run, for summary.json."""
+
+    def __init__(self, *, auv_count: int) -> None:
+        self.min_auv_separation_m = np.full(auv_count, math.inf)
+        self.collisions: list[dict[str, object]] = []
+
+    def update(self, setup: MissionSetup) -> None:
+        """Fold the current positions into the AUV-AUV separation minima."""
+        if setup.auv_count > 1:
+            distances = squareform(pdist(setup.dynamics.positions_m))
+            np.fill_diagonal(distances, math.inf)
+            np.minimum(self.min_auv_separation_m, distances.min(axis=1),
+                       out=self.min_auv_separation_m)
+
+    def record_collision(self, event: CollisionEvent, time_s: float) -> None:
+        """Log one collision onset."""
+        self.collisions.append({'time_s': time_s, 'kind': event.kind, 'auv_id': event.auv,
+                                'other_id': event.other, 'distance_m': event.distance_m})
+
+    def summary(self, *, setup: MissionSetup, simulated_s: float, wall_s: float,
+                stale: np.ndarray) -> dict[str, object]:
+        """The JSON-ready summary of the run."""
+        energy = setup.dynamics.energy
+        elapsed_s = simulated_s - setup.start_s
+        return {
+            'scenario': setup.scenario.name,
+            'auv_count': setup.auv_count,
+            'simulated_s': elapsed_s,
+            'wall_s': wall_s,
+            'real_time_factor': elapsed_s / wall_s if wall_s > 0 else math.inf,
+            'energy_per_auv': [float(value) for value in energy],
+            'energy_total': float(energy.sum()),
+            'energy_definition': 'integral of |x_dot - v|^2 dt [m^2/s] (eq. 3 with w_E = 1)',
+            'min_auv_separation_m': [float(value) for value in self.min_auv_separation_m],
+            'collision_count': len(self.collisions),
+            'collisions': self.collisions,
+            'stale_planners_at_end': [int(index) for index in np.flatnonzero(stale)],
+            'active_at_end': [bool(value) for value in setup.active],
+        }

@@ -1,0 +1,29 @@
+"""Whole-scenario validation: every section parsed by its owner before any node starts."""
+from __future__ import annotations
+
+from pdf_planner.core.current_model import CurrentSettings
+from pdf_planner.core.mission import MissionSetup
+from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.optimizer import OptimizerSettings
+from pdf_planner.core.planner import AuvPlanner
+from pdf_planner.core.scenario import Scenario, ScenarioError
+from pdf_planner.core.vehicle import VehicleParameters
+
+
+def validate_mission(scenario: Scenario) -> None:
+    """Raise ScenarioError naming the first bad field of any section of the scenario.
+
+    Each section is checked by the module that uses it (one place for each rule); errors that
+    a module raises as plain ValueError are re-raised as ScenarioError.
+    """
+    try:
+        MixtureSchedule.from_scenario(scenario)
+        OptimizerSettings.from_scenario(scenario)
+        CurrentSettings.from_scenario(scenario)
+        VehicleParameters.from_scenario(scenario)
+        AuvPlanner.from_scenario(scenario, auv_id=0)
+        MissionSetup.from_scenario(scenario)
+    except ScenarioError:
+        raise
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None

@@ -1,0 +1,193 @@
+"""Mission runner: validate the scenario, start every node as its own process, show progress."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from pdf_planner.core.scenario import (ScenarioError, apply_overrides, default_scenario_path,
+                                       scenario_from_mapping)
+from pdf_planner.core.validation import validate_mission
+
+PROGRESS_PATTERN = re.compile(r'progress (t_sim=.*)$')
+
+
+@dataclass
+class NodeProcess:
+    """One started node: its name, process and log file."""
+
+    name: str
+    process: subprocess.Popen
+    log_path: Path
+
+
+def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
+    """Command-line arguments of scripts/run_mission.sh."""
+    parser = argparse.ArgumentParser(
+        prog='run_mission.sh', description='Run a PDF-guided AUV mission (default: the paper\'s).')
+    parser.add_argument('--scenario', type=Path, default=default_scenario_path(),
+                        help='scenario YAML (default: the paper\'s Section V mission)')
+    parser.add_argument('--hours', type=float, default=None,
+                        help='simulated hours to run (default: the scenario\'s t_f)')
+    parser.add_argument('--out', type=Path, default=None,
+                        help='output directory (default: runs/<scenario>-<UTC time>)')
+    parser.add_argument('--set', dest='assignments', action='append', default=[],
+                        metavar='KEY=VALUE', help='override a scenario field, e.g. '
+                        'planner.energy_weight=4 (repeatable)')
+    parser.add_argument('--step-deadline', type=float, default=2.0,
+                        help='wall seconds a planner may take for one step before it is stale')
+    parser.add_argument('--no-record', action='store_true', help='do not record a bag')
+    arguments = parser.parse_args(argv)
+    if arguments.hours is not None and not arguments.hours > 0.0:
+        parser.error(f'--hours: must be > 0, got {arguments.hours}')
+    if not arguments.step_deadline > 0.0:
+        parser.error(f'--step-deadline: must be > 0, got {arguments.step_deadline}')
+    return arguments
+
+
+def node_command(executable: str) -> list[str]:
+    """How to start a pdf_planner node: `ros2 run` where it exists, else the installed program."""
+    if shutil.which('ros2'):
+        return ['ros2', 'run', 'pdf_planner', executable]
+    prefix = os.environ.get('PDF_PLANNER_ROOT', str(Path.cwd()))
+    program = Path(prefix) / 'ros_ws' / 'install' / 'pdf_planner' / 'lib' / 'pdf_planner'
+    program = program / executable
+    if not program.exists():
+        raise FileNotFoundError(f'{program} not found: run scripts/setup.sh first')
+    return [str(program)]
+
+
+def start_node(name: str, executable: str, parameters: dict[str, object], *, log_dir: Path,
+               namespace: str = '') -> NodeProcess:
+    """Start one node process with its parameters, its output going to log_dir/name.log."""
+    command = node_command(executable) + ['--ros-args']
+    for key, value in parameters.items():
+        command += ['-p', f'{key}:={value}']
+    if namespace:
+        command += ['-r', f'__ns:={namespace}']
+    log_path = log_dir / f'{name}.log'
+    log_file = log_path.open('w', encoding='utf-8')
+    process = subprocess.Popen(command, stdout=log_file, stderr=subprocess.STDOUT,
+                               stdin=subprocess.DEVNULL, start_new_session=True)
+    log_file.close()
+    return NodeProcess(name=name, process=process, log_path=log_path)
+
+
+def stop_nodes(nodes: list[NodeProcess], *, grace_s: float = 15.0) -> None:
+    """SIGINT every node still running, then SIGKILL whatever is left after grace_s."""
+    for node in nodes:
+        if node.process.poll() is None:
+            node.process.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + grace_s
+    for node in nodes:
+        remaining = max(0.0, deadline - time.monotonic())
+        try:
+            node.process.wait(timeout=remaining)
+        except subprocess.TimeoutExpired:
+            print(f'[mission] {node.name} did not stop within {grace_s:g} s: killed', flush=True)
+            node.process.kill()
+            node.process.wait()
+
+
+def follow_progress(log_path: Path, position: int) -> int:
+    """Print the simulator's new progress lines from its log; return the new read position."""
+    with log_path.open('r', encoding='utf-8', errors='replace') as log:
+        log.seek(position)
+        for line in log:
+            match = PROGRESS_PATTERN.search(line.rstrip())
+            if match:
+                print(f'[mission] {match.group(1)}', flush=True)
+        return log.tell()
+
+
+def run(arguments: argparse.Namespace) -> int:
+    """Run one mission; return the process exit code."""
+    raw = yaml.safe_load(arguments.scenario.read_text(encoding='utf-8'))
+    raw = apply_overrides(raw, arguments.assignments)
+    if arguments.hours is not None:
+        raw['time']['end_s'] = raw['time']['start_s'] + arguments.hours * 3600.0
+    scenario = scenario_from_mapping(raw, source_path=arguments.scenario)
+    validate_mission(scenario)
+    started = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
+    out = arguments.out or Path('runs') / f'{scenario.name}-{started}'
+    out.mkdir(parents=True, exist_ok=True)
+    log_dir = out / 'logs'
+    log_dir.mkdir(exist_ok=True)
+    scenario_path = (out / 'scenario.yaml').resolve()
+    scenario_path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding='utf-8')
+    summary_path = (out / 'summary.json').resolve()
+    auv_count = int(scenario.section('fleet')['count'])
+    print(f'[mission] {scenario.name}: {auv_count} AUVs, t_f = {scenario.time.end_s:g} s, '
+          f'output in {out}', flush=True)
+
+    nodes: list[NodeProcess] = []
+    interrupted = False
+    wall_start = time.monotonic()
+    try:
+        common = {'scenario': scenario_path}
+        if not arguments.no_record:
+            nodes.append(start_node('recorder', 'recorder', {
+                **common, 'output_dir': (out / 'bag').resolve()}, log_dir=log_dir))
+        nodes.append(start_node('current_field', 'current_field', {
+            **common, 'use_sim_time': True}, log_dir=log_dir))
+        nodes.append(start_node('mixture_optimizer', 'mixture_optimizer', {
+            **common, 'use_sim_time': True}, log_dir=log_dir))
+        for auv_id in range(auv_count):
+            nodes.append(start_node(f'planner_{auv_id}', 'planner', {
+                **common, 'auv_id': auv_id, 'use_sim_time': True}, log_dir=log_dir,
+                namespace=f'/auv_{auv_id}'))
+        simulator = start_node('simulator', 'simulator', {
+            **common, 'summary_path': summary_path, 'step_deadline_s': arguments.step_deadline},
+            log_dir=log_dir)
+        nodes.append(simulator)
+        position = 0
+        while simulator.process.poll() is None:
+            time.sleep(0.5)
+            position = follow_progress(simulator.log_path, position)
+            for node in nodes:
+                if node is not simulator and node.process.poll() is not None and \
+                        node.name in ('current_field', 'mixture_optimizer'):
+                    print(f'[mission] {node.name} exited ({node.process.returncode}); '
+                          f'see {node.log_path}', flush=True)
+        follow_progress(simulator.log_path, position)
+    except KeyboardInterrupt:
+        interrupted = True
+        print('[mission] interrupted: stopping every node', flush=True)
+    finally:
+        stop_nodes(nodes)
+    wall_s = time.monotonic() - wall_start
+    if not summary_path.exists():
+        print(f'[mission] no summary: the simulator did not finish (see {log_dir})', flush=True)
+        return 130 if interrupted else 1
+    summary = json.loads(summary_path.read_text(encoding='utf-8'))
+    summary['total_wall_s'] = wall_s
+    summary['bag'] = None if arguments.no_record else str((out / 'bag').resolve())
+    summary_path.write_text(json.dumps(summary, indent=2), encoding='utf-8')
+    print(f'[mission] done in {wall_s:.1f} s wall: real-time factor '
+          f'{summary["real_time_factor"]:.0f}, {summary["collision_count"]} collisions, '
+          f'summary in {summary_path}', flush=True)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of scripts/run_mission.sh; bad input gives a message, not a traceback."""
+    arguments = parse_arguments(argv)
+    try:
+        return run(arguments)
+    except (ScenarioError, ValueError, OSError) as error:
+        print(f'[mission] ERROR: {error}', file=sys.stderr, flush=True)
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,267 @@
+"""simulator node: owns simulated time, steps every AUV in lockstep with its planner (eqs. 1-3)."""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+
+from pdf_planner.core.lockstep import LockstepBarrier
+from pdf_planner.core.mission import MissionSetup, MissionStatistics
+from pdf_planner.core.scenario import default_scenario_path, load_scenario
+from pdf_planner.core.sensing import AUV, BOUNDARY, OBSTACLE
+from pdf_planner.nodes import topics
+from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
+                                  HeadingCommand, ObstacleDetection, ObstacleMap, VehicleState)
+
+
+COLLISION_KINDS = {OBSTACLE: CollisionEvent.KIND_OBSTACLE, AUV: CollisionEvent.KIND_VEHICLE,
+                   BOUNDARY: CollisionEvent.KIND_BOUNDARY}
+
+
+def stamp_of(time_s: float) -> Time:
+    """builtin_interfaces/Time of a simulated time in seconds."""
+    seconds = math.floor(time_s)
+    return Time(sec=int(seconds), nanosec=int(round((time_s - seconds) * 1e9)))
+
+
+class SimulatorNode(Node):
+    """Publishes /clock and /fleet_state, waits for every live planner, integrates one step."""
+
+    def __init__(self, **kwargs):
+        super().__init__('simulator', **kwargs)
+        self.declare_parameter('scenario', str(default_scenario_path()), ParameterDescriptor(
+            description='path of the scenario YAML'))
+        self.declare_parameter('end_time_s', -1.0, ParameterDescriptor(
+            description='[s] stop at this simulated time instead of the scenario\'s t_f (< 0)'))
+        self.declare_parameter('step_deadline_s', 2.0, ParameterDescriptor(
+            description='[s] wall time a planner may take for one step before it is marked stale'))
+        self.declare_parameter('startup_timeout_s', 60.0, ParameterDescriptor(
+            description='[s] wall time to wait for every planner to appear before starting'))
+        self.declare_parameter('wait_for_inputs', True, ParameterDescriptor(
+            description='start only once the goal PDF and the current model are published'))
+        self.declare_parameter('progress_period_s', 5.0, ParameterDescriptor(
+            description='[s] wall time between progress log lines'))
+        self.declare_parameter('summary_path', '', ParameterDescriptor(
+            description='write summary.json here when the mission ends (empty: do not)'))
+
+        scenario = load_scenario(self.get_parameter('scenario').value)
+        self.setup = MissionSetup.from_scenario(scenario)
+        end_time_s = self.get_parameter('end_time_s').value
+        self.end_time_s = scenario.time.end_s if end_time_s < 0.0 else min(
+            end_time_s, scenario.time.end_s)
+        self.step_s = scenario.time.step_s
+        self.time_s = scenario.time.start_s
+        self.step_index = 0
+        self.step_deadline_s = self.get_parameter('step_deadline_s').value
+        self.startup_timeout_s = self.get_parameter('startup_timeout_s').value
+        self.progress_period_s = self.get_parameter('progress_period_s').value
+        self.summary_path = self.get_parameter('summary_path').value
+        self.finished = False
+        self.started = False
+        self.collision_count = 0
+
+        fleet = self.setup.dynamics
+        self.barrier = LockstepBarrier(auv_count=self.setup.auv_count,
+                                       initial_course_rad=fleet.headings_rad,
+                                       speed_mps=self.setup.speed_mps)
+        self.statistics = MissionStatistics(auv_count=self.setup.auv_count)
+        self.known_obstacles: list[ObstacleDetection] = []
+
+        self.clock_publisher = self.create_publisher(Clock, topics.CLOCK, QoSProfile(depth=10))
+        self.fleet_publisher = self.create_publisher(FleetState, topics.FLEET_STATE,
+                                                     topics.STEPPED)
+        self.obstacle_publisher = self.create_publisher(ObstacleMap, topics.OBSTACLES,
+                                                        topics.LATCHED)
+        self.collision_publisher = self.create_publisher(CollisionEvent, topics.COLLISIONS,
+                                                         topics.STEPPED)
+        self.heading_subscriptions = [
+            self.create_subscription(
+                HeadingCommand, f'{topics.auv_namespace(auv_id)}/{topics.HEADING_COMMAND}',
+                self.on_heading, topics.STEPPED)
+            for auv_id in range(self.setup.auv_count)]
+        self.inputs_seen: set[str] = set()
+        if self.get_parameter('wait_for_inputs').value:
+            self.create_subscription(GaussianMixture, topics.GOAL_PDF,
+                                     lambda _: self.inputs_seen.add(topics.GOAL_PDF),
+                                     topics.LATCHED)
+            self.create_subscription(CurrentModelInfo, topics.CURRENT_MODEL,
+                                     lambda _: self.inputs_seen.add(topics.CURRENT_MODEL),
+                                     topics.LATCHED)
+            self.inputs_needed = {topics.GOAL_PDF, topics.CURRENT_MODEL}
+        else:
+            self.inputs_needed = set()
+        self.wall_start_s = time.monotonic()
+        self.last_progress_s = self.wall_start_s
+        self.run_wall_start_s = math.nan
+        self.obstacle_publisher.publish(ObstacleMap(stamp=stamp_of(self.time_s)))
+        self.clock_publisher.publish(Clock(clock=stamp_of(self.time_s)))
+        self.watchdog = self.create_timer(0.01, self.on_watchdog)
+        self.get_logger().info(
+            f'scenario {scenario.name}: {self.setup.auv_count} AUVs, '
+            f'{len(self.setup.obstacle_polygons)} obstacles, until t = {self.end_time_s:g} s; '
+            'waiting for the planners')
+
+    def planners_present(self) -> int:
+        """Number of AUVs whose heading topic has a publisher."""
+        return sum(1 for subscription in self.heading_subscriptions
+                   if self.count_publishers(subscription.topic_name) > 0)
+
+    def on_watchdog(self) -> None:
+        """Start once planners are up; mark planners stale past the deadline; log progress."""
+        now_s = time.monotonic()
+        if self.finished:
+            return
+        if not self.started:
+            present = self.planners_present()
+            ready = present == self.setup.auv_count and self.inputs_needed <= self.inputs_seen
+            if ready or now_s - self.wall_start_s > self.startup_timeout_s:
+                missing = sorted(self.inputs_needed - self.inputs_seen)
+                self.get_logger().info(
+                    f'starting with {present}/{self.setup.auv_count} planners'
+                    + (f', still missing {missing}' if missing else ''))
+                self.started = True
+                self.run_wall_start_s = now_s
+                self.publish_step(deadline_s=self.startup_timeout_s)
+            return
+        for auv_id in self.barrier.expire(now_s, self.setup.active):
+            self.get_logger().warning(
+                f'planner of AUV {auv_id} missed step {self.step_index}: marked stale, '
+                'its AUV keeps its last command')
+        if self.barrier.complete(self.setup.active):
+            self.advance()
+        if now_s - self.last_progress_s >= self.progress_period_s:
+            self.last_progress_s = now_s
+            self.log_progress(now_s)
+
+    def log_progress(self, now_s: float) -> None:
+        """One progress line: simulated time, wall time, real-time factor, collisions."""
+        wall_s = now_s - self.run_wall_start_s
+        factor = (self.time_s - self.setup.start_s) / wall_s if wall_s > 0 else 0.0
+        self.get_logger().info(
+            f'progress t_sim={self.time_s:.0f}/{self.end_time_s:.0f} s wall={wall_s:.1f} s '
+            f'rtf={factor:.0f} collisions={self.collision_count} '
+            f'stale={int(self.barrier.stale.sum())}')
+
+    def on_heading(self, message: HeadingCommand) -> None:
+        """Take one planner's answer; integrate as soon as every live planner has answered."""
+        if not self.started or self.finished:
+            return
+        answer = self.barrier.record(auv_id=message.auv_id, step=message.step,
+                                     course_rad=message.heading_rad,
+                                     speed_mps=message.speed_mps)
+        if answer.reason:
+            log = self.get_logger().info if answer.accepted else self.get_logger().warning
+            log(answer.reason)
+        if answer.accepted and self.barrier.complete(self.setup.active):
+            self.advance()
+
+    def advance(self) -> None:
+        """Integrate one step with the commands gathered, sense, detect collisions, go on."""
+        step_result = self.setup.integrate(
+            course_cmd_rad=self.barrier.course_rad, speed_cmd_mps=self.barrier.speed_mps,
+            time_s=self.time_s, dt_s=self.step_s)
+        self.time_s += self.step_s
+        self.step_index += 1
+        self.statistics.update(self.setup)
+        for obstacle_index, auv_index in step_result.detections:
+            polygon = self.setup.obstacle_polygons[obstacle_index]
+            self.known_obstacles.append(ObstacleDetection(
+                stamp=stamp_of(self.time_s), obstacle_id=obstacle_index,
+                detected_by_auv_id=auv_index, vertices_x=polygon[:, 0].tolist(),
+                vertices_y=polygon[:, 1].tolist()))
+            self.get_logger().info(
+                f'obstacle {obstacle_index} sensed by AUV {auv_index} at t={self.time_s:.0f} s')
+        if step_result.detections:
+            self.known_obstacles.sort(key=lambda detection: detection.obstacle_id)
+            self.obstacle_publisher.publish(ObstacleMap(stamp=stamp_of(self.time_s),
+                                                        obstacles=self.known_obstacles))
+        for event in step_result.collisions:
+            self.collision_count += 1
+            self.statistics.record_collision(event, self.time_s)
+            self.collision_publisher.publish(CollisionEvent(
+                stamp=stamp_of(self.time_s), step=self.step_index,
+                kind=COLLISION_KINDS[event.kind], auv_id=int(event.auv), other_id=int(event.other),
+                x=float(self.setup.dynamics.positions_m[event.auv, 0]),
+                y=float(self.setup.dynamics.positions_m[event.auv, 1]),
+                distance=float(event.distance_m)))
+            self.get_logger().warning(f'collision at t={self.time_s:.0f} s: {event}')
+        if self.time_s >= self.end_time_s - 1e-9:
+            self.finish()
+        else:
+            self.publish_step()
+
+    def publish_step(self, deadline_s: float | None = None) -> None:
+        """Publish /clock and the fleet's state at the current step, and open its barrier.
+
+        Args:
+            deadline_s: wall seconds the planners get for this step (default: step_deadline_s).
+        """
+        stamp = stamp_of(self.time_s)
+        self.clock_publisher.publish(Clock(clock=stamp))
+        self.fleet_publisher.publish(self.fleet_message(stamp))
+        allowed_s = self.step_deadline_s if deadline_s is None else deadline_s
+        self.barrier.begin_step(self.step_index, deadline_s=time.monotonic() + allowed_s)
+
+    def fleet_message(self, stamp: Time) -> FleetState:
+        """The FleetState of the current step."""
+        fleet = self.setup.dynamics
+        vehicles = [
+            VehicleState(
+                stamp=stamp, auv_id=auv_id, step=self.step_index,
+                x=float(fleet.positions_m[auv_id, 0]), y=float(fleet.positions_m[auv_id, 1]),
+                ground_velocity_x=float(fleet.ground_velocity_mps[auv_id, 0]),
+                ground_velocity_y=float(fleet.ground_velocity_mps[auv_id, 1]),
+                surge_velocity=float(fleet.body_velocity_mps[auv_id, 0]),
+                sway_velocity=float(fleet.body_velocity_mps[auv_id, 1]),
+                heading_rad=float(fleet.headings_rad[auv_id]),
+                yaw_rate=float(fleet.yaw_rate_radps[auv_id]),
+                energy=float(fleet.energy[auv_id]), active=bool(self.setup.active[auv_id]))
+            for auv_id in range(self.setup.auv_count)]
+        return FleetState(stamp=stamp, step=self.step_index,
+                          obstacles_known=len(self.known_obstacles), vehicles=vehicles)
+
+    def finish(self) -> None:
+        """Publish the final state, write the summary and stop stepping."""
+        stamp = stamp_of(self.time_s)
+        self.clock_publisher.publish(Clock(clock=stamp))
+        self.fleet_publisher.publish(self.fleet_message(stamp))
+        self.finished = True
+        wall_s = time.monotonic() - self.run_wall_start_s
+        self.log_progress(time.monotonic())
+        summary = self.statistics.summary(setup=self.setup, simulated_s=self.time_s,
+                                          wall_s=wall_s, stale=self.barrier.stale)
+        if self.summary_path:
+            Path(self.summary_path).write_text(json.dumps(summary, indent=2), encoding='utf-8')
+        self.get_logger().info(
+            f'mission finished at t={self.time_s:.0f} s in {wall_s:.1f} s wall '
+            f'(real-time factor {summary["real_time_factor"]:.0f}), '
+            f'{self.collision_count} collisions')
+
+
+def main(args=None) -> None:
+    """Run the simulator until the mission ends or it is interrupted."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimulatorNode()
+        while rclpy.ok() and not node.finished:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,56 @@
+"""The simulator's lockstep barrier: waits for every live planner, then gives up on stale ones."""
+from __future__ import annotations
+
+import numpy as np
+
+from pdf_planner.core.lockstep import LockstepBarrier
+
+
+def barrier(count: int = 3) -> LockstepBarrier:
+    return LockstepBarrier(auv_count=count, initial_course_rad=np.zeros(count), speed_mps=2.0)
+
+
+def test_complete_only_when_every_active_planner_answered():
+    lock = barrier()
+    active = np.array([True, True, False])
+    lock.begin_step(0, deadline_s=10.0)
+    assert not lock.complete(active)
+    assert lock.record(auv_id=0, step=0, course_rad=1.0, speed_mps=2.0).accepted
+    assert not lock.complete(active)
+    assert lock.record(auv_id=1, step=0, course_rad=-1.0, speed_mps=1.5).accepted
+    assert lock.complete(active)
+    np.testing.assert_allclose(lock.course_rad, [1.0, -1.0, 0.0])
+    np.testing.assert_allclose(lock.speed_mps, [2.0, 1.5, 2.0])
+
+
+def test_bad_answers_are_refused_with_a_reason():
+    lock = barrier()
+    lock.begin_step(4, deadline_s=10.0)
+    assert 'unknown auv_id' in lock.record(auv_id=7, step=4, course_rad=0.0, speed_mps=2.0).reason
+    assert 'open step is 4' in lock.record(auv_id=0, step=3, course_rad=0.0, speed_mps=2.0).reason
+    assert 'invalid' in lock.record(auv_id=0, step=4, course_rad=np.nan, speed_mps=2.0).reason
+    assert lock.record(auv_id=0, step=4, course_rad=0.5, speed_mps=2.0).accepted
+    assert 'twice' in lock.record(auv_id=0, step=4, course_rad=0.9, speed_mps=2.0).reason
+    assert lock.course_rad[0] == 0.5
+
+
+def test_late_planner_goes_stale_keeps_its_command_and_comes_back():
+    lock = barrier(2)
+    active = np.ones(2, dtype=bool)
+    lock.begin_step(0, deadline_s=1.0)
+    lock.record(auv_id=0, step=0, course_rad=0.2, speed_mps=2.0)
+    lock.record(auv_id=1, step=0, course_rad=0.7, speed_mps=2.0)
+    lock.begin_step(1, deadline_s=2.0)
+    lock.record(auv_id=0, step=1, course_rad=0.3, speed_mps=2.0)
+    assert lock.expire(1.5, active) == []
+    assert lock.expire(2.5, active) == [1]
+    assert lock.complete(active)
+    assert lock.course_rad[1] == 0.7
+    lock.begin_step(2, deadline_s=3.0)
+    lock.record(auv_id=0, step=2, course_rad=0.3, speed_mps=2.0)
+    assert lock.complete(active)
+    answer = lock.record(auv_id=1, step=2, course_rad=0.9, speed_mps=2.0)
+    assert answer.accepted and 'back' in answer.reason
+    lock.begin_step(3, deadline_s=4.0)
+    lock.record(auv_id=0, step=3, course_rad=0.3, speed_mps=2.0)
+    assert not lock.complete(active)
