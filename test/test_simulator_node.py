@@ -1,0 +1,116 @@
+"""The simulator node in the loop with in-test planners: lockstep, stale planners, eq. 3."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from mission_fixtures import small_scenario
+from pdf_planner.nodes import topics
+from pdf_planner.nodes.simulator import SimulatorNode
+from pdf_planner_msgs.msg import CollisionEvent, FleetState, HeadingCommand, ObstacleMap
+from ros_helpers import ros_context, spin_until, spinning
+
+
+class FakePlanners(Node):
+    """Answers every FleetState with a fixed course for each AUV, unless told to stay silent."""
+
+    def __init__(self, *, context, courses: list[float]):
+        super().__init__('fake_planners', context=context)
+        self.courses = courses
+        self.silent: set[int] = set()
+        self.states: list[FleetState] = []
+        self.obstacle_maps: list[ObstacleMap] = []
+        self.collisions: list[CollisionEvent] = []
+        self.publishers_by_auv = [
+            self.create_publisher(HeadingCommand,
+                                  f'{topics.auv_namespace(auv_id)}/{topics.HEADING_COMMAND}',
+                                  topics.STEPPED)
+            for auv_id in range(len(courses))]
+        self.create_subscription(FleetState, topics.FLEET_STATE, self.on_state, topics.STEPPED)
+        self.create_subscription(ObstacleMap, topics.OBSTACLES, self.obstacle_maps.append,
+                                 topics.LATCHED)
+        self.create_subscription(CollisionEvent, topics.COLLISIONS, self.collisions.append,
+                                 topics.STEPPED)
+
+    def on_state(self, state: FleetState) -> None:
+        self.states.append(state)
+        for auv_id, publisher in enumerate(self.publishers_by_auv):
+            if auv_id not in self.silent:
+                publisher.publish(HeadingCommand(stamp=state.stamp, auv_id=auv_id,
+                                                 step=state.step,
+                                                 heading_rad=self.courses[auv_id],
+                                                 speed_mps=2.0))
+
+
+def simulator(context, scenario, summary_path, **overrides) -> SimulatorNode:
+    parameters = {'scenario': str(scenario), 'wait_for_inputs': False,
+                  'summary_path': str(summary_path), 'step_deadline_s': 0.5,
+                  'progress_period_s': 1.0, **overrides}
+    return SimulatorNode(context=context, parameter_overrides=[
+        Parameter(name, value=value) for name, value in parameters.items()])
+
+
+def test_every_step_is_published_and_energy_matches_eq_3(tmp_path):
+    scenario = small_scenario(tmp_path, auv_count=3, end_s=120.0)
+    summary_path = tmp_path / 'summary.json'
+    with ros_context() as context:
+        planners = FakePlanners(context=context, courses=[0.0, math.pi / 2, -math.pi / 4])
+        sim = simulator(context, scenario, summary_path)
+        with spinning(context, planners, sim) as executor:
+            assert spin_until(executor, lambda: sim.finished, timeout_s=60.0)
+            assert spin_until(executor, lambda: len(planners.states) == 121, timeout_s=10.0)
+    steps = [state.step for state in planners.states]
+    assert steps == list(range(121))
+    for state in planners.states:
+        assert [vehicle.auv_id for vehicle in state.vehicles] == [0, 1, 2]
+        assert all(vehicle.step == state.step for vehicle in state.vehicles)
+    final = planners.states[-1].vehicles
+    first = planners.states[0].vehicles
+    travelled = math.hypot(final[1].x - first[1].x, final[1].y - first[1].y)
+    assert 150.0 < travelled < 260.0
+    for auv_id in range(3):
+        surge = np.array([state.vehicles[auv_id].surge_velocity for state in planners.states])
+        sway = np.array([state.vehicles[auv_id].sway_velocity for state in planners.states])
+        recomputed = float(np.sum(surge[1:] ** 2 + sway[1:] ** 2) * 1.0)
+        assert final[auv_id].energy > 0.0
+        assert math.isclose(final[auv_id].energy, recomputed, rel_tol=0.03), auv_id
+    summary = json.loads(summary_path.read_text(encoding='utf-8'))
+    assert summary['simulated_s'] == 120.0
+    assert summary['collision_count'] == 0
+    np.testing.assert_allclose(summary['energy_per_auv'], [v.energy for v in final])
+
+
+def test_silent_planner_goes_stale_and_its_auv_keeps_its_command(tmp_path):
+    scenario = small_scenario(tmp_path, auv_count=2, end_s=30.0)
+    with ros_context() as context:
+        planners = FakePlanners(context=context, courses=[0.0, math.pi / 2])
+        sim = simulator(context, scenario, tmp_path / 'summary.json')
+        with spinning(context, planners, sim) as executor:
+            assert spin_until(executor, lambda: len(planners.states) >= 5, timeout_s=20.0)
+            planners.silent.add(1)
+            assert spin_until(executor, lambda: sim.finished, timeout_s=60.0)
+    assert sim.barrier.stale.tolist() == [False, True]
+    last = planners.states[-1].vehicles[1]
+    assert abs(math.remainder(math.atan2(last.ground_velocity_y, last.ground_velocity_x)
+                              - math.pi / 2, 2 * math.pi)) < 0.2
+
+
+def test_obstacle_is_sensed_once_and_latched(tmp_path):
+    scenario = small_scenario(tmp_path, auv_count=1, end_s=20.0,
+                              fleet={'initial_positions_m': [[17000.0, 30000.0]]})
+    with ros_context() as context:
+        planners = FakePlanners(context=context, courses=[0.0])
+        sim = simulator(context, scenario, tmp_path / 'summary.json')
+        with spinning(context, planners, sim) as executor:
+            assert spin_until(executor, lambda: sim.finished, timeout_s=30.0)
+            assert spin_until(executor, lambda: any(len(m.obstacles) for m in
+                                                    planners.obstacle_maps), timeout_s=5.0)
+    detected = planners.obstacle_maps[-1].obstacles
+    assert [obstacle.obstacle_id for obstacle in detected] == [0]
+    assert detected[0].detected_by_auv_id == 0
+    assert len(detected[0].vertices_x) == 4
+    assert planners.states[-1].obstacles_known == 1
