@@ -1,0 +1,141 @@
+"""mixture_optimizer node on a real rclpy executor: latched goal-PDF snapshots on the sim clock."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import rclpy
+import yaml
+from builtin_interfaces.msg import Time
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+
+from pdf_planner.core.scenario import ScenarioError, default_scenario_path
+from pdf_planner.nodes import topics
+from pdf_planner.nodes.mixture_messages import mixture_from_msg
+from pdf_planner.nodes.mixture_optimizer import MixtureOptimizerNode, main
+from pdf_planner_msgs.msg import GaussianMixture as GaussianMixtureMsg
+from ros_helpers import ros_context, spin_until, spinning
+
+PERIOD_S = 600.0
+
+
+def small_raw() -> dict:
+    """The paper's mission with 3 components, 3 collocation times and a coarse grid."""
+    raw = yaml.safe_load(default_scenario_path().read_text(encoding='utf-8'))
+    raw['mixture']['components'] = raw['mixture']['components'][:3]
+    raw['mixture']['collocation_count'] = 3
+    raw['track_detection'].update(grid_cells=[40, 36], heading_samples=8, speed_samples=2,
+                                  start_stride=2)
+    raw['optimizer']['random_starts'] = 2
+    return raw
+
+
+def write(tmp_path, raw: dict):
+    path = tmp_path / 'scenario.yaml'
+    path.write_text(yaml.safe_dump(raw), encoding='utf-8')
+    return path
+
+
+def make_node(context, path) -> MixtureOptimizerNode:
+    return MixtureOptimizerNode(context=context, parameter_overrides=[
+        Parameter('scenario', value=str(path)),
+        Parameter('snapshot_period_s', value=PERIOD_S),
+        Parameter('use_sim_time', value=True)])
+
+
+def check_distribution(msg: GaussianMixtureMsg) -> None:
+    """A received snapshot is a valid mixture whose density integrates to 1 over W."""
+    mixture = mixture_from_msg(msg)
+    assert mixture.component_count == 3
+    assert np.all(mixture.weights >= 0.0)
+    assert mixture.weights.sum() == pytest.approx(1.0, abs=1e-12)
+    _, _, values = mixture.grid(300, 300)
+    cell = (msg.roi_x_max / 300) * (msg.roi_y_max / 300)
+    assert values.sum() * cell == pytest.approx(1.0, abs=1e-3)
+    assert msg.valid_until_s == pytest.approx(msg.time_s + PERIOD_S)
+
+
+def clock_at(seconds: float) -> Clock:
+    return Clock(clock=Time(sec=int(seconds), nanosec=0))
+
+
+def test_snapshots_follow_the_clock_and_reach_late_joiners(tmp_path):
+    path = write(tmp_path, small_raw())
+    with ros_context() as context:
+        optimizer = make_node(context, path)
+        probe = rclpy.create_node('goal_pdf_probe', context=context)
+        received: list[GaussianMixtureMsg] = []
+        probe.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, received.append,
+                                  topics.LATCHED)
+        clock = probe.create_publisher(Clock, topics.CLOCK, 10)
+        with spinning(context, optimizer, probe) as executor:
+            assert spin_until(executor, lambda: len(received) == 1, timeout_s=60.0)
+            first = received[0]
+            assert (first.time_s, first.collocation_index) == (0.0, -1)
+            assert math.isnan(first.track_detection_probability)
+            check_distribution(first)
+
+            for seconds, expected in [(650.0, 2), (10800.0, 3), (10850.0, 3), (11450.0, 4)]:
+                clock.publish(clock_at(seconds))
+                assert spin_until(executor, lambda: optimizer._latest_clock_s == seconds
+                                  and len(received) == expected, timeout_s=10.0), seconds
+            assert [msg.time_s for msg in received] == [0.0, 600.0, 10800.0, 11400.0]
+            for msg in received:
+                check_distribution(msg)
+            at_t1 = received[2]
+            assert at_t1.collocation_index == 0
+            assert at_t1.stamp.sec == 10800
+            result = optimizer.result
+            np.testing.assert_allclose(at_t1.weights, result.schedule.weights[0])
+            assert at_t1.track_detection_probability == pytest.approx(
+                result.optimized_probability[0])
+            assert (at_t1.track_detection_probability
+                    >= at_t1.uniform_track_detection_probability > 0.0)
+            assert received[3].collocation_index == -1
+
+            late = rclpy.create_node('late_joiner', context=context)
+            latched: list[GaussianMixtureMsg] = []
+            late.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, latched.append,
+                                     topics.LATCHED)
+            executor.add_node(late)
+            assert spin_until(executor, lambda: bool(latched), timeout_s=10.0)
+            assert [msg.time_s for msg in latched] == [11400.0]
+            executor.remove_node(late)
+            late.destroy_node()
+
+
+@pytest.mark.parametrize('edit, message', [
+    (lambda raw: raw['mixture']['components'][0]['key_frames'][0].update(
+        covariance_m2=[[1.0, 3.0], [3.0, 1.0]]),
+     r'mixture.components\[0\].key_frames\[0\].covariance_m2: not positive definite'),
+    (lambda raw: raw['mixture']['components'][1]['key_frames'][1].update(
+        mean_m=[95000.0, 1000.0]),
+     r'mixture.components\[1\].key_frames\[1\].mean_m: .* outside the ROI'),
+    (lambda raw: raw['mixture'].update(weights=[0.0, 0.0, 0.0]),
+     'mixture.weights: cannot normalize'),
+    (lambda raw: raw['mixture'].update(collocation_count=0),
+     'mixture.collocation_count: must be >= 1'),
+    (lambda raw: raw['track_detection'].update(required_detections=0),
+     'track_detection.required_detections: must be >= 1'),
+    (lambda raw: raw['track_detection'].update(track_duration_s=float('nan')),
+     'track_detection.track_duration_s: must be finite'),
+])
+def test_bad_scenario_is_rejected_naming_the_field(tmp_path, edit, message):
+    raw = small_raw()
+    edit(raw)
+    path = write(tmp_path, raw)
+    with ros_context() as context:
+        with pytest.raises(ScenarioError, match=message):
+            make_node(context, path)
+
+
+def test_main_exits_with_the_reason_for_a_bad_scenario(tmp_path, capsys):
+    raw = small_raw()
+    raw['mixture']['collocation_count'] = -3
+    path = write(tmp_path, raw)
+    with pytest.raises(SystemExit) as stopped:
+        main(args=['--ros-args', '-p', f'scenario:={path}'])
+    assert stopped.value.code == 1
+    assert 'mixture.collocation_count: must be >= 1' in capsys.readouterr().err
