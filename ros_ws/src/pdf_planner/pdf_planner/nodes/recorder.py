@@ -1,0 +1,195 @@
+"""recorder node: records every topic of a run, serialized, into a self-contained MCAP bag."""
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+import time
+from functools import partial
+from pathlib import Path
+from typing import Sequence
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from pdf_planner.bag import BagError, BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE_BYTES, \
+    message_class
+from pdf_planner.core.scenario import default_scenario_path
+
+DEFAULT_EXCLUDED = ['/rosout', '/parameter_events']
+
+
+def subscription_qos(offered: Sequence[QoSProfile], *, depth: int) -> QoSProfile:
+    """A subscription QoS compatible with every offered one, as rosbag2 adapts to offers.
+
+    Transient-local only if every publisher is (so latched topics deliver their last message
+    to the late recorder); reliable only if every publisher is; keep-last depth deep.
+    """
+    latched = bool(offered) and all(
+        profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for profile in offered)
+    reliable = all(profile.reliability == ReliabilityPolicy.RELIABLE for profile in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+class Recorder(Node):
+    """Subscribes (raw, no deserialization) to every topic it discovers and writes a bag.
+
+    log_time of a message is this node's clock on reception: simulated time when it runs with
+    use_sim_time:=true, as every node of a run does. The bag is finalized by close(), which
+    destroy_node() and main() (on SIGINT / SIGTERM) call.
+    """
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('recorder', **kwargs)
+        self.declare_parameter('scenario', str(default_scenario_path()), ParameterDescriptor(
+            description='scenario YAML, embedded in the bag with its ground-truth obstacles'))
+        self.declare_parameter('output_dir', '', ParameterDescriptor(
+            description="bag directory to create; '' for rosbag2_<date>-<time> here"))
+        topics = self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description='topics to record; unset for every topic discovered'))
+        self.declare_parameter('exclude_topics', DEFAULT_EXCLUDED, ParameterDescriptor(
+            description='topics never recorded'))
+        self.declare_parameter('discovery_period_s', 0.5, ParameterDescriptor(
+            description='[s] wall time between topic discoveries'))
+        self.declare_parameter('flush_period_s', 1.0, ParameterDescriptor(
+            description='[s] wall time after which an open chunk is written out (crash loss)'))
+        self.declare_parameter('chunk_size_bytes', DEFAULT_CHUNK_SIZE_BYTES, ParameterDescriptor(
+            description='[B] a chunk is written out once its messages reach this size'))
+        self.declare_parameter('compression', 'none', ParameterDescriptor(
+            description=f'chunk compression: {" or ".join(sorted(COMPRESSIONS))}'))
+        self.declare_parameter('queue_depth', 1000, ParameterDescriptor(
+            description='keep-last depth of every subscription'))
+        self.declare_parameter('log_period_s', 10.0, ParameterDescriptor(
+            description='[s] wall time between progress log lines'))
+        output = self.get_parameter('output_dir').value or time.strftime(
+            'rosbag2_%Y_%m_%d-%H_%M_%S')
+        self._wanted = set(topics.value or [])
+        self._excluded = set(self.get_parameter('exclude_topics').value)
+        self._depth = int(self.get_parameter('queue_depth').value)
+        if self._depth < 1:
+            raise ValueError(f'queue_depth: must be >= 1, got {self._depth}')
+        discovery_period_s = self._positive('discovery_period_s')
+        flush_period_s = self._positive('flush_period_s')
+        self._log_period_s = self._positive('log_period_s')
+        self.writer = BagWriter(
+            Path(output), scenario_path=self.get_parameter('scenario').value,
+            chunk_size_bytes=int(self.get_parameter('chunk_size_bytes').value),
+            compression=self.get_parameter('compression').value)
+        self._ignored: set[str] = set()
+        self._bag_closed = False
+        self._logged_count = 0
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(discovery_period_s, self.discover, clock=steady)
+        self.create_timer(flush_period_s, self._flush, clock=steady)
+        self.create_timer(self._log_period_s, self._log_progress, clock=steady)
+        self.get_logger().info(f'recording into {self.writer.path}')
+        self.discover()
+
+    def _positive(self, name: str) -> float:
+        value = float(self.get_parameter(name).value)
+        if value <= 0.0:
+            raise ValueError(f'{name}: must be > 0, got {value:g}')
+        return value
+
+    @property
+    def message_count(self) -> int:
+        """Messages recorded so far."""
+        return self.writer.message_count
+
+    def discover(self) -> None:
+        """Subscribe to every new topic that has a publisher, with a QoS matching its offers."""
+        if self._bag_closed:
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if (topic in self._ignored or topic in self.writer.topics or topic in self._excluded
+                    or (self._wanted and topic not in self._wanted)):
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue
+            if len(types) != 1:
+                self._ignore(topic, f'has {len(types)} types {types}')
+                continue
+            try:
+                message_type = message_class(types[0])
+                offered = [info.qos_profile for info in publishers]
+                self.writer.add_topic(topic, types[0], offered_qos=offered)
+            except BagError as error:
+                self._ignore(topic, str(error))
+                continue
+            self.create_subscription(
+                message_type, topic, partial(self._record, topic),
+                subscription_qos(offered, depth=self._depth), raw=True)
+            self.get_logger().info(f'recording {topic} ({types[0]})')
+
+    def _ignore(self, topic: str, reason: str) -> None:
+        self._ignored.add(topic)
+        self.get_logger().warning(f'not recording {topic}: {reason}')
+
+    def _record(self, topic: str, data: bytes) -> None:
+        if not self._bag_closed:
+            self.writer.write(topic, data, log_time_ns=self.get_clock().now().nanoseconds)
+
+    def _flush(self) -> None:
+        if not self._bag_closed:
+            self.writer.flush()
+
+    def _log_progress(self) -> None:
+        count = self.message_count
+        self.get_logger().info(
+            f'recorded {count} messages on {len(self.writer.topics)} topics '
+            f'(+{count - self._logged_count} in {self._log_period_s:g} s)')
+        self._logged_count = count
+
+    def close(self) -> None:
+        """Finalize the bag (summary, footer, metadata.yaml); later messages are dropped."""
+        if self._bag_closed:
+            return
+        self._bag_closed = True
+        self.writer.close()
+        self.get_logger().info(f'bag finalized: {self.message_count} messages in '
+                               f'{self.writer.path}')
+
+    def destroy_node(self) -> None:
+        """Finalize the bag, then destroy the node."""
+        self.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Record until SIGINT or SIGTERM, then finalize the bag (also on any other exit)."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    try:
+        recorder = Recorder()
+    except ValueError as error:                 # BagError, ScenarioError, bad parameters
+        print(f'recorder: {error}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 1
+    executor = SingleThreadedExecutor()
+    executor.add_node(recorder)
+    try:
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,118 @@
+"""recorder node: discovers topics (latched ones published before it too), stamps them with
+simulated time, and leaves a finalized bag on destroy, SIGINT and SIGTERM."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from builtin_interfaces.msg import Time
+from pdf_planner_msgs.msg import FleetState, GaussianMixture, ObstacleMap
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosbags.rosbag2 import Reader
+from rosgraph_msgs.msg import Clock
+
+from pdf_planner.bag import bag_metadata, BagError, iter_raw_messages, read_bag
+from pdf_planner.nodes.recorder import Recorder
+from pdf_planner.nodes.topics import CLOCK, FLEET_STATE, GOAL_PDF, LATCHED, OBSTACLES, STEPPED
+from ros_helpers import ros_context, spin_until, spinning
+
+ROOT = Path(__file__).resolve().parents[1]
+RECORDER = ROOT / 'ros_ws' / 'install' / 'pdf_planner' / 'lib' / 'pdf_planner' / 'recorder'
+
+
+def test_recorder_records_latched_topics_from_before_it_started_at_simulated_time(tmp_path):
+    bag = tmp_path / 'run'
+    with ros_context() as context:
+        source = Node('source', context=context)
+        goal = source.create_publisher(GaussianMixture, GOAL_PDF, LATCHED)
+        obstacles = source.create_publisher(ObstacleMap, OBSTACLES, LATCHED)
+        clock = source.create_publisher(Clock, CLOCK, STEPPED)
+        states = source.create_publisher(FleetState, FLEET_STATE, STEPPED)
+        goal.publish(GaussianMixture(time_s=0.0, weights=[0.5, 0.5]))
+        obstacles.publish(ObstacleMap(stamp=Time(sec=1)))
+        recorder = Recorder(context=context, parameter_overrides=[
+            Parameter('output_dir', value=str(bag)), Parameter('discovery_period_s', value=0.05),
+            Parameter('use_sim_time', value=True)])
+        with spinning(context, source, recorder) as executor:
+            assert spin_until(executor, lambda: {GOAL_PDF, OBSTACLES, CLOCK, FLEET_STATE}
+                              <= set(recorder.writer.topics), 10.0)
+            assert spin_until(executor, lambda: recorder.message_count == 2, 10.0)
+            clock.publish(Clock(clock=Time(sec=5, nanosec=7)))
+            assert spin_until(executor, lambda: recorder.get_clock().now().nanoseconds
+                              == 5_000_000_007, 10.0)
+            states.publish(FleetState(stamp=Time(sec=5, nanosec=7), step=5))
+            assert spin_until(executor, lambda: recorder.message_count == 4, 10.0)
+    assert (bag / 'metadata.yaml').is_file()
+    recorded = {message.topic: message for message in read_bag(bag)}
+    assert recorded[GOAL_PDF].message.weights.tolist() == [0.5, 0.5]
+    assert recorded[GOAL_PDF].log_time_ns == 0          # before the first /clock
+    assert recorded[OBSTACLES].message.stamp.sec == 1
+    assert recorded[FLEET_STATE].message.step == 5
+    assert recorded[FLEET_STATE].log_time_ns == 5_000_000_007
+    info = bag_metadata(bag)
+    assert info.topics[GOAL_PDF].latched and info.topics[OBSTACLES].latched
+    assert not info.topics[FLEET_STATE].latched
+    assert '/rosout' not in info.topics and info.scenario_text
+    with Reader(bag) as reader:
+        assert reader.message_count == 4
+
+
+def test_recorder_refuses_an_existing_bag_by_name(tmp_path):
+    (tmp_path / 'taken').mkdir()
+    (tmp_path / 'taken' / 'metadata.yaml').write_text('')
+    with ros_context() as context:
+        with pytest.raises(BagError, match='already exists'):
+            Recorder(context=context, parameter_overrides=[
+                Parameter('output_dir', value=str(tmp_path / 'taken'))])
+
+
+def wait_for(predicate, timeout_s: float) -> bool:
+    """Poll predicate every 20 ms (the recorder runs in another process) until timeout_s."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
+
+
+def recorded_topics(bag: Path) -> set[str]:
+    try:
+        return {message.topic for message in iter_raw_messages(bag)}
+    except BagError:
+        return set()
+
+
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
+def test_signal_finalizes_the_bag_of_a_recorder_process(tmp_path, signum):
+    bag = tmp_path / 'run'
+    with ros_context() as context:
+        source = Node('source', context=context)
+        goal = source.create_publisher(GaussianMixture, GOAL_PDF, LATCHED)
+        goal.publish(GaussianMixture(time_s=3.0, weights=[1.0]))
+        process = subprocess.Popen(
+            [str(RECORDER) if RECORDER.exists() else sys.executable, *(
+                [] if RECORDER.exists() else ['-m', 'pdf_planner.nodes.recorder']),
+             '--ros-args', '-p', f'output_dir:={bag}', '-p', 'discovery_period_s:=0.05',
+             '-p', 'flush_period_s:=0.05'],
+            env=dict(os.environ), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        try:
+            assert wait_for(lambda: GOAL_PDF in recorded_topics(bag), 20.0)
+            process.send_signal(signum)
+            assert process.wait(timeout=20) == 0, process.stderr.read()
+        finally:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+        source.destroy_node()
+    assert (bag / 'metadata.yaml').is_file()
+    info = bag_metadata(bag)
+    assert info.finalized and info.topics[GOAL_PDF].message_count == 1
+    with Reader(bag) as reader:
+        assert GOAL_PDF in {connection.topic for connection in reader.connections}
