@@ -1,0 +1,72 @@
+"""One AUV's planner: the eq.-22 heading from the eq.-21 potential, with local-minimum escape."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pdf_planner.core.local_minima import EscapeParams, LocalMinimumEscape
+from pdf_planner.core.potential import PeerIndex, PlannerParams, PotentialField, PotentialTerms
+from pdf_planner.core.scenario import Roi, Scenario
+
+
+@dataclass(frozen=True)
+class HeadingDecision:
+    """The planner's answer at one step."""
+
+    heading_rad: float             # commanded course, ENU (0 = +x, CCW positive)
+    terms: PotentialTerms          # the eq.-21 terms at the AUV
+    escaping: bool                 # the local-minimum escape bent the heading away from eq. 22
+
+
+class AuvPlanner:
+    """Eqs. 21-22 for AUV auv_id, with the state it keeps between steps (escape, last heading)."""
+
+    def __init__(self, params: PlannerParams, escape: EscapeParams, roi: Roi, *, seed: int,
+                 auv_id: int) -> None:
+        """A planner with no PDF snapshot and no obstacle yet."""
+        self.params = params
+        self.auv_id = auv_id
+        self.field = PotentialField(params, roi)
+        self.escape = LocalMinimumEscape(escape, fov_radius_m=params.fov_radius_m,
+                                         speed_mps=params.speed_mps, seed=seed, auv_id=auv_id)
+        self.last_heading_rad = 0.0
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, *, auv_id: int,
+                      attraction_weight: float | None = None,
+                      energy_weight: float | None = None) -> AuvPlanner:
+        """Build from the `planner` and `fleet` sections; ScenarioError names a bad field."""
+        params = PlannerParams.from_scenario(scenario, attraction_weight=attraction_weight,
+                                             energy_weight=energy_weight)
+        escape = EscapeParams.from_section(scenario.section('planner').get('escape'))
+        return cls(params, escape, scenario.roi, seed=scenario.seed, auv_id=auv_id)
+
+    def step(self, position_m: np.ndarray, time_s: float, *, peers: PeerIndex,
+             previous_peers: PeerIndex, current_mps: np.ndarray) -> HeadingDecision:
+        """Heading for this step (eq. 22), updating the escape state.
+
+        Args:
+            position_m: (2,) own position x_j(t_k) [m].
+            time_s: t_k [s].
+            peers: the other AUVs at t_k.
+            previous_peers: the other AUVs at t_(k-1).
+            current_mps: (2,) current v(x_j, t_k) [m/s].
+        """
+        position_m = np.asarray(position_m, dtype=float)
+        terms = self.field.evaluate(position_m, peers=peers, previous_peers=previous_peers,
+                                    current_mps=current_mps)
+        gradient = terms.gradient
+        action = self.escape.update(
+            position_m, time_s, attraction_gradient=terms.attraction_gradient,
+            obstacle_gradient=terms.obstacle_gradient,
+            repulsion_gradient=terms.repulsion_gradient, total_gradient=gradient,
+            field=self.field)
+        if action.heading_rad is not None:
+            heading, escaping = action.heading_rad, True
+        else:
+            heading, escaping = terms.heading_rad, False
+            if heading is None:
+                heading = self.last_heading_rad
+        self.last_heading_rad = heading
+        return HeadingDecision(heading_rad=heading, terms=terms, escaping=escaping)

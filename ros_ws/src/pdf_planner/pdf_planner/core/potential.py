@@ -1,0 +1,326 @@
+"""The artificial potential U of paper eq. 21 for one AUV and its gradient, term by term.
+
+Units and scaling (nondimensionalization). The paper gives eta = 200, rho_0 = 10 km (AUVs) and
+5 km (obstacles, boundary), w_f = 1 and sweeps w_E without stating units; in SI the terms are
+incommensurate (f* ~ 1e-10 per m^2, eta / rho^2 ~ 1e-6 with rho in m). U is therefore made
+dimensionless with three reference scales:
+
+* lengths in kilometres, LENGTH_SCALE_M = 1000 m: rho~ = rho / 1 km in eqs. 16 and 18, so
+  U_rep = eta / 2 (1 / rho~ - 1 / rho~_0)^2 is O(1) at rho ~ 5 km and grows steeply inside 2 km;
+* the PDF scaled by the ROI area A = L1 L2: f~ = A f*, so a uniform density is 1 and a
+  component of weight 1/12 and sigma 6 km peaks near 2.7 (eq. 15 uses pi~ = A pi);
+* current velocities scaled by the AUV speed V (fleet.speed_mps): w_E phi~ with
+  grad~ phi~ = -v / V, so w_E = 1 weighs a current as strong as the AUV like the steepest PDF
+  slopes (~0.3 per km).
+
+With these, the PDF pulls at ~0.1-0.3 per km, a 0.2 m/s current at 2 m/s pushes at 0.1 w_E per km
+and the repulsions dominate within ~4 km of an obstacle and ~7 km of a peer, which reproduces the
+paper's behaviour (AUVs on the modes with disjoint FOVs, w_E trading the PDF for energy, w_f = 0
+ignoring the PDF). Gradients are returned in 1/m, i.e. grad~ U / LENGTH_SCALE_M.
+
+Cut-out of eq. 14. `hard` is the paper's L = 0 inside the FOV disks of the other AUVs at t_(k-1):
+pi is discontinuous, its gradient is L grad f* almost everywhere, so the disk edge exerts no
+force (an AUV glides into a peer's disk towards a shared mode, where pi and its pull vanish and
+only eq. 18 keeps them apart; the FOVs then overlap). `smooth` keeps L = 0 inside the disk and
+ramps L from 0 at r to 1 at r + cutout_smoothing_m with a C1 smoothstep: the ramp pushes AUVs off
+each other's FOV, so with a ramp width ~ r they settle ~2r apart (disjoint FOVs), at the price of
+one extra parameter and a slightly larger region of depleted density than the paper's.
+
+Obstacles, eqs. 16-17: C-obstacles are the known convex polygons grown by the AUV radius (an exact
+Minkowski sum with a disk, so rho = signed polygon distance - radius). The eq.-16 potential is
+summed over each C-obstacle and each of the four ROI walls within rho_0; this equals eqs. 16-17
+(rho to the union) whenever a single one is within rho_0, and keeps the gradient continuous where
+two are (narrow passages, corners). Inside a C-obstacle rho is floored at RHO_FLOOR_M and the
+gradient points out through the nearest edge.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from pdf_planner.core.geometry import ConvexPolygons
+from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, require
+
+LENGTH_SCALE_M = 1000.0
+"""Reference length of the nondimensional potential: distances are measured in km."""
+
+RHO_FLOOR_M = 1.0
+"""Distances below this (and inside a C-obstacle) are clamped here so U stays finite."""
+
+BRUTE_FORCE_PEERS = 64
+"""PeerIndex scans up to this many peers directly and builds a k-d tree beyond."""
+
+CUTOUT_MODES = ('hard', 'smooth')
+
+_WALL_DIRECTIONS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Weights and gains of eq. 21 plus the fleet quantities it needs."""
+
+    attraction_weight: float       # w_f
+    energy_weight: float           # w_E
+    repulsion_gain: float          # eta, nondimensional (lengths in km)
+    auv_influence_m: float         # rho_0 between AUVs
+    obstacle_influence_m: float    # rho_0 from obstacles and the ROI boundary
+    auv_radius_m: float            # grows obstacles into C-obstacles
+    fov_radius_m: float            # r, FOV disks cut out by eq. 14
+    speed_mps: float               # V, scale of the current in the flow term
+    cutout: str = 'smooth'         # 'hard' (paper eq. 14) or 'smooth'
+    cutout_smoothing_m: float = 5000.0  # width of the smooth cut-out ramp beyond r
+
+    def __post_init__(self) -> None:
+        """Refuse values no potential can be built from."""
+        for name in ('attraction_weight', 'energy_weight', 'repulsion_gain', 'auv_radius_m'):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0.0:
+                raise ValueError(f'{name}: must be finite and >= 0, got {value!r}')
+        for name in ('auv_influence_m', 'obstacle_influence_m', 'fov_radius_m', 'speed_mps',
+                     'cutout_smoothing_m'):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f'{name}: must be finite and > 0, got {value!r}')
+        if self.cutout not in CUTOUT_MODES:
+            raise ValueError(f'cutout: expected one of {CUTOUT_MODES}, got {self.cutout!r}')
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, *, attraction_weight: float | None = None,
+                      energy_weight: float | None = None) -> PlannerParams:
+        """Read the `planner` section and fleet.fov_radius_m / fleet.speed_mps.
+
+        Args:
+            scenario: the mission.
+            attraction_weight: overrides planner.attraction_weight (w_f) if given.
+            energy_weight: overrides planner.energy_weight (w_E) if given.
+
+        Raises:
+            ScenarioError: naming the offending field.
+        """
+        section = scenario.section('planner')
+        fleet = scenario.section('fleet')
+
+        def number(key: str, *, positive: bool = False) -> float:
+            return as_float(require(section, key, 'planner'), f'planner.{key}',
+                            minimum=None if positive else 0.0, strictly_positive=positive)
+
+        cutout = section.get('cutout', 'smooth')
+        if cutout not in CUTOUT_MODES:
+            raise ScenarioError(f'planner.cutout: expected one of {CUTOUT_MODES}, got {cutout!r}')
+        return cls(
+            attraction_weight=(number('attraction_weight') if attraction_weight is None
+                               else as_float(attraction_weight, 'attraction_weight', minimum=0.0)),
+            energy_weight=(number('energy_weight') if energy_weight is None
+                           else as_float(energy_weight, 'energy_weight', minimum=0.0)),
+            repulsion_gain=number('repulsion_gain'),
+            auv_influence_m=number('auv_influence_m', positive=True),
+            obstacle_influence_m=number('obstacle_influence_m', positive=True),
+            auv_radius_m=number('auv_radius_m'),
+            fov_radius_m=as_float(require(fleet, 'fov_radius_m', 'fleet'), 'fleet.fov_radius_m',
+                                  strictly_positive=True),
+            speed_mps=as_float(require(fleet, 'speed_mps', 'fleet'), 'fleet.speed_mps',
+                               strictly_positive=True),
+            cutout=cutout,
+            cutout_smoothing_m=as_float(section.get('cutout_smoothing_m', 5000.0),
+                                        'planner.cutout_smoothing_m', strictly_positive=True))
+
+
+def repulsive_potential(distance_m: np.ndarray, *, gain: float,
+                        influence_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Eqs. 16 and 18: U = eta/2 (1/rho - 1/rho_0)^2 for rho <= rho_0, else 0, rho in km.
+
+    Args:
+        distance_m: distances rho [m]; values below RHO_FLOOR_M (or negative) are floored.
+        gain: eta.
+        influence_m: rho_0 [m].
+
+    Returns:
+        U (nondimensional) and dU/drho [1/m], shaped like distance_m.
+    """
+    distance_m = np.asarray(distance_m, dtype=float)
+    rho = np.maximum(distance_m, RHO_FLOOR_M) / LENGTH_SCALE_M
+    excess = 1.0 / rho - LENGTH_SCALE_M / influence_m
+    active = distance_m <= influence_m
+    value = np.where(active, 0.5 * gain * excess * excess, 0.0)
+    slope = np.where(active, -gain * excess / (rho * rho) / LENGTH_SCALE_M, 0.0)
+    return value, slope
+
+
+class PeerIndex:
+    """Positions of the other AUVs at one step, indexed for radius queries.
+
+    Up to BRUTE_FORCE_PEERS peers a vectorized scan is faster than a tree; beyond, a k-d tree
+    (scipy cKDTree) keeps each query O(log N + k).
+    """
+
+    def __init__(self, positions_m: np.ndarray) -> None:
+        """Index (N, 2) peer positions [m] (the AUV itself excluded)."""
+        self.positions_m = np.asarray(positions_m, dtype=float).reshape(-1, 2)
+        self._tree = (cKDTree(self.positions_m) if len(self.positions_m) > BRUTE_FORCE_PEERS
+                      else None)
+
+    def near(self, point: np.ndarray, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """Offsets point - peer (k, 2) [m] and distances (k,) [m] of the peers within radius_m."""
+        if self._tree is None:
+            offsets = point - self.positions_m
+            squared = np.einsum('ij,ij->i', offsets, offsets)
+            inside = squared <= radius_m * radius_m
+            return offsets[inside], np.sqrt(squared[inside])
+        offsets = point - self.positions_m[self._tree.query_ball_point(point, radius_m)]
+        return offsets, np.hypot(offsets[:, 0], offsets[:, 1])
+
+
+@dataclass(frozen=True)
+class PotentialTerms:
+    """Values and gradients [1/m] of the terms of eq. 21 at one AUV position."""
+
+    attraction: float | None       # w_f U_att = -w_f pi~ (eqs. 13-15), None unless asked for
+    obstacle: float                # U_obs, obstacles and ROI walls (eqs. 16-17)
+    repulsion: float               # sum of U_rep over peers (eqs. 18-19)
+    attraction_gradient: np.ndarray
+    obstacle_gradient: np.ndarray
+    repulsion_gradient: np.ndarray
+    flow_gradient: np.ndarray      # grad (w_E phi~) = -w_E v / (V L_ref)
+
+    @property
+    def gradient(self) -> np.ndarray:
+        """grad U of eq. 21 [1/m]."""
+        return (self.attraction_gradient + self.obstacle_gradient + self.repulsion_gradient
+                + self.flow_gradient)
+
+    @property
+    def heading_rad(self) -> float | None:
+        """Eq. 22: direction of -grad U (ENU, 0 = +x), None where the gradient vanishes."""
+        gradient = self.gradient
+        if not np.any(gradient):
+            return None
+        return math.atan2(-gradient[1], -gradient[0])
+
+
+class PotentialField:
+    """Eq. 21 for one AUV: the current goal-PDF snapshot and obstacle map, precomputed."""
+
+    def __init__(self, params: PlannerParams, roi: Roi) -> None:
+        """Start with no PDF snapshot (no attraction) and no known obstacle."""
+        self.params = params
+        self.roi = roi
+        self.area_m2 = roi.length_x_m * roi.length_y_m
+        self.mixture: GaussianMixture | None = None
+        self.obstacles = ConvexPolygons([])
+        self._cutout_reach_m = params.fov_radius_m + (
+            params.cutout_smoothing_m if params.cutout == 'smooth' else 0.0)
+
+    def set_mixture(self, mixture: GaussianMixture | None) -> None:
+        """Use this snapshot f*(., t_k) from now on."""
+        self.mixture = mixture
+
+    def set_obstacles(self, polygons: Sequence[np.ndarray]) -> None:
+        """Use these obstacles B(t_k) (convex CCW polygons [m]); ValueError if one is bad."""
+        self.obstacles = ConvexPolygons(polygons)
+
+    def likelihood(self, point: np.ndarray,
+                   previous_peers: PeerIndex) -> tuple[float, np.ndarray]:
+        """Eq. 14: L[x | X(t_(k-1))] over the other AUVs' FOV disks, and grad L [1/m]."""
+        offsets, distances = previous_peers.near(point, self._cutout_reach_m)
+        radius = self.params.fov_radius_m
+        if self.params.cutout == 'hard':
+            return (0.0 if np.any(distances <= radius) else 1.0), np.zeros(2)
+        width = self.params.cutout_smoothing_m
+        ramp = np.clip((distances - radius) / width, 0.0, 1.0)
+        value = float(np.prod(ramp * ramp * (3.0 - 2.0 * ramp)))
+        if value == 0.0:
+            return 0.0, np.zeros(2)
+        log_slope = 6.0 * (1.0 - ramp) / (width * ramp * (3.0 - 2.0 * ramp))
+        gradient = value * (log_slope / distances) @ offsets
+        return value, gradient
+
+    def attraction(self, point: np.ndarray, previous_peers: PeerIndex, *,
+                   with_value: bool = True) -> tuple[float | None, np.ndarray]:
+        """Eqs. 13-15 weighted: w_f U_att = -w_f A f*(x) L(x) and its gradient [1/m].
+
+        grad pi = L grad f* + f* grad L; f* itself is only evaluated when grad L != 0 or the
+        value is asked for (it is the costliest call of a heading).
+        """
+        weight = self.params.attraction_weight
+        if self.mixture is None or weight == 0.0:
+            return 0.0, np.zeros(2)
+        likelihood, likelihood_gradient = self.likelihood(point, previous_peers)
+        if likelihood == 0.0:
+            return 0.0, np.zeros(2)
+        scale = -weight * self.area_m2
+        gradient = scale * likelihood * self.mixture.gradient(point)
+        if not with_value and not np.any(likelihood_gradient):
+            return None, gradient
+        density = float(self.mixture.density(point))
+        return scale * density * likelihood, gradient + scale * density * likelihood_gradient
+
+    def obstacle(self, point: np.ndarray) -> tuple[float, np.ndarray]:
+        """Eqs. 16-17 summed over C-obstacles and ROI walls within rho_0, and gradient [1/m]."""
+        influence = self.params.obstacle_influence_m
+        distances, directions = self.obstacles.signed_distances(
+            point, within_m=influence + self.params.auv_radius_m)
+        walls = np.array([point[0], self.roi.length_x_m - point[0],
+                          point[1], self.roi.length_y_m - point[1]])
+        near_walls = walls <= influence
+        if not len(distances) and not near_walls.any():
+            return 0.0, np.zeros(2)
+        rho = np.concatenate([distances - self.params.auv_radius_m, walls[near_walls]])
+        directions = np.concatenate([directions, _WALL_DIRECTIONS[near_walls]])
+        value, slope = repulsive_potential(rho, gain=self.params.repulsion_gain,
+                                           influence_m=influence)
+        return float(value.sum()), slope @ directions
+
+    def repulsion(self, point: np.ndarray, peers: PeerIndex) -> tuple[float, np.ndarray]:
+        """Eqs. 18-19 summed over the peers within rho_0 at t_k, and gradient [1/m]."""
+        offsets, distances = peers.near(point, self.params.auv_influence_m)
+        if not len(distances):
+            return 0.0, np.zeros(2)
+        value, slope = repulsive_potential(distances, gain=self.params.repulsion_gain,
+                                           influence_m=self.params.auv_influence_m)
+        directions = offsets / np.maximum(distances, RHO_FLOOR_M)[:, None]
+        return float(value.sum()), slope @ directions
+
+    def flow_gradient(self, current_mps: np.ndarray) -> np.ndarray:
+        """grad (w_E phi~) = -w_E v / V [1/km], since v = -grad phi; returned in 1/m."""
+        return (-self.params.energy_weight / (self.params.speed_mps * LENGTH_SCALE_M)
+                * np.asarray(current_mps, dtype=float))
+
+    def static_values(self, points: np.ndarray) -> np.ndarray:
+        """w_f A (-f*) + U_obs at many points (P, 2) [m]: eq. 21 without the moving terms.
+
+        The peers (cut-outs, eq. 18) and the current are left out; this is the landscape the
+        local-minimum filling floods (pdf_planner.core.local_minima).
+        """
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        values = np.array([self.obstacle(point)[0] for point in points])
+        if self.mixture is not None and self.params.attraction_weight > 0.0:
+            values -= self.params.attraction_weight * self.area_m2 * self.mixture.density(points)
+        return values
+
+    def evaluate(self, point: np.ndarray, *, peers: PeerIndex, previous_peers: PeerIndex,
+                 current_mps: np.ndarray, with_values: bool = False) -> PotentialTerms:
+        """All terms of eq. 21 at point [m].
+
+        Args:
+            point: (2,) AUV position x_j(t_k) [m].
+            peers: the other AUVs at t_k (eq. 19).
+            previous_peers: the other AUVs at t_(k-1) (cut-outs of eq. 14).
+            current_mps: (2,) current velocity v(x_j, t_k) [m/s] (eq. 20).
+            with_values: also evaluate w_f U_att (else its value may be None).
+        """
+        point = np.asarray(point, dtype=float)
+        attraction, attraction_gradient = self.attraction(point, previous_peers,
+                                                          with_value=with_values)
+        obstacle, obstacle_gradient = self.obstacle(point)
+        repulsion, repulsion_gradient = self.repulsion(point, peers)
+        return PotentialTerms(
+            attraction=attraction, obstacle=obstacle, repulsion=repulsion,
+            attraction_gradient=np.asarray(attraction_gradient, dtype=float),
+            obstacle_gradient=np.asarray(obstacle_gradient, dtype=float),
+            repulsion_gradient=np.asarray(repulsion_gradient, dtype=float),
+            flow_gradient=self.flow_gradient(current_mps))

@@ -1,0 +1,281 @@
+"""Tests of the eq.-21 potential: gradients vs finite differences and the behaviours they give."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from pdf_planner.core.geometry import ConvexPolygons, validate_convex_polygon
+from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.potential import (
+    LENGTH_SCALE_M, PeerIndex, PlannerParams, PotentialField, repulsive_potential)
+from pdf_planner.core.scenario import (
+    Roi, ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
+
+ROI = Roi(length_x_m=90000.0, length_y_m=82510.0)
+NOBODY = PeerIndex(np.zeros((0, 2)))
+KM = 1000.0
+
+
+def params(**changes) -> PlannerParams:
+    base = PlannerParams(attraction_weight=1.0, energy_weight=1.0, repulsion_gain=200.0,
+                         auv_influence_m=10000.0, obstacle_influence_m=5000.0,
+                         auv_radius_m=50.0, fov_radius_m=5000.0, speed_mps=2.0)
+    return dataclasses.replace(base, **changes)
+
+
+def square(x_km: float, y_km: float, side_km: float) -> np.ndarray:
+    x, y, s = x_km * KM, y_km * KM, side_km * KM
+    return np.array([[x, y], [x + s, y], [x + s, y + s], [x, y + s]])
+
+
+def mixture(means_km, sigma_km=6.0, weights=None) -> GaussianMixture:
+    means = np.asarray(means_km, dtype=float) * KM
+    count = len(means)
+    return GaussianMixture(means=means, covariances=np.tile(np.eye(2) * (sigma_km * KM) ** 2,
+                                                            (count, 1, 1)),
+                           weights=np.full(count, 1.0 / count) if weights is None else weights,
+                           roi=ROI)
+
+
+def numeric_gradient(function, point: np.ndarray, step_m: float = 0.5) -> np.ndarray:
+    return np.array([(function(point + step_m * e) - function(point - step_m * e)) / (2 * step_m)
+                     for e in np.eye(2)])
+
+
+def field_with(**changes) -> PotentialField:
+    field = PotentialField(params(**changes), ROI)
+    field.set_mixture(mixture([[30.0, 40.0], [60.0, 45.0]], weights=np.array([0.6, 0.4])))
+    field.set_obstacles([square(40.0, 20.0, 4.0)])
+    return field
+
+
+@pytest.mark.parametrize('cutout', ['hard', 'smooth'])
+def test_attraction_gradient_matches_finite_differences(cutout):
+    field = field_with(cutout=cutout)
+    previous = PeerIndex(np.array([[30000.0, 47000.0], [24000.0, 36000.0]]))
+    point = np.array([33000.0, 38500.0])  # 8.7 and 9.2 km from the peers: in the smooth ramp
+    value, gradient = field.attraction(point, previous)
+    numeric = numeric_gradient(lambda p: field.attraction(p, previous)[0], point)
+    assert value < 0.0
+    np.testing.assert_allclose(gradient, numeric, rtol=1e-5, atol=1e-12)
+    if cutout == 'smooth':
+        bare = PotentialField(field.params, ROI)
+        bare.set_mixture(field.mixture)
+        assert not np.allclose(gradient, bare.attraction(point, NOBODY)[1], rtol=1e-3)
+
+
+def test_obstacle_and_boundary_gradient_matches_finite_differences():
+    field = field_with()
+    for point in (np.array([38000.0, 21000.0]),    # 2 km west of the square
+                  np.array([45500.0, 25500.0]),    # off its north-east corner
+                  np.array([3000.0, 79000.0])):    # near the north-west corner of the ROI
+        value, gradient = field.obstacle(point)
+        assert value > 0.0
+        np.testing.assert_allclose(gradient, numeric_gradient(lambda p: field.obstacle(p)[0],
+                                                              point), rtol=1e-5)
+
+
+def test_repulsion_gradient_matches_finite_differences():
+    field = field_with()
+    peers = PeerIndex(np.array([[50000.0, 50000.0], [57000.0, 52000.0], [80000.0, 10000.0]]))
+    point = np.array([52000.0, 55000.0])
+    value, gradient = field.repulsion(point, peers)
+    assert value > 0.0
+    np.testing.assert_allclose(gradient, numeric_gradient(lambda p: field.repulsion(p, peers)[0],
+                                                          point), rtol=1e-6)
+
+
+def test_flow_gradient_is_the_gradient_of_w_e_phi():
+    """v = -grad phi for phi = a x^2 + b x y (m^2/s); w_E phi~ = w_E phi / (V L_ref)."""
+    field = field_with(energy_weight=3.0)
+    a, b = 2e-6, -1e-6
+
+    def phi(p):
+        return a * p[0] ** 2 + b * p[0] * p[1]
+
+    point = np.array([20000.0, 30000.0])
+    current = -numeric_gradient(phi, point)
+    scaled = numeric_gradient(lambda p: 3.0 * phi(p) / (2.0 * LENGTH_SCALE_M), point)
+    np.testing.assert_allclose(field.flow_gradient(current), scaled, rtol=1e-9)
+
+
+def test_total_gradient_is_the_sum_and_heading_is_its_descent():
+    field = field_with()
+    peers = PeerIndex(np.array([[36000.0, 20000.0]]))
+    terms = field.evaluate(np.array([38500.0, 22000.0]), peers=peers, previous_peers=peers,
+                           current_mps=np.array([0.3, -0.1]), with_values=True)
+    total = (terms.attraction_gradient + terms.obstacle_gradient + terms.repulsion_gradient
+             + terms.flow_gradient)
+    np.testing.assert_allclose(terms.gradient, total)
+    assert terms.attraction is not None
+    heading = np.array([math.cos(terms.heading_rad), math.sin(terms.heading_rad)])
+    np.testing.assert_allclose(heading, -total / np.linalg.norm(total))
+
+
+def test_repulsive_potential_vanishes_at_the_influence_distance():
+    value, slope = repulsive_potential(np.array([4999.0, 5000.0, 5001.0, 2000.0]), gain=200.0,
+                                       influence_m=5000.0)
+    assert value[0] > 0.0 and value[1] == 0.0 and value[2] == 0.0
+    assert slope[2] == 0.0 and slope[3] < slope[0] < 0.0
+    assert value[3] == pytest.approx(0.5 * 200.0 * (1.0 / 2.0 - 1.0 / 5.0) ** 2)
+
+
+def test_hard_cutout_zeroes_the_posterior_inside_other_fovs_only():
+    field = field_with(cutout='hard')
+    previous = PeerIndex(np.array([[30000.0, 40000.0]]))
+    inside = field.attraction(np.array([33000.0, 40000.0]), previous)
+    outside = field.attraction(np.array([36000.0, 40000.0]), previous)
+    assert inside[0] == 0.0 and not np.any(inside[1])
+    bare = field.attraction(np.array([36000.0, 40000.0]), NOBODY)
+    assert outside[0] == bare[0] < 0.0
+    np.testing.assert_allclose(outside[1], bare[1])
+
+
+def test_smooth_cutout_ramps_from_the_fov_edge():
+    field = field_with(cutout='smooth', cutout_smoothing_m=4000.0)
+    previous = PeerIndex(np.array([[0.0, 0.0]]))
+    values = [field.likelihood(np.array([d, 0.0]), previous)[0]
+              for d in (4900.0, 5000.0, 7000.0, 8999.0, 9000.0, 12000.0)]
+    assert values[0] == values[1] == 0.0
+    assert 0.0 < values[2] < values[3] < 1.0
+    assert values[4] == values[5] == 1.0
+    assert values[2] == pytest.approx(0.5)
+
+
+def test_no_attraction_with_zero_pdf_weight():
+    field = field_with(attraction_weight=0.0)
+    value, gradient = field.attraction(np.array([33000.0, 41000.0]), NOBODY)
+    assert value == 0.0 and not np.any(gradient)
+
+
+def fly(field: PotentialField, start_m, *, steps: int, step_m: float = 20.0) -> np.ndarray:
+    """A kinematic point moving step_m per step along the eq.-22 heading; returns the track."""
+    point = np.asarray(start_m, dtype=float)
+    track = [point]
+    for _ in range(steps):
+        heading = field.evaluate(point, peers=NOBODY, previous_peers=NOBODY,
+                                 current_mps=np.zeros(2)).heading_rad
+        if heading is not None:   # exactly on a critical point: stay
+            point = point + step_m * np.array([math.cos(heading), math.sin(heading)])
+        track.append(point)
+    return np.array(track)
+
+
+def test_pdf_term_alone_climbs_to_the_nearest_mode():
+    field = PotentialField(params(), ROI)
+    modes_km = np.array([[30.0, 40.0], [60.0, 45.0]])
+    field.set_mixture(mixture(modes_km))
+    track = fly(field, [40000.0, 35000.0], steps=1000)
+    assert np.linalg.norm(track[-1] - modes_km[0] * KM) < 60.0
+    assert np.linalg.norm(track[0] - modes_km[0] * KM) < np.linalg.norm(
+        track[0] - modes_km[1] * KM)
+    density = field.mixture.density(track)
+    assert np.all(np.diff(density[:400]) > 0.0)
+
+
+def test_auv_next_to_an_obstacle_turns_away():
+    field = PotentialField(params(), ROI)
+    field.set_mixture(mixture([[60.0, 40.0]]))
+    obstacle = square(43.0, 38.0, 4.0)
+    field.set_obstacles([obstacle])
+    start = np.array([39000.0, 40000.0])   # 4 km west of the square, the mode behind it
+    terms = field.evaluate(start + [2500.0, 0.0], peers=NOBODY, previous_peers=NOBODY,
+                           current_mps=np.zeros(2))
+    assert math.cos(terms.heading_rad) < 0.0          # 1.5 km off: pushed back west
+    track = fly(field, start + [2500.0, 300.0], steps=2000)
+    polygons = ConvexPolygons([obstacle])
+    clearance = [polygons.signed_distances(p)[0][0] for p in track]
+    assert min(clearance) > 1000.0
+    assert clearance[-1] > 4000.0                     # held off where the PDF pull balances
+    without = PotentialField(params(repulsion_gain=0.0), ROI)
+    without.set_mixture(field.mixture)
+    assert fly(without, start + [2500.0, 300.0], steps=100)[-1][0] > 43000.0  # would hit it
+
+
+def test_two_auvs_approaching_turn_apart():
+    field = PotentialField(params(), ROI)
+    field.set_mixture(mixture([[45.0, 40.0]], sigma_km=4.0))
+    points = np.array([[36000.0, 40000.0], [54000.0, 40300.0]])
+    previous = points.copy()
+    separations = []
+    for _ in range(1500):
+        headings = []
+        for j in range(2):
+            other = points[1 - j:2 - j]
+            terms = field.evaluate(points[j], peers=PeerIndex(other),
+                                   previous_peers=PeerIndex(previous[1 - j:2 - j]),
+                                   current_mps=np.zeros(2))
+            headings.append(terms.heading_rad)
+        previous = points.copy()
+        points = points + 20.0 * np.array([[math.cos(h), math.sin(h)] for h in headings])
+        separations.append(np.linalg.norm(points[0] - points[1]))
+    assert min(separations) > 6000.0
+    assert separations[-1] < 12000.0                  # both still near the shared mode
+    # with no repulsion and the paper's hard cut-out they would meet on the mode
+    alone = PotentialField(params(repulsion_gain=0.0, cutout='hard'), ROI)
+    alone.set_mixture(field.mixture)
+    a = fly(alone, [36000.0, 40000.0], steps=1500)[-1]
+    b = fly(alone, [54000.0, 40300.0], steps=1500)[-1]
+    assert np.linalg.norm(a - b) < 100.0
+
+
+def test_peer_index_tree_and_scan_agree():
+    rng = np.random.default_rng(3)
+    positions = rng.uniform(0.0, 90000.0, size=(1000, 2))
+    tree = PeerIndex(positions)
+    scan = PeerIndex(positions[:50])
+    point = np.array([45000.0, 45000.0])
+    offsets, distances = tree.near(point, 10000.0)
+    expected = np.hypot(*(point - positions).T)
+    assert sorted(distances) == pytest.approx(sorted(expected[expected <= 10000.0]))
+    offsets, distances = scan.near(point, 20000.0)
+    expected = expected[:50]
+    assert sorted(distances) == pytest.approx(sorted(expected[expected <= 20000.0]))
+
+
+def test_signed_distance_to_convex_polygons():
+    polygons = ConvexPolygons([square(10.0, 10.0, 4.0)])
+    distance, direction = polygons.signed_distances(np.array([9000.0, 12000.0]))
+    assert distance[0] == pytest.approx(1000.0)
+    np.testing.assert_allclose(direction[0], [-1.0, 0.0])
+    distance, direction = polygons.signed_distances(np.array([11000.0, 12000.0]))
+    assert distance[0] == pytest.approx(-1000.0)
+    np.testing.assert_allclose(direction[0], [-1.0, 0.0])
+    distance, _ = polygons.signed_distances(np.array([16000.0, 18000.0]))
+    assert distance[0] == pytest.approx(math.hypot(2000.0, 4000.0))
+    assert len(polygons.signed_distances(np.array([40000.0, 40000.0]), within_m=5000.0)[0]) == 0
+
+
+@pytest.mark.parametrize('vertices, message', [
+    ([[0.0, 0.0], [1.0, 0.0]], 'at least 3'),
+    ([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]], 'degenerate'),
+    ([[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]], 'clockwise'),
+    ([[0.0, 0.0], [4.0, 0.0], [1.0, 1.0], [0.0, 4.0]], 'not convex'),
+    ([[0.0, 0.0], [1.0, float('nan')], [0.0, 1.0]], 'NaN'),
+])
+def test_bad_polygons_are_refused(vertices, message):
+    with pytest.raises(ValueError, match=message):
+        validate_convex_polygon(np.array(vertices), 'obstacle')
+
+
+def test_params_from_the_paper_scenario_and_overrides():
+    scenario = load_scenario(default_scenario_path())
+    loaded = PlannerParams.from_scenario(scenario)
+    assert loaded.repulsion_gain == 200.0
+    assert loaded.auv_influence_m == 10000.0 and loaded.obstacle_influence_m == 5000.0
+    assert loaded.fov_radius_m == 5000.0 and loaded.speed_mps == 2.0
+    tuned = PlannerParams.from_scenario(scenario, attraction_weight=0.0, energy_weight=4.0)
+    assert tuned.attraction_weight == 0.0 and tuned.energy_weight == 4.0
+
+
+def test_bad_planner_section_names_the_field():
+    raw = dict(load_scenario(default_scenario_path()).raw)
+    raw['planner'] = dict(raw['planner'], repulsion_gain='lots')
+    with pytest.raises(ScenarioError, match='planner.repulsion_gain'):
+        PlannerParams.from_scenario(scenario_from_mapping(raw))
+    raw['planner'] = dict(raw['planner'], repulsion_gain=200.0, cutout='fuzzy')
+    with pytest.raises(ScenarioError, match='planner.cutout'):
+        PlannerParams.from_scenario(scenario_from_mapping(raw))
