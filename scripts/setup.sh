@@ -88,7 +88,10 @@ stage "4/4 workspace: colcon build of ros_ws/"
 source "${ROOT}/scripts/env.sh"
 sources_digest="$(cd "${ROOT}/ros_ws/src" && find . -type f \( -name '*.msg' -o -name '*.srv' \
   -o -name 'CMakeLists.txt' -o -name 'package.xml' -o -name 'setup.py' -o -name 'setup.cfg' \
-  -o -path '*/config/*' -o -path '*/resource/*' \) -print0 | sort -z | xargs -0 sha256sum | digest)"
+  -o -path '*/config/*' -o -path '*/resource/*' \) -print0 | sort -z | xargs -0 sha256sum
+  find . -name '*.py' -not -path '*/__pycache__/*' | sort)"
+# (Python sources are symlinked into the install: edits need no build, new files do.)
+sources_digest="$(printf '%s\n' "${sources_digest}" | digest)"
 stamp="${ROOT}/ros_ws/install/.sources.sha256"
 if [ "$(cat "${stamp}" 2>/dev/null)" != "${sources_digest}|${pins_digest}" ]; then
   (cd "${ROOT}/ros_ws" && colcon --log-base log build --symlink-install \
