@@ -38,6 +38,7 @@ fleet:
 
 obstacles:                     # m = 5 fixed convex obstacles (squares), vertices CCW
   sensing_range_m: 10000.0     # an obstacle becomes known when an AUV comes this close
+  collision_distance_m: 100.0  # two AUVs closer than this collide (two planner.auv_radius_m)
   polygons_m:
     - [[22000.0, 28000.0], [26000.0, 28000.0], [26000.0, 32000.0], [22000.0, 32000.0]]
     - [[44000.0, 56000.0], [48000.0, 56000.0], [48000.0, 60000.0], [44000.0, 60000.0]]
@@ -135,3 +136,29 @@ planner:                       # potential of eq. 21
   auv_influence_m: 10000.0     # rho_0 between AUVs
   obstacle_influence_m: 5000.0 # rho_0 from obstacles and the ROI boundary
   auv_radius_m: 50.0           # grows obstacles into C-obstacles
+
+vehicle:                       # 3-DOF AUV of eq. 1, REMUS-100-like (Prestero 2001), and its autopilot
+  mass_kg: 30.5                # m (1.33 m long, 0.19 m diameter)
+  added_mass_surge_kg: 0.93    # -X_udot
+  added_mass_sway_kg: 35.5     # -Y_vdot
+  yaw_inertia_kgm2: 3.45       # I_z
+  added_yaw_inertia_kgm2: 4.88 # -N_rdot
+  damping_surge_linear_nspm: 1.0       # X_u [N/(m/s)]
+  damping_sway_linear_nspm: 57.0       # Y_v [N/(m/s)] (Prestero's Y_uv at 2 m/s)
+  damping_yaw_linear_nmsprad: 12.3     # N_r [N m/(rad/s)] (Prestero's N_ur at 2 m/s)
+  damping_surge_quadratic_kgpm: 1.62   # X_u|u| [N/(m/s)^2]
+  damping_sway_quadratic_kgpm: 130.0   # Y_v|v| [N/(m/s)^2] (cross-flow drag)
+  damping_yaw_quadratic_kgm2: 9.5      # N_r|r| [N m/(rad/s)^2] (cross-flow drag)
+  thrust_max_n: 17.6                   # 3.0 m/s through the water at full thrust
+  thrust_reverse_max_n: 5.0            # astern thrust limit [N]
+  rudder_max_deg: 15.0                 # rudder deflection limit
+  rudder_lift_coefficient_kgprad: 9.64 # Y_uu delta [N/((m/s)^2 rad)]
+  rudder_lever_arm_m: 0.64             # fins aft of the CG (N_uu delta = 6.17)
+  speed_kp_nspm: 15.0                  # SOG PID [N/(m/s)]
+  speed_ki_npm: 2.0                    # [N/m]
+  speed_kd_ns2pm: 2.0                  # [N/(m/s^2)]
+  course_kp: 0.5                       # COG PID [rad rudder / rad]
+  course_ki_ps: 0.005                  # [1/s]
+  course_kd_s: 0.25                    # on the yaw rate [s]
+  course_blend_speed_mps: 1.0          # below this surge the COG is blended to the heading
+  max_substep_s: 0.5                   # internal sub-step: autopilot at 2 Hz, 2 per t_s
