@@ -136,6 +136,20 @@ planner:                       # potential of eq. 21
   auv_influence_m: 10000.0     # rho_0 between AUVs
   obstacle_influence_m: 5000.0 # rho_0 from obstacles and the ROI boundary
   auv_radius_m: 50.0           # grows obstacles into C-obstacles
+  # Units (pdf_planner.core.potential): lengths in km, PDF x ROI area, current / fleet speed.
+  cutout: smooth               # eq. 14 cut-out: hard (the paper's) or smooth (ramp beyond r)
+  cutout_smoothing_m: 5000.0   # smooth: L ramps from 0 at r to 1 at r + this
+  current_horizon_s: 600.0     # the current is fetched for this long ahead, on a space-time grid
+  current_grid_points: 5       # per axis of that grid (the box is what the AUV can reach)
+  escape:                      # local minima (pdf_planner.core.local_minima)
+    window_steps: 600          # sliding window of the stuck detector [steps]
+    progress_ratio: 0.25       # net displacement / path length below this: no progress
+    opposition_ratio: 0.25     # obstacle force opposing the PDF pull, relative to it
+    station_tolerance: 0.5     # |grad log f*| r below this: on station at a mode, not stuck
+    fill_cell_m: 1000.0        # grid of the best-first filling of the trap's basin
+    fill_radius_m: 30000.0     # half-width of that grid
+    escape_gain: 2.0           # pull along the filling path, relative to the trap's PDF pull
+    kick_steps: 120            # random-walk kick when no exit is found or grad U vanishes
 
 vehicle:                       # 3-DOF AUV of eq. 1, REMUS-100-like (Prestero 2001), and its autopilot
   mass_kg: 30.5                # m (1.33 m long, 0.19 m diameter)

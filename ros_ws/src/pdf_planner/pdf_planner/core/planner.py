@@ -5,6 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pdf_planner.core.current_cache import CurrentCacheSettings
 from pdf_planner.core.local_minima import EscapeParams, LocalMinimumEscape
 from pdf_planner.core.potential import PeerIndex, PlannerParams, PotentialField, PotentialTerms
 from pdf_planner.core.scenario import Roi, Scenario
@@ -23,9 +24,10 @@ class AuvPlanner:
     """Eqs. 21-22 for AUV auv_id, with the state it keeps between steps (escape, last heading)."""
 
     def __init__(self, params: PlannerParams, escape: EscapeParams, roi: Roi, *, seed: int,
-                 auv_id: int) -> None:
+                 auv_id: int, current: CurrentCacheSettings | None = None) -> None:
         """A planner with no PDF snapshot and no obstacle yet."""
         self.params = params
+        self.current = current or CurrentCacheSettings()
         self.auv_id = auv_id
         self.field = PotentialField(params, roi)
         self.escape = LocalMinimumEscape(escape, fov_radius_m=params.fov_radius_m,
@@ -40,7 +42,8 @@ class AuvPlanner:
         params = PlannerParams.from_scenario(scenario, attraction_weight=attraction_weight,
                                              energy_weight=energy_weight)
         escape = EscapeParams.from_section(scenario.section('planner').get('escape'))
-        return cls(params, escape, scenario.roi, seed=scenario.seed, auv_id=auv_id)
+        return cls(params, escape, scenario.roi, seed=scenario.seed, auv_id=auv_id,
+                   current=CurrentCacheSettings.from_scenario(scenario))
 
     def step(self, position_m: np.ndarray, time_s: float, *, peers: PeerIndex,
              previous_peers: PeerIndex, current_mps: np.ndarray) -> HeadingDecision:

@@ -1,0 +1,60 @@
+"""Tests of the planner's space-time cache of the eq.-20 current."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pdf_planner.core.current_cache import (
+    REACH_MARGIN, CurrentCacheSettings, plan_window, window_index)
+from pdf_planner.core.scenario import (
+    Roi, ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
+
+ROI = Roi(length_x_m=90000.0, length_y_m=82510.0)
+SETTINGS = CurrentCacheSettings(horizon_s=600.0, grid_points=4)
+
+
+def linear_field(x, y, t):
+    return 0.1 + 2e-6 * x - 1e-6 * y + 1e-4 * t, -0.2 + 3e-6 * y + 5e-5 * t
+
+
+def test_window_interpolates_a_linear_field_exactly_and_covers_the_reach():
+    point = np.array([30000.0, 40000.0])
+    plan = plan_window(2, point, 1500.0, start_s=0.0, settings=SETTINGS, speed_mps=2.0,
+                       roi=ROI)
+    assert plan.ts.tolist() == [1200.0, 1800.0]
+    x, y, t = plan.query_points()
+    assert len(x) == 4 * 4 * 2
+    window = plan.window(*linear_field(x, y, t))
+    rng = np.random.default_rng(1)
+    reach = 2.0 * (1800.0 - 1500.0)           # where the AUV can be by the window's end
+    for _ in range(20):
+        angle, distance = rng.uniform(0, 2 * np.pi), rng.uniform(0, reach)
+        where = point + distance * np.array([np.cos(angle), np.sin(angle)])
+        when = rng.uniform(1200.0, 1800.0)
+        assert window.covers(where, when)
+        np.testing.assert_allclose(window.at(where, when), linear_field(*where, when),
+                                   rtol=1e-9, atol=1e-12)
+    assert not window.covers(point, 1900.0)
+    assert not window.covers(point + [REACH_MARGIN * 2.0 * 600.0 + 10.0, 0.0], 1500.0)
+
+
+def test_window_is_clipped_to_the_roi_and_answers_are_checked():
+    plan = plan_window(0, np.array([100.0, 82000.0]), 0.0, start_s=0.0, settings=SETTINGS,
+                       speed_mps=2.0, roi=ROI)
+    assert plan.xs[0] == 0.0 and plan.ys[-1] == ROI.length_y_m
+    with pytest.raises(ValueError, match='expected 32 values'):
+        plan.window(np.zeros(31), np.zeros(32))
+    with pytest.raises(ValueError, match='NaN'):
+        plan.window(np.full(32, np.nan), np.zeros(32))
+
+
+def test_window_index_and_settings():
+    assert window_index(0.0, start_s=0.0, horizon_s=600.0) == 0
+    assert window_index(599.9, start_s=0.0, horizon_s=600.0) == 0
+    assert window_index(600.0, start_s=0.0, horizon_s=600.0) == 1
+    scenario = load_scenario(default_scenario_path())
+    assert CurrentCacheSettings.from_scenario(scenario).horizon_s > 0.0
+    raw = dict(scenario.raw)
+    raw['planner'] = dict(raw['planner'], current_grid_points=1)
+    with pytest.raises(ScenarioError, match='planner.current_grid_points'):
+        CurrentCacheSettings.from_scenario(scenario_from_mapping(raw))
