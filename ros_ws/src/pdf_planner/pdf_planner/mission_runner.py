@@ -137,7 +137,8 @@ def run(arguments: argparse.Namespace) -> int:
         common = {'scenario': scenario_path}
         if not arguments.no_record:
             nodes.append(start_node('recorder', 'recorder', {
-                **common, 'output_dir': (out / 'bag').resolve()}, log_dir=log_dir))
+                **common, 'output_dir': (out / 'bag').resolve(), 'use_sim_time': True},
+                log_dir=log_dir))
         nodes.append(start_node('current_field', 'current_field', {
             **common, 'use_sim_time': True}, log_dir=log_dir))
         nodes.append(start_node('mixture_optimizer', 'mixture_optimizer', {
@@ -147,7 +148,8 @@ def run(arguments: argparse.Namespace) -> int:
                 **common, 'auv_id': auv_id, 'use_sim_time': True}, log_dir=log_dir,
                 namespace=f'/auv_{auv_id}'))
         simulator = start_node('simulator', 'simulator', {
-            **common, 'summary_path': summary_path, 'step_deadline_s': arguments.step_deadline},
+            **common, 'summary_path': summary_path, 'step_deadline_s': arguments.step_deadline,
+            'min_fleet_subscribers': auv_count + (0 if arguments.no_record else 1)},
             log_dir=log_dir)
         nodes.append(simulator)
         position = 0

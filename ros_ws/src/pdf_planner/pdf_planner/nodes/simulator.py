@@ -48,6 +48,9 @@ class SimulatorNode(Node):
             description='[s] wall time to wait for every planner to appear before starting'))
         self.declare_parameter('wait_for_inputs', True, ParameterDescriptor(
             description='start only once the goal PDF and the current model are published'))
+        self.declare_parameter('min_fleet_subscribers', 0, ParameterDescriptor(
+            description='start only once /fleet_state has this many subscribers (a recorder '
+            'counts), so that no step goes unrecorded'))
         self.declare_parameter('progress_period_s', 5.0, ParameterDescriptor(
             description='[s] wall time between progress log lines'))
         self.declare_parameter('summary_path', '', ParameterDescriptor(
@@ -65,6 +68,7 @@ class SimulatorNode(Node):
         self.startup_timeout_s = self.get_parameter('startup_timeout_s').value
         self.progress_period_s = self.get_parameter('progress_period_s').value
         self.summary_path = self.get_parameter('summary_path').value
+        self.min_subscribers = self.get_parameter('min_fleet_subscribers').value
         self.finished = False
         self.started = False
         self.collision_count = 0
@@ -122,7 +126,8 @@ class SimulatorNode(Node):
             return
         if not self.started:
             present = self.planners_present()
-            ready = present == self.setup.auv_count and self.inputs_needed <= self.inputs_seen
+            ready = (present == self.setup.auv_count and self.inputs_needed <= self.inputs_seen
+                     and self.count_subscribers(topics.FLEET_STATE) >= self.min_subscribers)
             if ready or now_s - self.wall_start_s > self.startup_timeout_s:
                 missing = sorted(self.inputs_needed - self.inputs_seen)
                 self.get_logger().info(
