@@ -65,6 +65,9 @@ class OptimizationResult:
         return float(np.mean(self.uniform_probability))
 
 
+FEASIBILITY_TOLERANCE = 1e-9
+"""How far a point may miss sum w = 1 or its bounds and still count as feasible."""
+
 ProgressCallback = Callable[[int, int, float, float], None]
 """progress(k, M, optimized P_t(t_k), uniform P_t(t_k)), called after each collocation time."""
 
@@ -102,8 +105,9 @@ def optimize_weights(coverage: CoverageModel, component_phi: np.ndarray, *,
                      settings: OptimizerSettings) -> tuple[np.ndarray, float, int]:
     """Maximize P_t(w) of one t_k over {lower <= w <= upper, sum w = 1} from several starts.
 
-    The objective is -P_t / P_t(start 0), so SLSQP's tolerance is relative; the best of the
-    starts and of their SLSQP results is kept, so the result is never worse than any start.
+    The objective is -P_t / P_t(start 0), so SLSQP's tolerance is relative. The best feasible
+    point the solver evaluates (starts included) is kept, so the result is never worse than
+    any start; an SLSQP result off the feasible set is projected onto it and evaluated.
 
     Returns:
         The best weights, their P_t and the number of objective evaluations.
@@ -111,28 +115,38 @@ def optimize_weights(coverage: CoverageModel, component_phi: np.ndarray, *,
     count = len(lower)
     reference = max(coverage.probability(component_phi, starts[0]), 1e-300)
     evaluations = 0
+    best_weights, best_value = np.full(count, math.nan), -math.inf
+
+    def feasible(weights: np.ndarray) -> bool:
+        return bool(abs(np.sum(weights) - 1.0) <= FEASIBILITY_TOLERANCE
+                    and np.all(weights >= lower - FEASIBILITY_TOLERANCE)
+                    and np.all(weights <= upper + FEASIBILITY_TOLERANCE))
+
+    def keep(weights: np.ndarray, value: float) -> None:
+        nonlocal best_weights, best_value
+        if value > best_value and feasible(weights):
+            best_weights, best_value = np.clip(weights, lower, upper), value
 
     def objective(weights: np.ndarray) -> tuple[float, np.ndarray]:
         nonlocal evaluations
         evaluations += 1
         value, gradient = coverage.probability_and_gradient(component_phi, weights)
+        keep(weights, value)
         return -value / reference, -gradient / reference
 
     constraint = {'type': 'eq', 'fun': lambda weights: np.sum(weights) - 1.0,
                   'jac': lambda weights: np.ones(count)}
-    best_weights, best_value = None, -math.inf
     for start in starts:
-        start = project_to_bounds_simplex(start, lower, upper)
-        solution = minimize(objective, start, jac=True, method='SLSQP',
-                            bounds=list(zip(lower, upper)), constraints=[constraint],
+        solution = minimize(objective, project_to_bounds_simplex(start, lower, upper),
+                            jac=True, method='SLSQP', bounds=list(zip(lower, upper)),
+                            constraints=[constraint],
                             options={'ftol': settings.tolerance,
                                      'maxiter': settings.max_iterations})
-        for candidate in (start, project_to_bounds_simplex(solution.x, lower, upper)):
-            value = coverage.probability(component_phi, candidate)
-            if value > best_value:
-                best_weights, best_value = candidate, value
-    assert best_weights is not None
-    return best_weights, best_value, evaluations
+        if not feasible(solution.x):
+            projected = project_to_bounds_simplex(solution.x, lower, upper)
+            keep(projected, coverage.probability(component_phi, projected))
+    best_weights = best_weights / best_weights.sum()
+    return best_weights, coverage.probability(component_phi, best_weights), evaluations
 
 
 def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
