@@ -1,0 +1,317 @@
+"""planner node, one per AUV: answers every FleetState step with the eq.-22 HeadingCommand."""
+from __future__ import annotations
+
+import math
+import sys
+from collections import deque
+from typing import Any
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from pdf_planner.core.current_cache import (CurrentWindow, WindowRequest, plan_window,
+                                            window_index)
+from pdf_planner.core.geometry import validate_convex_polygon
+from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.planner import AuvPlanner
+from pdf_planner.core.potential import PeerIndex
+from pdf_planner.core.scenario import ScenarioError, as_int, default_scenario_path, load_scenario
+from pdf_planner.nodes import topics
+from pdf_planner.nodes.mixture_messages import mixture_from_msg
+from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureMsg
+from pdf_planner_msgs.msg import HeadingCommand, ObstacleMap
+from pdf_planner_msgs.srv import CurrentVelocity
+
+SNAPSHOT_HISTORY = 4
+"""PDF snapshots kept, so a queued step still finds the one valid at its time."""
+
+RETRY_PERIOD_S = 0.5
+"""Wall seconds between retries of a current query the service could not take."""
+
+
+def seconds_of(stamp: Time) -> float:
+    """A builtin_interfaces/Time as seconds."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+class PlannerNode(Node):
+    """AUV auv_id's planner: eqs. 13-22 on the fleet's states, the PDF, obstacles and current."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('planner', **kwargs)
+        scenario_path = self.declare_parameter(
+            'scenario', str(default_scenario_path()),
+            ParameterDescriptor(description='path to the scenario YAML')).value
+        auv_id = self.declare_parameter(
+            'auv_id', 0,
+            ParameterDescriptor(description='id of the AUV this planner steers')).value
+        weights = {
+            name: self.declare_parameter(name, -1.0, ParameterDescriptor(
+                description=f'{label}; negative: the scenario planner.{name}')).value
+            for name, label in (('attraction_weight', 'w_f of eq. 21'),
+                                ('energy_weight', 'w_E of eq. 21'))}
+        self.scenario = load_scenario(scenario_path)
+        fleet_count = as_int(self.scenario.section('fleet').get('count'), 'fleet.count',
+                             minimum=1)
+        if not 0 <= auv_id < fleet_count:
+            raise ScenarioError(f'auv_id: {auv_id} is not an AUV of fleet.count = {fleet_count}')
+        self.auv_id = int(auv_id)
+        self.fleet_count = fleet_count
+        self.planner = AuvPlanner.from_scenario(
+            self.scenario, auv_id=self.auv_id,
+            **{name: (value if value >= 0.0 else None) for name, value in weights.items()})
+        self.needs_current = self.planner.params.energy_weight > 0.0
+        self.pending: deque[tuple[FleetState, float, dict[int, np.ndarray]]] = deque()
+        self.snapshots: list[tuple[float, float, GaussianMixture]] = []
+        self.obstacle_polygons: dict[int, tuple[float, np.ndarray]] = {}
+        self.obstacle_entries = 0
+        self.obstacle_version = 0
+        self.obstacle_key: tuple[int, int] | None = None
+        self.windows: dict[int, CurrentWindow] = {}
+        self.requested: dict[int, WindowRequest] = {}
+        self.in_flight: set[int] = set()
+        self.previous_positions: dict[int, np.ndarray] | None = None
+        self.answered = 0
+        self.dropped = 0
+        self.publisher = self.create_publisher(HeadingCommand, topics.HEADING_COMMAND,
+                                               topics.STEPPED)
+        self.client = self.create_client(CurrentVelocity, topics.CURRENT_VELOCITY)
+        self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet, topics.STEPPED)
+        self.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf,
+                                 topics.LATCHED)
+        self.create_subscription(ObstacleMap, topics.OBSTACLES, self.on_obstacles,
+                                 topics.LATCHED)
+        self.create_timer(RETRY_PERIOD_S, self.retry_requests,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        params = self.planner.params
+        self.get_logger().info(
+            f'AUV {self.auv_id}: w_f = {params.attraction_weight:g}, '
+            f'w_E = {params.energy_weight:g}, eta = {params.repulsion_gain:g}, cut-out '
+            f'{params.cutout}')
+
+    def reject(self, what: str) -> None:
+        """Log a dropped input; the last good state stays in use."""
+        self.dropped += 1
+        self.get_logger().warning(f'dropped {what}')
+
+    def on_pdf(self, msg: GaussianMixtureMsg) -> None:
+        """Keep a validated snapshot f*(., t) with its validity [time_s, valid_until_s)."""
+        try:
+            mixture = mixture_from_msg(msg)
+            if math.isnan(msg.valid_until_s) or msg.valid_until_s <= msg.time_s:
+                raise ValueError(f'GaussianMixture.valid_until_s: {msg.valid_until_s} is not '
+                                 f'after time_s {msg.time_s}')
+            roi = self.scenario.roi
+            if (mixture.roi.length_x_m, mixture.roi.length_y_m) != (roi.length_x_m,
+                                                                    roi.length_y_m):
+                raise ValueError('GaussianMixture: ROI differs from the scenario')
+        except ValueError as error:
+            self.reject(f'a goal PDF snapshot: {error}')
+            return
+        self.snapshots = sorted(
+            [entry for entry in self.snapshots if entry[0] != msg.time_s]
+            + [(msg.time_s, msg.valid_until_s, mixture)], key=lambda entry: entry[0])
+        self.snapshots = self.snapshots[-SNAPSHOT_HISTORY:]
+        self.process()
+
+    def on_obstacles(self, msg: ObstacleMap) -> None:
+        """Keep every valid obstacle (with its detection time); a bad one keeps its last good."""
+        for detection in msg.obstacles:
+            try:
+                vertices = validate_convex_polygon(
+                    np.column_stack([np.asarray(detection.vertices_x, dtype=float),
+                                     np.asarray(detection.vertices_y, dtype=float)]),
+                    f'obstacle {detection.obstacle_id}')
+            except ValueError as error:
+                self.reject(f'an obstacle: {error}')
+                continue
+            self.obstacle_polygons[detection.obstacle_id] = (
+                seconds_of(detection.stamp), vertices)
+            self.obstacle_version += 1
+        self.obstacle_entries = max(self.obstacle_entries, len(msg.obstacles))
+        self.process()
+
+    def on_fleet(self, msg: FleetState) -> None:
+        """Queue a valid step; it is answered once its obstacles, PDF and current are at hand."""
+        time_s = seconds_of(msg.stamp)
+        positions = self.parse_fleet(msg)
+        if positions is not None:
+            self.pending.append((msg, time_s, positions))
+            self.process()
+
+    def parse_fleet(self, msg: FleetState) -> dict[int, np.ndarray] | None:
+        """Positions of the valid, active vehicles by id; None (logged) without our own."""
+        positions: dict[int, np.ndarray] = {}
+        for vehicle in msg.vehicles:
+            position = np.array([vehicle.x, vehicle.y], dtype=float)
+            if not 0 <= vehicle.auv_id < self.fleet_count:
+                self.reject(f'step {msg.step}: unknown AUV id {vehicle.auv_id}')
+            elif vehicle.auv_id in positions:
+                self.reject(f'step {msg.step}: AUV {vehicle.auv_id} listed twice')
+            elif not np.all(np.isfinite(position)):
+                self.reject(f'step {msg.step}: AUV {vehicle.auv_id} position is not finite')
+            elif vehicle.active or vehicle.auv_id == self.auv_id:
+                positions[vehicle.auv_id] = position
+        if self.auv_id not in positions:
+            self.reject(f'step {msg.step}: no valid state of AUV {self.auv_id}, no answer')
+            return None
+        return positions
+
+    def snapshot_at(self, time_s: float) -> GaussianMixture | None:
+        """The snapshot valid at time_s (the earliest one before any), None to wait."""
+        for start_s, until_s, mixture in reversed(self.snapshots):
+            if start_s <= time_s < until_s:
+                return mixture
+        if self.snapshots and time_s < self.snapshots[0][0]:
+            return self.snapshots[0][2]
+        return None
+
+    def obstacles_at(self, msg: FleetState, time_s: float) -> list[np.ndarray] | None:
+        """The obstacles sensed by time_s, None to wait for a fuller ObstacleMap."""
+        if self.obstacle_entries < msg.obstacles_known:
+            return None
+        return [vertices for _, (stamp_s, vertices) in sorted(self.obstacle_polygons.items())
+                if stamp_s <= time_s + 1e-9]
+
+    def current_at(self, point: np.ndarray, time_s: float) -> np.ndarray | None:
+        """v(point, time_s) from the cached windows, None (request sent) to wait."""
+        if not self.needs_current:
+            return np.zeros(2)
+        settings = self.planner.current
+        start_s = self.scenario.time.start_s
+        index = window_index(time_s, start_s=start_s, horizon_s=settings.horizon_s)
+        window = self.windows.get(index)
+        if window is not None and window.covers(point, time_s):
+            if time_s >= start_s + (index + 0.5) * settings.horizon_s:
+                self.prefetch(index + 1, point, time_s)
+            return window.at(point, time_s)
+        if index in self.requested and (window is None or index in self.in_flight):
+            return None
+        self.windows.pop(index, None)
+        self.request(plan_window(index, point, time_s, start_s=start_s, settings=settings,
+                                 speed_mps=self.planner.params.speed_mps,
+                                 roi=self.scenario.roi))
+        return None
+
+    def prefetch(self, index: int, point: np.ndarray, time_s: float) -> None:
+        """Ask for window index ahead of time, around the AUV's position now."""
+        if index in self.requested or time_s >= self.scenario.time.end_s:
+            return
+        self.request(plan_window(index, point, time_s, start_s=self.scenario.time.start_s,
+                                 settings=self.planner.current,
+                                 speed_mps=self.planner.params.speed_mps, roi=self.scenario.roi))
+
+    def request(self, plan: WindowRequest) -> None:
+        """Send a CurrentVelocity query for one window (retried by a timer if refused)."""
+        self.requested[plan.index] = plan
+        for old in [index for index in self.requested if index < plan.index - 1]:
+            self.requested.pop(old)
+            self.windows.pop(old, None)
+        self.send(plan)
+
+    def send(self, plan: WindowRequest) -> None:
+        """Call the service for plan now, or leave it to retry_requests if it is not up."""
+        if not self.client.service_is_ready():
+            self.get_logger().warning(
+                f'current service {topics.CURRENT_VELOCITY} not ready; retrying',
+                throttle_duration_sec=10.0)
+            return
+        x, y, t = plan.query_points()
+        request = CurrentVelocity.Request(x=x.tolist(), y=y.tolist(), t=t.tolist())
+        self.in_flight.add(plan.index)
+        self.client.call_async(request).add_done_callback(
+            lambda future, plan=plan: self.on_current(plan, future))
+
+    def retry_requests(self) -> None:
+        """Resend requested windows that never got an answer."""
+        for index, plan in list(self.requested.items()):
+            if index not in self.windows and index not in self.in_flight:
+                self.send(plan)
+
+    def on_current(self, plan: WindowRequest, future: Any) -> None:
+        """Store an answered window; a refusal or malformed answer is retried."""
+        self.in_flight.discard(plan.index)
+        if self.requested.get(plan.index) is not plan:
+            return
+        response = future.result()
+        try:
+            if response is None or not response.success:
+                raise ValueError(response.message if response is not None else 'no response')
+            self.windows[plan.index] = plan.window(response.u, response.v)
+        except ValueError as error:
+            self.reject(f'a current answer for window {plan.index}: {error}')
+            return
+        self.process()
+
+    def process(self) -> None:
+        """Answer the queued steps, in order, as far as their inputs allow."""
+        while self.pending:
+            msg, time_s, positions = self.pending[0]
+            own = positions[self.auv_id]
+            mixture = self.snapshot_at(time_s)
+            obstacles = self.obstacles_at(msg, time_s)
+            current = self.current_at(own, time_s)
+            if mixture is None or obstacles is None or current is None:
+                return
+            self.pending.popleft()
+            self.answer(msg, time_s, positions, mixture, obstacles, current)
+
+    def answer(self, msg: FleetState, time_s: float, positions: dict[int, np.ndarray],
+               mixture: GaussianMixture, obstacles: list[np.ndarray],
+               current: np.ndarray) -> None:
+        """Compute and publish the heading of one step."""
+        field = self.planner.field
+        if field.mixture is not mixture:
+            field.set_mixture(mixture)
+        key = (self.obstacle_version, len(obstacles))
+        if key != self.obstacle_key:
+            field.set_obstacles(obstacles)
+            self.obstacle_key = key
+        previous = self.previous_positions if self.previous_positions is not None else positions
+        others = [auv for auv in positions if auv != self.auv_id]
+        before = [previous[auv] for auv in others if auv in previous]
+        decision = self.planner.step(
+            positions[self.auv_id], time_s,
+            peers=PeerIndex(np.array([positions[auv] for auv in others]).reshape(-1, 2)),
+            previous_peers=PeerIndex(np.array(before).reshape(-1, 2)), current_mps=current)
+        self.previous_positions = positions
+        terms = decision.terms
+        gradient = terms.gradient
+        self.publisher.publish(HeadingCommand(
+            stamp=msg.stamp, auv_id=self.auv_id, step=msg.step,
+            heading_rad=float(decision.heading_rad),
+            speed_mps=float(self.planner.params.speed_mps),
+            gradient_x=float(gradient[0]), gradient_y=float(gradient[1]),
+            attraction_gradient_x=float(terms.attraction_gradient[0]),
+            attraction_gradient_y=float(terms.attraction_gradient[1]),
+            obstacle_gradient_x=float(terms.obstacle_gradient[0]),
+            obstacle_gradient_y=float(terms.obstacle_gradient[1]),
+            repulsion_gradient_x=float(terms.repulsion_gradient[0]),
+            repulsion_gradient_y=float(terms.repulsion_gradient[1]),
+            flow_gradient_x=float(terms.flow_gradient[0]),
+            flow_gradient_y=float(terms.flow_gradient[1]),
+            escaping=bool(decision.escaping)))
+        self.answered += 1
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run one planner until shutdown; exit 1 with the reason for a bad scenario."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PlannerNode()
+        rclpy.spin(node)
+    except ScenarioError as error:
+        print(f'planner: bad scenario: {error}', file=sys.stderr)
+        sys.exit(1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,148 @@
+"""planner node on a real rclpy executor: a HeadingCommand per step, bad input dropped."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
+from pdf_planner.nodes import topics
+from pdf_planner.nodes.mixture_messages import mixture_to_msg
+from pdf_planner.nodes.planner import PlannerNode
+from pdf_planner_msgs.msg import (FleetState, GaussianMixture as GaussianMixtureMsg,
+                                  HeadingCommand, ObstacleDetection, ObstacleMap, VehicleState)
+from pdf_planner_msgs.srv import CurrentVelocity
+from ros_helpers import ros_context, spin_until, spinning
+
+CURRENT_MPS = (0.3, -0.1)
+SCENARIO = load_scenario(default_scenario_path())
+POSITIONS = np.array(SCENARIO.section('fleet')['initial_positions_m'], dtype=float)
+EAST_BLOCK = [(10000.0, 7000.0), (12000.0, 7000.0), (12000.0, 9000.0), (10000.0, 9000.0)]
+NORTH_BLOCK = [(7000.0, 10000.0), (9000.0, 10000.0), (9000.0, 11000.0), (7000.0, 11000.0)]
+
+
+class Harness(Node):
+    """Plays the simulator, the optimizer and the current_field around one planner."""
+
+    def __init__(self, context) -> None:
+        super().__init__('planner_harness', context=context)
+        self.fleet = self.create_publisher(FleetState, topics.FLEET_STATE, topics.STEPPED)
+        self.pdf = self.create_publisher(GaussianMixtureMsg, topics.GOAL_PDF, topics.LATCHED)
+        self.obstacles = self.create_publisher(ObstacleMap, topics.OBSTACLES, topics.LATCHED)
+        self.headings: list[HeadingCommand] = []
+        self.create_subscription(HeadingCommand, topics.auv_namespace(0) + '/'
+                                 + topics.HEADING_COMMAND, self.headings.append, topics.STEPPED)
+        self.queries = 0
+        self.create_service(CurrentVelocity, topics.CURRENT_VELOCITY, self.on_query)
+
+    def on_query(self, request, response):
+        """A constant current everywhere."""
+        self.queries += 1
+        response.u = [CURRENT_MPS[0]] * len(request.x)
+        response.v = [CURRENT_MPS[1]] * len(request.x)
+        response.success = True
+        return response
+
+    def publish_step(self, step: int, *, obstacles_known: int, own=None, extra=()) -> None:
+        vehicles = []
+        for auv_id, (x, y) in enumerate(POSITIONS):
+            if auv_id == 0:
+                x, y = own if own is not None else (8000.0 + 2.0 * step, 8000.0)
+            vehicles.append(VehicleState(auv_id=auv_id, step=step, x=x, y=y, active=True))
+        vehicles.extend(extra)
+        self.fleet.publish(FleetState(stamp=Time(sec=step), step=step,
+                                      obstacles_known=obstacles_known, vehicles=vehicles))
+
+
+def obstacle_map(*blocks, stamp_s: int = 0) -> ObstacleMap:
+    return ObstacleMap(stamp=Time(sec=stamp_s), obstacles=[
+        ObstacleDetection(stamp=Time(sec=stamp_s), obstacle_id=index, detected_by_auv_id=0,
+                          vertices_x=[float(v[0]) for v in block],
+                          vertices_y=[float(v[1]) for v in block])
+        for index, block in enumerate(blocks)])
+
+
+def pdf_msg() -> GaussianMixtureMsg:
+    mixture = MixtureSchedule.from_scenario(SCENARIO).at(0.0)
+    return mixture_to_msg(mixture, time_s=0.0, valid_until_s=600.0, stamp=Time(sec=0))
+
+
+def make_planner(context, **overrides) -> PlannerNode:
+    parameters = [Parameter('auv_id', value=0)]
+    parameters += [Parameter(name, value=value) for name, value in overrides.items()]
+    return PlannerNode(context=context, namespace=topics.auv_namespace(0),
+                       parameter_overrides=parameters)
+
+
+def test_a_heading_per_step_with_every_term_and_bad_input_dropped():
+    with ros_context() as context:
+        harness = Harness(context)
+        planner = make_planner(context)
+        with spinning(context, harness, planner) as executor:
+            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0
+                              and planner.client.service_is_ready(), 10.0)
+            harness.pdf.publish(pdf_msg())
+            harness.obstacles.publish(obstacle_map(EAST_BLOCK))
+            for step in range(4):
+                harness.publish_step(step, obstacles_known=1)
+            assert spin_until(executor, lambda: len(harness.headings) == 4, 20.0)
+            assert [h.step for h in harness.headings] == [0, 1, 2, 3]
+            first = harness.headings[0]
+            assert first.auv_id == 0 and first.speed_mps == pytest.approx(2.0)
+            # the first step waited for the current: the flow term is -w_E v / (V 1 km)
+            assert first.flow_gradient_x == pytest.approx(-CURRENT_MPS[0] / 2000.0)
+            assert first.flow_gradient_y == pytest.approx(-CURRENT_MPS[1] / 2000.0)
+            assert first.obstacle_gradient_x > 0.0        # the block 2 km east pushes west
+            assert math.hypot(first.attraction_gradient_x, first.attraction_gradient_y) > 0.0
+            assert math.hypot(first.repulsion_gradient_x, first.repulsion_gradient_y) > 0.0
+            total = np.array([first.attraction_gradient_x + first.obstacle_gradient_x
+                              + first.repulsion_gradient_x + first.flow_gradient_x,
+                              first.attraction_gradient_y + first.obstacle_gradient_y
+                              + first.repulsion_gradient_y + first.flow_gradient_y])
+            np.testing.assert_allclose([first.gradient_x, first.gradient_y], total)
+            assert first.heading_rad == pytest.approx(math.atan2(-total[1], -total[0]))
+            assert harness.queries == 1                   # one window for the first 600 s
+
+            dropped = planner.dropped
+            harness.publish_step(4, obstacles_known=1, own=(math.nan, 8000.0))
+            bad_pdf = pdf_msg()
+            bad_pdf.weights[0] = math.nan
+            harness.pdf.publish(bad_pdf)
+            harness.obstacles.publish(obstacle_map([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]))
+            stranger = VehicleState(auv_id=99, step=5, x=9000.0, y=8000.0, active=True)
+            harness.publish_step(5, obstacles_known=1, extra=[stranger])
+            assert spin_until(executor, lambda: len(harness.headings) == 5
+                              and planner.dropped >= dropped + 4, 20.0)
+            answer = harness.headings[-1]
+            assert answer.step == 5                       # step 4 (NaN own state) dropped
+            assert answer.obstacle_gradient_x > 0.0       # the degenerate map kept the block
+            assert answer.attraction_gradient_x != 0.0    # the last good PDF is still used
+
+            # step 6 needs two obstacles: it is answered only with the fuller map
+            harness.publish_step(6, obstacles_known=2)
+            harness.obstacles.publish(obstacle_map(EAST_BLOCK, NORTH_BLOCK, stamp_s=6))
+            assert spin_until(executor, lambda: len(harness.headings) == 6, 20.0)
+            assert harness.headings[-1].step == 6
+            assert harness.headings[-1].obstacle_gradient_y > 0.0   # the north block counts
+
+
+def test_pdf_only_planner_needs_no_current_service_and_bad_auv_id_is_refused():
+    with ros_context() as context:
+        harness = Harness(context)
+        planner = make_planner(context, energy_weight=0.0)
+        with spinning(context, harness, planner) as executor:
+            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0, 10.0)
+            harness.pdf.publish(pdf_msg())
+            harness.obstacles.publish(obstacle_map())
+            harness.publish_step(0, obstacles_known=0)
+            assert spin_until(executor, lambda: len(harness.headings) == 1, 20.0)
+            heading = harness.headings[0]
+            assert heading.flow_gradient_x == 0.0 and heading.flow_gradient_y == 0.0
+            assert harness.queries == 0
+        with pytest.raises(ScenarioError, match='auv_id'):
+            PlannerNode(context=context, parameter_overrides=[Parameter('auv_id', value=12)])
