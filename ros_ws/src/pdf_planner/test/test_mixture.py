@@ -65,6 +65,15 @@ def test_gradient_matches_finite_differences():
     np.testing.assert_allclose(mixture.gradient(points), numeric, rtol=1e-6, atol=1e-12)
 
 
+def test_sampling_refuses_a_component_almost_outside_the_roi():
+    far = GaussianMixture(means=np.array([[0.0, 0.0], [5.0, 4.0]]),
+                          covariances=np.array([[[1e-2, 0.0], [0.0, 1e9]], np.eye(2)]),
+                          weights=np.array([0.5, 0.5]), roi=ROI)
+    assert far.masses[0] < 1e-4
+    with pytest.raises(ValueError, match=r'covariances\[0\]: too little mass'):
+        far.sample(100, np.random.default_rng(0))
+
+
 def test_sampling_follows_the_truncated_density():
     mixture = small_mixture()
     samples = mixture.sample(40000, np.random.default_rng(3))
@@ -110,8 +119,7 @@ def test_schedule_interpolates_components_and_weights():
                                                        + np.array(frames[1]['mean_m'])))
     np.testing.assert_allclose(middle.covariances[0], 0.5 * (
         np.array(frames[0]['covariance_m2']) + np.array(frames[1]['covariance_m2'])))
-    weights = np.tile(np.eye(12)[[0, 1, 2, 3]], (1, 1))
-    changed = schedule.with_weights(weights)
+    changed = schedule.with_weights(np.eye(12)[:4])
     np.testing.assert_allclose(changed.weights_at(12150.0), 0.5 * (np.eye(12)[0] + np.eye(12)[1]))
     np.testing.assert_allclose(changed.weights_at(0.0), np.eye(12)[0])
     assert changed.at(12150.0).weights.sum() == pytest.approx(1.0)

@@ -14,7 +14,13 @@ from pdf_planner.core.scenario import (
     Roi, Scenario, ScenarioError, as_float, as_int, require)
 
 FORMULAS = ('binomial', 'poisson')
-"""binomial: exact Bernoulli trials; poisson: the paper's eq. 8, valid for n >> 1, phi << 1."""
+"""binomial: exact Bernoulli trials; poisson: the paper's eq. 8, valid for n >> 1, phi << 1.
+
+At n = 12, k = 3 the two differ by 28 %, 9 % and 7 % at phi = 0.01, 0.1 and 0.3; on the paper
+case (benchmarks/bench_mixture_optimizer.py) eq. 8 overstates P_t by 22 % with uniform weights
+and understates it by 3 % at the optimum, while the binomial form agrees with Monte Carlo to
+within its standard error (about 1 %).
+"""
 
 KERNEL_SUBSAMPLES = 4
 """Sub-points per cell side used to compute the fraction of a cell inside a detection region."""

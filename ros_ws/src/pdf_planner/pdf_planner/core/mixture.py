@@ -14,6 +14,9 @@ from pdf_planner.core.scenario import (
 WEIGHT_SUM_TOLERANCE = 1e-6
 """How far from 1 the weights of a snapshot may sum before they are rejected."""
 
+MIN_SAMPLING_MASS = 1e-4
+"""Rejection sampling of a component with less mass inside W than this would take too long."""
+
 MIN_COMPONENT_MASS = 1e-12
 """A component with less probability than this inside W cannot be normalized there."""
 
@@ -178,8 +181,15 @@ class GaussianMixture:
 
         Each point picks component i with probability w_i, then redraws from that Gaussian until
         it falls in W (sampling the truncated f_i exactly).
+
+        Raises:
+            ValueError: if a drawn component has less than MIN_SAMPLING_MASS inside W.
         """
         labels = rng.choice(self.component_count, size=count, p=self.weights)
+        if np.any(self.masses[labels] < MIN_SAMPLING_MASS):
+            index = int(labels[np.argmin(self.masses[labels])])
+            raise ValueError(f'covariances[{index}]: too little mass inside the ROI '
+                             f'({self.masses[index]:.2g}) to sample by rejection')
         factors = np.linalg.cholesky(self.covariances)
         points = np.empty((count, 2))
         pending = np.arange(count)

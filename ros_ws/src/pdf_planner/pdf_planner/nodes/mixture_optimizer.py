@@ -87,6 +87,9 @@ class MixtureOptimizerNode(Node):
                                        progress=self._progress)
         except _Stopped:
             return
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
+            self.get_logger().error(f'optimization failed, no goal PDF published: {error}')
+            return
         self.get_logger().info(
             f'optimized in {result.elapsed_s:.2f} s: time-integrated P_t '
             f'{result.time_integrated_probability:.6f} against '
