@@ -134,16 +134,23 @@ class GaussianMixture:
         """Number m of mixture components."""
         return len(self.means)
 
+    def _slopes_and_densities(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Sigma_i^-1 (x - mu_i) as (m, ..., 2) and the truncated f_i(x) as (m, ...)."""
+        points = np.asarray(points, dtype=float)
+        lead = (-1,) + (1,) * (points.ndim - 1)
+        dx = points[..., 0] - self.means[:, 0].reshape(lead)
+        dy = points[..., 1] - self.means[:, 1].reshape(lead)
+        slope_x = self._precisions[:, 0, 0].reshape(lead) * dx + \
+            self._precisions[:, 0, 1].reshape(lead) * dy
+        slope_y = self._precisions[:, 1, 0].reshape(lead) * dx + \
+            self._precisions[:, 1, 1].reshape(lead) * dy
+        values = self._scales.reshape(lead) * np.exp(-0.5 * (dx * slope_x + dy * slope_y))
+        values = values * self.roi.contains(points)
+        return np.stack([slope_x, slope_y], axis=-1), values
+
     def component_densities(self, points: np.ndarray) -> np.ndarray:
         """Truncated, W-normalized component densities f_i(x) (eq. 9), shape (m, ...)."""
-        points = np.asarray(points, dtype=float)
-        offsets = points[np.newaxis, ...] - self.means.reshape((-1,) + (1,) * (points.ndim - 1)
-                                                               + (2,))
-        precisions = self._precisions.reshape((-1,) + (1,) * (points.ndim - 1) + (2, 2))
-        quadratic = np.einsum('...i,...ij,...j->...', offsets, precisions, offsets)
-        scales = self._scales.reshape((-1,) + (1,) * (points.ndim - 1))
-        values = scales * np.exp(-0.5 * quadratic)
-        return values * self.roi.contains(points)[np.newaxis, ...]
+        return self._slopes_and_densities(points)[1]
 
     def density(self, points: np.ndarray) -> np.ndarray:
         """Mixture density f_x(x) of eq. 9 at points (..., 2) [1/m^2]; 0 outside W."""
@@ -154,13 +161,8 @@ class GaussianMixture:
 
         d f_i / d x = -f_i(x) Sigma_i^-1 (x - mu_i) for each Gaussian component of eq. 9.
         """
-        points = np.asarray(points, dtype=float)
-        lead = (1,) * (points.ndim - 1)
-        offsets = points[np.newaxis, ...] - self.means.reshape((-1,) + lead + (2,))
-        precisions = self._precisions.reshape((-1,) + lead + (2, 2))
-        slopes = np.einsum('...ij,...j->...i', precisions, offsets)
-        values = self.component_densities(points) * self.weights.reshape((-1,) + lead)
-        return -np.sum(values[..., np.newaxis] * slopes, axis=0)
+        slopes, values = self._slopes_and_densities(points)
+        return -np.tensordot(self.weights, values[..., np.newaxis] * slopes, axes=1)
 
     def grid_points(self, nx: int, ny: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cell centres of an nx x ny grid on W: xs (nx,), ys (ny,), points (ny, nx, 2) [m]."""
