@@ -1,0 +1,103 @@
+"""End to end: scripts' mission runner with every node a process, recorded, one planner killed."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from mission_fixtures import small_scenario
+from pdf_planner.bag import read_bag
+
+AUV_COUNT = 4
+END_S = 1800.0
+KILLED_AUV = 2
+
+
+def planner_pid(scenario: Path, auv_id: int) -> int | None:
+    """The pid of the planner process of auv_id started for this scenario, if running."""
+    for entry in Path('/proc').iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            command = (entry / 'cmdline').read_bytes().split(b'\0')
+        except OSError:
+            continue
+        text = [part.decode(errors='replace') for part in command]
+        if (any(part.endswith('/planner') for part in text)
+                and f'auv_id:={auv_id}' in text and any(str(scenario.parent) in part
+                                                        for part in text)):
+            return int(entry.name)
+    return None
+
+
+def test_short_mission_end_to_end_with_a_planner_killed(tmp_path):
+    scenario = small_scenario(tmp_path, auv_count=AUV_COUNT, end_s=END_S,
+                              track_detection={'grid_cells': [64, 64]})
+    out = tmp_path / 'run'
+    environment = {**os.environ, 'XDG_CACHE_HOME': str(tmp_path / 'cache')}
+    runner = subprocess.Popen(
+        [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
+         '--out', str(out), '--step-deadline', '3'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=environment)
+    lines: list[str] = []
+    killed = False
+    assert runner.stdout is not None
+    for line in runner.stdout:
+        lines.append(line)
+        progress = 't_sim=' in line
+        if progress and not killed and int(line.split('t_sim=')[1].split('/')[0]) >= 300:
+            pid = planner_pid(out / 'scenario.yaml', KILLED_AUV)
+            assert pid is not None, 'planner process not found'
+            os.kill(pid, signal.SIGKILL)
+            killed = True
+    assert runner.wait(timeout=300) == 0, ''.join(lines)
+    assert killed, ''.join(lines)
+
+    summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
+    assert summary['simulated_s'] == END_S
+    assert summary['collision_count'] == 0, summary['collisions']
+    assert summary['stale_planners_at_end'] == [KILLED_AUV]
+    assert all(energy > 0.0 for energy in summary['energy_per_auv'])
+    assert min(summary['min_auv_separation_m']) > 100.0
+    for name in ['simulator', 'recorder', 'current_field', 'mixture_optimizer', 'planner_0']:
+        assert (out / 'logs' / f'{name}.log').stat().st_size > 0, name
+
+    bag = out / 'bag'
+    states = [message for topic, _, _, message in read_bag(bag, topics=['/fleet_state'])]
+    assert [state.step for state in states] == list(range(int(END_S) + 1))
+    for auv_id in range(AUV_COUNT):
+        surge = np.array([state.vehicles[auv_id].surge_velocity for state in states[1:]])
+        sway = np.array([state.vehicles[auv_id].sway_velocity for state in states[1:]])
+        recomputed = float(np.sum(surge ** 2 + sway ** 2))
+        assert math.isclose(states[-1].vehicles[auv_id].energy, recomputed, rel_tol=0.03)
+        assert math.isclose(summary['energy_per_auv'][auv_id],
+                            states[-1].vehicles[auv_id].energy, rel_tol=1e-9)
+    headings = {}
+    for topic, _, _, message in read_bag(bag):
+        if topic.endswith('/heading_command'):
+            headings.setdefault(message.auv_id, []).append(message.step)
+    assert sorted(headings) == list(range(AUV_COUNT))
+    assert headings[0] == list(range(int(END_S) + 1))
+    assert len(headings[KILLED_AUV]) < END_S - 100
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(bag) as reader:
+        for connection in reader.connections:
+            typestore.register(get_types_from_msg(connection.msgdef.data, connection.msgtype))
+        topics = {connection.topic for connection in reader.connections}
+        assert {'/fleet_state', '/goal_pdf', '/clock', '/current_model',
+                '/auv_0/heading_command'} <= topics
+        snapshots = [typestore.deserialize_cdr(raw, connection.msgtype)
+                     for connection, _, raw in reader.messages()
+                     if connection.topic == '/goal_pdf']
+    assert len(snapshots) >= END_S / 60.0
+    for snapshot in snapshots:
+        assert math.isclose(float(np.sum(snapshot.weights)), 1.0, rel_tol=1e-9)
