@@ -279,3 +279,24 @@ def test_bad_planner_section_names_the_field():
     raw['planner'] = dict(raw['planner'], repulsion_gain=200.0, cutout='fuzzy')
     with pytest.raises(ScenarioError, match='planner.cutout'):
         PlannerParams.from_scenario(scenario_from_mapping(raw))
+
+
+def test_energy_weight_trades_the_pdf_for_energy():
+    """Eq. 3 energy of a kinematic AUV at 2 m/s in a uniform current falls as w_E grows."""
+    current = np.array([0.4, 0.0])
+    mode = np.array([45000.0, 50000.0])
+    results = []
+    for energy_weight in (0.0, 1.0, 4.0):
+        field = PotentialField(params(energy_weight=energy_weight), ROI)
+        field.set_mixture(mixture([mode / KM], sigma_km=8.0))
+        point, energy = np.array([45130.0, 30000.0]), 0.0
+        for _ in range(1500):
+            heading = field.evaluate(point, peers=NOBODY, previous_peers=NOBODY,
+                                     current_mps=current).heading_rad
+            velocity = 2.0 * np.array([math.cos(heading), math.sin(heading)])
+            energy += float(np.sum((velocity - current) ** 2)) * 10.0
+            point = point + 10.0 * velocity
+        results.append((energy, np.linalg.norm(point - mode)))
+    energies, misses = zip(*results)
+    assert energies[0] > energies[1] > energies[2]
+    assert misses[0] < 1000.0 < misses[2]
