@@ -175,10 +175,11 @@ def run(arguments: argparse.Namespace) -> int:
     summary['total_wall_s'] = wall_s
     summary['bag'] = None if arguments.no_record else str((out / 'bag').resolve())
     summary_path.write_text(json.dumps(summary, indent=2), encoding='utf-8')
-    print(f'[mission] done in {wall_s:.1f} s wall: real-time factor '
+    outcome = 'done' if summary.get('completed') else 'stopped early'
+    print(f'[mission] {outcome} in {wall_s:.1f} s wall: real-time factor '
           f'{summary["real_time_factor"]:.0f}, {summary["collision_count"]} collisions, '
           f'summary in {summary_path}', flush=True)
-    return 0
+    return 0 if summary.get('completed') else 130
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -54,7 +54,7 @@ class CurrentFieldNode(Node):
         self._info_publisher = self.create_publisher(
             CurrentModelInfo, topics.CURRENT_MODEL, topics.LATCHED)
         self._service = self.create_service(
-            CurrentVelocity, topics.CURRENT_VELOCITY, self._on_query)
+            CurrentVelocity, topics.CURRENT_VELOCITY, self._on_query, qos_profile=topics.SERVICE)
         self._info_publisher.publish(self.model_info())
         self.get_logger().info(
             f'serving current model {self.model_id} v{self.version} on '

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from collections import deque
 from typing import Any
 
@@ -32,6 +33,9 @@ SNAPSHOT_HISTORY = 4
 
 RETRY_PERIOD_S = 0.5
 """Wall seconds between retries of a current query the service could not take."""
+
+REQUEST_TIMEOUT_S = 2.0
+"""Wall seconds after which an unanswered current query is sent again (a lost response)."""
 
 
 def seconds_of(stamp: Time) -> float:
@@ -74,13 +78,14 @@ class PlannerNode(Node):
         self.obstacle_key: tuple[int, int] | None = None
         self.windows: dict[int, CurrentWindow] = {}
         self.requested: dict[int, WindowRequest] = {}
-        self.in_flight: set[int] = set()
+        self.in_flight: dict[int, float] = {}
         self.previous_positions: dict[int, np.ndarray] | None = None
         self.answered = 0
         self.dropped = 0
         self.publisher = self.create_publisher(HeadingCommand, topics.HEADING_COMMAND,
                                                topics.STEPPED)
-        self.client = self.create_client(CurrentVelocity, topics.CURRENT_VELOCITY)
+        self.client = self.create_client(CurrentVelocity, topics.CURRENT_VELOCITY,
+                                         qos_profile=topics.SERVICE)
         self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet, topics.STEPPED)
         self.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf,
                                  topics.LATCHED)
@@ -223,19 +228,21 @@ class PlannerNode(Node):
             return
         x, y, t = plan.query_points()
         request = CurrentVelocity.Request(x=x.tolist(), y=y.tolist(), t=t.tolist())
-        self.in_flight.add(plan.index)
+        self.in_flight[plan.index] = time.monotonic()
         self.client.call_async(request).add_done_callback(
             lambda future, plan=plan: self.on_current(plan, future))
 
     def retry_requests(self) -> None:
         """Resend requested windows that never got an answer."""
         for index, plan in list(self.requested.items()):
-            if index not in self.windows and index not in self.in_flight:
+            sent_s = self.in_flight.get(index)
+            if index not in self.windows and (
+                    sent_s is None or time.monotonic() - sent_s > REQUEST_TIMEOUT_S):
                 self.send(plan)
 
     def on_current(self, plan: WindowRequest, future: Any) -> None:
         """Store an answered window; a refusal or malformed answer is retried."""
-        self.in_flight.discard(plan.index)
+        self.in_flight.pop(plan.index, None)
         if self.requested.get(plan.index) is not plan:
             return
         response = future.result()

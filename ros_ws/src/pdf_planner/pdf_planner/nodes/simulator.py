@@ -240,16 +240,22 @@ class SimulatorNode(Node):
         self.clock_publisher.publish(Clock(clock=stamp))
         self.fleet_publisher.publish(self.fleet_message(stamp))
         self.finished = True
-        wall_s = time.monotonic() - self.run_wall_start_s
         self.log_progress(time.monotonic())
-        summary = self.statistics.summary(setup=self.setup, simulated_s=self.time_s,
-                                          wall_s=wall_s, stale=self.barrier.stale)
-        if self.summary_path:
-            Path(self.summary_path).write_text(json.dumps(summary, indent=2), encoding='utf-8')
+        summary = self.write_summary(completed=True)
         self.get_logger().info(
-            f'mission finished at t={self.time_s:.0f} s in {wall_s:.1f} s wall '
+            f'mission finished at t={self.time_s:.0f} s in {summary["wall_s"]:.1f} s wall '
             f'(real-time factor {summary["real_time_factor"]:.0f}), '
             f'{self.collision_count} collisions')
+
+    def write_summary(self, *, completed: bool) -> dict[str, object]:
+        """Write summary.json (if asked for) for the run so far; return the summary."""
+        wall_s = time.monotonic() - self.run_wall_start_s if self.started else 0.0
+        summary = self.statistics.summary(setup=self.setup, simulated_s=self.time_s,
+                                          wall_s=wall_s, stale=self.barrier.stale)
+        summary['completed'] = completed
+        if self.summary_path:
+            Path(self.summary_path).write_text(json.dumps(summary, indent=2), encoding='utf-8')
+        return summary
 
 
 def main(args=None) -> None:
@@ -261,7 +267,8 @@ def main(args=None) -> None:
         while rclpy.ok() and not node.finished:
             rclpy.spin_once(node, timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        if node is not None and not node.finished:
+            node.write_summary(completed=False)
     finally:
         if node is not None:
             node.destroy_node()

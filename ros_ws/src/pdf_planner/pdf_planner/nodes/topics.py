@@ -23,6 +23,13 @@ STEPPED = QoSProfile(
 """Lockstep traffic (fleet states, heading commands): reliable, deep enough to drop no step."""
 
 
+SERVICE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+"""Service requests and responses: deep, since every planner may ask at the same step (the
+default depth of 10 drops requests from a fleet of 12)."""
+
+
 def auv_namespace(auv_id: int) -> str:
     """The namespace of AUV auv_id's planner, e.g. /auv_3."""
     return f'/auv_{auv_id}'
