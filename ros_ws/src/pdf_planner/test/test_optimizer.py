@@ -10,7 +10,8 @@ import pytest
 from pdf_planner.core.coverage import CoverageModel
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.optimizer import (
-    OptimizerSettings, optimize_schedule, project_to_bounds_simplex, starting_points)
+    OptimizerSettings, coupled_weights, optimize_schedule, project_to_bounds_simplex,
+    starting_points)
 from pdf_planner.core.scenario import (
     ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
 
@@ -54,6 +55,8 @@ def test_optimized_weights_are_feasible_and_never_below_uniform():
             result.optimized_probability[index], rel=1e-12)
         assert coverage.probability(phi, np.full(4, 0.25)) == pytest.approx(
             result.uniform_probability[index], rel=1e-12)
+        best_vertex = max(coverage.probability(phi, unit) for unit in np.eye(4))
+        assert result.optimized_probability[index] >= best_vertex
 
 
 def test_optimum_beats_a_grid_search_over_the_simplex():
@@ -67,13 +70,36 @@ def test_optimum_beats_a_grid_search_over_the_simplex():
 
 
 def test_coupling_limits_the_weight_change_between_collocation_times():
-    free = solve(small_raw(components=6, collocations=4))[2]
-    coupled = solve(small_raw(components=6, collocations=4, change=0.05))[2]
+    free = solve(small_raw(components=6, collocations=4, sensors=40))[2]
+    coupled = solve(small_raw(components=6, collocations=4, change=0.05, sensors=40))[2]
     assert np.max(np.abs(np.diff(free.schedule.weights, axis=0))) > 0.05
     assert np.max(np.abs(np.diff(coupled.schedule.weights, axis=0))) <= 0.05 + 1e-9
-    np.testing.assert_allclose(coupled.schedule.weights[0], free.schedule.weights[0])
     np.testing.assert_allclose(coupled.schedule.weights.sum(axis=1), 1.0, atol=1e-12)
-    assert coupled.time_integrated_probability <= free.time_integrated_probability + 1e-12
+
+
+@pytest.mark.parametrize('joint', [False, True])
+def test_backward_sweep_and_polish_improve_a_greedy_coupled_schedule(joint):
+    """Component A is best at t_1 only, B nearly as good at t_1 and far better at t_2."""
+    raw = small_raw(components=2, collocations=1)
+    scenario = scenario_from_mapping(raw)
+    schedule = MixtureSchedule.from_scenario(scenario)
+    coverage = CoverageModel.from_scenario(scenario)
+    phi = coverage.component_phi(schedule.at(schedule.times_s[0]))
+    strong = phi[np.argmax([coverage.probability(phi, unit) for unit in np.eye(2)])]
+    phis = [np.stack([strong, 0.97 * strong]), np.stack([0.3 * strong, 0.97 * strong])]
+    forward = np.array([[1.0, 0.0], [0.95, 0.05]])     # what the forward sweep finds
+    settings = OptimizerSettings(random_starts=2, max_weight_change_per_step=0.05,
+                                 joint_coupling=joint)
+    weights, evaluations = coupled_weights(coverage, phis, forward, settings=settings,
+                                           rng=np.random.default_rng(0))
+    assert evaluations > 0
+    assert np.max(np.abs(np.diff(weights, axis=0))) <= 0.05 + 1e-9
+    np.testing.assert_allclose(weights.sum(axis=1), 1.0, atol=1e-12)
+
+    def mean(rows):
+        return np.mean([coverage.probability(p, row) for p, row in zip(phis, rows)])
+
+    assert mean(weights) > 1.2 * mean(forward)
 
 
 def test_projection_onto_bounded_simplex():
@@ -110,6 +136,7 @@ def test_starting_points_include_uniform_previous_vertices_and_interiors():
     ('track_detection', 'target_speed_max_mps', 0.5,
      'track_detection.target_speed_max_mps: must be >= target_speed_min_mps'),
     ('track_detection', 'grid_cells', [1, 40], 'track_detection.grid_cells: must be >= 2'),
+    ('optimizer', 'joint_coupling', 'yes', 'optimizer.joint_coupling: expected true or false'),
 ])
 def test_scenario_validation_names_the_field(section, field, value, message):
     raw = small_raw()

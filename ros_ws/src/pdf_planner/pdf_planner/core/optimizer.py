@@ -11,7 +11,7 @@ from scipy.optimize import minimize
 
 from pdf_planner.core.coverage import CoverageModel
 from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.scenario import Scenario, as_float, as_int, require
+from pdf_planner.core.scenario import Scenario, ScenarioError, as_float, as_int, require
 
 
 @dataclass(frozen=True)
@@ -22,6 +22,7 @@ class OptimizerSettings:
     max_weight_change_per_step: float | None = None  # coupling: max |w_ik - w_i,k-1|, or None
     tolerance: float = 1e-10                      # SLSQP ftol on P_t / P_t(uniform)
     max_iterations: int = 100                     # SLSQP iterations per start
+    joint_coupling: bool = True                   # with coupling, polish all t_k together
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> OptimizerSettings:
@@ -41,7 +42,16 @@ class OptimizerSettings:
             tolerance=as_float(section.get('tolerance', cls.tolerance), 'optimizer.tolerance',
                                strictly_positive=True),
             max_iterations=as_int(section.get('max_iterations', cls.max_iterations),
-                                  'optimizer.max_iterations', minimum=1))
+                                  'optimizer.max_iterations', minimum=1),
+            joint_coupling=_as_bool(section.get('joint_coupling', cls.joint_coupling),
+                                    'optimizer.joint_coupling'))
+
+
+def _as_bool(value: object, field: str) -> bool:
+    """A YAML boolean, or ScenarioError naming field."""
+    if not isinstance(value, bool):
+        raise ScenarioError(f'{field}: expected true or false, got {value!r}')
+    return value
 
 
 @dataclass(frozen=True)
@@ -75,6 +85,8 @@ ProgressCallback = Callable[[int, int, float, float], None]
 def project_to_bounds_simplex(point: np.ndarray, lower: np.ndarray,
                               upper: np.ndarray) -> np.ndarray:
     """Euclidean projection onto {lower <= w <= upper, sum w = 1} (which must be non-empty)."""
+    if np.all(point >= lower) and np.all(point <= upper) and np.sum(point) == 1.0:
+        return point.copy()
     low, high = float(np.min(point - upper)), float(np.max(point - lower))
     for _ in range(100):
         shift = 0.5 * (low + high)
@@ -105,9 +117,11 @@ def optimize_weights(coverage: CoverageModel, component_phi: np.ndarray, *,
                      settings: OptimizerSettings) -> tuple[np.ndarray, float, int]:
     """Maximize P_t(w) of one t_k over {lower <= w <= upper, sum w = 1} from several starts.
 
-    The objective is -P_t / P_t(start 0), so SLSQP's tolerance is relative. The best feasible
-    point the solver evaluates (starts included) is kept, so the result is never worse than
-    any start; an SLSQP result off the feasible set is projected onto it and evaluated.
+    P_t is not concave in w and its maxima are often vertices (all sensors on one component),
+    so every vertex (projected onto the bounds) is evaluated and the best one is one more
+    start. The objective is -P_t / P_t(start 0), so SLSQP's tolerance is relative. The best
+    feasible point evaluated is kept, so the result is never worse than any start or vertex;
+    an SLSQP result off the feasible set is projected onto it and evaluated.
 
     Returns:
         The best weights, their P_t and the number of objective evaluations.
@@ -136,7 +150,11 @@ def optimize_weights(coverage: CoverageModel, component_phi: np.ndarray, *,
 
     constraint = {'type': 'eq', 'fun': lambda weights: np.sum(weights) - 1.0,
                   'jac': lambda weights: np.ones(count)}
-    for start in starts:
+    vertices = [project_to_bounds_simplex(unit, lower, upper) for unit in np.eye(count)]
+    values = [coverage.probability(component_phi, vertex) for vertex in vertices]
+    for vertex, value in zip(vertices, values):
+        keep(vertex, value)
+    for start in starts + [vertices[int(np.argmax(values))]]:
         solution = minimize(objective, project_to_bounds_simplex(start, lower, upper),
                             jac=True, method='SLSQP', bounds=list(zip(lower, upper)),
                             constraints=[constraint],
@@ -149,6 +167,101 @@ def optimize_weights(coverage: CoverageModel, component_phi: np.ndarray, *,
     return best_weights, coverage.probability(component_phi, best_weights), evaluations
 
 
+def _sweep_step(coverage: CoverageModel, phi: np.ndarray, *, previous: np.ndarray | None,
+                max_change: float | None, settings: OptimizerSettings,
+                rng: np.random.Generator) -> tuple[np.ndarray, float, int]:
+    """Optimize one t_k, within max_change of the neighbour already fixed (if any)."""
+    count = phi.shape[0]
+    lower, upper = np.zeros(count), np.ones(count)
+    if max_change is not None and previous is not None:
+        lower = np.maximum(previous - max_change, 0.0)
+        upper = np.minimum(previous + max_change, 1.0)
+    starts = starting_points(count, previous=previous, random_starts=settings.random_starts,
+                             rng=rng)
+    return optimize_weights(coverage, phi, starts=starts, lower=lower, upper=upper,
+                            settings=settings)
+
+
+def _mean_probability(coverage: CoverageModel, phis: list[np.ndarray],
+                      weights: np.ndarray) -> float:
+    """Time-integrated P_t of (M, m) weights: the mean over the collocation times."""
+    return float(np.mean([coverage.probability(phi, row) for phi, row in zip(phis, weights)]))
+
+
+def coupled_weights(coverage: CoverageModel, phis: list[np.ndarray], forward: np.ndarray, *,
+                    settings: OptimizerSettings, rng: np.random.Generator
+                    ) -> tuple[np.ndarray, int]:
+    """Improve a forward greedy coupled solution (M, m): a backward sweep, then a joint polish.
+
+    The backward sweep optimizes t_M first and each earlier t_k within max_change of t_k+1
+    (it wins when the best weights late in the mission differ from the early ones); the better
+    sweep then starts the joint SLSQP solve of polish_coupled if settings.joint_coupling.
+
+    Returns:
+        The best feasible (M, m) weights found and the number of objective evaluations.
+    """
+    delta = settings.max_weight_change_per_step
+    assert delta is not None
+    backward = np.empty_like(forward)
+    evaluations = 0
+    following: np.ndarray | None = None
+    for index in reversed(range(len(phis))):
+        backward[index], _, used = _sweep_step(coverage, phis[index], previous=following,
+                                               max_change=delta, settings=settings, rng=rng)
+        evaluations += used
+        following = backward[index]
+    best = max((forward, backward), key=lambda rows: _mean_probability(coverage, phis, rows))
+    if settings.joint_coupling and len(phis) > 1:
+        best, used = polish_coupled(coverage, phis, best, max_change=delta, settings=settings)
+        evaluations += used
+    return best, evaluations
+
+
+def polish_coupled(coverage: CoverageModel, phis: list[np.ndarray], weights: np.ndarray, *,
+                   max_change: float, settings: OptimizerSettings) -> tuple[np.ndarray, int]:
+    """Solve the coupled NLP 10-12 over all (M, m) weights at once, from a feasible start.
+
+    Maximizes the time-integrated P_t = mean_k P_t(w_k) subject to sum_i w_ik = 1,
+    0 <= w_ik <= 1 and |w_ik - w_i,k-1| <= max_change (linear constraints), by SLSQP with the
+    analytic gradient; returns the start unchanged unless the solver finds a better feasible
+    point.
+
+    Returns:
+        The (M, m) weights and the number of objective evaluations.
+    """
+    steps, count = weights.shape
+    reference = max(_mean_probability(coverage, phis, weights), 1e-300)
+    evaluations = 0
+
+    def objective(flat: np.ndarray) -> tuple[float, np.ndarray]:
+        nonlocal evaluations
+        evaluations += 1
+        pairs = [coverage.probability_and_gradient(phi, row)
+                 for phi, row in zip(phis, flat.reshape(steps, count))]
+        value = np.mean([value for value, _ in pairs])
+        gradient = np.concatenate([gradient for _, gradient in pairs]) / steps
+        return -value / reference, -gradient / reference
+
+    sums = np.kron(np.eye(steps), np.ones(count))                        # (M, M m)
+    differences = np.kron(np.eye(steps - 1, steps, 1) - np.eye(steps - 1, steps),
+                          np.eye(count))                                  # ((M-1) m, M m)
+    constraints = [
+        {'type': 'eq', 'fun': lambda flat: sums @ flat - 1.0, 'jac': lambda flat: sums},
+        {'type': 'ineq', 'fun': lambda flat: max_change - differences @ flat,
+         'jac': lambda flat: -differences},
+        {'type': 'ineq', 'fun': lambda flat: max_change + differences @ flat,
+         'jac': lambda flat: differences}]
+    solution = minimize(objective, weights.ravel(), jac=True, method='SLSQP',
+                        bounds=[(0.0, 1.0)] * weights.size, constraints=constraints,
+                        options={'ftol': settings.tolerance, 'maxiter': settings.max_iterations})
+    candidate = np.clip(solution.x.reshape(steps, count), 0.0, 1.0)
+    candidate /= candidate.sum(axis=1, keepdims=True)
+    feasible = np.all(np.abs(np.diff(candidate, axis=0)) <= max_change + FEASIBILITY_TOLERANCE)
+    start_value = _mean_probability(coverage, phis, weights)
+    better = _mean_probability(coverage, phis, candidate) > start_value
+    return (candidate if feasible and better else weights), evaluations
+
+
 def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
                       settings: OptimizerSettings, rng: np.random.Generator,
                       progress: ProgressCallback | None = None) -> OptimizationResult:
@@ -157,7 +270,8 @@ def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
     Without coupling the time-integrated P_t is a sum of independent terms, one per t_k, so
     solving each t_k alone solves the NLP exactly. With max_weight_change_per_step = delta the
     weights at t_k are bounded to [w_k-1 - delta, w_k-1 + delta] around the optimum already
-    found at t_k-1 (a forward, greedy treatment of the coupling).
+    found at t_k-1 (a forward greedy sweep, which progress reports), then improved by
+    coupled_weights (a backward sweep and a joint polish of all (M, m) weights).
     """
     began = time.perf_counter()
     count = schedule.component_count
@@ -167,23 +281,24 @@ def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
     uniform_probability = np.empty(schedule.collocation_count)
     evaluations = 0
     previous: np.ndarray | None = None
+    delta = settings.max_weight_change_per_step
+    phis = []
     for index, time_s in enumerate(schedule.times_s):
         phi = coverage.component_phi(schedule.snapshot(float(time_s), uniform))
+        if delta is not None:
+            phis.append(phi)
         uniform_probability[index] = coverage.probability(phi, uniform)
-        lower, upper = np.zeros(count), np.ones(count)
-        delta = settings.max_weight_change_per_step
-        if delta is not None and previous is not None:
-            lower = np.maximum(previous - delta, 0.0)
-            upper = np.minimum(previous + delta, 1.0)
-        starts = starting_points(count, previous=previous, random_starts=settings.random_starts,
-                                 rng=rng)
-        weights[index], optimized[index], used = optimize_weights(
-            coverage, phi, starts=starts, lower=lower, upper=upper, settings=settings)
+        weights[index], optimized[index], used = _sweep_step(
+            coverage, phi, previous=previous, max_change=delta, settings=settings, rng=rng)
         evaluations += used
         previous = weights[index]
         if progress is not None:
             progress(index, schedule.collocation_count, optimized[index],
                      uniform_probability[index])
+    if delta is not None:
+        weights, used = coupled_weights(coverage, phis, weights, settings=settings, rng=rng)
+        evaluations += used
+        optimized = np.array([coverage.probability(phi, row) for phi, row in zip(phis, weights)])
     return OptimizationResult(schedule=schedule.with_weights(weights),
                               optimized_probability=optimized,
                               uniform_probability=uniform_probability,
