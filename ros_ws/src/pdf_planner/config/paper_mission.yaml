@@ -101,6 +101,9 @@ mixture:                       # time-varying Gaussian mixture of eq. 9, m = 12 
 optimizer:                     # NLP 10-12 by SLSQP
   random_starts: 4
   max_weight_change_per_step: null   # coupling: max |w_ik - w_i,k-1|, null for none
+  joint_coupling: true         # with coupling: backward sweep and joint polish of all w_ik
+  tolerance: 1.0e-10           # SLSQP ftol on P_t / P_t(uniform weights)
+  max_iterations: 100          # SLSQP iterations per start
 
 current:                       # ocean current, ground truth and the NN model of eq. 20
   source: synthetic            # synthetic or hfradar
