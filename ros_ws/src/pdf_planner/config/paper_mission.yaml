@@ -133,6 +133,10 @@ current:                       # ocean current, ground truth and the NN model of
     start_time: null           # ISO 8601 UTC of t_0, null for the file's first time
 
 planner:                       # potential of eq. 21
+  mode: pdf                    # pdf (eqs. 13-22), or a baseline (pdf_planner.core.baselines):
+                               # static (station keeping) or lloyd (density-weighted Voronoi)
+  baseline_time_constant_s: 300.0  # baselines: speed = min(V, distance to goal / this)
+  lloyd_cell_m: 1000.0         # lloyd: grid of the Voronoi cells and f*-weighted centroids
   attraction_weight: 1.0       # w_f
   energy_weight: 1.0           # w_E
   repulsion_gain: 200.0        # eta

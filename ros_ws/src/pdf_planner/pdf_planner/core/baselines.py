@@ -1,0 +1,144 @@
+"""Baselines beside the PDF planner: station keeping and density-weighted Lloyd coverage."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from pdf_planner.core.metrics import polygon_distances
+from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.potential import LENGTH_SCALE_M
+from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float
+
+MODES = ('pdf', 'static', 'lloyd')
+"""planner.mode: pdf (eqs. 13-22), static (hold station), lloyd (centroidal Voronoi)."""
+
+
+@dataclass(frozen=True)
+class BaselineSettings:
+    """The `planner` fields of the baselines."""
+
+    mode: str = 'pdf'
+    time_constant_s: float = 300.0    # speed = min(V, distance / this) toward the goal point
+    lloyd_cell_m: float = 1000.0      # grid on which Voronoi cells and centroids are computed
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> BaselineSettings:
+        """Read planner.mode, planner.baseline_time_constant_s, planner.lloyd_cell_m."""
+        section = scenario.section('planner')
+        mode = section.get('mode', 'pdf')
+        if mode not in MODES:
+            raise ScenarioError(f'planner.mode: expected one of {MODES}, got {mode!r}')
+        return cls(mode=mode,
+                   time_constant_s=as_float(section.get('baseline_time_constant_s', 300.0),
+                                            'planner.baseline_time_constant_s',
+                                            strictly_positive=True),
+                   lloyd_cell_m=as_float(section.get('lloyd_cell_m', 1000.0),
+                                         'planner.lloyd_cell_m', strictly_positive=True))
+
+
+def approach(position_m: np.ndarray, goal_m: np.ndarray, *, speed_max_mps: float,
+             time_constant_s: float) -> tuple[float, float]:
+    """Course and speed toward goal: the proportional law p' = (goal - p) / tau, capped at V.
+
+    Cortes et al.'s continuous Lloyd law p' = -k (p - C) with k = 1 / tau, the vehicle's
+    speed-over-ground reference clipped to the fleet speed; with goal the AUV's own initial
+    point it is the static baseline's station keeping (speed 0 on station, so the current
+    pushes it off and the law brings it back).
+
+    Returns:
+        course [rad] (ENU, 0 = +x) and speed over ground [m/s].
+    """
+    offset = np.asarray(goal_m, dtype=float) - np.asarray(position_m, dtype=float)
+    distance = float(np.hypot(offset[0], offset[1]))
+    if distance == 0.0:
+        return 0.0, 0.0
+    return (math.atan2(offset[1], offset[0]),
+            min(speed_max_mps, distance / time_constant_s))
+
+
+class LloydCoverage:
+    """Density-weighted centroidal Voronoi coverage (Cortes, Martinez, Karatas, Bullo 2004).
+
+    Each AUV's Voronoi cell is restricted to W minus the known obstacles; its f*-weighted
+    centroid C_j = integral x f*(x) dx / integral f*(x) dx over the cell is computed on a grid of
+    cell centres (f* evaluated once per snapshot). An empty or massless cell has its own point
+    as the goal.
+    """
+
+    def __init__(self, roi: Roi, *, cell_m: float) -> None:
+        """A grid of about cell_m x cell_m cells over W."""
+        self.nx = max(2, int(round(roi.length_x_m / cell_m)))
+        self.ny = max(2, int(round(roi.length_y_m / cell_m)))
+        xs = (np.arange(self.nx) + 0.5) * roi.length_x_m / self.nx
+        ys = (np.arange(self.ny) + 0.5) * roi.length_y_m / self.ny
+        self.all_points = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+        self.free = np.ones(len(self.all_points), dtype=bool)
+        self._mixture: GaussianMixture | None = None
+        self._density = np.zeros(len(self.all_points))
+
+    def set_obstacles(self, polygons: Sequence[np.ndarray]) -> None:
+        """Drop the grid points inside these (known) obstacles from every cell."""
+        self.free = np.ones(len(self.all_points), dtype=bool)
+        for polygon in polygons:
+            self.free &= polygon_distances(self.all_points, polygon) > 0.0
+
+    def density(self, mixture: GaussianMixture) -> np.ndarray:
+        """f* at the grid points, cached per snapshot."""
+        if mixture is not self._mixture:
+            self._density = mixture.density(self.all_points)
+            self._mixture = mixture
+        return self._density
+
+    def centroid(self, index: int, positions_m: np.ndarray,
+                 mixture: GaussianMixture) -> np.ndarray:
+        """The f*-weighted centroid of AUV index's Voronoi cell among positions (n, 2) [m]."""
+        positions = np.asarray(positions_m, dtype=float).reshape(-1, 2)
+        points = self.all_points[self.free]
+        weights = self.density(mixture)[self.free]
+        squared = ((points[:, None, :] - positions[None, :, :]) ** 2).sum(axis=-1)
+        mine = np.argmin(squared, axis=1) == index
+        mass = float(weights[mine].sum())
+        if mass <= 0.0:
+            return positions[index].copy()
+        return weights[mine] @ points[mine] / mass
+
+
+def lloyd_steering(position_m: np.ndarray, centroid_m: np.ndarray,
+                   obstacle_gradient: np.ndarray) -> np.ndarray:
+    """Direction of travel: unit pull toward the centroid (slope 1 per km) minus grad U_obs.
+
+    The same eq.-16 repulsion from obstacles and the ROI walls as the PDF planner (gradient in
+    1/m, lengths in km), so the baseline is not lost to collisions the planner would avoid.
+    """
+    offset = np.asarray(centroid_m, dtype=float) - np.asarray(position_m, dtype=float)
+    distance = float(np.hypot(offset[0], offset[1]))
+    pull = offset / (distance * LENGTH_SCALE_M) if distance > 0.0 else np.zeros(2)
+    return pull - np.asarray(obstacle_gradient, dtype=float)
+
+
+def sample_initial_positions(mixture: GaussianMixture, *, count: int, seed: int,
+                             polygons: Sequence[np.ndarray], clearance_m: float,
+                             separation_m: float) -> np.ndarray:
+    """count positions drawn from f*(x, 0), deterministic from seed (the paper's alternative).
+
+    Draws closer than clearance_m to an obstacle, or than separation_m to an earlier draw,
+    are redrawn.
+
+    Raises:
+        ValueError: if 1000 rounds of redrawing do not place every AUV.
+    """
+    rng = np.random.default_rng(seed)
+    placed: list[np.ndarray] = []
+    for _ in range(1000):
+        for point in mixture.sample(count, rng):
+            clear = all(polygon_distances(point, polygon) > clearance_m for polygon in polygons)
+            apart = all(np.hypot(*(point - other)) > separation_m for other in placed)
+            if clear and apart:
+                placed.append(point)
+            if len(placed) == count:
+                return np.array(placed)
+    raise ValueError(f'sample_initial_positions: could not place {count} AUVs clear of the '
+                     'obstacles and of each other')

@@ -1,0 +1,113 @@
+"""Baselines: station keeping, density-weighted Lloyd coverage, sampled initial positions."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.stats import truncnorm
+
+from pdf_planner.core.baselines import (BaselineSettings, LloydCoverage, approach,
+                                        lloyd_steering, sample_initial_positions)
+from pdf_planner.core.metrics import polygon_distances
+from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.scenario import Roi, ScenarioError, load_scenario, scenario_from_mapping
+
+ROI = Roi(length_x_m=60000.0, length_y_m=40000.0)
+
+
+def gaussian(mean: list[float], variance_m2: float = 4e7) -> GaussianMixture:
+    return GaussianMixture(means=[mean], covariances=[np.eye(2) * variance_m2], weights=[1.0],
+                           roi=ROI)
+
+
+def fly(lloyd: LloydCoverage, positions: np.ndarray, mixture: GaussianMixture, *,
+        steps: int, dt_s: float = 60.0) -> np.ndarray:
+    """Kinematic AUVs under the Lloyd law (approach toward each centroid)."""
+    positions = positions.copy()
+    for _ in range(steps):
+        centroids = [lloyd.centroid(j, positions, mixture) for j in range(len(positions))]
+        for j, goal in enumerate(centroids):
+            heading, speed = approach(positions[j], goal, speed_max_mps=2.0,
+                                      time_constant_s=300.0)
+            positions[j] += dt_s * speed * np.array([math.cos(heading), math.sin(heading)])
+    return positions
+
+
+def test_a_single_auv_converges_to_the_density_centroid():
+    mixture = gaussian([20000.0, 25000.0])
+    lloyd = LloydCoverage(ROI, cell_m=500.0)
+    centroid = lloyd.centroid(0, np.array([[50000.0, 5000.0]]), mixture)
+    sigma = math.sqrt(4e7)
+    expected = [truncnorm.mean(-mean / sigma, (length - mean) / sigma, loc=mean, scale=sigma)
+                for mean, length in ((20000.0, ROI.length_x_m), (25000.0, ROI.length_y_m))]
+    assert centroid == pytest.approx(expected, abs=30.0)     # the W-truncated Gaussian's mean
+    final = fly(lloyd, np.array([[50000.0, 5000.0]]), mixture, steps=400)
+    assert final[0] == pytest.approx(centroid, abs=50.0)
+
+
+def test_two_auvs_on_a_symmetric_density_settle_symmetrically_about_its_mode():
+    mixture = gaussian([30000.0, 20000.0], variance_m2=1e8)
+    lloyd = LloydCoverage(ROI, cell_m=1000.0)
+    start = np.array([[10000.0, 5000.0], [50000.0, 35000.0]])
+    final = fly(lloyd, start, mixture, steps=150, dt_s=120.0)
+    assert final.mean(axis=0) == pytest.approx([30000.0, 20000.0], abs=200.0)
+    for j in range(2):
+        assert final[j] == pytest.approx(lloyd.centroid(j, final, mixture), abs=100.0)
+    assert np.hypot(*(final[0] - final[1])) > 5000.0
+
+
+def test_cells_exclude_the_known_obstacles():
+    mixture = gaussian([20000.0, 20000.0], variance_m2=1e7)
+    lloyd = LloydCoverage(ROI, cell_m=500.0)
+    lloyd.set_obstacles([np.array([[15000.0, 15000.0], [25000.0, 15000.0], [25000.0, 20000.0],
+                                   [15000.0, 20000.0]])])
+    centroid = lloyd.centroid(0, np.array([[20000.0, 20000.0]]), mixture)
+    assert centroid[1] > 21000.0          # the southern half of the mass is inside the obstacle
+
+
+def test_station_keeping_is_proportional_and_capped():
+    assert approach(np.zeros(2), np.zeros(2), speed_max_mps=2.0, time_constant_s=300.0) == \
+        (0.0, 0.0)
+    heading, speed = approach(np.zeros(2), np.array([0.0, 150.0]), speed_max_mps=2.0,
+                              time_constant_s=300.0)
+    assert heading == pytest.approx(math.pi / 2) and speed == pytest.approx(0.5)
+    assert approach(np.zeros(2), np.array([-9000.0, 0.0]), speed_max_mps=2.0,
+                    time_constant_s=300.0)[1] == 2.0
+
+
+def test_lloyd_steering_turns_away_from_a_close_obstacle():
+    pull = lloyd_steering(np.zeros(2), np.array([10000.0, 0.0]), np.zeros(2))
+    assert pull == pytest.approx([1e-3, 0.0])
+    steered = lloyd_steering(np.zeros(2), np.array([10000.0, 0.0]), np.array([5e-3, 0.0]))
+    assert steered[0] < 0.0
+
+
+def test_sampled_initial_positions_are_deterministic_and_clear():
+    mixture = GaussianMixture(means=[[20000.0, 20000.0], [40000.0, 20000.0]],
+                              covariances=[np.eye(2) * 4e7] * 2, weights=[0.5, 0.5], roi=ROI)
+    square = np.array([[18000.0, 18000.0], [22000.0, 18000.0], [22000.0, 22000.0],
+                       [18000.0, 22000.0]])
+    first = sample_initial_positions(mixture, count=12, seed=7, polygons=[square],
+                                     clearance_m=500.0, separation_m=200.0)
+    again = sample_initial_positions(mixture, count=12, seed=7, polygons=[square],
+                                     clearance_m=500.0, separation_m=200.0)
+    assert first.shape == (12, 2) and np.array_equal(first, again)
+    assert np.all(polygon_distances(first, square) > 500.0)
+    assert np.all(ROI.contains(first))
+    other = sample_initial_positions(mixture, count=12, seed=8, polygons=[square],
+                                     clearance_m=500.0, separation_m=200.0)
+    assert not np.array_equal(first, other)
+
+
+def test_mode_is_read_from_the_planner_section_and_validated():
+    from pdf_planner.core.scenario import default_scenario_path
+    scenario = load_scenario(default_scenario_path())
+    assert BaselineSettings.from_scenario(scenario).mode == 'pdf'
+    raw = dict(scenario.raw)
+    raw['planner'] = {**raw['planner'], 'mode': 'voronoi'}
+    with pytest.raises(ScenarioError, match='planner.mode'):
+        BaselineSettings.from_scenario(scenario_from_mapping(raw))
+    raw['planner'] = {**raw['planner'], 'mode': 'lloyd', 'baseline_time_constant_s': 0.0}
+    with pytest.raises(ScenarioError, match='baseline_time_constant_s'):
+        BaselineSettings.from_scenario(scenario_from_mapping(raw))
