@@ -15,6 +15,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from pdf_planner.core.baselines import (BaselineSettings, LloydCoverage, approach,
+                                        lloyd_steering)
 from pdf_planner.core.current_cache import (CurrentWindow, WindowRequest, plan_window,
                                             window_index)
 from pdf_planner.core.geometry import validate_convex_polygon
@@ -69,7 +71,12 @@ class PlannerNode(Node):
         self.planner = AuvPlanner.from_scenario(
             self.scenario, auv_id=self.auv_id,
             **{name: (value if value >= 0.0 else None) for name, value in weights.items()})
-        self.needs_current = self.planner.params.energy_weight > 0.0
+        self.baseline = BaselineSettings.from_scenario(self.scenario)
+        self.lloyd = (LloydCoverage(self.scenario.roi, cell_m=self.baseline.lloyd_cell_m)
+                      if self.baseline.mode == 'lloyd' else None)
+        self.home_m: np.ndarray | None = None
+        self.needs_current = (self.baseline.mode == 'pdf'
+                              and self.planner.params.energy_weight > 0.0)
         self.pending: deque[tuple[FleetState, float, dict[int, np.ndarray]]] = deque()
         self.snapshots: list[tuple[float, float, GaussianMixture]] = []
         self.obstacle_polygons: dict[int, tuple[float, np.ndarray]] = {}
@@ -95,7 +102,7 @@ class PlannerNode(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         params = self.planner.params
         self.get_logger().info(
-            f'AUV {self.auv_id}: w_f = {params.attraction_weight:g}, '
+            f'AUV {self.auv_id}: mode {self.baseline.mode}, w_f = {params.attraction_weight:g}, '
             f'w_E = {params.energy_weight:g}, eta = {params.repulsion_gain:g}, cut-out '
             f'{params.cutout}')
 
@@ -278,7 +285,12 @@ class PlannerNode(Node):
         key = (self.obstacle_version, len(obstacles))
         if key != self.obstacle_key:
             field.set_obstacles(obstacles)
+            if self.lloyd is not None:
+                self.lloyd.set_obstacles(obstacles)
             self.obstacle_key = key
+        if self.baseline.mode != 'pdf':
+            self.answer_baseline(msg, positions, mixture)
+            return
         previous = self.previous_positions if self.previous_positions is not None else positions
         others = [auv for auv in positions if auv != self.auv_id]
         before = [previous[auv] for auv in others if auv in previous]
@@ -303,6 +315,39 @@ class PlannerNode(Node):
             flow_gradient_x=float(terms.flow_gradient[0]),
             flow_gradient_y=float(terms.flow_gradient[1]),
             escaping=bool(decision.escaping)))
+        self.answered += 1
+
+    def answer_baseline(self, msg: FleetState, positions: dict[int, np.ndarray],
+                        mixture: GaussianMixture) -> None:
+        """Publish a baseline's command (pdf_planner.core.baselines): station or Lloyd."""
+        own = positions[self.auv_id]
+        if self.home_m is None:
+            self.home_m = own.copy()
+        settings, speed_max = self.baseline, self.planner.params.speed_mps
+        steering = np.zeros(2)
+        obstacle_gradient = np.zeros(2)
+        if self.lloyd is not None:
+            ids = sorted(positions)
+            centroid = self.lloyd.centroid(ids.index(self.auv_id),
+                                           np.array([positions[auv] for auv in ids]), mixture)
+            obstacle_gradient = self.planner.field.obstacle(own)[1]
+            steering = lloyd_steering(own, centroid, obstacle_gradient)
+            _, speed = approach(own, centroid, speed_max_mps=speed_max,
+                                time_constant_s=settings.time_constant_s)
+            heading = (math.atan2(steering[1], steering[0]) if np.any(steering)
+                       else self.planner.last_heading_rad)
+        else:
+            heading, speed = approach(own, self.home_m, speed_max_mps=speed_max,
+                                      time_constant_s=settings.time_constant_s)
+        self.planner.last_heading_rad = heading
+        self.publisher.publish(HeadingCommand(
+            stamp=msg.stamp, auv_id=self.auv_id, step=msg.step, heading_rad=float(heading),
+            speed_mps=float(speed), gradient_x=float(-steering[0]),
+            gradient_y=float(-steering[1]),
+            attraction_gradient_x=float(-steering[0] - obstacle_gradient[0]),
+            attraction_gradient_y=float(-steering[1] - obstacle_gradient[1]),
+            obstacle_gradient_x=float(obstacle_gradient[0]),
+            obstacle_gradient_y=float(obstacle_gradient[1])))
         self.answered += 1
 
 
