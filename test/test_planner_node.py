@@ -94,9 +94,9 @@ def test_a_heading_per_step_with_every_term_and_bad_input_dropped():
             assert [h.step for h in harness.headings] == [0, 1, 2, 3]
             first = harness.headings[0]
             assert first.auv_id == 0 and first.speed_mps == pytest.approx(2.0)
-            # the first step waited for the current: the flow term is -w_E v / (V 1 km)
-            assert first.flow_gradient_x == pytest.approx(-CURRENT_MPS[0] / 2000.0)
-            assert first.flow_gradient_y == pytest.approx(-CURRENT_MPS[1] / 2000.0)
+            # the first step waited for the current: the flow term is -w_E v / (V r)
+            assert first.flow_gradient_x == pytest.approx(-CURRENT_MPS[0] / (2.0 * 5000.0))
+            assert first.flow_gradient_y == pytest.approx(-CURRENT_MPS[1] / (2.0 * 5000.0))
             assert first.obstacle_gradient_x > 0.0        # the block 2 km east pushes west
             assert math.hypot(first.attraction_gradient_x, first.attraction_gradient_y) > 0.0
             assert math.hypot(first.repulsion_gradient_x, first.repulsion_gradient_y) > 0.0

@@ -10,7 +10,7 @@ import pytest
 from pdf_planner.core.geometry import ConvexPolygons, validate_convex_polygon
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.potential import (
-    LENGTH_SCALE_M, PeerIndex, PlannerParams, PotentialField, repulsive_potential)
+    PeerIndex, PlannerParams, PotentialField, repulsive_potential)
 from pdf_planner.core.scenario import (
     Roi, ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
 
@@ -89,7 +89,7 @@ def test_repulsion_gradient_matches_finite_differences():
 
 
 def test_flow_gradient_is_the_gradient_of_w_e_phi():
-    """v = -grad phi for phi = a x^2 + b x y (m^2/s); w_E phi~ = w_E phi / (V L_ref)."""
+    """v = -grad phi for phi = a x^2 + b x y (m^2/s); w_E phi~ = w_E phi / (V r)."""
     field = field_with(energy_weight=3.0)
     a, b = 2e-6, -1e-6
 
@@ -98,7 +98,7 @@ def test_flow_gradient_is_the_gradient_of_w_e_phi():
 
     point = np.array([20000.0, 30000.0])
     current = -numeric_gradient(phi, point)
-    scaled = numeric_gradient(lambda p: 3.0 * phi(p) / (2.0 * LENGTH_SCALE_M), point)
+    scaled = numeric_gradient(lambda p: 3.0 * phi(p) / (2.0 * 5000.0), point)
     np.testing.assert_allclose(field.flow_gradient(current), scaled, rtol=1e-9)
 
 
@@ -286,7 +286,7 @@ def test_energy_weight_trades_the_pdf_for_energy():
     current = np.array([0.4, 0.0])
     mode = np.array([45000.0, 50000.0])
     results = []
-    for energy_weight in (0.0, 1.0, 4.0):
+    for energy_weight in (0.0, 3.0, 30.0):
         field = PotentialField(params(energy_weight=energy_weight), ROI)
         field.set_mixture(mixture([mode / KM], sigma_km=8.0))
         point, energy = np.array([45130.0, 30000.0]), 0.0

@@ -9,13 +9,15 @@ dimensionless with three reference scales:
   U_rep = eta / 2 (1 / rho~ - 1 / rho~_0)^2 is O(1) at rho ~ 5 km and grows steeply inside 2 km;
 * the PDF scaled by the ROI area A = L1 L2: f~ = A f*, so a uniform density is 1 and a
   component of weight 1/12 and sigma 6 km peaks near 2.7 (eq. 15 uses pi~ = A pi);
-* current velocities scaled by the AUV speed V (fleet.speed_mps): w_E phi~ with
-  grad~ phi~ = -v / V, so w_E = 1 weighs a current as strong as the AUV like the steepest PDF
-  slopes (~0.3 per km).
+* the velocity potential in units of V r (fleet.speed_mps times fleet.fov_radius_m): phi~ =
+  phi / (V r), so grad~ phi~ = -(v / V)(1 km / r): a current as strong as the AUV drops phi~ by
+  1 across one FOV radius.
 
-With these, the PDF pulls at ~0.1-0.3 per km, a 0.2 m/s current at 2 m/s pushes at 0.1 w_E per km
-and the repulsions dominate within ~4 km of an obstacle and ~7 km of a peer, which reproduces the
-paper's behaviour (AUVs on the modes with disjoint FOVs, w_E trading the PDF for energy, w_f = 0
+With these, the PDF pulls at ~0.05-0.3 per km, the paper's ~0.27 m/s shelf current at 2 m/s
+pushes at ~0.027 w_E per km and the repulsions dominate within ~4 km of an obstacle and ~7 km of
+a peer. So w_E = 1 biases the PDF-following towards the current, w_E ~ 10 makes the current as
+strong as the PDF's slopes and beyond it the AUVs ride the current; this reproduces the paper's
+behaviour (AUVs on the modes with disjoint FOVs at w_f = 1, energy falling as w_E grows, w_f = 0
 ignoring the PDF). Gradients are returned in 1/m, i.e. grad~ U / LENGTH_SCALE_M.
 
 Cut-out of eq. 14. `hard` is the paper's L = 0 inside the FOV disks of the other AUVs at t_(k-1):
@@ -185,7 +187,7 @@ class PotentialTerms:
     attraction_gradient: np.ndarray
     obstacle_gradient: np.ndarray
     repulsion_gradient: np.ndarray
-    flow_gradient: np.ndarray      # grad (w_E phi~) = -w_E v / (V L_ref)
+    flow_gradient: np.ndarray      # grad (w_E phi~) = -w_E v / (V r)
 
     @property
     def gradient(self) -> np.ndarray:
@@ -286,8 +288,8 @@ class PotentialField:
         return float(value.sum()), slope @ directions
 
     def flow_gradient(self, current_mps: np.ndarray) -> np.ndarray:
-        """grad (w_E phi~) = -w_E v / V [1/km], since v = -grad phi; returned in 1/m."""
-        return (-self.params.energy_weight / (self.params.speed_mps * LENGTH_SCALE_M)
+        """grad (w_E phi~) = -w_E v / (V r) [1/m], since v = -grad phi and phi~ = phi / (V r)."""
+        return (-self.params.energy_weight / (self.params.speed_mps * self.params.fov_radius_m)
                 * np.asarray(current_mps, dtype=float))
 
     def static_values(self, points: np.ndarray) -> np.ndarray:
