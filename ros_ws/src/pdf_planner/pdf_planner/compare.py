@@ -1,0 +1,152 @@
+"""The PDF planner beside its baselines on one scenario and seed: runs, then one table."""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from pdf_planner.bag import bag_metadata, read_bag
+from pdf_planner.core.baselines import sample_initial_positions
+from pdf_planner.core.scenario import (ScenarioError, apply_overrides, as_float, as_int,
+                                       default_scenario_path, scenario_from_mapping)
+from pdf_planner.nodes.mixture_messages import mixture_from_msg
+
+SAMPLED_CLEARANCE_M = 1000.0
+"""Positions sampled from f*(x, 0) keep this far from the obstacles."""
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One mission of the comparison: its directory name, label and scenario overrides."""
+
+    name: str
+    label: str
+    assignments: list[str] = field(default_factory=list)
+    sampled_start: bool = False       # initial positions drawn from the pdf run's f*(x, 0)
+
+
+def run_specs(energy_weights: list[float]) -> list[RunSpec]:
+    """The PDF planner, the baselines and the w_E sweep (w_f = 1), in running order."""
+    specs = [
+        RunSpec('pdf', 'PDF planner (w_f = 1, w_E = 1)', ['planner.mode=pdf']),
+        RunSpec('lloyd', 'Lloyd / CVT coverage', ['planner.mode=lloyd']),
+        RunSpec('static', 'static, initial positions', ['planner.mode=static']),
+        RunSpec('static_sampled', 'static, sampled from f*(x, 0)', ['planner.mode=static'],
+                sampled_start=True),
+        RunSpec('wf0', 'PDF planner, w_f = 0', ['planner.mode=pdf',
+                                                'planner.attraction_weight=0']),
+    ]
+    for weight in energy_weights:
+        specs.append(RunSpec(f'we_{weight:g}', f'PDF planner, w_E = {weight:g}',
+                             ['planner.mode=pdf', f'planner.energy_weight={weight:g}']))
+    return specs
+
+
+def first_snapshot_positions(pdf_run: Path, raw: dict, *, count: int, seed: int) -> np.ndarray:
+    """count positions sampled from the first /goal_pdf snapshot (f*(x, t_0)) of pdf_run's bag."""
+    bag = pdf_run / 'bag'
+    for message in read_bag(bag, ['/goal_pdf']):
+        mixture = mixture_from_msg(message.message)
+        polygons = bag_metadata(bag).obstacles_m
+        separation = 2.0 * as_float(raw['obstacles'].get('collision_distance_m', 100.0),
+                                    'obstacles.collision_distance_m', minimum=0.0)
+        return sample_initial_positions(mixture, count=count, seed=seed, polygons=polygons,
+                                        clearance_m=SAMPLED_CLEARANCE_M,
+                                        separation_m=separation)
+    raise ScenarioError(f'{bag}: no /goal_pdf snapshot to sample f*(x, 0) from')
+
+
+def run_mission(spec: RunSpec, *, out: Path, scenario: Path, hours: float,
+                step_deadline_s: float, common: list[str], extra: list[str]) -> int:
+    """Run one mission through pdf_planner.mission_runner into out/spec.name."""
+    command = [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
+               '--hours', f'{hours:g}', '--out', str(out / spec.name),
+               '--step-deadline', f'{step_deadline_s:g}']
+    for assignment in common + spec.assignments + extra:
+        command += ['--set', assignment]
+    print(f'[compare] {spec.name}: {spec.label}', flush=True)
+    started = time.monotonic()
+    code = subprocess.call(command)
+    print(f'[compare] {spec.name}: exit {code} after {time.monotonic() - started:.0f} s wall',
+          flush=True)
+    return code
+
+
+def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
+    """Command-line arguments of scripts/compare.sh."""
+    parser = argparse.ArgumentParser(
+        prog='compare.sh', description='Run the PDF planner and its baselines on one scenario '
+        'and seed, then write the comparison table and figures (pdf_planner.report).')
+    parser.add_argument('--scenario', type=Path, default=default_scenario_path())
+    parser.add_argument('--hours', type=float, default=2.0,
+                        help='simulated hours of every run (default 2; tracks last Delta T)')
+    parser.add_argument('--out', type=Path, default=None,
+                        help='output directory (default runs/compare-<UTC time>)')
+    parser.add_argument('--energy-weights', default='0,4',
+                        help='w_E of the energy sweep besides the pdf run\'s w_E = 1 '
+                        '(comma-separated, default 0,4)')
+    parser.add_argument('--only', default='',
+                        help='comma-separated run names to (re)run, e.g. pdf,lloyd')
+    parser.add_argument('--step-deadline', type=float, default=120.0,
+                        help='wall seconds the simulator waits for a planner (large: strict '
+                        'lockstep even on a loaded machine)')
+    parser.add_argument('--set', dest='assignments', action='append', default=[],
+                        metavar='KEY=VALUE', help='override a scenario field in every run')
+    parser.add_argument('--skip-existing', action='store_true',
+                        help='keep runs whose summary.json already exists')
+    parser.add_argument('--no-report', action='store_true', help='only run the missions')
+    arguments = parser.parse_args(argv)
+    if not arguments.hours > 0.0:
+        parser.error(f'--hours: must be > 0, got {arguments.hours}')
+    return arguments
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of scripts/compare.sh."""
+    arguments = parse_arguments(argv)
+    try:
+        weights = [float(text) for text in arguments.energy_weights.split(',') if text.strip()]
+    except ValueError:
+        print(f'[compare] ERROR: --energy-weights: not numbers: {arguments.energy_weights!r}',
+              file=sys.stderr)
+        return 2
+    out = arguments.out or Path('runs') / time.strftime('compare-%Y%m%dT%H%M%SZ', time.gmtime())
+    out.mkdir(parents=True, exist_ok=True)
+    only = {name for name in arguments.only.split(',') if name}
+    try:
+        raw = apply_overrides(yaml.safe_load(arguments.scenario.read_text(encoding='utf-8')),
+                              arguments.assignments)
+        scenario = scenario_from_mapping(raw, source_path=arguments.scenario)
+        count = as_int(scenario.section('fleet').get('count'), 'fleet.count', minimum=1)
+        for spec in run_specs(weights):
+            if only and spec.name not in only:
+                continue
+            if arguments.skip_existing and (out / spec.name / 'summary.json').exists():
+                print(f'[compare] {spec.name}: kept', flush=True)
+                continue
+            extra = []
+            if spec.sampled_start:
+                positions = first_snapshot_positions(out / 'pdf', raw, count=count,
+                                                     seed=scenario.seed)
+                extra = [f'fleet.initial_positions_m={json.dumps(positions.round(1).tolist())}']
+            run_mission(spec, out=out, scenario=arguments.scenario, hours=arguments.hours,
+                        step_deadline_s=arguments.step_deadline,
+                        common=arguments.assignments, extra=extra)
+    except (ScenarioError, ValueError, OSError) as error:
+        print(f'[compare] ERROR: {error}', file=sys.stderr, flush=True)
+        return 2
+    if arguments.no_report:
+        return 0
+    from pdf_planner.report import main as report_main
+    return report_main([str(out)])
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,467 @@
+"""Report of recorded missions: metrics from the bags, comparison table, the paper figures."""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+import numpy as np
+import yaml
+
+from pdf_planner.bag import bag_metadata, read_bag
+from pdf_planner.core.coverage import parse_track_detection
+from pdf_planner.core.metrics import (detection_counts, detection_probability_by_time,
+                                      min_obstacle_distance, min_pairwise_distance,
+                                      overlap_fraction, sample_tracks, union_mass)
+from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.ocean import ocean_from_scenario
+from pdf_planner.core.scenario import Scenario, ScenarioError, scenario_from_mapping
+from pdf_planner.nodes.mixture_messages import mixture_from_msg
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402  (after selecting the Agg backend)
+from matplotlib.patches import Circle, Polygon  # noqa: E402
+
+FIG5_TIMES_H = (0.2, 3.5, 6.5, 9.0)
+"""Fig. 5 panels; a shorter run keeps those within it and fills evenly to its end."""
+
+SAMPLE_PERIOD_S = 600.0
+"""Coverage metrics (FOV mass, overlap) and track start times every 10 simulated minutes."""
+
+DENSITY_CELL_M = 1000.0
+"""Grid of the goal-PDF mass inside the FOVs."""
+
+KM = 1000.0
+
+
+@dataclass
+class RunData:
+    """What one recorded mission holds, as arrays."""
+
+    name: str
+    path: Path
+    scenario: Scenario
+    summary: dict[str, Any]
+    obstacles_m: list[np.ndarray]
+    times_s: np.ndarray            # (K,) simulated time of each FleetState [s]
+    positions_m: np.ndarray        # (K, n, 2)
+    active: np.ndarray             # (K, n) bool
+    energy: np.ndarray             # (K, n) integral of |x_dot - v|^2 [m^2/s] (eq. 3, R = I)
+    snapshots: list[tuple[float, float, GaussianMixture, float]]  # start, until, f*, P_t
+
+    def snapshot_at(self, time_s: float) -> GaussianMixture:
+        """The /goal_pdf snapshot valid at time_s (the first one before any)."""
+        for start_s, until_s, mixture, _ in reversed(self.snapshots):
+            if start_s <= time_s < until_s:
+                return mixture
+        return self.snapshots[0][2] if time_s < self.snapshots[0][0] else self.snapshots[-1][2]
+
+
+def load_run(path: Path) -> RunData:
+    """Read summary.json and the bag of a run directory."""
+    summary_path = path / 'summary.json'
+    if not summary_path.is_file():
+        raise ScenarioError(f'{path}: no summary.json (not a mission output directory)')
+    summary = json.loads(summary_path.read_text(encoding='utf-8'))
+    bag = path / 'bag'
+    info = bag_metadata(bag)
+    text = info.scenario_text or (path / 'scenario.yaml').read_text(encoding='utf-8')
+    scenario = scenario_from_mapping(yaml.safe_load(text))
+    times, positions, active, energy = [], [], [], []
+    snapshots = []
+    for message in read_bag(bag, ['/fleet_state', '/goal_pdf']):
+        msg = message.message
+        if message.topic == '/goal_pdf':
+            snapshots.append((msg.time_s, msg.valid_until_s, mixture_from_msg(msg),
+                              msg.track_detection_probability))
+            continue
+        vehicles = sorted(msg.vehicles, key=lambda vehicle: vehicle.auv_id)
+        times.append(msg.stamp.sec + 1e-9 * msg.stamp.nanosec)
+        positions.append([[vehicle.x, vehicle.y] for vehicle in vehicles])
+        active.append([vehicle.active for vehicle in vehicles])
+        energy.append([vehicle.energy for vehicle in vehicles])
+    if len(times) < 2 or not snapshots:
+        raise ScenarioError(f'{bag}: needs at least 2 /fleet_state and 1 /goal_pdf messages')
+    order = np.argsort(times, kind='stable')
+    times_s = np.asarray(times)[order]
+    keep = np.concatenate([[True], np.diff(times_s) > 0.0])
+    snapshots.sort(key=lambda entry: entry[0])
+    return RunData(name=path.name, path=path, scenario=scenario, summary=summary,
+                   obstacles_m=info.obstacles_m, times_s=times_s[keep],
+                   positions_m=np.asarray(positions, dtype=float)[order][keep],
+                   active=np.asarray(active, dtype=bool)[order][keep],
+                   energy=np.asarray(energy, dtype=float)[order][keep], snapshots=snapshots)
+
+
+def sample_indices(run: RunData) -> np.ndarray:
+    """Indices of the fleet states every SAMPLE_PERIOD_S, the last one included."""
+    targets = np.arange(run.times_s[0], run.times_s[-1], SAMPLE_PERIOD_S)
+    indices = np.searchsorted(run.times_s, targets)
+    return np.unique(np.append(indices, len(run.times_s) - 1))
+
+
+def track_detection(run: RunData, *, tracks_per_time: int,
+                    seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """P(track detected by >= k sensors) by track start time, for the recorded network.
+
+    Start times every SAMPLE_PERIOD_S in [t_0, t_end - Delta T] (a track must end within the
+    record); f_T, f_V, f_theta, Delta T, r and k are the optimizer's (track_detection section).
+    The tracks depend only on seed and the start times: runs of equal length share them.
+    """
+    track, settings = parse_track_detection(run.scenario)
+    last = run.times_s[-1] - track.duration_s
+    if last < run.times_s[0]:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    starts = np.arange(run.times_s[0], last + 1e-6, SAMPLE_PERIOD_S)
+    tracks = sample_tracks(track, roi=run.scenario.roi, start_times_s=starts,
+                           tracks_per_time=tracks_per_time, rng=np.random.default_rng(seed))
+    counts = detection_counts(tracks, times_s=run.times_s, positions_m=run.positions_m,
+                              radius_m=settings['radius_m'], active=run.active)
+    return detection_probability_by_time(counts, tracks.start_times_s,
+                                         required=settings['required_detections'])
+
+
+def coverage_series(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sample times [s], goal-PDF mass inside the union of FOVs, FOV overlap fraction."""
+    radius = parse_track_detection(run.scenario)[1]['radius_m']
+    roi = run.scenario.roi
+    nx = max(2, int(round(roi.length_x_m / DENSITY_CELL_M)))
+    ny = max(2, int(round(roi.length_y_m / DENSITY_CELL_M)))
+    cell_area = roi.length_x_m / nx * roi.length_y_m / ny
+    indices = sample_indices(run)
+    masses, overlaps = [], []
+    cache: dict[int, np.ndarray] = {}
+    points = None
+    for index in indices:
+        mixture = run.snapshot_at(run.times_s[index])
+        if id(mixture) not in cache:
+            xs, ys, cache[id(mixture)] = mixture.grid(nx, ny)
+            points = np.stack(np.meshgrid(xs, ys), axis=-1)
+        alive = run.positions_m[index][run.active[index]]
+        masses.append(union_mass(cache[id(mixture)], points, cell_area, alive, radius))
+        overlaps.append(overlap_fraction(alive, radius))
+    return run.times_s[indices], np.array(masses), np.array(overlaps)
+
+
+def run_metrics(run: RunData, *, tracks_per_time: int, seed: int) -> dict[str, Any]:
+    """Every metric of one run (JSON-ready), with the series the figures need."""
+    starts, probabilities, errors = track_detection(run, tracks_per_time=tracks_per_time,
+                                                    seed=seed)
+    sample_times, masses, overlaps = coverage_series(run)
+    final_energy = run.energy[-1] - run.energy[0]
+    optimizer_pt = [entry[3] for entry in run.snapshots if math.isfinite(entry[3])]
+    planner = run.scenario.section('planner')
+    return {
+        'run': run.name,
+        'mode': planner.get('mode', 'pdf'),
+        'attraction_weight': planner.get('attraction_weight'),
+        'energy_weight': planner.get('energy_weight'),
+        'simulated_h': float((run.times_s[-1] - run.times_s[0]) / 3600.0),
+        'track_detection_mean': float(np.mean(probabilities)) if len(probabilities) else None,
+        'track_detection_stderr': (float(np.sqrt(np.sum(errors ** 2)) / len(errors))
+                                   if len(errors) else None),
+        'optimizer_pt_mean': float(np.mean(optimizer_pt)) if optimizer_pt else None,
+        'fov_pdf_mass_mean': float(masses.mean()),
+        'fov_overlap_mean': float(overlaps.mean()),
+        'min_auv_separation_m': float(min_pairwise_distance(run.positions_m).min()),
+        'min_obstacle_distance_m': float(min_obstacle_distance(run.positions_m,
+                                                               run.obstacles_m).min()),
+        'collisions': int(run.summary.get('collision_count', 0)),
+        'energy_per_auv': [float(value) for value in final_energy],
+        'energy_total': float(final_energy.sum()),
+        'real_time_factor': run.summary.get('real_time_factor'),
+        'series': {
+            'track_start_s': starts.tolist(), 'track_detection': probabilities.tolist(),
+            'track_detection_stderr': errors.tolist(), 'sample_s': sample_times.tolist(),
+            'fov_pdf_mass': masses.tolist(), 'fov_overlap': overlaps.tolist()},
+    }
+
+
+TABLE_COLUMNS = (
+    ('run', 'run', '{}'),
+    ('mode', 'mode', '{}'),
+    ('track_detection_mean', 'mean P(track detected)', '{:.3f}'),
+    ('track_detection_stderr', '± s.e.', '{:.3f}'),
+    ('optimizer_pt_mean', 'P_t of f* (optimizer)', '{:.3f}'),
+    ('fov_pdf_mass_mean', 'f* mass in FOVs', '{:.3f}'),
+    ('fov_overlap_mean', 'FOV overlap', '{:.3f}'),
+    ('min_auv_separation_m', 'min AUV-AUV [km]', 'km'),
+    ('min_obstacle_distance_m', 'min AUV-obstacle [km]', 'km'),
+    ('collisions', 'collisions', '{}'),
+    ('energy_total', 'energy, all AUVs [km^2/s]', 'energy'),
+    ('real_time_factor', 'real-time factor', '{:.1f}'),
+)
+
+
+def _cell(value: Any, style: str) -> str:
+    """One table cell."""
+    if value is None:
+        return 'n/a'
+    if style == 'km':
+        return f'{value / KM:.2f}'
+    if style == 'energy':
+        return f'{value / 1e6:.3f}'
+    return style.format(value)
+
+
+def write_table(rows: list[dict[str, Any]], out: Path) -> str:
+    """metrics.csv and metrics.md in out; returns the markdown table."""
+    with (out / 'metrics.csv').open('w', newline='', encoding='utf-8') as handle:
+        writer = csv.writer(handle)
+        writer.writerow([key for key, _, _ in TABLE_COLUMNS])
+        for row in rows:
+            writer.writerow(['' if row[key] is None else row[key] for key, _, _ in TABLE_COLUMNS])
+    lines = ['| ' + ' | '.join(title for _, title, _ in TABLE_COLUMNS) + ' |',
+             '|' + '---|' * len(TABLE_COLUMNS)]
+    for row in rows:
+        lines.append('| ' + ' | '.join(_cell(row[key], style) for key, _, style in TABLE_COLUMNS)
+                     + ' |')
+    table = '\n'.join(lines) + '\n'
+    (out / 'metrics.md').write_text(table, encoding='utf-8')
+    return table
+
+
+def _roi_axes(axis: Any, scenario: Scenario, obstacles: list[np.ndarray]) -> None:
+    """km axes over W with the obstacles as white squares."""
+    roi = scenario.roi
+    for polygon in obstacles:
+        axis.add_patch(Polygon(polygon / KM, closed=True, facecolor='white', edgecolor='black',
+                               linewidth=0.8, zorder=3))
+    axis.set_xlim(0.0, roi.length_x_m / KM)
+    axis.set_ylim(0.0, roi.length_y_m / KM)
+    axis.set_aspect('equal')
+    axis.set_xlabel('x (east) [km]')
+    axis.set_ylabel('y (north) [km]')
+
+
+def _pdf_image(axis: Any, mixture: GaussianMixture, scenario: Scenario) -> Any:
+    """f* over W as an image [1/km^2]."""
+    roi = scenario.roi
+    _, _, density = mixture.grid(180, 165)
+    return axis.imshow(density * KM * KM, origin='lower', cmap='viridis',
+                       extent=(0, roi.length_x_m / KM, 0, roi.length_y_m / KM))
+
+
+def figure_current(run: RunData, out: Path, *, time_s: float = 0.0) -> Path:
+    """Fig. 3: the ocean current over the ROI (the ground truth the eq.-20 network is fit to)."""
+    scenario = run.scenario
+    roi = scenario.roi
+    ocean = ocean_from_scenario(scenario)
+    xs = np.linspace(0.0, roi.length_x_m, 19)
+    ys = np.linspace(0.0, roi.length_y_m, 17)
+    points = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+    velocity = ocean.velocity(points, time_s).reshape(len(ys), len(xs), 2)
+    fine_x = np.linspace(0.0, roi.length_x_m, 91)
+    fine_y = np.linspace(0.0, roi.length_y_m, 84)
+    fine = np.stack(np.meshgrid(fine_x, fine_y), axis=-1).reshape(-1, 2)
+    speed = np.hypot(*ocean.velocity(fine, time_s).T).reshape(len(fine_y), len(fine_x))
+    figure, axis = plt.subplots(figsize=(7.5, 6.2))
+    image = axis.imshow(speed, origin='lower', cmap='Blues',
+                        extent=(0, roi.length_x_m / KM, 0, roi.length_y_m / KM))
+    axis.quiver(xs / KM, ys / KM, velocity[..., 0], velocity[..., 1], color='black',
+                scale=4.0, width=0.003)
+    _roi_axes(axis, scenario, run.obstacles_m)
+    figure.colorbar(image, ax=axis, label='current speed [m/s]', shrink=0.85)
+    axis.set_title(f'Ocean current at t = {time_s / 3600.0:g} h ({ocean.describe()})',
+                   fontsize=9)
+    return _save(figure, out / 'fig3_current.png')
+
+
+def figure_pdf(run: RunData, out: Path, *, time_s: float = 7200.0) -> Path:
+    """Fig. 4: the goal PDF f*(x, t) at t = 2 h (or the run's end)."""
+    time_s = min(time_s, float(run.times_s[-1]))
+    figure, axis = plt.subplots(figsize=(7.5, 6.2))
+    image = _pdf_image(axis, run.snapshot_at(time_s), run.scenario)
+    _roi_axes(axis, run.scenario, run.obstacles_m)
+    figure.colorbar(image, ax=axis, label='f*(x, t) [1/km²]', shrink=0.85)
+    axis.set_title(f'Gaussian-mixture goal PDF at t = {time_s / 3600.0:.2f} h')
+    return _save(figure, out / 'fig4_pdf.png')
+
+
+def fig5_times(end_s: float) -> list[float]:
+    """Fig. 5's 0.2, 3.5, 6.5, 9 h, those beyond the run replaced by even steps to its end."""
+    inside = [hours * 3600.0 for hours in FIG5_TIMES_H if hours * 3600.0 <= end_s]
+    if len(inside) == len(FIG5_TIMES_H):
+        return inside
+    first = min(FIG5_TIMES_H[0] * 3600.0, end_s)
+    return list(np.linspace(first, end_s, len(FIG5_TIMES_H)))
+
+
+def figure_positions(run: RunData, out: Path) -> Path:
+    """Fig. 5: AUVs (triangles) with FOV circles and obstacles over f* at four times."""
+    radius = parse_track_detection(run.scenario)[1]['radius_m']
+    figure, axes = plt.subplots(2, 2, figsize=(11, 9.5))
+    image = None
+    for axis, time_s in zip(axes.ravel(), fig5_times(float(run.times_s[-1]))):
+        index = int(np.clip(np.searchsorted(run.times_s, time_s), 0, len(run.times_s) - 1))
+        image = _pdf_image(axis, run.snapshot_at(run.times_s[index]), run.scenario)
+        _roi_axes(axis, run.scenario, run.obstacles_m)
+        positions = run.positions_m[index] / KM
+        for point, alive in zip(positions, run.active[index]):
+            axis.add_patch(Circle(point, radius / KM, fill=False, color='white' if alive
+                                  else 'red', linewidth=1.0, zorder=4))
+        axis.scatter(positions[:, 0], positions[:, 1], marker='^', s=36, c='red',
+                     edgecolors='white', linewidths=0.6, zorder=5)
+        axis.set_title(f't = {run.times_s[index] / 3600.0:.2f} h')
+    figure.colorbar(image, ax=axes, label='f*(x, t) [1/km²]', shrink=0.6)
+    figure.suptitle(f'{run.name}: AUVs (triangles), FOVs (r = {radius / KM:g} km), obstacles '
+                    '(white) over the goal PDF')
+    return _save(figure, out / 'fig5_positions.png')
+
+
+def _trajectories(axis: Any, run: RunData, title: str) -> None:
+    """Each AUV's path over the time-averaged goal PDF, start (circle) and end (triangle)."""
+    image = _pdf_image(axis, run.snapshot_at(float(run.times_s[-1])), run.scenario)
+    image.set_alpha(0.6)
+    _roi_axes(axis, run.scenario, run.obstacles_m)
+    colors = plt.get_cmap('tab20')(np.linspace(0.0, 1.0, run.positions_m.shape[1]))
+    for auv, color in enumerate(colors):
+        path = run.positions_m[:, auv] / KM
+        axis.plot(path[:, 0], path[:, 1], color=color, linewidth=1.2, zorder=4)
+        axis.plot(*path[0], 'o', color=color, markersize=4, zorder=5)
+        axis.plot(*path[-1], '^', color=color, markeredgecolor='black', markersize=6, zorder=5)
+    axis.set_title(title, fontsize=10)
+
+
+def figure_trajectories(runs: list[RunData], out: Path, name: str) -> Path:
+    """Fig. 6 (the w_f = 0 run) and, beside it, the runs it is compared with."""
+    figure, axes = plt.subplots(1, len(runs), figsize=(6.2 * len(runs), 5.6), squeeze=False)
+    for axis, run in zip(axes[0], runs):
+        planner = run.scenario.section('planner')
+        _trajectories(axis, run, f'{run.name}: mode {planner.get("mode", "pdf")}, w_f = '
+                      f'{planner.get("attraction_weight")}, w_E = {planner.get("energy_weight")}'
+                      f'\n(start o, end ▲; background f* at the end)')
+    return _save(figure, out / name)
+
+
+def figure_energy(runs: list[RunData], out: Path) -> Path:
+    """Fig. 7: fleet energy (eq. 3, R = I) over time for a sweep of w_E with w_f = 1."""
+    ordered = sorted(runs, key=lambda run: float(run.scenario.section('planner')['energy_weight']))
+    figure, (left, right) = plt.subplots(1, 2, figsize=(12, 4.8))
+    weights, totals = [], []
+    for run in ordered:
+        weight = float(run.scenario.section('planner')['energy_weight'])
+        total = (run.energy - run.energy[0]).sum(axis=1) / 1e6
+        left.plot(run.times_s / 3600.0, total, label=f'w_E = {weight:g}')
+        weights.append(weight)
+        totals.append(total[-1])
+    left.set_xlabel('time [h]')
+    left.set_ylabel('energy, all AUVs: ∫ Σ|ẋ - v|² dt [km²/s]')
+    left.legend()
+    left.grid(alpha=0.3)
+    right.bar([f'{weight:g}' for weight in weights], totals, color='tab:blue')
+    right.set_xlabel('w_E (w_f = 1)')
+    right.set_ylabel('energy at the end [km²/s]')
+    for position, value in enumerate(totals):
+        right.text(position, value, f'{value:.3f}', ha='center', va='bottom', fontsize=9)
+    figure.suptitle('Energy for a sweep of w_E (eq. 3 with R = I, so runs are comparable)')
+    return _save(figure, out / 'fig7_energy.png')
+
+
+def figure_detection(metrics: list[dict[str, Any]], out: Path) -> Path:
+    """Track-detection probability over track start time, each run with its standard error."""
+    figure, axis = plt.subplots(figsize=(8.5, 5.0))
+    for row in metrics:
+        series = row['series']
+        if not series['track_start_s']:
+            continue
+        starts = np.asarray(series['track_start_s']) / 3600.0
+        values = np.asarray(series['track_detection'])
+        errors = np.asarray(series['track_detection_stderr'])
+        line, = axis.plot(starts, values, marker='o', markersize=3,
+                          label=f'{row["run"]} (mean {row["track_detection_mean"]:.3f})')
+        axis.fill_between(starts, values - errors, values + errors, color=line.get_color(),
+                          alpha=0.2)
+    axis.set_xlabel('track start time [h] (each track lasts ΔT)')
+    axis.set_ylabel('P(track detected by ≥ k sensors)')
+    axis.set_ylim(bottom=0.0)
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=8)
+    axis.set_title('Cooperative track detection by the recorded network (Monte Carlo)')
+    return _save(figure, out / 'fig_track_detection.png')
+
+
+def _save(figure: Any, path: Path) -> Path:
+    """Write a PNG and close the figure."""
+    figure.savefig(path, dpi=110, bbox_inches='tight')
+    plt.close(figure)
+    return path
+
+
+def report(directory: Path, *, tracks_per_time: int, seed: int | None) -> Path:
+    """Write metrics, figures and report.md for a run or a comparison directory."""
+    if (directory / 'summary.json').is_file():
+        paths = [directory]
+    else:
+        paths = sorted(path.parent for path in directory.glob('*/summary.json'))
+    if not paths:
+        raise ScenarioError(f'{directory}: no summary.json in it or in its subdirectories')
+    runs = {path.name: load_run(path) for path in paths}
+    out = directory / 'report'
+    out.mkdir(exist_ok=True)
+    metrics = []
+    for run in runs.values():
+        row = run_metrics(run, tracks_per_time=tracks_per_time,
+                          seed=run.scenario.seed if seed is None else seed)
+        (run.path / 'metrics.json').write_text(json.dumps(row, indent=2), encoding='utf-8')
+        metrics.append(row)
+    table = write_table(metrics, out)
+    main_run = runs.get('pdf', next(iter(runs.values())))
+    figures = [('Fig. 3: ocean current', figure_current(main_run, out)),
+               ('Fig. 4: goal PDF at t = 2 h', figure_pdf(main_run, out)),
+               ('Fig. 5: AUV positions over the PDF', figure_positions(main_run, out))]
+    if 'wf0' in runs:
+        figures.append(('Fig. 6: trajectories with w_f = 0 (left) and w_f = 1 (right)',
+                        figure_trajectories([runs['wf0'], main_run], out,
+                                            'fig6_trajectories_wf0.png')))
+    else:
+        figures.append(('Trajectories', figure_trajectories([main_run], out,
+                                                            'fig_trajectories.png')))
+    sweep = [run for run in runs.values() if run.scenario.section('planner').get(
+        'mode', 'pdf') == 'pdf' and float(run.scenario.section('planner')[
+            'attraction_weight']) == 1.0]
+    if len(sweep) > 1:
+        figures.append(('Fig. 7: energy for a sweep of w_E', figure_energy(sweep, out)))
+    figures.append(('Track-detection probability over time',
+                    figure_detection(metrics, out)))
+    lines = [f'# Mission report: {directory.name}', '',
+             f'Runs: {", ".join(runs)}; {metrics[0]["simulated_h"]:.2f} simulated hours each; '
+             f'{tracks_per_time} Monte Carlo tracks per start time.', '', table, '']
+    for caption, path in figures:
+        lines += [f'## {caption}', '', f'![{caption}]({path.name})', '']
+    report_path = out / 'report.md'
+    report_path.write_text('\n'.join(lines), encoding='utf-8')
+    return report_path
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of scripts/report.sh."""
+    parser = argparse.ArgumentParser(
+        prog='report.sh', description='Metrics, table and figures of a mission directory '
+        '(scripts/run_mission.sh --out) or of a comparison directory (scripts/compare.sh).')
+    parser.add_argument('directory', type=Path)
+    parser.add_argument('--tracks-per-time', type=int, default=2000,
+                        help='Monte Carlo target tracks per start time (default 2000)')
+    parser.add_argument('--seed', type=int, default=None,
+                        help='seed of the tracks (default: the scenario seed)')
+    arguments = parser.parse_args(argv)
+    if arguments.tracks_per_time < 1:
+        parser.error('--tracks-per-time: must be >= 1')
+    try:
+        path = report(arguments.directory, tracks_per_time=arguments.tracks_per_time,
+                      seed=arguments.seed)
+    except (ScenarioError, ValueError, OSError) as error:
+        print(f'[report] ERROR: {error}', file=sys.stderr)
+        return 2
+    print(f'[report] {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,85 @@
+"""Report generation from tiny bags written with BagWriter: every figure, table and metric."""
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from builtin_interfaces.msg import Time
+
+from pdf_planner.bag import BagWriter
+from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.scenario import default_scenario_path, scenario_from_mapping
+from pdf_planner.nodes.mixture_messages import mixture_to_msg
+from pdf_planner.report import fig5_times, main
+from pdf_planner_msgs.msg import FleetState, VehicleState
+
+END_S = 4200.0
+STEP_S = 60.0
+AUV_COUNT = 3
+
+
+def write_run(directory: Path, **planner: object) -> None:
+    """A run directory: scenario, summary.json and a bag of AUVs on straight eastward lines."""
+    raw = yaml.safe_load(default_scenario_path().read_text(encoding='utf-8'))
+    raw['time']['end_s'] = END_S
+    raw['fleet']['count'] = AUV_COUNT
+    raw['fleet']['initial_positions_m'] = raw['fleet']['initial_positions_m'][:AUV_COUNT]
+    raw['planner'].update(planner)
+    directory.mkdir(parents=True)
+    scenario_path = directory / 'scenario.yaml'
+    scenario_path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding='utf-8')
+    scenario = scenario_from_mapping(raw)
+    mixture = MixtureSchedule.from_scenario(scenario).at(0.0)
+    speed = 1.0 + float(raw['planner']['energy_weight'])
+    with BagWriter(directory / 'bag', scenario_path=scenario_path) as writer:
+        writer.add_topic('/goal_pdf', 'pdf_planner_msgs/msg/GaussianMixture')
+        writer.add_topic('/fleet_state', 'pdf_planner_msgs/msg/FleetState')
+        writer.write_message('/goal_pdf', mixture_to_msg(
+            mixture, time_s=0.0, valid_until_s=END_S + 60.0, stamp=Time(),
+            track_detection_probability=0.05), log_time_ns=0)
+        for step, time_s in enumerate(np.arange(0.0, END_S + 1.0, STEP_S)):
+            stamp = Time(sec=int(time_s))
+            vehicles = [VehicleState(stamp=stamp, auv_id=auv, step=step,
+                                     x=10000.0 + 2.0 * time_s, y=20000.0 * (auv + 1),
+                                     energy=speed * speed * time_s, active=True)
+                        for auv in range(AUV_COUNT)]
+            writer.write_message('/fleet_state', FleetState(stamp=stamp, step=step,
+                                                            vehicles=vehicles),
+                                 log_time_ns=int(time_s * 1e9))
+    (directory / 'summary.json').write_text(json.dumps(
+        {'collision_count': 0, 'real_time_factor': 42.0}), encoding='utf-8')
+
+
+def test_a_comparison_directory_gives_every_figure_and_the_table(tmp_path):
+    write_run(tmp_path / 'pdf')
+    write_run(tmp_path / 'wf0', attraction_weight=0.0)
+    write_run(tmp_path / 'we_4', energy_weight=4.0)
+    assert main([str(tmp_path), '--tracks-per-time', '200']) == 0
+    out = tmp_path / 'report'
+    for name in ('fig3_current.png', 'fig4_pdf.png', 'fig5_positions.png',
+                 'fig6_trajectories_wf0.png', 'fig7_energy.png', 'fig_track_detection.png'):
+        assert (out / name).stat().st_size > 10000, name
+        assert f'({name})' in (out / 'report.md').read_text(encoding='utf-8')
+    rows = list(csv.DictReader((out / 'metrics.csv').open(encoding='utf-8')))
+    assert sorted(row['run'] for row in rows) == ['pdf', 'we_4', 'wf0']
+    metrics = json.loads((tmp_path / 'we_4' / 'metrics.json').read_text(encoding='utf-8'))
+    assert metrics['energy_total'] == pytest.approx(AUV_COUNT * 25.0 * END_S)
+    assert metrics['min_auv_separation_m'] == pytest.approx(20000.0)
+    assert metrics['fov_overlap_mean'] == 0.0
+    assert metrics['series']['track_start_s'] == [0.0, 600.0]
+    assert 0.0 <= metrics['track_detection_mean'] <= 1.0
+    assert metrics['real_time_factor'] == 42.0
+
+
+def test_a_directory_without_runs_is_an_error_not_a_traceback(tmp_path, capsys):
+    assert main([str(tmp_path)]) == 2
+    assert 'no summary.json' in capsys.readouterr().err
+
+
+def test_fig5_keeps_the_paper_times_or_fills_to_a_short_run_end():
+    assert fig5_times(32400.0) == [720.0, 12600.0, 23400.0, 32400.0]
+    assert fig5_times(7200.0) == pytest.approx([720.0, 2880.0, 5040.0, 7200.0])
