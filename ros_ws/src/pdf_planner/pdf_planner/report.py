@@ -268,8 +268,9 @@ def figure_current(run: RunData, out: Path, *, time_s: float = 0.0) -> Path:
                 scale=4.0, width=0.003)
     _roi_axes(axis, scenario, run.obstacles_m)
     figure.colorbar(image, ax=axis, label='current speed [m/s]', shrink=0.85)
-    axis.set_title(f'Ocean current at t = {time_s / 3600.0:g} h ({ocean.describe()})',
-                   fontsize=9)
+    source = scenario.section('current').get('source', 'synthetic')
+    axis.set_title(f'Ocean current at t = {time_s / 3600.0:g} h: {source} ground truth\n'
+                   '(the field the eq.-20 network is trained on)', fontsize=10)
     return _save(figure, out / 'fig3_current.png')
 
 
