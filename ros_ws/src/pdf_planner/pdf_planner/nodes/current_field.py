@@ -17,6 +17,7 @@ from pdf_planner.core.current_model import (CurrentModel, CurrentSettings, Train
 from pdf_planner.core.ocean import ocean_from_scenario
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
+from pdf_planner.nodes.executors import spin_fast
 from pdf_planner_msgs.msg import CurrentModelInfo
 from pdf_planner_msgs.srv import CurrentVelocity
 
@@ -149,7 +150,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = CurrentFieldNode()
-        rclpy.spin(node)
+        spin_fast(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -25,6 +25,7 @@ from pdf_planner.core.planner import AuvPlanner
 from pdf_planner.core.potential import PeerIndex
 from pdf_planner.core.scenario import ScenarioError, as_int, default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
+from pdf_planner.nodes.executors import spin_fast
 from pdf_planner.nodes.mixture_messages import mixture_from_msg
 from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureMsg
 from pdf_planner_msgs.msg import HeadingCommand, ObstacleMap
@@ -38,6 +39,9 @@ RETRY_PERIOD_S = 0.5
 
 REQUEST_TIMEOUT_S = 2.0
 """Wall seconds after which an unanswered current query is sent again (a lost response)."""
+
+CURRENT_TIMEOUT_S = 5.0
+"""Default wall seconds a step waits for its current window before the fallback is used."""
 
 
 def seconds_of(stamp: Time) -> float:
@@ -61,6 +65,10 @@ class PlannerNode(Node):
                 description=f'{label}; negative: the scenario planner.{name}')).value
             for name, label in (('attraction_weight', 'w_f of eq. 21'),
                                 ('energy_weight', 'w_E of eq. 21'))}
+        self.current_timeout_s = self.declare_parameter(
+            'current_timeout_s', CURRENT_TIMEOUT_S, ParameterDescriptor(
+                description='[s] wall time a step waits for the current service before it uses '
+                            'the last cached window (or zero current), logged')).value
         self.scenario = load_scenario(scenario_path)
         fleet_count = as_int(self.scenario.section('fleet').get('count'), 'fleet.count',
                              minimum=1)
@@ -86,6 +94,8 @@ class PlannerNode(Node):
         self.windows: dict[int, CurrentWindow] = {}
         self.requested: dict[int, WindowRequest] = {}
         self.in_flight: dict[int, float] = {}
+        self.current_wait_since_s: float | None = None
+        self.current_outage = False
         self.previous_positions: dict[int, np.ndarray] | None = None
         self.answered = 0
         self.dropped = 0
@@ -246,6 +256,26 @@ class PlannerNode(Node):
             if index not in self.windows and (
                     sent_s is None or time.monotonic() - sent_s > REQUEST_TIMEOUT_S):
                 self.send(plan)
+        self.process()
+
+    def fallback_current(self, point: np.ndarray, time_s: float) -> np.ndarray | None:
+        """The last cached window's current (clamped), or zero, once the service is overdue.
+
+        None while the wait is shorter than current_timeout_s; the outage is logged once.
+        """
+        now_s = time.monotonic()
+        if self.current_wait_since_s is None:
+            self.current_wait_since_s = now_s
+        if not self.current_outage and now_s - self.current_wait_since_s < self.current_timeout_s:
+            return None
+        latest = max(self.windows, default=None)
+        if not self.current_outage:
+            self.current_outage = True
+            source = 'zero current' if latest is None else f'cached window {latest}'
+            self.get_logger().error(
+                f'current service silent for {now_s - self.current_wait_since_s:.1f} s: '
+                f'planning on the {source} until it answers')
+        return np.zeros(2) if latest is None else self.windows[latest].at(point, time_s)
 
     def on_current(self, plan: WindowRequest, future: Any) -> None:
         """Store an answered window; a refusal or malformed answer is retried."""
@@ -260,6 +290,10 @@ class PlannerNode(Node):
         except ValueError as error:
             self.reject(f'a current answer for window {plan.index}: {error}')
             return
+        self.current_wait_since_s = None
+        if self.current_outage:
+            self.current_outage = False
+            self.get_logger().info(f'current service back: window {plan.index} received')
         self.process()
 
     def process(self) -> None:
@@ -270,8 +304,14 @@ class PlannerNode(Node):
             mixture = self.snapshot_at(time_s)
             obstacles = self.obstacles_at(msg, time_s)
             current = self.current_at(own, time_s)
-            if mixture is None or obstacles is None or current is None:
+            if mixture is None or obstacles is None:
                 return
+            if current is None:
+                current = self.fallback_current(own, time_s)
+                if current is None:
+                    return
+            else:
+                self.current_wait_since_s = None
             self.pending.popleft()
             self.answer(msg, time_s, positions, mixture, obstacles, current)
 
@@ -357,7 +397,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = PlannerNode()
-        rclpy.spin(node)
+        spin_fast(node)
     except ScenarioError as error:
         print(f'planner: bad scenario: {error}', file=sys.stderr)
         sys.exit(1)

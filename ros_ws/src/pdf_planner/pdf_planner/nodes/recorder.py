@@ -12,7 +12,7 @@ from typing import Sequence
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -21,6 +21,7 @@ from rclpy.signals import SignalHandlerOptions
 from pdf_planner.bag import BagError, BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE_BYTES, \
     message_class
 from pdf_planner.core.scenario import default_scenario_path
+from pdf_planner.nodes.executors import spin_fast
 
 DEFAULT_EXCLUDED = ['/rosout', '/parameter_events']
 
@@ -177,15 +178,11 @@ def main(args: list[str] | None = None) -> int:
         print(f'recorder: {error}', file=sys.stderr)
         rclpy.try_shutdown()
         return 1
-    executor = SingleThreadedExecutor()
-    executor.add_node(recorder)
     try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+        spin_fast(recorder, until=stop.is_set)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        executor.shutdown()
         recorder.destroy_node()
         rclpy.try_shutdown()
     return 0

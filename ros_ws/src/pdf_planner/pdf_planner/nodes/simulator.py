@@ -19,6 +19,7 @@ from pdf_planner.core.mission import MissionSetup, MissionStatistics
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.core.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.nodes import topics
+from pdf_planner.nodes.executors import spin_fast
 from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
                                   HeadingCommand, ObstacleDetection, ObstacleMap, VehicleState)
 
@@ -163,9 +164,10 @@ class SimulatorNode(Node):
         answer = self.barrier.record(auv_id=message.auv_id, step=message.step,
                                      course_rad=message.heading_rad,
                                      speed_mps=message.speed_mps)
-        if answer.reason:
-            log = self.get_logger().info if answer.accepted else self.get_logger().warning
-            log(answer.reason)
+        if answer.reason and answer.accepted:
+            self.get_logger().info(answer.reason)
+        elif answer.reason:
+            self.get_logger().warning(answer.reason)
         if answer.accepted and self.barrier.complete(self.setup.active):
             self.advance()
 
@@ -264,8 +266,7 @@ def main(args=None) -> None:
     node = None
     try:
         node = SimulatorNode()
-        while rclpy.ok() and not node.finished:
-            rclpy.spin_once(node, timeout_sec=0.1)
+        spin_fast(node, until=lambda: node.finished)
     except (KeyboardInterrupt, ExternalShutdownException):
         if node is not None and not node.finished:
             node.write_summary(completed=False)
