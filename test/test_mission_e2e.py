@@ -7,14 +7,25 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
+import pytest
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from mission_fixtures import small_scenario
+import rclpy
+from rclpy.parameter import Parameter
+
 from pdf_planner.bag import read_bag
+from pdf_planner.nodes import topics
+from pdf_planner.nodes.current_field import CurrentFieldNode
+from pdf_planner.nodes.planner import PlannerNode
+from pdf_planner.nodes.replay import Replay
+from pdf_planner_msgs.msg import HeadingCommand
+from ros_helpers import ros_context, spin_until, spinning
 
 AUV_COUNT = 4
 END_S = 1800.0
@@ -38,7 +49,10 @@ def planner_pid(scenario: Path, auv_id: int) -> int | None:
     return None
 
 
-def test_short_mission_end_to_end_with_a_planner_killed(tmp_path):
+@pytest.fixture(scope='module')
+def mission(tmp_path_factory) -> Path:
+    """Run the short mission once for the module; SIGKILL one planner at t = 300 s."""
+    tmp_path = tmp_path_factory.mktemp('mission')
     scenario = small_scenario(tmp_path, auv_count=AUV_COUNT, end_s=END_S,
                               track_detection={'grid_cells': [64, 64]})
     out = tmp_path / 'run'
@@ -60,7 +74,11 @@ def test_short_mission_end_to_end_with_a_planner_killed(tmp_path):
             killed = True
     assert runner.wait(timeout=300) == 0, ''.join(lines)
     assert killed, ''.join(lines)
+    return out
 
+
+def test_short_mission_end_to_end_with_a_planner_killed(mission):
+    out = mission
     summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
     assert summary['simulated_s'] == END_S
     assert summary['collision_count'] == 0, summary['collisions']
@@ -101,3 +119,36 @@ def test_short_mission_end_to_end_with_a_planner_killed(tmp_path):
     assert len(snapshots) >= END_S / 60.0
     for snapshot in snapshots:
         assert math.isclose(float(np.sum(snapshot.weights)), 1.0, rel_tol=1e-9)
+
+
+def test_a_planner_fed_from_the_replayed_bag_reproduces_the_recorded_headings(mission):
+    out = mission
+    bag = out / 'bag'
+    recorded = {message.step: message.heading_rad for topic, _, _, message
+                in read_bag(bag, topics=['/auv_0/heading_command'])}
+    cache_dir = out.parent / 'cache' / 'pdf_planner' / 'current_models'
+    scenario = str(out / 'scenario.yaml')
+    replayed: dict[int, float] = {}
+    with ros_context() as context:
+        current = CurrentFieldNode(context=context, parameter_overrides=[
+            Parameter('scenario', value=scenario), Parameter('cache_dir', value=str(cache_dir))])
+        planner = PlannerNode(context=context, namespace='/auv_0', parameter_overrides=[
+            Parameter('scenario', value=scenario), Parameter('auv_id', value=0)])
+        listener = rclpy.create_node('heading_listener', context=context)
+        listener.create_subscription(
+            HeadingCommand, '/auv_0/heading_command',
+            lambda message: replayed.__setitem__(message.step, message.heading_rad),
+            topics.STEPPED)
+        replay = Replay(context=context, parameter_overrides=[
+            Parameter('bag', value=str(bag)), Parameter('rate', value=100.0),
+            Parameter('topics', value=['/fleet_state', '/goal_pdf', '/obstacles']),
+            Parameter('wait_for_subscribers', value=1)])
+        with spinning(context, current, planner, listener) as executor:
+            player = threading.Thread(target=replay.play)
+            player.start()
+            assert spin_until(executor, lambda: len(replayed) == len(recorded), timeout_s=120.0)
+            player.join()
+        replay.destroy_node()
+    assert sorted(replayed) == sorted(recorded)
+    np.testing.assert_allclose([replayed[step] for step in sorted(recorded)],
+                               [recorded[step] for step in sorted(recorded)], atol=1e-12)
