@@ -212,19 +212,10 @@ class CoverageModel:
         Raises:
             ValueError: naming the offending argument.
         """
-        if not radius_m > 0.0 or not math.isfinite(radius_m):
-            raise ValueError(f'radius_m: must be > 0, got {radius_m}')
-        if sensor_count < 1:
-            raise ValueError(f'sensor_count: must be >= 1, got {sensor_count}')
-        if required_detections < 1:
-            raise ValueError(f'required_detections: must be >= 1, got {required_detections}')
+        check_coverage_settings(radius_m=radius_m, sensor_count=sensor_count,
+                                required_detections=required_detections, grid_cells=grid_cells,
+                                start_stride=start_stride, formula=formula)
         nx, ny = (int(value) for value in grid_cells)
-        if nx < 2 or ny < 2:
-            raise ValueError(f'grid_cells: need at least 2 x 2 cells, got {grid_cells}')
-        if not 1 <= start_stride <= min(nx, ny):
-            raise ValueError(f'start_stride: must be in [1, {min(nx, ny)}], got {start_stride}')
-        if formula not in FORMULAS:
-            raise ValueError(f'formula: expected one of {FORMULAS}, got {formula!r}')
         self.roi = roi
         self.track = track
         self.radius_m = float(radius_m)
@@ -273,50 +264,12 @@ class CoverageModel:
         Raises:
             ScenarioError: naming the offending field.
         """
-        section = scenario.section('track_detection')
-        fleet = scenario.section('fleet')
-        where = 'track_detection'
-        heading_samples = as_int(require(section, 'heading_samples', where),
-                                 f'{where}.heading_samples', minimum=1)
-        speed_min = as_float(require(section, 'target_speed_min_mps', where),
-                             f'{where}.target_speed_min_mps', minimum=0.0)
-        speed_max = as_float(require(section, 'target_speed_max_mps', where),
-                             f'{where}.target_speed_max_mps', minimum=0.0)
-        if speed_max < speed_min:
-            raise ScenarioError(f'{where}.target_speed_max_mps: must be >= target_speed_min_mps '
-                                f'({speed_min:g}), got {speed_max:g}')
-        track = TrackModel.create(
-            duration_s=as_float(require(section, 'track_duration_s', where),
-                                f'{where}.track_duration_s', strictly_positive=True),
-            speed_min_mps=speed_min, speed_max_mps=speed_max,
-            speed_samples=as_int(require(section, 'speed_samples', where),
-                                 f'{where}.speed_samples', minimum=1),
-            heading_samples=heading_samples,
-            heading_weights=_heading_weights(require(section, 'heading_distribution', where),
-                                             heading_samples))
-        cells = require(section, 'grid_cells', where)
-        if not isinstance(cells, list) or len(cells) != 2:
-            raise ScenarioError(f'{where}.grid_cells: expected [nx, ny], got {cells!r}')
-        settings: dict[str, Any] = {
-            'radius_m': as_float(require(fleet, 'fov_radius_m', 'fleet'), 'fleet.fov_radius_m',
-                                 strictly_positive=True),
-            'sensor_count': as_int(require(fleet, 'count', 'fleet'), 'fleet.count', minimum=1),
-            'required_detections': as_int(require(section, 'required_detections', where),
-                                          f'{where}.required_detections', minimum=1),
-            'grid_cells': tuple(as_int(value, f'{where}.grid_cells', minimum=2)
-                                for value in cells),
-            'start_stride': as_int(section.get('start_stride', 4), f'{where}.start_stride',
-                                   minimum=1),
-            'formula': require(section, 'formula', where),
-        }
-        if settings['formula'] not in FORMULAS:
-            raise ScenarioError(f'{where}.formula: expected one of {FORMULAS}, '
-                                f'got {settings["formula"]!r}')
+        track, settings = parse_track_detection(scenario)
         settings.update(overrides)
         try:
             return cls(roi=scenario.roi, track=track, **settings)
         except ValueError as error:
-            raise ScenarioError(f'{where}: {error}') from None
+            raise ScenarioError(f'track_detection: {error}') from None
 
     def _kernel_grids(self) -> np.ndarray:
         """Stadium kernels K[d] (J, Py, Px): the fraction of offset cell d in the detection region.
@@ -412,6 +365,84 @@ class CoverageModel:
                                     formula: str | None = None) -> float:
         """P_t (eq. 8) of one mixture snapshot."""
         return self.probability(self.component_phi(mixture), mixture.weights, formula=formula)
+
+
+def check_coverage_settings(*, radius_m: float, sensor_count: int, required_detections: int,
+                            grid_cells: tuple[int, int], start_stride: int,
+                            formula: str) -> None:
+    """Refuse CoverageModel settings that cannot work (cheap: no kernel is built).
+
+    Raises:
+        ValueError: naming the offending argument.
+    """
+    if not radius_m > 0.0 or not math.isfinite(radius_m):
+        raise ValueError(f'radius_m: must be > 0, got {radius_m}')
+    if sensor_count < 1:
+        raise ValueError(f'sensor_count: must be >= 1, got {sensor_count}')
+    if required_detections < 1:
+        raise ValueError(f'required_detections: must be >= 1, got {required_detections}')
+    nx, ny = (int(value) for value in grid_cells)
+    if nx < 2 or ny < 2:
+        raise ValueError(f'grid_cells: need at least 2 x 2 cells, got {grid_cells}')
+    if not 1 <= start_stride <= min(nx, ny):
+        raise ValueError(f'start_stride: must be in [1, {min(nx, ny)}], got {start_stride}')
+    if formula not in FORMULAS:
+        raise ValueError(f'formula: expected one of {FORMULAS}, got {formula!r}')
+
+
+def parse_track_detection(scenario: Scenario) -> tuple[TrackModel, dict[str, Any]]:
+    """The track model and CoverageModel keyword settings of a scenario, fully validated.
+
+    Cheap (no FFT kernel is built): the mission runner validates the section with it before any
+    node starts; CoverageModel.from_scenario builds on it.
+
+    Raises:
+        ScenarioError: naming the offending field of `track_detection` or `fleet`.
+    """
+    section = scenario.section('track_detection')
+    fleet = scenario.section('fleet')
+    where = 'track_detection'
+    heading_samples = as_int(require(section, 'heading_samples', where),
+                             f'{where}.heading_samples', minimum=1)
+    speed_min = as_float(require(section, 'target_speed_min_mps', where),
+                         f'{where}.target_speed_min_mps', minimum=0.0)
+    speed_max = as_float(require(section, 'target_speed_max_mps', where),
+                         f'{where}.target_speed_max_mps', minimum=0.0)
+    if speed_max < speed_min:
+        raise ScenarioError(f'{where}.target_speed_max_mps: must be >= target_speed_min_mps '
+                            f'({speed_min:g}), got {speed_max:g}')
+    track = TrackModel.create(
+        duration_s=as_float(require(section, 'track_duration_s', where),
+                            f'{where}.track_duration_s', strictly_positive=True),
+        speed_min_mps=speed_min, speed_max_mps=speed_max,
+        speed_samples=as_int(require(section, 'speed_samples', where),
+                             f'{where}.speed_samples', minimum=1),
+        heading_samples=heading_samples,
+        heading_weights=_heading_weights(require(section, 'heading_distribution', where),
+                                         heading_samples))
+    cells = require(section, 'grid_cells', where)
+    if not isinstance(cells, list) or len(cells) != 2:
+        raise ScenarioError(f'{where}.grid_cells: expected [nx, ny], got {cells!r}')
+    settings: dict[str, Any] = {
+        'radius_m': as_float(require(fleet, 'fov_radius_m', 'fleet'), 'fleet.fov_radius_m',
+                             strictly_positive=True),
+        'sensor_count': as_int(require(fleet, 'count', 'fleet'), 'fleet.count', minimum=1),
+        'required_detections': as_int(require(section, 'required_detections', where),
+                                      f'{where}.required_detections', minimum=1),
+        'grid_cells': tuple(as_int(value, f'{where}.grid_cells', minimum=2)
+                            for value in cells),
+        'start_stride': as_int(section.get('start_stride', 4), f'{where}.start_stride',
+                               minimum=1),
+        'formula': require(section, 'formula', where),
+    }
+    if settings['formula'] not in FORMULAS:
+        raise ScenarioError(f'{where}.formula: expected one of {FORMULAS}, '
+                            f'got {settings["formula"]!r}')
+    try:
+        check_coverage_settings(**settings)
+    except ValueError as error:
+        raise ScenarioError(f'{where}: {error}') from None
+    return track, settings
 
 
 def _heading_weights(raw: Any, count: int) -> np.ndarray | None:

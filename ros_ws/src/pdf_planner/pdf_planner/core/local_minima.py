@@ -29,7 +29,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from pdf_planner.core.potential import PotentialField
-from pdf_planner.core.scenario import as_float, as_int
+from pdf_planner.core.scenario import ScenarioError, as_float, as_int
 
 FILL_MARGIN = 1e-3
 """A flooded cell must be this much (nondimensional U) below the trap's floor to end the fill."""
@@ -56,6 +56,8 @@ class EscapeParams:
             ScenarioError: naming the offending field.
         """
         section = section or {}
+        if not isinstance(section, Mapping):
+            raise ScenarioError(f'planner.escape: expected a mapping, got {section!r}')
         defaults = cls()
         values: dict[str, Any] = {}
         for key in ('window_steps', 'kick_steps'):

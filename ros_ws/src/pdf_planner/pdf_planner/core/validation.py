@@ -1,6 +1,7 @@
 """Whole-scenario validation: every section parsed by its owner before any node starts."""
 from __future__ import annotations
 
+from pdf_planner.core.coverage import parse_track_detection
 from pdf_planner.core.current_model import CurrentSettings
 from pdf_planner.core.mission import MissionSetup
 from pdf_planner.core.mixture import MixtureSchedule
@@ -9,20 +10,28 @@ from pdf_planner.core.planner import AuvPlanner
 from pdf_planner.core.scenario import Scenario, ScenarioError
 from pdf_planner.core.vehicle import VehicleParameters
 
+SECTIONS = ('roi', 'time', 'fleet', 'obstacles', 'track_detection', 'mixture', 'optimizer',
+            'current', 'planner', 'vehicle')
+"""Top-level sections every node set needs (roi and time are parsed with the Scenario)."""
+
 
 def validate_mission(scenario: Scenario) -> None:
     """Raise ScenarioError naming the first bad field of any section of the scenario.
 
-    Each section is checked by the module that uses it (one place for each rule); errors that
-    a module raises as plain ValueError are re-raised as ScenarioError.
+    Each section is checked by the module that uses it (one place for each rule), with the
+    cheap parse where building the object is expensive (track_detection: the FFT kernels are
+    not built); errors that a module raises as plain ValueError are re-raised as ScenarioError.
     """
     try:
+        for name in SECTIONS:
+            scenario.section(name)
+        MissionSetup.from_scenario(scenario)
+        VehicleParameters.from_scenario(scenario)
+        parse_track_detection(scenario)
         MixtureSchedule.from_scenario(scenario)
         OptimizerSettings.from_scenario(scenario)
         CurrentSettings.from_scenario(scenario)
-        VehicleParameters.from_scenario(scenario)
         AuvPlanner.from_scenario(scenario, auv_id=0)
-        MissionSetup.from_scenario(scenario)
     except ScenarioError:
         raise
     except ValueError as error:

@@ -1,0 +1,117 @@
+"""Bad scenarios are refused by the mission runner before any node starts, naming the field."""
+from __future__ import annotations
+
+import copy
+import io
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pdf_planner import mission_runner
+from pdf_planner.core.scenario import default_scenario_path
+
+BAD_FIELDS = [
+    ('fleet', 'fov_radius_m', 0.0, 'fleet.fov_radius_m'),                 # r <= 0
+    ('fleet', 'count', 0, 'fleet.count'),                                 # n < 1
+    ('fleet', 'speed_mps', 5.0, 'fleet.speed_mps'),                       # above the vehicle's
+    ('obstacles', 'polygons_m', [[[95000.0, 1000.0], [99000.0, 1000.0], [99000.0, 5000.0]]],
+     'obstacles.polygons_m'),                                             # outside W
+    ('track_detection', 'grid_cells', 'big', 'track_detection.grid_cells'),
+    ('track_detection', 'required_detections', '3', 'track_detection.required_detections'),
+    ('track_detection', 'start_stride', 1000, 'start_stride'),
+    ('track_detection', 'formula', 'gauss', 'track_detection.formula'),
+    ('mixture', 'components', 5, 'mixture.components'),
+    ('optimizer', 'random_starts', -1, 'optimizer.random_starts'),
+    ('current', 'hidden_units', 'x', 'current.hidden_units'),
+    ('current', 'source', 'radar', 'current.source'),
+    ('planner', 'repulsion_gain', float('nan'), 'planner.repulsion_gain'),
+    ('planner', 'escape', 3, 'planner.escape'),
+    ('vehicle', 'mass_kg', None, 'vehicle.mass_kg'),
+    ('time', 'step_s', -1.0, 'time.step_s'),
+    ('roi', 'length_x_m', 'wide', 'roi.length_x_m'),
+]
+
+
+def paper_raw() -> dict:
+    """The paper's scenario as a mapping."""
+    return yaml.safe_load(default_scenario_path().read_text(encoding='utf-8'))
+
+
+def write(tmp_path: Path, raw: object) -> Path:
+    """Write raw as a scenario YAML file in tmp_path."""
+    scenario = tmp_path / 'bad.yaml'
+    scenario.write_text(yaml.safe_dump(raw, sort_keys=False), encoding='utf-8')
+    return scenario
+
+
+def refused(tmp_path: Path, raw: object, *extra: str) -> str:
+    """Run the runner's command line in-process on raw; return its stderr.
+
+    Asserts exit code 2, no output directory and no node started.
+    """
+    out = tmp_path / 'run'
+    with pytest.MonkeyPatch.context() as patch:
+        started: list[str] = []
+        patch.setattr(mission_runner, 'start_node', lambda name, *_, **__: started.append(name))
+        errors = io.StringIO()
+        patch.setattr(sys, 'stderr', errors)
+        code = mission_runner.main(['--scenario', str(write(tmp_path, raw)), '--out', str(out),
+                                    '--no-record', *extra])
+    assert code == 2, errors.getvalue()
+    assert started == [] and not out.exists(), 'the runner went past validation'
+    return errors.getvalue()
+
+
+def test_refused_through_the_installed_command_line(tmp_path):
+    raw = paper_raw()
+    raw['fleet']['fov_radius_m'] = -5000.0
+    out = tmp_path / 'run'
+    result = subprocess.run(
+        [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario',
+         str(write(tmp_path, raw)), '--out', str(out)],
+        capture_output=True, text=True, timeout=60, env=dict(os.environ))
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert 'fleet.fov_radius_m' in result.stderr and not out.exists()
+
+
+def test_every_section_is_validated_before_any_node_starts(tmp_path):
+    for section, key, value, field in BAD_FIELDS:
+        raw = copy.deepcopy(paper_raw())
+        raw[section][key] = value
+        case = tmp_path / f'{section}-{key}'
+        case.mkdir()
+        stderr = refused(case, raw)
+        assert field in stderr, (section, key, stderr)
+
+
+def test_missing_sections_and_fields_are_named(tmp_path):
+    for index, (section, key) in enumerate([('track_detection', None), ('vehicle', None),
+                                            ('track_detection', 'heading_samples'),
+                                            ('fleet', 'initial_positions_m')]):
+        raw = copy.deepcopy(paper_raw())
+        if key is None:
+            del raw[section]
+        else:
+            del raw[section][key]
+        case = tmp_path / str(index)
+        case.mkdir()
+        stderr = refused(case, raw)
+        assert (section if key is None else f'{section}.{key}') in stderr, stderr
+        assert 'missing' in stderr, stderr
+
+
+@pytest.mark.parametrize('raw, field', [([1, 2, 3], 'scenario'), ({'name': 'x'}, 'seed')])
+def test_malformed_files_are_refused(tmp_path, raw, field):
+    assert field in refused(tmp_path, raw)
+
+
+def test_bad_override_and_flags_are_refused(tmp_path):
+    assert 'fleet.count' in refused(tmp_path, paper_raw(), '--set', 'fleet.count=0')
+    result = subprocess.run(
+        [sys.executable, '-m', 'pdf_planner.mission_runner', '--planners-per-process', '0'],
+        capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and '--planners-per-process' in result.stderr
