@@ -25,6 +25,7 @@ setup(
             'current_field = pdf_planner.nodes.current_field:main',
             'mixture_optimizer = pdf_planner.nodes.mixture_optimizer:main',
             'planner = pdf_planner.nodes.planner:main',
+            'planner_group = pdf_planner.nodes.planner_group:main',
             'recorder = pdf_planner.nodes.recorder:main',
             'replay = pdf_planner.nodes.replay:main',
             'simulator = pdf_planner.nodes.simulator:main',

@@ -16,7 +16,7 @@ from pathlib import Path
 import yaml
 
 from pdf_planner.core.scenario import (ScenarioError, apply_overrides, default_scenario_path,
-                                       scenario_from_mapping)
+                                       load_scenario, scenario_from_mapping)
 from pdf_planner.core.validation import validate_mission
 
 PROGRESS_PATTERN = re.compile(r'progress (t_sim=.*)$')
@@ -47,7 +47,16 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument('--step-deadline', type=float, default=2.0,
                         help='wall seconds a planner may take for one step before it is stale')
     parser.add_argument('--no-record', action='store_true', help='do not record a bag')
+    parser.add_argument('--planners-per-process', type=int, default=1, metavar='N',
+                        help='planners sharing one process (planner_group) and executor; '
+                        '1 (default): one `planner` process per AUV')
+    parser.add_argument('--external-planners', action='store_true',
+                        help='start no planner: they run elsewhere (e.g. on the AUVs) on the '
+                        'same ROS_DOMAIN_ID; the simulator waits for them')
     arguments = parser.parse_args(argv)
+    if arguments.planners_per_process < 1:
+        parser.error(f'--planners-per-process: must be >= 1, got '
+                     f'{arguments.planners_per_process}')
     if arguments.hours is not None and not arguments.hours > 0.0:
         parser.error(f'--hours: must be > 0, got {arguments.hours}')
     if not arguments.step_deadline > 0.0:
@@ -99,6 +108,22 @@ def stop_nodes(nodes: list[NodeProcess], *, grace_s: float = 15.0) -> None:
             node.process.wait()
 
 
+def start_planners(arguments: argparse.Namespace, *, auv_count: int, common: dict[str, object],
+                   log_dir: Path) -> list[NodeProcess]:
+    """The planner processes: one per AUV, or planner_group processes of N AUVs each."""
+    if arguments.external_planners:
+        return []
+    size = arguments.planners_per_process
+    if size == 1:
+        return [start_node(f'planner_{auv_id}', 'planner', {
+            **common, 'auv_id': auv_id, 'use_sim_time': True}, log_dir=log_dir,
+            namespace=f'/auv_{auv_id}') for auv_id in range(auv_count)]
+    groups = [list(range(first, min(first + size, auv_count)))
+              for first in range(0, auv_count, size)]
+    return [start_node(f'planners_{ids[0]}-{ids[-1]}', 'planner_group', {
+        **common, 'auv_ids': ids, 'use_sim_time': True}, log_dir=log_dir) for ids in groups]
+
+
 def follow_progress(log_path: Path, position: int) -> int:
     """Print the simulator's new progress lines from its log; return the new read position."""
     with log_path.open('r', encoding='utf-8', errors='replace') as log:
@@ -112,8 +137,7 @@ def follow_progress(log_path: Path, position: int) -> int:
 
 def run(arguments: argparse.Namespace) -> int:
     """Run one mission; return the process exit code."""
-    raw = yaml.safe_load(arguments.scenario.read_text(encoding='utf-8'))
-    raw = apply_overrides(raw, arguments.assignments)
+    raw = apply_overrides(load_scenario(arguments.scenario).raw, arguments.assignments)
     if arguments.hours is not None:
         raw['time']['end_s'] = raw['time']['start_s'] + arguments.hours * 3600.0
     scenario = scenario_from_mapping(raw, source_path=arguments.scenario)
@@ -143,10 +167,8 @@ def run(arguments: argparse.Namespace) -> int:
             **common, 'use_sim_time': True}, log_dir=log_dir))
         nodes.append(start_node('mixture_optimizer', 'mixture_optimizer', {
             **common, 'use_sim_time': True}, log_dir=log_dir))
-        for auv_id in range(auv_count):
-            nodes.append(start_node(f'planner_{auv_id}', 'planner', {
-                **common, 'auv_id': auv_id, 'use_sim_time': True}, log_dir=log_dir,
-                namespace=f'/auv_{auv_id}'))
+        nodes.extend(start_planners(arguments, auv_count=auv_count, common=common,
+                                    log_dir=log_dir))
         simulator = start_node('simulator', 'simulator', {
             **common, 'summary_path': summary_path, 'step_deadline_s': arguments.step_deadline,
             'min_fleet_subscribers': auv_count + (0 if arguments.no_record else 1)},

@@ -1,0 +1,181 @@
+"""Faults through the mission runner: kill -9 a planner, the current field, the recorder; ^C."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from rosbags.rosbag2 import Reader
+
+from mission_fixtures import small_scenario
+from pdf_planner.bag import read_bag, recover_bag
+
+KILLED_AUV = 1
+
+
+@pytest.fixture(scope='module')
+def environment(tmp_path_factory) -> dict[str, str]:
+    """The runner's environment: a current-model cache shared by this module's missions."""
+    return {**os.environ, 'XDG_CACHE_HOME': str(tmp_path_factory.mktemp('cache'))}
+
+
+def node_processes(out: Path) -> dict[str, tuple[int, list[str]]]:
+    """{executable name or planner_<id>: (pid, argv)} of the node processes of this run."""
+    found = {}
+    for entry in Path('/proc').iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            argv = [part.decode(errors='replace')
+                    for part in (entry / 'cmdline').read_bytes().split(b'\0') if part]
+        except OSError:
+            continue
+        if not any(str(out) in part for part in argv) or 'pdf_planner.mission_runner' in argv:
+            continue
+        program = next((Path(part).name for part in argv if '/lib/pdf_planner/' in part), None)
+        if program == 'planner':
+            program = f'planner_{next(p for p in argv if p.startswith("auv_id:=")).split("=")[1]}'
+        if program:
+            found[program] = (int(entry.name), argv)
+    return found
+
+
+def progress_times(runner: subprocess.Popen, lines: list[str]):
+    """Yield the simulated time of each progress line of the runner's output."""
+    assert runner.stdout is not None
+    for line in runner.stdout:
+        lines.append(line)
+        if 't_sim=' in line:
+            yield float(line.split('t_sim=')[1].split('/')[0])
+
+
+def start_runner(scenario: Path, out: Path, environment: dict[str, str],
+                 *extra: str) -> subprocess.Popen:
+    """The mission runner on scenario, output in out, its stdout piped."""
+    return subprocess.Popen(
+        [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
+         '--out', str(out), '--step-deadline', '2', *extra],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=environment)
+
+
+def restart(argv: list[str], log_path: Path, environment: dict[str, str]) -> subprocess.Popen:
+    """Start a killed node again with the same command line (as an operator would)."""
+    with log_path.open('w', encoding='utf-8') as log:
+        return subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, env=environment,
+                                start_new_session=True)
+
+
+def test_planner_current_field_and_recorder_killed_mission_goes_on(tmp_path, environment):
+    scenario = small_scenario(tmp_path, auv_count=3, end_s=7200.0,
+                              track_detection={'grid_cells': [32, 32]},
+                              planner={'current_horizon_s': 60.0})
+    out = tmp_path / 'run'
+    runner = start_runner(scenario, out, environment)
+    lines: list[str] = []
+    restarted: list[subprocess.Popen] = []
+    marks: dict[str, float] = {}
+    try:
+        for index, t_sim in enumerate(t for t in progress_times(runner, lines) if t > 0.0):
+            nodes = node_processes(out)
+            if index == 0:
+                pid, planner_argv = nodes[f'planner_{KILLED_AUV}']
+                os.kill(pid, signal.SIGKILL)
+                marks['planner_killed'] = t_sim
+            elif index == 1:
+                restarted.append(restart(planner_argv, tmp_path / 'planner_again.log',
+                                         environment))
+                marks['planner_restarted'] = t_sim
+                pid, field_argv = nodes['current_field']
+                os.kill(pid, signal.SIGKILL)
+                marks['field_killed'] = t_sim
+            elif index == 3:
+                restarted.append(restart(field_argv, tmp_path / 'field_again.log', environment))
+                marks['field_restarted'] = t_sim
+            elif index == 4:
+                os.kill(nodes['recorder'][0], signal.SIGKILL)
+                marks['recorder_killed'] = t_sim
+            elif index == 5:
+                runner.send_signal(signal.SIGINT)
+                marks['interrupted'] = t_sim
+        assert runner.wait(timeout=60) == 130, ''.join(lines)
+    finally:
+        for process in [runner, *restarted]:
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+                process.wait(timeout=30)
+    assert 'interrupted' in marks, (marks, ''.join(lines))
+    assert node_processes(out).keys() <= {'planner_1', 'current_field'}
+
+    simulator_log = (out / 'logs' / 'simulator.log').read_text(encoding='utf-8')
+    assert f'planner of AUV {KILLED_AUV} missed step' in simulator_log
+    assert f'auv {KILLED_AUV}: planner back after being stale' in simulator_log
+    summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
+    assert summary['completed'] is False
+    assert summary['stale_planners_at_end'] == [], summary['stale_planners_at_end']
+    assert summary['collision_count'] == 0, summary['collisions']
+
+    planner_logs = [(out / 'logs' / f'planner_{auv}.log').read_text(encoding='utf-8')
+                    for auv in (0, 2)]
+    planner_logs.append((tmp_path / 'planner_again.log').read_text(encoding='utf-8'))
+    assert any('current service silent' in log for log in planner_logs), marks
+    assert any('current service back' in log for log in planner_logs), marks
+
+    bag = out / 'bag'
+    assert not (bag / 'metadata.yaml').exists()
+    report = recover_bag(bag)
+    assert not report.was_finalized and report.message_count > 0
+    with Reader(bag) as reader:
+        assert reader.message_count == report.message_count
+    steps = [state.step for _, _, _, state in read_bag(bag, topics=['/fleet_state'])]
+    assert steps == list(range(len(steps)))
+    assert steps[-1] >= marks['recorder_killed'] - 200.0, (steps[-1], marks)
+    commands = [(message.step, message.auv_id) for topic, _, _, message in read_bag(bag)
+                if topic == f'/auv_{KILLED_AUV}/heading_command']
+    answered = [step for step, _ in commands]
+    gap = [step for step in range(int(marks['planner_killed']), int(marks['planner_restarted']))
+           if step not in answered]
+    assert gap, 'the killed planner kept answering'
+    rejoined = min(step for step in answered if step > marks['planner_restarted'] - 100.0
+                   and step > max(gap))
+    behind = simulator_log.count(f'auv {KILLED_AUV}: command for step')
+    print(f'planner of AUV {KILLED_AUV}: killed at t_sim >= {marks["planner_killed"]:.0f} s, '
+          f'restarted at t_sim ~ {marks["planner_restarted"]:.0f} s, first answer for step '
+          f'{rejoined}, {behind} queued steps answered late before it was taken back; '
+          f'marks {marks}')
+
+
+def test_ctrl_c_on_the_runner_finalizes_everything(tmp_path, environment):
+    scenario = small_scenario(tmp_path, auv_count=4, end_s=7200.0,
+                              track_detection={'grid_cells': [32, 32]})
+    out = tmp_path / 'run'
+    runner = start_runner(scenario, out, environment, '--planners-per-process', '2')
+    lines: list[str] = []
+    try:
+        for t_sim in progress_times(runner, lines):
+            if t_sim > 0.0:
+                assert set(node_processes(out)) == {
+                    'recorder', 'current_field', 'mixture_optimizer', 'planner_group',
+                    'simulator'}
+                runner.send_signal(signal.SIGINT)
+                break
+        assert runner.wait(timeout=60) == 130, ''.join(lines)
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+    assert runner.stdout is not None
+    lines.extend(runner.stdout)
+    assert node_processes(out) == {}, ''.join(lines)
+    assert not any('killed' in line for line in lines), ''.join(lines)
+    summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
+    assert summary['completed'] is False and 0.0 < summary['simulated_s'] < 7200.0
+    metadata = yaml.safe_load((out / 'bag' / 'metadata.yaml').read_text(encoding='utf-8'))
+    assert metadata['rosbag2_bagfile_information']['message_count'] > 0
+    with Reader(out / 'bag') as reader:
+        assert '/fleet_state' in {connection.topic for connection in reader.connections}
+    assert (out / 'logs' / 'planners_0-1.log').stat().st_size > 0
