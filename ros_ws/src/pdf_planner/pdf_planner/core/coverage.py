@@ -194,7 +194,7 @@ class CoverageModel:
                  required_detections: int, grid_cells: tuple[int, int] = (128, 128),
                  start_stride: int = 4, formula: str = 'binomial',
                  target_density: Callable[[np.ndarray], np.ndarray] | None = None,
-                 workers: int = 2) -> None:
+                 workers: int = 1) -> None:
         """Precompute the kernels' spectra.
 
         Args:
@@ -207,7 +207,7 @@ class CoverageModel:
             start_stride: target start points every start_stride cells in x and y.
             formula: 'binomial' (exact) or 'poisson' (eq. 8).
             target_density: f_T(points (..., 2)) of the start points; uniform on W if None.
-            workers: threads for the FFTs.
+            workers: threads for the FFTs (1: faster when other nodes share the cores).
 
         Raises:
             ValueError: naming the offending argument.
@@ -254,8 +254,8 @@ class CoverageModel:
         spectra = np.conj(scipy.fft.rfft2(self._kernel_grids().astype(np.float32),
                                           workers=workers))
         rows = self.fft_shape[0] // self.stride
-        self._kernel_spectra = np.ascontiguousarray(   # (py/s, px/2+1, J, s) for the fold
-            spectra.reshape(len(spectra), self.stride, rows, -1).transpose(2, 3, 0, 1))
+        self._kernel_spectra = np.ascontiguousarray(   # (s, py/s, px/2+1, J) for the fold
+            spectra.reshape(len(spectra), self.stride, rows, -1).transpose(1, 2, 3, 0))
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, **overrides: Any) -> CoverageModel:
@@ -315,9 +315,9 @@ class CoverageModel:
 
         phi[a] = dA sum_d f[a + d] K[d] at the start cells a, by zero-padded FFTs: the grids are
         shifted so that the first start cell is index 0 and transformed; the products with
-        conj(K^) (correlation), folded along y onto the start rows, are one batched matrix
-        product per folded frequency; the inverse transforms are formed at the start rows and
-        columns only. Single precision: phi is accurate to about 1e-6 of its largest value.
+        conj(K^) (correlation) are folded along y onto the start rows; the inverse transforms
+        are formed at the start rows and columns only. Single precision: phi is accurate to
+        about 1e-6 of its largest value.
         """
         grids = np.asarray(grids, dtype=float)
         py, px = self.fft_shape
@@ -327,8 +327,14 @@ class CoverageModel:
         padded = np.roll(padded, (-self.offset, -self.offset), axis=(1, 2))
         spectra = scipy.fft.rfft2(padded, workers=self.workers)
         folded_rows = py // self.stride
-        spectra = spectra.reshape(len(grids), self.stride, folded_rows, -1).transpose(2, 3, 1, 0)
-        folded = np.matmul(self._kernel_spectra, spectra)      # (py/s, px/2+1, J, c)
+        spectra = spectra.reshape(len(grids), self.stride, folded_rows, -1).transpose(1, 2, 3, 0)
+        folded = np.zeros(spectra.shape[1:3] + (len(self.kernel_weights), len(grids)),
+                          dtype=np.complex64)                  # (py/s, px/2+1, J, c)
+        term = np.empty_like(folded)
+        for part in range(self.stride):                        # no BLAS: no thread contention
+            np.multiply(self._kernel_spectra[part][..., np.newaxis],
+                        spectra[part][:, :, np.newaxis, :], out=term)
+            folded += term
         rows = scipy.fft.ifft(folded, axis=0, overwrite_x=True, workers=self.workers)
         rows = np.ascontiguousarray(rows[:ny_start].transpose(3, 2, 0, 1))  # (c, J, ny_s, .)
         values = scipy.fft.irfft(rows, n=px, axis=3, workers=self.workers)
@@ -344,22 +350,28 @@ class CoverageModel:
     def probability(self, component_phi: np.ndarray, weights: np.ndarray, *,
                     formula: str | None = None) -> float:
         """P_t (eq. 8) for the weights (m,) of precomputed component coverage factors (m, J, A)."""
-        phi = np.asarray(weights, dtype=float) @ component_phi.reshape(len(weights), -1)
+        table = component_phi.reshape(len(weights), -1)
+        phi = np.einsum('i,ij->j', np.asarray(weights, dtype=float), table)
         detected = detection_probability(phi, sensor_count=self.sensor_count,
                                          required=self.required_detections,
                                          formula=formula or self.formula)
-        return float(self._measure @ detected)
+        return float(np.einsum('i,i->', self._measure, detected))
 
     def probability_and_gradient(self, component_phi: np.ndarray, weights: np.ndarray
                                  ) -> tuple[float, np.ndarray]:
-        """P_t and its analytic gradient dP_t / dw_i (m,) (phi is linear in w)."""
+        """P_t and its analytic gradient dP_t / dw_i (m,) (phi is linear in w).
+
+        Sums by einsum rather than BLAS, whose threads stall when other processes share the
+        two cores (measured 3 to 8 times slower under load).
+        """
         table = component_phi.reshape(len(weights), -1)
-        phi = np.asarray(weights, dtype=float) @ table
+        phi = np.einsum('i,ij->j', np.asarray(weights, dtype=float), table)
         detected, derivative = detection_probability_and_derivative(
             phi, sensor_count=self.sensor_count, required=self.required_detections,
             formula=self.formula)
         derivative *= self._measure
-        return float(self._measure @ detected), table @ derivative
+        return (float(np.einsum('i,i->', self._measure, detected)),
+                np.einsum('ij,j->i', table, derivative))
 
     def track_detection_probability(self, mixture: GaussianMixture, *,
                                     formula: str | None = None) -> float:
