@@ -99,6 +99,7 @@ class PlannerNode(Node):
         self.previous_positions: dict[int, np.ndarray] | None = None
         self.answered = 0
         self.dropped = 0
+        self.last_step = -1
         self.publisher = self.create_publisher(HeadingCommand, topics.HEADING_COMMAND,
                                                topics.STEPPED)
         self.client = self.create_client(CurrentVelocity, topics.CURRENT_VELOCITY,
@@ -142,7 +143,11 @@ class PlannerNode(Node):
         self.process()
 
     def on_obstacles(self, msg: ObstacleMap) -> None:
-        """Keep every valid obstacle (with its detection time); a bad one keeps its last good."""
+        """Keep every valid obstacle (with its detection time); a bad one keeps its last good.
+
+        Only valid entries count towards the map size a FleetState's obstacles_known waits for.
+        """
+        valid = 0
         for detection in msg.obstacles:
             try:
                 vertices = validate_convex_polygon(
@@ -155,14 +160,18 @@ class PlannerNode(Node):
             self.obstacle_polygons[detection.obstacle_id] = (
                 seconds_of(detection.stamp), vertices)
             self.obstacle_version += 1
-        self.obstacle_entries = max(self.obstacle_entries, len(msg.obstacles))
+            valid += 1
+        self.obstacle_entries = max(self.obstacle_entries, valid)
         self.process()
 
     def on_fleet(self, msg: FleetState) -> None:
         """Queue a valid step; it is answered once its obstacles, PDF and current are at hand."""
         time_s = seconds_of(msg.stamp)
         positions = self.parse_fleet(msg)
-        if positions is not None:
+        if positions is not None and msg.step <= self.last_step:
+            self.reject(f'step {msg.step}: repeated or out of order (last step {self.last_step})')
+        elif positions is not None:
+            self.last_step = msg.step
             self.pending.append((msg, time_s, positions))
             self.process()
 
