@@ -49,14 +49,16 @@ def main() -> None:
         phi_times.append(time.perf_counter() - began)
     print(f'phi of all components at one t_k (FFT): {min(phi_times):.3f} s (best of 3)')
 
-    runs = []
+    runs, cpu = [], []
     for _ in range(options.repeats):
-        began = time.perf_counter()
+        began, began_cpu = time.perf_counter(), time.process_time()
         result = optimize_schedule(schedule, coverage, settings=settings,
                                    rng=np.random.default_rng(scenario.seed))
         runs.append(time.perf_counter() - began)
+        cpu.append(time.process_time() - began_cpu)
     print(f'whole optimization (phi + SLSQP, {result.evaluations} evaluations): '
-          f'best {min(runs):.2f} s, median {np.median(runs):.2f} s over {len(runs)} runs')
+          f'best {min(runs):.2f} s, median {np.median(runs):.2f} s over {len(runs)} runs '
+          f'(CPU time best {min(cpu):.2f} s; wall time grows with other load on the cores)')
     print(f'set-up + optimization: {setup_s + min(runs):.2f} s (target < 10 s)')
 
     print('t_k [h]  P_t uniform  P_t optimized  ratio  dominant weights')

@@ -254,8 +254,8 @@ class CoverageModel:
         spectra = np.conj(scipy.fft.rfft2(self._kernel_grids().astype(np.float32),
                                           workers=workers))
         rows = self.fft_shape[0] // self.stride
-        self._kernel_spectra = np.ascontiguousarray(   # (s, py/s, px/2+1, J) for the fold
-            spectra.reshape(len(spectra), self.stride, rows, -1).transpose(1, 2, 3, 0))
+        self._kernel_spectra = np.ascontiguousarray(   # (py/s, px/2+1, J, s) for the fold
+            spectra.reshape(len(spectra), self.stride, rows, -1).transpose(2, 3, 0, 1))
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, **overrides: Any) -> CoverageModel:
@@ -315,9 +315,9 @@ class CoverageModel:
 
         phi[a] = dA sum_d f[a + d] K[d] at the start cells a, by zero-padded FFTs: the grids are
         shifted so that the first start cell is index 0 and transformed; the products with
-        conj(K^) (correlation) are folded along y onto the start rows; the inverse transforms
-        are formed at the start rows and columns only. Single precision: phi is accurate to
-        about 1e-6 of its largest value.
+        conj(K^) (correlation), folded along y onto the start rows, are one small batched
+        matrix product per folded frequency; the inverse transforms are formed at the start rows
+        and columns only. Single precision: phi is accurate to about 1e-6 of its largest value.
         """
         grids = np.asarray(grids, dtype=float)
         py, px = self.fft_shape
@@ -327,14 +327,8 @@ class CoverageModel:
         padded = np.roll(padded, (-self.offset, -self.offset), axis=(1, 2))
         spectra = scipy.fft.rfft2(padded, workers=self.workers)
         folded_rows = py // self.stride
-        spectra = spectra.reshape(len(grids), self.stride, folded_rows, -1).transpose(1, 2, 3, 0)
-        folded = np.zeros(spectra.shape[1:3] + (len(self.kernel_weights), len(grids)),
-                          dtype=np.complex64)                  # (py/s, px/2+1, J, c)
-        term = np.empty_like(folded)
-        for part in range(self.stride):                        # no BLAS: no thread contention
-            np.multiply(self._kernel_spectra[part][..., np.newaxis],
-                        spectra[part][:, :, np.newaxis, :], out=term)
-            folded += term
+        spectra = spectra.reshape(len(grids), self.stride, folded_rows, -1).transpose(2, 3, 1, 0)
+        folded = np.matmul(self._kernel_spectra, spectra)      # (py/s, px/2+1, J, c)
         rows = scipy.fft.ifft(folded, axis=0, overwrite_x=True, workers=self.workers)
         rows = np.ascontiguousarray(rows[:ny_start].transpose(3, 2, 0, 1))  # (c, J, ny_s, .)
         values = scipy.fft.irfft(rows, n=px, axis=3, workers=self.workers)
