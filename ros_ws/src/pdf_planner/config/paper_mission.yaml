@@ -104,6 +104,7 @@ optimizer:                     # NLP 10-12 by SLSQP
   joint_coupling: true         # with coupling: backward sweep and joint polish of all w_ik
   tolerance: 1.0e-10           # SLSQP ftol on P_t / P_t(uniform weights)
   max_iterations: 100          # SLSQP iterations per start
+  enabled: true                # false: keep mixture.weights (equal if absent), as Sec. V does
 
 current:                       # ocean current, ground truth and the NN model of eq. 20
   source: synthetic            # synthetic or hfradar

@@ -59,6 +59,22 @@ def test_optimized_weights_are_feasible_and_never_below_uniform():
         assert result.optimized_probability[index] >= best_vertex
 
 
+def test_disabled_optimizer_keeps_and_evaluates_the_scenario_weights():
+    raw = small_raw()
+    raw['optimizer']['enabled'] = False
+    raw['mixture']['weights'] = [0.1, 0.2, 0.3, 0.4]
+    schedule, coverage, result, reports = solve(raw)
+    np.testing.assert_allclose(result.schedule.weights, np.tile([0.1, 0.2, 0.3, 0.4], (3, 1)))
+    assert result.evaluations == 0
+    for index, time_s in enumerate(schedule.times_s):
+        phi = coverage.component_phi(schedule.snapshot(time_s, np.full(4, 0.25)))
+        assert result.optimized_probability[index] == pytest.approx(
+            coverage.probability(phi, [0.1, 0.2, 0.3, 0.4]), rel=1e-12)
+    raw['optimizer']['enabled'] = 'no'
+    with pytest.raises(ScenarioError, match='optimizer.enabled: expected true or false'):
+        OptimizerSettings.from_scenario(scenario_from_mapping(raw))
+
+
 def test_optimum_beats_a_grid_search_over_the_simplex():
     raw = small_raw(components=3, collocations=1)
     schedule, coverage, result, _ = solve(raw)

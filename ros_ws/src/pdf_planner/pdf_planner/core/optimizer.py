@@ -23,6 +23,7 @@ class OptimizerSettings:
     tolerance: float = 1e-10                      # SLSQP ftol on P_t / P_t(uniform)
     max_iterations: int = 100                     # SLSQP iterations per start
     joint_coupling: bool = True                   # with coupling, polish all t_k together
+    enabled: bool = True                          # False: keep the scenario's weights
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> OptimizerSettings:
@@ -44,7 +45,8 @@ class OptimizerSettings:
             max_iterations=as_int(section.get('max_iterations', cls.max_iterations),
                                   'optimizer.max_iterations', minimum=1),
             joint_coupling=_as_bool(section.get('joint_coupling', cls.joint_coupling),
-                                    'optimizer.joint_coupling'))
+                                    'optimizer.joint_coupling'),
+            enabled=_as_bool(section.get('enabled', cls.enabled), 'optimizer.enabled'))
 
 
 def _as_bool(value: object, field: str) -> bool:
@@ -271,7 +273,9 @@ def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
     solving each t_k alone solves the NLP exactly. With max_weight_change_per_step = delta the
     weights at t_k are bounded to [w_k-1 - delta, w_k-1 + delta] around the optimum already
     found at t_k-1 (a forward greedy sweep, which progress reports), then improved by
-    coupled_weights (a backward sweep and a joint polish of all (M, m) weights).
+    coupled_weights (a backward sweep and a joint polish of all (M, m) weights). With
+    settings.enabled false the schedule's own weights are kept and only evaluated (the paper's
+    Section V runs its mission on equal weights, 1/12 each).
     """
     began = time.perf_counter()
     count = schedule.component_count
@@ -288,14 +292,18 @@ def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
         if delta is not None:
             phis.append(phi)
         uniform_probability[index] = coverage.probability(phi, uniform)
-        weights[index], optimized[index], used = _sweep_step(
-            coverage, phi, previous=previous, max_change=delta, settings=settings, rng=rng)
+        if settings.enabled:
+            weights[index], optimized[index], used = _sweep_step(
+                coverage, phi, previous=previous, max_change=delta, settings=settings, rng=rng)
+        else:
+            weights[index] = schedule.weights[index]
+            optimized[index], used = coverage.probability(phi, weights[index]), 0
         evaluations += used
         previous = weights[index]
         if progress is not None:
             progress(index, schedule.collocation_count, optimized[index],
                      uniform_probability[index])
-    if delta is not None:
+    if delta is not None and settings.enabled:
         weights, used = coupled_weights(coverage, phis, weights, settings=settings, rng=rng)
         evaluations += used
         optimized = np.array([coverage.probability(phi, row) for phi, row in zip(phis, weights)])
