@@ -106,9 +106,9 @@ class PlannerNode(Node):
                                          qos_profile=topics.SERVICE)
         self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet, topics.STEPPED)
         self.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf,
-                                 topics.LATCHED)
+                                 topics.LATCHED_INPUT)
         self.create_subscription(ObstacleMap, topics.OBSTACLES, self.on_obstacles,
-                                 topics.LATCHED)
+                                 topics.LATCHED_INPUT)
         self.create_timer(RETRY_PERIOD_S, self.retry_requests,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         params = self.planner.params

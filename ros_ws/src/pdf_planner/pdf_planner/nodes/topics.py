@@ -17,6 +17,12 @@ LATCHED = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Late joiners get the last message (the goal PDF, the obstacle map, the current model)."""
 
+LATCHED_INPUT = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Subscriptions to latched topics that must not lose a message: matches LATCHED, but a burst
+(e.g. a second, malformed publisher) cannot evict the good message before it is taken."""
+
 STEPPED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=100,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
