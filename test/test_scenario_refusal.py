@@ -115,3 +115,7 @@ def test_bad_override_and_flags_are_refused(tmp_path):
         [sys.executable, '-m', 'pdf_planner.mission_runner', '--planners-per-process', '0'],
         capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and '--planners-per-process' in result.stderr
+    result = subprocess.run(
+        [sys.executable, '-m', 'pdf_planner.mission_runner', '--domain-id', '500'],
+        capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and '--domain-id: must be in 0..101' in result.stderr

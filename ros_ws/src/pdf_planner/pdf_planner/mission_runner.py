@@ -53,7 +53,12 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument('--external-planners', action='store_true',
                         help='start no planner: they run elsewhere (e.g. on the AUVs) on the '
                         'same ROS_DOMAIN_ID; the simulator waits for them')
+    parser.add_argument('--domain-id', type=int, default=None, metavar='ID',
+                        help='ROS_DOMAIN_ID of every node (default: the environment\'s); give '
+                        'missions that run at the same time on one network their own')
     arguments = parser.parse_args(argv)
+    if arguments.domain_id is not None and not 0 <= arguments.domain_id <= 101:
+        parser.error(f'--domain-id: must be in 0..101, got {arguments.domain_id}')
     if arguments.planners_per_process < 1:
         parser.error(f'--planners-per-process: must be >= 1, got '
                      f'{arguments.planners_per_process}')
@@ -151,8 +156,10 @@ def run(arguments: argparse.Namespace) -> int:
     scenario_path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding='utf-8')
     summary_path = (out / 'summary.json').resolve()
     auv_count = int(scenario.section('fleet')['count'])
+    if arguments.domain_id is not None:
+        os.environ['ROS_DOMAIN_ID'] = str(arguments.domain_id)
     print(f'[mission] {scenario.name}: {auv_count} AUVs, t_f = {scenario.time.end_s:g} s, '
-          f'output in {out}', flush=True)
+          f'ROS_DOMAIN_ID {os.environ.get("ROS_DOMAIN_ID", "0")}, output in {out}', flush=True)
 
     nodes: list[NodeProcess] = []
     interrupted = False
