@@ -6,9 +6,7 @@ import os
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from pdf_planner.core.current_model import (CurrentModel, CurrentSettings, TrainbrOptions,
@@ -17,7 +15,7 @@ from pdf_planner.core.current_model import (CurrentModel, CurrentSettings, Train
 from pdf_planner.core.ocean import ocean_from_scenario
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
-from pdf_planner.nodes.executors import spin_fast
+from pdf_planner.nodes.executors import run_nodes
 from pdf_planner_msgs.msg import CurrentModelInfo
 from pdf_planner_msgs.srv import CurrentVelocity
 
@@ -146,14 +144,4 @@ class CurrentFieldNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run the current_field node until shutdown."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = CurrentFieldNode()
-        spin_fast(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_nodes('current_field', lambda: [CurrentFieldNode()], args=args)

@@ -2,14 +2,11 @@
 from __future__ import annotations
 
 import math
-import sys
 import threading
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -17,8 +14,9 @@ from rosgraph_msgs.msg import Clock
 from pdf_planner.core.coverage import CoverageModel
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.optimizer import OptimizationResult, OptimizerSettings, optimize_schedule
-from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
+from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
+from pdf_planner.nodes.executors import run_nodes
 from pdf_planner.nodes.mixture_messages import mixture_to_msg
 from pdf_planner_msgs.msg import GaussianMixture as GaussianMixtureMsg
 
@@ -133,22 +131,11 @@ class MixtureOptimizerNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    """Run the node until shutdown; exit 1 with the reason for a bad scenario."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = MixtureOptimizerNode()
-        rclpy.spin(node)
-    except ScenarioError as error:
-        print(f'mixture_optimizer: bad scenario: {error}', file=sys.stderr)
-        rclpy.try_shutdown()
-        sys.exit(1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Run the node until shutdown; exit 1 with the reason for a bad scenario.
+
+    The stock executor: the optimization runs in a Python thread (see executors.fast_executor).
+    """
+    run_nodes('mixture_optimizer', lambda: [MixtureOptimizerNode()], args=args, fast=False)
 
 
 if __name__ == '__main__':

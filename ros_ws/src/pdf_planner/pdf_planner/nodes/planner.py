@@ -2,17 +2,14 @@
 from __future__ import annotations
 
 import math
-import sys
 import time
 from collections import deque
 from typing import Any
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from pdf_planner.core.baselines import (BaselineSettings, LloydCoverage, approach,
@@ -25,7 +22,7 @@ from pdf_planner.core.planner import AuvPlanner
 from pdf_planner.core.potential import PeerIndex
 from pdf_planner.core.scenario import ScenarioError, as_int, default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
-from pdf_planner.nodes.executors import spin_fast
+from pdf_planner.nodes.executors import run_nodes
 from pdf_planner.nodes.mixture_messages import mixture_from_msg
 from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureMsg
 from pdf_planner_msgs.msg import HeadingCommand, ObstacleMap
@@ -402,17 +399,4 @@ class PlannerNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run one planner until shutdown; exit 1 with the reason for a bad scenario."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlannerNode()
-        spin_fast(node)
-    except ScenarioError as error:
-        print(f'planner: bad scenario: {error}', file=sys.stderr)
-        sys.exit(1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_nodes('planner', lambda: [PlannerNode()], args=args)

@@ -1,17 +1,14 @@
 """planner_group node set: the planners of several AUVs in one process, on one executor."""
 from __future__ import annotations
 
-import sys
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from pdf_planner.core.scenario import ScenarioError
 from pdf_planner.nodes import topics
-from pdf_planner.nodes.executors import POLL_PERIOD_S, fast_executor
+from pdf_planner.nodes.executors import run_nodes
 from pdf_planner.nodes.planner import PlannerNode
 
 
@@ -34,6 +31,14 @@ def create_planners(auv_ids: list[int]) -> list[PlannerNode]:
             for auv_id in auv_ids]
 
 
+def create_group() -> list[Node]:
+    """The group's own node (it holds auv_ids) followed by its planners."""
+    group = Node('planner_group')
+    planners = create_planners(group_ids(group))
+    group.get_logger().info(f'{len(planners)} planners in this process')
+    return [group, *planners]
+
+
 def main(args: list[str] | None = None) -> None:
     """Run the planners of auv_ids until shutdown; exit 1 with the reason for bad input.
 
@@ -41,30 +46,7 @@ def main(args: list[str] | None = None) -> None:
     each planner; `auv_ids` selects the AUVs, e.g. `planner_group --ros-args -p
     auv_ids:=[0,1,2] -p scenario:=FILE.yaml`.
     """
-    rclpy.init(args=args)
-    nodes: list[Node] = []
-    executor = None
-    try:
-        group = Node('planner_group')
-        nodes.append(group)
-        nodes.extend(create_planners(group_ids(group)))
-        group.get_logger().info(f'{len(nodes) - 1} planners in this process')
-        executor = fast_executor()
-        for node in nodes:
-            executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=POLL_PERIOD_S)
-    except ScenarioError as error:
-        print(f'planner_group: bad input: {error}', file=sys.stderr)
-        sys.exit(1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_nodes('planner_group', create_group, args=args)
 
 
 if __name__ == '__main__':

@@ -6,10 +6,8 @@ import math
 import time
 from pathlib import Path
 
-import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
@@ -19,7 +17,7 @@ from pdf_planner.core.mission import MissionSetup, MissionStatistics
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.core.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.nodes import topics
-from pdf_planner.nodes.executors import spin_fast
+from pdf_planner.nodes.executors import run_nodes
 from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
                                   HeadingCommand, ObstacleDetection, ObstacleMap, VehicleState)
 
@@ -260,20 +258,20 @@ class SimulatorNode(Node):
         return summary
 
 
-def main(args=None) -> None:
-    """Run the simulator until the mission ends or it is interrupted."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimulatorNode()
-        spin_fast(node, until=lambda: node.finished)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        if node is not None and not node.finished:
-            node.write_summary(completed=False)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args: list[str] | None = None) -> None:
+    """Run the simulator until the mission ends; on Ctrl-C write the summary so far."""
+    nodes: list[SimulatorNode] = []
+
+    def make_nodes() -> list[SimulatorNode]:
+        nodes.append(SimulatorNode())
+        return nodes
+
+    def interrupted() -> None:
+        if nodes and not nodes[0].finished:
+            nodes[0].write_summary(completed=False)
+
+    run_nodes('simulator', make_nodes, args=args,
+              until=lambda: bool(nodes) and nodes[0].finished, on_interrupt=interrupted)
 
 
 if __name__ == '__main__':
