@@ -42,6 +42,8 @@ def run_specs(energy_weights: list[float]) -> list[RunSpec]:
                 sampled_start=True),
         RunSpec('wf0', 'PDF planner, w_f = 0', ['planner.mode=pdf',
                                                 'planner.attraction_weight=0']),
+        RunSpec('pdf_equal_weights', 'PDF planner on equal weights (the paper\'s Sec. V)',
+                ['planner.mode=pdf', 'optimizer.enabled=false']),
     ]
     for weight in energy_weights:
         specs.append(RunSpec(f'we_{weight:g}', f'PDF planner, w_E = {weight:g}',
