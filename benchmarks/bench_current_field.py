@@ -111,6 +111,23 @@ def serve(scenario_path: Path, scenario, model, repeats: int) -> None:
             rclpy.try_shutdown(context=context)
 
 
+def time_ground_truth(scenario) -> None:
+    """The simulator's per-step call: the true current at 12 AUV positions."""
+    ocean = ocean_from_scenario(scenario)
+    points = np.random.default_rng(0).uniform(0.0, 80000.0, size=(12, 2))
+    calls = 2000
+    best = min(_timed(lambda: ocean.velocity(points, 42.0), calls) for _ in range(3))
+    print(f'ground-truth current at 12 points: {1e6 * best:.1f} us per call')
+
+
+def _timed(call, calls: int) -> float:
+    """Seconds per call of call() over `calls` calls."""
+    start = time.perf_counter()
+    for _ in range(calls):
+        call()
+    return (time.perf_counter() - start) / calls
+
+
 def main() -> None:
     """Train on the scenario's forecast, then time the service."""
     parser = argparse.ArgumentParser(description=__doc__)
@@ -118,6 +135,7 @@ def main() -> None:
     parser.add_argument('--repeats', type=int, default=50, help='calls per batch size')
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
+    time_ground_truth(scenario)
     model = train(scenario, CurrentSettings.from_scenario(scenario))
     serve(args.scenario, scenario, model, args.repeats)
 

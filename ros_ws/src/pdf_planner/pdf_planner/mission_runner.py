@@ -195,7 +195,9 @@ def run(arguments: argparse.Namespace) -> int:
         interrupted = True
         print('[mission] interrupted: stopping every node', flush=True)
     finally:
-        stop_nodes(nodes)
+        recorders = [node for node in nodes if node.name == 'recorder']
+        stop_nodes([node for node in nodes if node.name != 'recorder'])
+        stop_nodes(recorders)          # last, so that it records the others' final messages
     wall_s = time.monotonic() - wall_start
     if not summary_path.exists():
         print(f'[mission] no summary: the simulator did not finish (see {log_dir})', flush=True)

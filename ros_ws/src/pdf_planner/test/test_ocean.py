@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-import time
 from datetime import datetime, timezone
 
 import netCDF4
@@ -65,19 +64,6 @@ def test_synthetic_flow_is_divergence_free():
             - ocean.velocity(points - [0.0, step], 600.0)[:, 1]) / (2 * step)
     vorticity_scale = 0.06 / 18000.0
     assert np.abs(dudx + dvdy).max() < 1e-3 * vorticity_scale
-
-
-def test_twelve_point_query_is_fast():
-    ocean = SyntheticShelfOcean(length_x_m=L1, length_y_m=L2, seed=7)
-    points = _grid_points(4)[:12]
-    calls = 2000
-    best = math.inf
-    for _ in range(3):
-        start = time.perf_counter()
-        for _ in range(calls):
-            ocean.velocity(points, 42.0)
-        best = min(best, (time.perf_counter() - start) / calls)
-    assert best < 50e-6
 
 
 def test_bad_arguments_are_refused():

@@ -114,9 +114,13 @@ class SimulatorNode(Node):
             'waiting for the planners')
 
     def planners_present(self) -> int:
-        """Number of AUVs whose heading topic has a publisher."""
+        """Number of AUVs whose heading publisher is matched with our subscription.
+
+        Matched endpoints, not the ROS graph: graph discovery can run ahead of the DDS
+        matching, and a message sent before the match is lost.
+        """
         return sum(1 for subscription in self.heading_subscriptions
-                   if self.count_publishers(subscription.topic_name) > 0)
+                   if subscription.get_publisher_count() > 0)
 
     def on_watchdog(self) -> None:
         """Start once planners are up; mark planners stale past the deadline; log progress."""
@@ -126,7 +130,7 @@ class SimulatorNode(Node):
         if not self.started:
             present = self.planners_present()
             ready = (present == self.setup.auv_count and self.inputs_needed <= self.inputs_seen
-                     and self.count_subscribers(topics.FLEET_STATE) >= self.min_subscribers)
+                     and self.fleet_publisher.get_subscription_count() >= self.min_subscribers)
             if ready or now_s - self.wall_start_s > self.startup_timeout_s:
                 missing = sorted(self.inputs_needed - self.inputs_seen)
                 self.get_logger().info(
