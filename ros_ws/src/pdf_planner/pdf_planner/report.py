@@ -426,7 +426,8 @@ def report(directory: Path, *, tracks_per_time: int, seed: int | None) -> Path:
                                                             'fig_trajectories.png')))
     sweep = [run for run in runs.values() if run.scenario.section('planner').get(
         'mode', 'pdf') == 'pdf' and float(run.scenario.section('planner')[
-            'attraction_weight']) == 1.0]
+            'attraction_weight']) == 1.0
+        and run.scenario.section('optimizer').get('enabled', True)]
     if len(sweep) > 1:
         figures.append(('Fig. 7: energy for a sweep of w_E', figure_energy(sweep, out)))
     figures.append(('Track-detection probability over time',
