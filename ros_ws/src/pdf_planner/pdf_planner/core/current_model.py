@@ -12,7 +12,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from pdf_planner.core.ocean import OceanField, sample_grid
+from pdf_planner.core.ocean import OceanField, points_and_times, sample_grid
 from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, as_int, require
 
 ARRAYS = ('w1', 'b1', 'w2', 'b2', 'input_min', 'input_max', 'target_min', 'target_max')
@@ -82,12 +82,7 @@ class CurrentModel:
 
     def predict(self, points: np.ndarray, t: float | np.ndarray) -> np.ndarray:
         """Current [m/s] (N, 2) of eq. 20 at points (N, 2) [m] and times t [s], scalar or (N,)."""
-        points = np.asarray(points, dtype=float)
-        if points.ndim != 2 or points.shape[1] != 2:
-            raise ValueError(f'points: expected shape (N, 2), got {points.shape}')
-        times = np.asarray(t, dtype=float)
-        if times.ndim not in (0, 1) or (times.ndim == 1 and len(times) != len(points)):
-            raise ValueError(f't: expected a scalar or shape ({len(points)},), got {times.shape}')
+        points, times = points_and_times(points, t)
         net = points @ self._w1_raw[:, :2].T + self._b1_raw
         net += np.multiply.outer(times, self._w1_raw[:, 2]) if times.ndim else (
             float(times) * self._w1_raw[:, 2])

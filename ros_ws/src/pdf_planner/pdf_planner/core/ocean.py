@@ -25,7 +25,7 @@ class OceanField(Protocol):
         """One line naming the data source (goes into the model's metadata)."""
 
 
-def _points_and_times(points: np.ndarray, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def points_and_times(points: np.ndarray, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Validate the velocity() arguments: (N, 2) points and a scalar or (N,) time array."""
     points = np.asarray(points, dtype=float)
     if points.ndim != 2 or points.shape[1] != 2:
@@ -139,7 +139,7 @@ class SyntheticShelfOcean:
 
     def velocity(self, points: np.ndarray, t: float | np.ndarray) -> np.ndarray:
         """Current [m/s] (N, 2) at points (N, 2) [m] at times t [s], scalar or (N,)."""
-        points, times = _points_and_times(points, t)
+        points, times = points_and_times(points, t)
         p = self.params
         offshore = (points - self._centre) @ self._cross
         speed = p.mean_speed_mps * (
@@ -233,7 +233,7 @@ class GriddedOcean:
 
     def velocity(self, points: np.ndarray, t: float | np.ndarray) -> np.ndarray:
         """Current [m/s] (N, 2) at points (N, 2) [m] at times t [s], scalar or (N,)."""
-        points, times = _points_and_times(points, t)
+        points, times = points_and_times(points, t)
         times = np.broadcast_to(times, (len(points),))
         ix, fx = self._cell(points[:, 0], self.x_m[0], self._dx, len(self.x_m))
         iy, fy = self._cell(points[:, 1], self.y_m[0], self._dy, len(self.y_m))
