@@ -72,7 +72,7 @@ def restart(argv: list[str], log_path: Path, environment: dict[str, str]) -> sub
 
 
 def test_planner_current_field_and_recorder_killed_mission_goes_on(tmp_path, environment):
-    scenario = small_scenario(tmp_path, auv_count=3, end_s=7200.0,
+    scenario = small_scenario(tmp_path, auv_count=3, end_s=32400.0,   # never reached: SIGINT
                               track_detection={'grid_cells': [32, 32]},
                               planner={'current_horizon_s': 60.0})
     out = tmp_path / 'run'
@@ -151,7 +151,7 @@ def test_planner_current_field_and_recorder_killed_mission_goes_on(tmp_path, env
 
 
 def test_ctrl_c_on_the_runner_finalizes_everything(tmp_path, environment):
-    scenario = small_scenario(tmp_path, auv_count=4, end_s=7200.0,
+    scenario = small_scenario(tmp_path, auv_count=4, end_s=32400.0,   # never reached: SIGINT
                               track_detection={'grid_cells': [32, 32]})
     out = tmp_path / 'run'
     runner = start_runner(scenario, out, environment, '--planners-per-process', '2')
@@ -173,7 +173,7 @@ def test_ctrl_c_on_the_runner_finalizes_everything(tmp_path, environment):
     assert node_processes(out) == {}, ''.join(lines)
     assert not any('killed' in line for line in lines), ''.join(lines)
     summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
-    assert summary['completed'] is False and 0.0 < summary['simulated_s'] < 7200.0
+    assert summary['completed'] is False and 0.0 < summary['simulated_s'] < 32400.0
     metadata = yaml.safe_load((out / 'bag' / 'metadata.yaml').read_text(encoding='utf-8'))
     assert metadata['rosbag2_bagfile_information']['message_count'] > 0
     with Reader(out / 'bag') as reader:

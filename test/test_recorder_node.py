@@ -57,7 +57,7 @@ def test_recorder_records_latched_topics_from_before_it_started_at_simulated_tim
     assert recorded[FLEET_STATE].log_time_ns == 5_000_000_007
     info = bag_metadata(bag)
     assert info.topics[GOAL_PDF].latched and info.topics[OBSTACLES].latched
-    assert not info.topics[FLEET_STATE].latched
+    assert info.topics[FLEET_STATE].offered_qos[0]['reliability'] == 'reliable'
     assert '/rosout' not in info.topics and info.scenario_text
     with Reader(bag) as reader:
         assert reader.message_count == 4

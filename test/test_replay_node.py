@@ -12,6 +12,7 @@ from builtin_interfaces.msg import Time
 from pdf_planner_msgs.msg import FleetState, GaussianMixture, HeadingCommand
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 
 from pdf_planner.bag import BagError, BagWriter
@@ -32,7 +33,7 @@ def write_bag(path: Path, *, with_clock: bool) -> dict[str, list]:
         writer.add_topic(FLEET_STATE, 'pdf_planner_msgs/msg/FleetState', offered_qos=[STEPPED])
         writer.add_topic(COMMAND, 'pdf_planner_msgs/msg/HeadingCommand', offered_qos=[STEPPED])
         if with_clock:
-            writer.add_topic(CLOCK, 'rosgraph_msgs/msg/Clock', offered_qos=[STEPPED])
+            writer.add_topic(CLOCK, 'rosgraph_msgs/msg/Clock', offered_qos=[CLOCK_QOS])
 
         def write(topic: str, message, time_ns: int) -> None:
             writer.write_message(topic, message, log_time_ns=time_ns)
@@ -57,12 +58,15 @@ class Listener(Node):
         super().__init__('listener', context=context)
         self.received: dict[str, list] = {topic: [] for topic in topics}
         for topic, message_type in topics.items():
-            qos = LATCHED if topic == GOAL_PDF else STEPPED
+            qos = {GOAL_PDF: LATCHED, CLOCK: CLOCK_QOS}.get(topic, STEPPED)
             self.create_subscription(message_type, topic, self.received[topic].append, qos)
 
     def count(self) -> int:
         return sum(len(messages) for messages in self.received.values())
 
+
+CLOCK_QOS = QoSProfile(depth=1000)
+"""/clock as its consumers take it: reliable and volatile (the simulator's is volatile too)."""
 
 ALL_TOPICS = {GOAL_PDF: GaussianMixture, CLOCK: Clock, FLEET_STATE: FleetState,
               COMMAND: HeadingCommand}

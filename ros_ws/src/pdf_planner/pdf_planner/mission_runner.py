@@ -213,8 +213,19 @@ def run(arguments: argparse.Namespace) -> int:
     return 0 if summary.get('completed') else 130
 
 
+def interrupt(signum: int, frame: object) -> None:
+    """SIGINT and SIGTERM stop the mission like Ctrl-C."""
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of scripts/run_mission.sh; bad input gives a message, not a traceback."""
+    """Entry point of scripts/run_mission.sh; bad input gives a message, not a traceback.
+
+    The signal handlers are installed explicitly: a runner started in the background by a
+    non-interactive shell inherits SIGINT ignored, and Ctrl-C / kill must still stop it cleanly.
+    """
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, interrupt)
     arguments = parse_arguments(argv)
     try:
         return run(arguments)

@@ -15,7 +15,7 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
@@ -31,16 +31,18 @@ CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
 
 
 def replay_qos(name: str, topic: TopicInfo | None) -> QoSProfile:
-    """Latched QoS for a topic recorded from transient-local publishers (or a known latched
-    topic recorded without QoS, or not recorded), else volatile and REPLAY_DEPTH deep, best
-    effort only if all its recorded publishers were."""
+    """Latched QoS (depth 1) for our latched topics; any other topic REPLAY_DEPTH deep with the
+    durability its publishers offered (the stepped topics are transient-local too, see
+    topics.STEPPED), best effort only if all its recorded publishers were."""
     offered = topic.offered_qos if topic is not None else ()
-    if (topic is not None and topic.latched) or (not offered and name in LATCHED_TOPICS):
+    latched = (topic is not None and topic.latched) or (not offered and name in LATCHED_TOPICS)
+    if latched and name in LATCHED_TOPICS:
         return LATCHED
     best_effort = bool(offered) and all(qos.get('reliability') == 'best_effort'
                                         for qos in offered)
     return QoSProfile(
-        depth=max(STEPPED.depth, REPLAY_DEPTH), durability=STEPPED.durability,
+        depth=max(STEPPED.depth, REPLAY_DEPTH),
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
         reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else STEPPED.reliability)
 
 

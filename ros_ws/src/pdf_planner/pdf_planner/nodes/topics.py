@@ -25,8 +25,13 @@ LATCHED_INPUT = QoSProfile(
 
 STEPPED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=100,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-"""Lockstep traffic (fleet states, heading commands): reliable, deep enough to drop no step."""
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Lockstep traffic (fleet states, heading commands): reliable, deep enough to drop no step.
+
+Transient-local: DDS can match a writer to a reader before the reader has matched the writer,
+and a volatile reader loses what was sent in between (seen: a recorder missing step 0). The
+writer's last 100 messages close that gap; a late joiner's old steps are refused by step number.
+"""
 
 
 SERVICE = QoSProfile(
