@@ -7,42 +7,19 @@ import numpy as np
 import pytest
 import yaml
 from builtin_interfaces.msg import Time
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from pdf_planner.core.baselines import LloydCoverage
 from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.scenario import default_scenario_path, load_scenario
+from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.mixture_messages import mixture_to_msg
 from pdf_planner.nodes.planner import PlannerNode
-from pdf_planner_msgs.msg import (FleetState, GaussianMixture as GaussianMixtureMsg,
-                                  HeadingCommand, ObstacleMap, VehicleState)
+from pdf_planner_msgs.msg import HeadingCommand, ObstacleMap
+from planner_harness import POSITIONS, SCENARIO, Harness
 from ros_helpers import ros_context, spin_until, spinning
 
-SCENARIO = load_scenario(default_scenario_path())
-POSITIONS = np.array(SCENARIO.section('fleet')['initial_positions_m'], dtype=float)
 MIXTURE = MixtureSchedule.from_scenario(SCENARIO).at(0.0)
-
-
-class Harness(Node):
-    """Plays the simulator and the optimizer around AUV 0's planner."""
-
-    def __init__(self, context) -> None:
-        super().__init__('baseline_harness', context=context)
-        self.fleet = self.create_publisher(FleetState, topics.FLEET_STATE, topics.STEPPED)
-        self.pdf = self.create_publisher(GaussianMixtureMsg, topics.GOAL_PDF, topics.LATCHED)
-        self.obstacles = self.create_publisher(ObstacleMap, topics.OBSTACLES, topics.LATCHED)
-        self.headings: list[HeadingCommand] = []
-        self.create_subscription(HeadingCommand, topics.auv_namespace(0) + '/'
-                                 + topics.HEADING_COMMAND, self.headings.append, topics.STEPPED)
-
-    def publish_step(self, step: int, own: tuple[float, float]) -> None:
-        vehicles = [VehicleState(auv_id=auv_id, step=step, x=float(x), y=float(y), active=True)
-                    for auv_id, (x, y) in enumerate(POSITIONS)]
-        vehicles[0].x, vehicles[0].y = own
-        self.fleet.publish(FleetState(stamp=Time(sec=step), step=step, obstacles_known=0,
-                                      vehicles=vehicles))
 
 
 def commands(tmp_path, mode: str, steps: list[tuple[float, float]]) -> list[HeadingCommand]:
@@ -63,7 +40,7 @@ def commands(tmp_path, mode: str, steps: list[tuple[float, float]]) -> list[Head
                                                stamp=Time(sec=0)))
             harness.obstacles.publish(ObstacleMap())
             for step, own in enumerate(steps):
-                harness.publish_step(step, own)
+                harness.publish_step(step, obstacles_known=0, own=own)
             assert spin_until(executor, lambda: len(harness.headings) == len(steps), 20.0)
         return list(harness.headings)
 

@@ -6,57 +6,20 @@ import math
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
+from pdf_planner.core.scenario import ScenarioError
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.mixture_messages import mixture_to_msg
 from pdf_planner.nodes.planner import PlannerNode
-from pdf_planner_msgs.msg import (FleetState, GaussianMixture as GaussianMixtureMsg,
-                                  HeadingCommand, ObstacleDetection, ObstacleMap, VehicleState)
-from pdf_planner_msgs.srv import CurrentVelocity
+from pdf_planner_msgs.msg import (GaussianMixture as GaussianMixtureMsg, ObstacleDetection,
+                                  ObstacleMap, VehicleState)
+from planner_harness import CURRENT_MPS, SCENARIO, Harness
 from ros_helpers import ros_context, spin_until, spinning
 
-CURRENT_MPS = (0.3, -0.1)
-SCENARIO = load_scenario(default_scenario_path())
-POSITIONS = np.array(SCENARIO.section('fleet')['initial_positions_m'], dtype=float)
 EAST_BLOCK = [(10000.0, 7000.0), (12000.0, 7000.0), (12000.0, 9000.0), (10000.0, 9000.0)]
 NORTH_BLOCK = [(7000.0, 10000.0), (9000.0, 10000.0), (9000.0, 11000.0), (7000.0, 11000.0)]
-
-
-class Harness(Node):
-    """Plays the simulator, the optimizer and the current_field around one planner."""
-
-    def __init__(self, context) -> None:
-        super().__init__('planner_harness', context=context)
-        self.fleet = self.create_publisher(FleetState, topics.FLEET_STATE, topics.STEPPED)
-        self.pdf = self.create_publisher(GaussianMixtureMsg, topics.GOAL_PDF, topics.LATCHED)
-        self.obstacles = self.create_publisher(ObstacleMap, topics.OBSTACLES, topics.LATCHED)
-        self.headings: list[HeadingCommand] = []
-        self.create_subscription(HeadingCommand, topics.auv_namespace(0) + '/'
-                                 + topics.HEADING_COMMAND, self.headings.append, topics.STEPPED)
-        self.queries = 0
-        self.create_service(CurrentVelocity, topics.CURRENT_VELOCITY, self.on_query)
-
-    def on_query(self, request, response):
-        """A constant current everywhere."""
-        self.queries += 1
-        response.u = [CURRENT_MPS[0]] * len(request.x)
-        response.v = [CURRENT_MPS[1]] * len(request.x)
-        response.success = True
-        return response
-
-    def publish_step(self, step: int, *, obstacles_known: int, own=None, extra=()) -> None:
-        vehicles = []
-        for auv_id, (x, y) in enumerate(POSITIONS):
-            if auv_id == 0:
-                x, y = own if own is not None else (8000.0 + 2.0 * step, 8000.0)
-            vehicles.append(VehicleState(auv_id=auv_id, step=step, x=x, y=y, active=True))
-        vehicles.extend(extra)
-        self.fleet.publish(FleetState(stamp=Time(sec=step), step=step,
-                                      obstacles_known=obstacles_known, vehicles=vehicles))
 
 
 def obstacle_map(*blocks, stamp_s: int = 0) -> ObstacleMap:
