@@ -134,7 +134,10 @@ def test_planner_current_field_and_recorder_killed_mission_goes_on(tmp_path, env
         assert reader.message_count == report.message_count
     steps = [state.step for _, _, _, state in read_bag(bag, topics=['/fleet_state'])]
     assert steps == list(range(len(steps)))
-    assert steps[-1] >= marks['recorder_killed'] - 200.0, (steps[-1], marks)
+    # At most the open chunk is lost: flush_period_s = 1 s of wall time, i.e. about one
+    # real-time factor's worth of steps (two, for the lag between the kill and its mark).
+    fastest = max(float(line.split('rtf=')[1].split()[0]) for line in lines if 'rtf=' in line)
+    assert steps[-1] >= marks['recorder_killed'] - 2.0 * max(fastest, 100.0), (steps[-1], marks)
     commands = [(message.step, message.auv_id) for topic, _, _, message in read_bag(bag)
                 if topic == f'/auv_{KILLED_AUV}/heading_command']
     answered = [step for step, _ in commands]
