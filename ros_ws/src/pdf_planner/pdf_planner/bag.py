@@ -517,6 +517,12 @@ def _mcap_file(path: Path) -> Path:
     return candidates[0]
 
 
+TOP_LEVEL_RECORDS = {Opcode.HEADER: Header, Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel,
+                     Opcode.ATTACHMENT: Attachment, Opcode.METADATA: Metadata,
+                     Opcode.FOOTER: Footer}
+"""Records a tolerant read decodes outside chunks, by opcode."""
+
+
 def _records(stream: io.BufferedReader, scan: _Scan) -> Iterator[Any]:
     """Yield complete top-level records; stop quietly at a truncated or corrupt one."""
     if stream.read(MAGIC_SIZE) != MCAP_MAGIC:
@@ -540,18 +546,8 @@ def _records(stream: io.BufferedReader, scan: _Scan) -> Iterator[Any]:
                         _chunk_data(chunk)) != chunk.uncompressed_crc:
                     return
                 records = breakup_chunk(chunk)
-            elif opcode == Opcode.HEADER:
-                records = [Header.read(record_stream)]
-            elif opcode == Opcode.SCHEMA:
-                records = [Schema.read(record_stream)]
-            elif opcode == Opcode.CHANNEL:
-                records = [Channel.read(record_stream)]
-            elif opcode == Opcode.ATTACHMENT:
-                records = [Attachment.read(record_stream)]
-            elif opcode == Opcode.METADATA:
-                records = [Metadata.read(record_stream)]
-            elif opcode == Opcode.FOOTER:
-                records = [Footer.read(record_stream)]
+            elif opcode in TOP_LEVEL_RECORDS:
+                records = [TOP_LEVEL_RECORDS[opcode].read(record_stream)]
             else:
                 records = []
         except (struct.error, ValueError, RuntimeError, McapError):
