@@ -121,12 +121,12 @@ def start_planners(arguments: argparse.Namespace, *, auv_count: int, common: dic
     size = arguments.planners_per_process
     if size == 1:
         return [start_node(f'planner_{auv_id}', 'planner', {
-            **common, 'auv_id': auv_id, 'use_sim_time': True}, log_dir=log_dir,
+            **common, 'auv_id': auv_id}, log_dir=log_dir,
             namespace=f'/auv_{auv_id}') for auv_id in range(auv_count)]
     groups = [list(range(first, min(first + size, auv_count)))
               for first in range(0, auv_count, size)]
     return [start_node(f'planners_{ids[0]}-{ids[-1]}', 'planner_group', {
-        **common, 'auv_ids': ids, 'use_sim_time': True}, log_dir=log_dir) for ids in groups]
+        **common, 'auv_ids': ids}, log_dir=log_dir) for ids in groups]
 
 
 def follow_progress(log_path: Path, position: int) -> int:
@@ -170,10 +170,9 @@ def run(arguments: argparse.Namespace) -> int:
             nodes.append(start_node('recorder', 'recorder', {
                 **common, 'output_dir': (out / 'bag').resolve(), 'use_sim_time': True},
                 log_dir=log_dir))
-        nodes.append(start_node('current_field', 'current_field', {
-            **common, 'use_sim_time': True}, log_dir=log_dir))
-        nodes.append(start_node('mixture_optimizer', 'mixture_optimizer', {
-            **common, 'use_sim_time': True}, log_dir=log_dir))
+        nodes.append(start_node('current_field', 'current_field', common, log_dir=log_dir))
+        nodes.append(start_node('mixture_optimizer', 'mixture_optimizer', common,
+                                log_dir=log_dir))
         nodes.extend(start_planners(arguments, auv_count=auv_count, common=common,
                                     log_dir=log_dir))
         simulator = start_node('simulator', 'simulator', {
