@@ -123,6 +123,11 @@ class MixtureOptimizerNode(Node):
             uniform_track_detection_probability=uniform))
         self._next_snapshot_s = valid_until_s
 
+    @property
+    def optimizing(self) -> bool:
+        """Whether the optimization thread is still running."""
+        return self._worker.is_alive()
+
     def destroy_node(self) -> None:
         """Stop the optimization thread (at its next collocation time) and destroy the node."""
         self._stopping.set()
@@ -133,9 +138,17 @@ class MixtureOptimizerNode(Node):
 def main(args: list[str] | None = None) -> None:
     """Run the node until shutdown; exit 1 with the reason for a bad scenario.
 
-    The stock executor: the optimization runs in a Python thread (see executors.fast_executor).
+    The stock executor while the optimization thread runs, the fast one after (it then answers
+    every /clock of the mission; see executors.fast_executor).
     """
-    run_nodes('mixture_optimizer', lambda: [MixtureOptimizerNode()], args=args, fast=False)
+    nodes: list[MixtureOptimizerNode] = []
+
+    def make_nodes() -> list[MixtureOptimizerNode]:
+        nodes.append(MixtureOptimizerNode())
+        return nodes
+
+    run_nodes('mixture_optimizer', make_nodes, args=args,
+              stock_while=lambda: nodes[0].optimizing)
 
 
 if __name__ == '__main__':
