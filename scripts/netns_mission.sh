@@ -72,7 +72,7 @@ PY
 
 start_planner() {  # namespace auv_id
   ip netns exec "$1" "${PLANNER}" --ros-args -p scenario:="${SCENARIO}" -p auv_id:="$2" \
-    -p use_sim_time:=true -r __ns:=/auv_"$2" > "${OUT}.planner_$2.log" 2>&1 &
+    -r __ns:=/auv_"$2" > "${OUT}.planner_$2.log" 2>&1 &
   PIDS+=("$!")
 }
 start_planner "${SHORE}" 0

@@ -63,6 +63,9 @@ def test_gradient_matches_finite_differences():
                         / (2 * step)], axis=-1)
     assert mixture.gradient(points).shape == (2, 2, 2)
     np.testing.assert_allclose(mixture.gradient(points), numeric, rtol=1e-6, atol=1e-12)
+    density, gradient = mixture.density_and_gradient(points)
+    np.testing.assert_array_equal(density, mixture.density(points))
+    np.testing.assert_array_equal(gradient, mixture.gradient(points))
 
 
 def test_sampling_refuses_a_component_almost_outside_the_roi():

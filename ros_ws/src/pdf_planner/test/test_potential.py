@@ -106,11 +106,10 @@ def test_total_gradient_is_the_sum_and_heading_is_its_descent():
     field = field_with()
     peers = PeerIndex(np.array([[36000.0, 20000.0]]))
     terms = field.evaluate(np.array([38500.0, 22000.0]), peers=peers, previous_peers=peers,
-                           current_mps=np.array([0.3, -0.1]), with_values=True)
+                           current_mps=np.array([0.3, -0.1]))
     total = (terms.attraction_gradient + terms.obstacle_gradient + terms.repulsion_gradient
              + terms.flow_gradient)
     np.testing.assert_allclose(terms.gradient, total)
-    assert terms.attraction is not None
     heading = np.array([math.cos(terms.heading_rad), math.sin(terms.heading_rad)])
     np.testing.assert_allclose(heading, -total / np.linalg.norm(total))
 

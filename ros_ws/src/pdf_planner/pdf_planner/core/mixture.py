@@ -154,15 +154,26 @@ class GaussianMixture:
 
     def density(self, points: np.ndarray) -> np.ndarray:
         """Mixture density f_x(x) of eq. 9 at points (..., 2) [1/m^2]; 0 outside W."""
-        return np.tensordot(self.weights, self.component_densities(points), axes=1)
+        return self._weighted_sum(self.component_densities(points))
 
     def gradient(self, points: np.ndarray) -> np.ndarray:
-        """Analytic gradient d f_x / d x at points (..., 2) [1/m^3]; 0 outside W.
+        """Analytic gradient d f_x / d x at points (..., 2) [1/m^3]; 0 outside W."""
+        return self.density_and_gradient(points)[1]
+
+    def density_and_gradient(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """f_x (...,) and d f_x / d x (..., 2) at points (..., 2), from one pass over the components.
 
         d f_i / d x = -f_i(x) Sigma_i^-1 (x - mu_i) for each Gaussian component of eq. 9.
         """
         slopes, values = self._slopes_and_densities(points)
-        return -np.tensordot(self.weights, values[..., np.newaxis] * slopes, axes=1)
+        return (self._weighted_sum(values),
+                -self._weighted_sum(values[..., np.newaxis] * slopes))
+
+    def _weighted_sum(self, per_component: np.ndarray) -> np.ndarray:
+        """sum_i w_i a_i over the leading (m) axis: np.tensordot(w, a, 1)'s product, without its
+        Python overhead (it dominates for the planner's single points)."""
+        flat = per_component.reshape(len(self.weights), -1)
+        return np.dot(self.weights[np.newaxis], flat).reshape(per_component.shape[1:])
 
     def grid_points(self, nx: int, ny: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cell centres of an nx x ny grid on W: xs (nx,), ys (ny,), points (ny, nx, 2) [m]."""

@@ -181,7 +181,7 @@ class PeerIndex:
 class PotentialTerms:
     """Values and gradients [1/m] of the terms of eq. 21 at one AUV position."""
 
-    attraction: float | None       # w_f U_att = -w_f pi~ (eqs. 13-15), None unless asked for
+    attraction: float              # w_f U_att = -w_f pi~ (eqs. 13-15)
     obstacle: float                # U_obs, obstacles and ROI walls (eqs. 16-17)
     repulsion: float               # sum of U_rep over peers (eqs. 18-19)
     attraction_gradient: np.ndarray
@@ -241,12 +241,11 @@ class PotentialField:
         gradient = value * (log_slope / distances) @ offsets
         return value, gradient
 
-    def attraction(self, point: np.ndarray, previous_peers: PeerIndex, *,
-                   with_value: bool = True) -> tuple[float | None, np.ndarray]:
+    def attraction(self, point: np.ndarray,
+                   previous_peers: PeerIndex) -> tuple[float, np.ndarray]:
         """Eqs. 13-15 weighted: w_f U_att = -w_f A f*(x) L(x) and its gradient [1/m].
 
-        grad pi = L grad f* + f* grad L; f* itself is only evaluated when grad L != 0 or the
-        value is asked for (it is the costliest call of a heading).
+        grad pi = L grad f* + f* grad L.
         """
         weight = self.params.attraction_weight
         if self.mixture is None or weight == 0.0:
@@ -255,11 +254,10 @@ class PotentialField:
         if likelihood == 0.0:
             return 0.0, np.zeros(2)
         scale = -weight * self.area_m2
-        gradient = scale * likelihood * self.mixture.gradient(point)
-        if not with_value and not np.any(likelihood_gradient):
-            return None, gradient
-        density = float(self.mixture.density(point))
-        return scale * density * likelihood, gradient + scale * density * likelihood_gradient
+        density, density_gradient = self.mixture.density_and_gradient(point)
+        density = float(density)
+        return (scale * density * likelihood,
+                scale * likelihood * density_gradient + scale * density * likelihood_gradient)
 
     def obstacle(self, point: np.ndarray) -> tuple[float, np.ndarray]:
         """Eqs. 16-17 summed over C-obstacles and ROI walls within rho_0, and gradient [1/m]."""
@@ -305,7 +303,7 @@ class PotentialField:
         return values
 
     def evaluate(self, point: np.ndarray, *, peers: PeerIndex, previous_peers: PeerIndex,
-                 current_mps: np.ndarray, with_values: bool = False) -> PotentialTerms:
+                 current_mps: np.ndarray) -> PotentialTerms:
         """All terms of eq. 21 at point [m].
 
         Args:
@@ -313,11 +311,9 @@ class PotentialField:
             peers: the other AUVs at t_k (eq. 19).
             previous_peers: the other AUVs at t_(k-1) (cut-outs of eq. 14).
             current_mps: (2,) current velocity v(x_j, t_k) [m/s] (eq. 20).
-            with_values: also evaluate w_f U_att (else its value may be None).
         """
         point = np.asarray(point, dtype=float)
-        attraction, attraction_gradient = self.attraction(point, previous_peers,
-                                                          with_value=with_values)
+        attraction, attraction_gradient = self.attraction(point, previous_peers)
         obstacle, obstacle_gradient = self.obstacle(point)
         repulsion, repulsion_gradient = self.repulsion(point, peers)
         return PotentialTerms(
