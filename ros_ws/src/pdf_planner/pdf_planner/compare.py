@@ -66,11 +66,13 @@ def first_snapshot_positions(pdf_run: Path, raw: dict, *, count: int, seed: int)
 
 
 def run_mission(spec: RunSpec, *, out: Path, scenario: Path, hours: float,
-                step_deadline_s: float, common: list[str], extra: list[str]) -> int:
+                step_deadline_s: float, planners_per_process: int, common: list[str],
+                extra: list[str]) -> int:
     """Run one mission through pdf_planner.mission_runner into out/spec.name."""
     command = [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
                '--hours', f'{hours:g}', '--out', str(out / spec.name),
-               '--step-deadline', f'{step_deadline_s:g}']
+               '--step-deadline', f'{step_deadline_s:g}',
+               '--planners-per-process', str(planners_per_process)]
     for assignment in common + spec.assignments + extra:
         command += ['--set', assignment]
     print(f'[compare] {spec.name}: {spec.label}', flush=True)
@@ -99,6 +101,9 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument('--step-deadline', type=float, default=120.0,
                         help='wall seconds the simulator waits for a planner (large: strict '
                         'lockstep even on a loaded machine)')
+    parser.add_argument('--planners-per-process', type=int, default=1, metavar='N',
+                        help='planner nodes sharing one process (the runner\'s option; the '
+                        'trajectories do not depend on it)')
     parser.add_argument('--set', dest='assignments', action='append', default=[],
                         metavar='KEY=VALUE', help='override a scenario field in every run')
     parser.add_argument('--skip-existing', action='store_true',
@@ -107,6 +112,9 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     arguments = parser.parse_args(argv)
     if not arguments.hours > 0.0:
         parser.error(f'--hours: must be > 0, got {arguments.hours}')
+    if arguments.planners_per_process < 1:
+        parser.error(f'--planners-per-process: must be >= 1, got '
+                     f'{arguments.planners_per_process}')
     return arguments
 
 
@@ -140,6 +148,7 @@ def main(argv: list[str] | None = None) -> int:
                 extra = [f'fleet.initial_positions_m={json.dumps(positions.round(1).tolist())}']
             run_mission(spec, out=out, scenario=arguments.scenario, hours=arguments.hours,
                         step_deadline_s=arguments.step_deadline,
+                        planners_per_process=arguments.planners_per_process,
                         common=arguments.assignments, extra=extra)
     except (ScenarioError, ValueError, OSError) as error:
         print(f'[compare] ERROR: {error}', file=sys.stderr, flush=True)
