@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 
 from builtin_interfaces.msg import Time
-from pdf_planner_msgs.msg import FleetState, HeadingCommand, VehicleState
+from pdf_planner_msgs.msg import FleetState, HeadingCommand
 from rclpy.serialization import serialize_message
 
 from pdf_planner.bag import BagWriter, DEFAULT_CHUNK_SIZE_BYTES, iter_raw_messages, recover_bag
@@ -18,9 +18,12 @@ FLEET = 12          # the paper's n
 def step_payloads(step: int) -> list[tuple[str, bytes]]:
     """One lockstep step of the paper's mission: a fleet state and 12 heading commands."""
     stamp = Time(sec=step)
-    vehicles = [VehicleState(stamp=stamp, auv_id=i, step=step, x=1.0 * i, y=2.0 * i)
-                for i in range(FLEET)]
-    state = FleetState(stamp=stamp, step=step, vehicles=vehicles)
+    ids = list(range(FLEET))
+    zeros = [0.0] * FLEET
+    state = FleetState(stamp=stamp, step=step, auv_id=ids, x=[1.0 * i for i in ids],
+                       y=[2.0 * i for i in ids], ground_velocity_x=zeros, ground_velocity_y=zeros,
+                       surge_velocity=zeros, sway_velocity=zeros, heading_rad=zeros,
+                       yaw_rate=zeros, energy=zeros, active=[True] * FLEET)
     payloads = [('/fleet_state', serialize_message(state))]
     payloads += [(f'/auv_{i}/heading_command', serialize_message(
         HeadingCommand(stamp=stamp, auv_id=i, step=step, heading_rad=0.1 * i)))

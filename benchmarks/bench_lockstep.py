@@ -17,7 +17,7 @@ from rclpy.executors import SingleThreadedExecutor
 
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import fast_executor
-from pdf_planner_msgs.msg import FleetState, HeadingCommand, VehicleState
+from pdf_planner_msgs.msg import FleetState, HeadingCommand
 
 ECHO = '''
 import sys, rclpy
@@ -56,7 +56,8 @@ def measure(kind: str, auvs: int, steps: int) -> float:
             topics.STEPPED)
     executor = fast_executor() if kind == 'events' else SingleThreadedExecutor()
     executor.add_node(node)
-    vehicles = [VehicleState(auv_id=auv) for auv in range(auvs)]
+    ids = list(range(auvs))
+    zeros = [0.0] * auvs
     while node.count_subscribers(topics.FLEET_STATE) < auvs or any(
             node.count_publishers(f'{topics.auv_namespace(auv)}/{topics.HEADING_COMMAND}') < 1
             for auv in range(auvs)):
@@ -64,7 +65,10 @@ def measure(kind: str, auvs: int, steps: int) -> float:
     began = time.perf_counter()
     for step[0] in range(steps):
         answered.clear()
-        publisher.publish(FleetState(step=step[0], vehicles=vehicles))
+        publisher.publish(FleetState(
+            step=step[0], auv_id=ids, x=zeros, y=zeros, ground_velocity_x=zeros,
+            ground_velocity_y=zeros, surge_velocity=zeros, sway_velocity=zeros,
+            heading_rad=zeros, yaw_rate=zeros, energy=zeros, active=[True] * auvs))
         while len(answered) < auvs:
             executor.spin_once(timeout_sec=1.0)
     rate = steps / (time.perf_counter() - began)

@@ -3,15 +3,19 @@ from __future__ import annotations
 
 from builtin_interfaces.msg import Time
 from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
-                                  HeadingCommand, ObstacleDetection, ObstacleMap, VehicleState)
+                                  HeadingCommand, ObstacleDetection, ObstacleMap)
 
 
-def vehicle_state(auv_id: int) -> VehicleState:
-    """A VehicleState whose every field differs from its default."""
-    return VehicleState(
-        stamp=Time(sec=12, nanosec=500), auv_id=auv_id, step=12, x=1000.5 + auv_id, y=2000.25,
-        ground_velocity_x=1.5, ground_velocity_y=-0.5, surge_velocity=1.8, sway_velocity=0.1,
-        heading_rad=0.3, yaw_rate=-0.01, energy=42.0, active=True)
+def fleet_state(step: int, rows: list[tuple[int, float, float]], *, obstacles_known: int = 0,
+                active: bool = True) -> FleetState:
+    """A FleetState of (auv_id, x, y) rows at simulated time step s, other fields zero."""
+    zeros = [0.0] * len(rows)
+    return FleetState(
+        stamp=Time(sec=step), step=step, obstacles_known=obstacles_known,
+        auv_id=[row[0] for row in rows], x=[float(row[1]) for row in rows],
+        y=[float(row[2]) for row in rows], ground_velocity_x=zeros, ground_velocity_y=zeros,
+        surge_velocity=zeros, sway_velocity=zeros, heading_rad=zeros, yaw_rate=zeros,
+        energy=zeros, active=[active] * len(rows))
 
 
 def obstacle(obstacle_id: int) -> ObstacleDetection:
@@ -39,9 +43,12 @@ def all_messages() -> dict[str, object]:
             attraction_gradient_y=0.4, obstacle_gradient_x=0.5, obstacle_gradient_y=0.6,
             repulsion_gradient_x=0.7, repulsion_gradient_y=0.8, flow_gradient_x=0.9,
             flow_gradient_y=1.1, escaping=True),
-        'VehicleState': vehicle_state(7),
-        'FleetState': FleetState(stamp=Time(sec=12), step=12, obstacles_known=2,
-                                 vehicles=[vehicle_state(0), vehicle_state(1)]),
+        'FleetState': FleetState(
+            stamp=Time(sec=12, nanosec=500), step=12, obstacles_known=2, auv_id=[0, 1],
+            x=[1000.5, 1001.5], y=[2000.25, 2000.5], ground_velocity_x=[1.5, 1.25],
+            ground_velocity_y=[-0.5, -0.25], surge_velocity=[1.8, 1.7], sway_velocity=[0.1, 0.2],
+            heading_rad=[0.3, 0.4], yaw_rate=[-0.01, 0.02], energy=[42.0, 43.0],
+            active=[True, False]),
         'CollisionEvent': CollisionEvent(
             stamp=Time(sec=20), step=20, kind=CollisionEvent.KIND_VEHICLE, auv_id=1,
             other_id=2, x=10.0, y=20.0, distance=3.5),

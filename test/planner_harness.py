@@ -2,13 +2,13 @@
 from __future__ import annotations
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from rclpy.node import Node
 
+from interface_samples import fleet_state
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
 from pdf_planner_msgs.msg import (FleetState, GaussianMixture as GaussianMixtureMsg,
-                                  HeadingCommand, ObstacleMap, VehicleState)
+                                  HeadingCommand, ObstacleMap)
 from pdf_planner_msgs.srv import CurrentVelocity
 
 CURRENT_MPS = (0.3, -0.1)
@@ -40,11 +40,9 @@ class Harness(Node):
         return response
 
     def publish_step(self, step: int, *, obstacles_known: int, own=None, extra=()) -> None:
-        vehicles = []
-        for auv_id, (x, y) in enumerate(POSITIONS):
-            if auv_id == 0:
-                x, y = own if own is not None else (8000.0 + 2.0 * step, 8000.0)
-            vehicles.append(VehicleState(auv_id=auv_id, step=step, x=x, y=y, active=True))
-        vehicles.extend(extra)
-        self.fleet.publish(FleetState(stamp=Time(sec=step), step=step,
-                                      obstacles_known=obstacles_known, vehicles=vehicles))
+        """The fleet at its initial positions, AUV 0 at own (default: moving east), plus the
+        (auv_id, x, y) rows of extra."""
+        rows = [(auv_id, *(own if own is not None else (8000.0 + 2.0 * step, 8000.0)))
+                if auv_id == 0 else (auv_id, x, y) for auv_id, (x, y) in enumerate(POSITIONS)]
+        self.fleet.publish(fleet_state(step, rows + list(extra),
+                                       obstacles_known=obstacles_known))

@@ -17,10 +17,11 @@ from builtin_interfaces.msg import Time
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
+from interface_samples import fleet_state
 from mission_fixtures import small_scenario
 from pdf_planner.nodes import topics
 from pdf_planner_msgs.msg import (FleetState, GaussianMixture, HeadingCommand,
-                                  ObstacleDetection, ObstacleMap, VehicleState)
+                                  ObstacleDetection, ObstacleMap)
 from pdf_planner_msgs.srv import CurrentVelocity
 from ros_helpers import ros_context
 
@@ -33,14 +34,17 @@ the planners of CPU, which is a different test)."""
 
 
 def bad_fleet_states() -> list[FleetState]:
-    """FleetStates no planner may answer: NaN or inf positions, unknown ids, no vehicles."""
-    def state(auv_id: int, x: float) -> VehicleState:
-        return VehicleState(auv_id=auv_id, x=x, y=1000.0, active=True)
+    """FleetStates no planner may answer: NaN or inf positions, unknown ids, no vehicles,
+    arrays of different lengths."""
+    everyone = range(AUV_COUNT)
+    short_energy = fleet_state(9, [(auv, 5000.0, 1000.0) for auv in everyone])
+    short_energy.energy = short_energy.energy[:-1]
     return [
-        FleetState(step=5, vehicles=[state(auv, NAN) for auv in range(AUV_COUNT)]),
-        FleetState(step=6, vehicles=[state(auv, math.inf) for auv in range(AUV_COUNT)]),
-        FleetState(step=7, vehicles=[state(99, 5000.0), state(AUV_COUNT, 5000.0)]),
-        FleetState(step=8, vehicles=[])]
+        fleet_state(5, [(auv, NAN, 1000.0) for auv in everyone]),
+        fleet_state(6, [(auv, math.inf, 1000.0) for auv in everyone]),
+        fleet_state(7, [(99, 5000.0, 1000.0), (AUV_COUNT, 5000.0, 1000.0)]),
+        fleet_state(8, []),
+        short_energy]
 
 
 def bad_mixtures() -> list[GaussianMixture]:
@@ -127,9 +131,10 @@ def inject_until_done(runner: subprocess.Popen) -> dict[str, int]:
             injected_at = -INJECT_EVERY_STEPS
             while runner.poll() is None:
                 executor.spin_once(timeout_sec=0.02)
-                real = [state for state in seen if state.step >= 1 and [
-                    vehicle.auv_id for vehicle in state.vehicles] == list(range(AUV_COUNT))
-                    and all(math.isfinite(vehicle.x) for vehicle in state.vehicles)]
+                real = [state for state in seen if state.step >= 1
+                        and list(state.auv_id) == list(range(AUV_COUNT))
+                        and len(state.energy) == AUV_COUNT
+                        and all(math.isfinite(x) for x in state.x)]
                 if not real or real[-1].step < injected_at + INJECT_EVERY_STEPS:
                     continue
                 injected_at = real[-1].step

@@ -47,8 +47,7 @@ def run_loop(scenario, cache_dir, executor_class) -> np.ndarray:
             for node in [*nodes, simulator, listener]:
                 node.destroy_node()
     assert not simulator.barrier.stale.any()
-    return np.array([[(vehicle.x, vehicle.y) for vehicle in state.vehicles]
-                     for state in states])
+    return np.array([np.column_stack([state.x, state.y]) for state in states])
 
 
 def test_trajectories_do_not_depend_on_the_executor(tmp_path):

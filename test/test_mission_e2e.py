@@ -92,12 +92,12 @@ def test_short_mission_end_to_end_with_a_planner_killed(mission):
     states = [message for topic, _, _, message in read_bag(bag, topics=['/fleet_state'])]
     assert [state.step for state in states] == list(range(int(END_S) + 1))
     for auv_id in range(AUV_COUNT):
-        surge = np.array([state.vehicles[auv_id].surge_velocity for state in states[1:]])
-        sway = np.array([state.vehicles[auv_id].sway_velocity for state in states[1:]])
+        surge = np.array([state.surge_velocity[auv_id] for state in states[1:]])
+        sway = np.array([state.sway_velocity[auv_id] for state in states[1:]])
         recomputed = float(np.sum(surge ** 2 + sway ** 2))
-        assert math.isclose(states[-1].vehicles[auv_id].energy, recomputed, rel_tol=0.03)
-        assert math.isclose(summary['energy_per_auv'][auv_id],
-                            states[-1].vehicles[auv_id].energy, rel_tol=1e-9)
+        assert math.isclose(states[-1].energy[auv_id], recomputed, rel_tol=0.03)
+        assert math.isclose(summary['energy_per_auv'][auv_id], states[-1].energy[auv_id],
+                            rel_tol=1e-9)
     headings = {}
     for topic, _, _, message in read_bag(bag):
         if topic.endswith('/heading_command'):

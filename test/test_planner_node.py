@@ -14,7 +14,7 @@ from pdf_planner.nodes import topics
 from pdf_planner.nodes.mixture_messages import mixture_to_msg
 from pdf_planner.nodes.planner import PlannerNode
 from pdf_planner_msgs.msg import (GaussianMixture as GaussianMixtureMsg, ObstacleDetection,
-                                  ObstacleMap, VehicleState)
+                                  ObstacleMap)
 from planner_harness import CURRENT_MPS, SCENARIO, Harness
 from ros_helpers import ros_context, spin_until, spinning
 
@@ -77,8 +77,7 @@ def test_a_heading_per_step_with_every_term_and_bad_input_dropped():
             bad_pdf.weights[0] = math.nan
             harness.pdf.publish(bad_pdf)
             harness.obstacles.publish(obstacle_map([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]))
-            stranger = VehicleState(auv_id=99, step=5, x=9000.0, y=8000.0, active=True)
-            harness.publish_step(5, obstacles_known=1, extra=[stranger])
+            harness.publish_step(5, obstacles_known=1, extra=[(99, 9000.0, 8000.0)])
             assert spin_until(executor, lambda: len(harness.headings) == 5
                               and planner.dropped >= dropped + 4, 20.0)
             answer = harness.headings[-1]

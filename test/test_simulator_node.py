@@ -66,22 +66,22 @@ def test_every_step_is_published_and_energy_matches_eq_3(tmp_path):
     steps = [state.step for state in planners.states]
     assert steps == list(range(121))
     for state in planners.states:
-        assert [vehicle.auv_id for vehicle in state.vehicles] == [0, 1, 2]
-        assert all(vehicle.step == state.step for vehicle in state.vehicles)
-    final = planners.states[-1].vehicles
-    first = planners.states[0].vehicles
-    travelled = math.hypot(final[1].x - first[1].x, final[1].y - first[1].y)
+        assert list(state.auv_id) == [0, 1, 2]
+        assert state.stamp.sec == state.step
+    final = planners.states[-1]
+    first = planners.states[0]
+    travelled = math.hypot(final.x[1] - first.x[1], final.y[1] - first.y[1])
     assert 150.0 < travelled < 260.0
     for auv_id in range(3):
-        surge = np.array([state.vehicles[auv_id].surge_velocity for state in planners.states])
-        sway = np.array([state.vehicles[auv_id].sway_velocity for state in planners.states])
+        surge = np.array([state.surge_velocity[auv_id] for state in planners.states])
+        sway = np.array([state.sway_velocity[auv_id] for state in planners.states])
         recomputed = float(np.sum(surge[1:] ** 2 + sway[1:] ** 2) * 1.0)
-        assert final[auv_id].energy > 0.0
-        assert math.isclose(final[auv_id].energy, recomputed, rel_tol=0.03), auv_id
+        assert final.energy[auv_id] > 0.0
+        assert math.isclose(final.energy[auv_id], recomputed, rel_tol=0.03), auv_id
     summary = json.loads(summary_path.read_text(encoding='utf-8'))
     assert summary['simulated_s'] == 120.0
     assert summary['collision_count'] == 0
-    np.testing.assert_allclose(summary['energy_per_auv'], [v.energy for v in final])
+    np.testing.assert_allclose(summary['energy_per_auv'], final.energy)
 
 
 def test_silent_planner_goes_stale_and_its_auv_keeps_its_command(tmp_path):
@@ -94,8 +94,8 @@ def test_silent_planner_goes_stale_and_its_auv_keeps_its_command(tmp_path):
             planners.silent.add(1)
             assert spin_until(executor, lambda: sim.finished, timeout_s=60.0)
     assert sim.barrier.stale.tolist() == [False, True]
-    last = planners.states[-1].vehicles[1]
-    assert abs(math.remainder(math.atan2(last.ground_velocity_y, last.ground_velocity_x)
+    last = planners.states[-1]
+    assert abs(math.remainder(math.atan2(last.ground_velocity_y[1], last.ground_velocity_x[1])
                               - math.pi / 2, 2 * math.pi)) < 0.2
 
 

@@ -10,7 +10,6 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ObstacleDetection.msg"
   "msg/ObstacleMap.msg"
   "msg/HeadingCommand.msg"
-  "msg/VehicleState.msg"
   "msg/FleetState.msg"
   "msg/CollisionEvent.msg"
   "msg/CurrentModelInfo.msg"

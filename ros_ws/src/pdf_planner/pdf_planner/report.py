@@ -22,6 +22,7 @@ from pdf_planner.core.metrics import (detection_counts, detection_probability_by
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.ocean import ocean_from_scenario
 from pdf_planner.core.scenario import Scenario, ScenarioError, scenario_from_mapping
+from pdf_planner.nodes.fleet_messages import fleet_from_msg
 from pdf_planner.nodes.mixture_messages import mixture_from_msg
 
 matplotlib.use('Agg')
@@ -81,11 +82,15 @@ def load_run(path: Path) -> RunData:
             snapshots.append((msg.time_s, msg.valid_until_s, mixture_from_msg(msg),
                               msg.track_detection_probability))
             continue
-        vehicles = sorted(msg.vehicles, key=lambda vehicle: vehicle.auv_id)
+        try:
+            fleet = fleet_from_msg(msg)
+        except ValueError as error:
+            raise ScenarioError(f'{bag}: /fleet_state step {msg.step}: {error}') from error
+        by_id = np.argsort(fleet.auv_ids, kind='stable')
         times.append(msg.stamp.sec + 1e-9 * msg.stamp.nanosec)
-        positions.append([[vehicle.x, vehicle.y] for vehicle in vehicles])
-        active.append([vehicle.active for vehicle in vehicles])
-        energy.append([vehicle.energy for vehicle in vehicles])
+        positions.append(fleet.positions_m[by_id])
+        active.append(fleet.active[by_id])
+        energy.append(fleet.energy[by_id])
     if len(times) < 2 or not snapshots:
         raise ScenarioError(f'{bag}: needs at least 2 /fleet_state and 1 /goal_pdf messages')
     order = np.argsort(times, kind='stable')

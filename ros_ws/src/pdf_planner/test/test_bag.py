@@ -17,7 +17,7 @@ from mcap.records import Chunk, Message
 from mcap.stream_reader import breakup_chunk, StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from pdf_planner_msgs.msg import (FleetState, GaussianMixture, HeadingCommand, ObstacleDetection,
-                                  ObstacleMap, VehicleState)
+                                  ObstacleMap)
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
@@ -42,11 +42,14 @@ def stamp(step: int) -> Time:
     return Time(sec=step, nanosec=250_000_000)
 
 
-def vehicle(step: int, auv_id: int) -> VehicleState:
-    return VehicleState(stamp=stamp(step), auv_id=auv_id, step=step, x=100.0 * step + auv_id,
-                        y=-2.5 * auv_id, ground_velocity_x=1.5, ground_velocity_y=-0.25,
-                        surge_velocity=1.75, sway_velocity=0.125, heading_rad=0.1 * auv_id,
-                        yaw_rate=-0.01, energy=3.0 * step, active=auv_id != 2)
+def fleet(step: int) -> FleetState:
+    """Three AUVs at one step, every field set, AUV 2 inactive."""
+    return FleetState(
+        stamp=stamp(step), step=step, obstacles_known=1, auv_id=[0, 1, 2],
+        x=[100.0 * step + auv for auv in range(3)], y=[-2.5 * auv for auv in range(3)],
+        ground_velocity_x=[1.5] * 3, ground_velocity_y=[-0.25] * 3, surge_velocity=[1.75] * 3,
+        sway_velocity=[0.125] * 3, heading_rad=[0.1 * auv for auv in range(3)],
+        yaw_rate=[-0.01] * 3, energy=[3.0 * step] * 3, active=[True, True, False])
 
 
 def run_messages(steps: int) -> list[tuple[str, object, int]]:
@@ -64,9 +67,7 @@ def run_messages(steps: int) -> list[tuple[str, object, int]]:
     for step in range(1, steps + 1):
         time_ns = step * 1_000_000_000 + 250_000_000
         messages.append(('/clock', Clock(clock=stamp(step)), time_ns))
-        messages.append(('/fleet_state', FleetState(
-            stamp=stamp(step), step=step, vehicles=[vehicle(step, i) for i in range(3)]),
-            time_ns))
+        messages.append(('/fleet_state', fleet(step), time_ns))
         messages.append(('/auv_1/heading_command', HeadingCommand(
             stamp=stamp(step), auv_id=1, step=step, heading_rad=0.01 * step, speed_mps=2.0,
             gradient_x=0.1, gradient_y=-0.2, escaping=step % 2 == 0), time_ns))
@@ -105,12 +106,11 @@ def assert_same(decoded, message) -> None:
 
 
 def test_definition_appends_each_nested_type_once_as_rosbag2_does():
-    definition = message_definition('pdf_planner_msgs/msg/FleetState')
+    definition = message_definition('pdf_planner_msgs/msg/ObstacleMap')
     blocks = definition.split(DEFINITION_DELIMITER)
-    assert blocks[0].startswith('# The states of all AUVs')
+    assert 'ObstacleDetection[] obstacles' in blocks[0]
     assert [block.splitlines()[0] for block in blocks[1:]] == [
-        'MSG: builtin_interfaces/Time', 'MSG: pdf_planner_msgs/VehicleState']
-    assert 'VehicleState[] vehicles' in blocks[0]
+        'MSG: builtin_interfaces/Time', 'MSG: pdf_planner_msgs/ObstacleDetection']
 
 
 def test_rosbags_reads_every_field_and_metadata_counts(tmp_path):

@@ -13,9 +13,9 @@ from builtin_interfaces.msg import Time
 from pdf_planner.bag import BagWriter
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.scenario import default_scenario_path, scenario_from_mapping
+from pdf_planner.nodes.fleet_messages import fleet_to_msg
 from pdf_planner.nodes.mixture_messages import mixture_to_msg
 from pdf_planner.report import fig5_times, main
-from pdf_planner_msgs.msg import FleetState, VehicleState
 
 END_S = 4200.0
 STEP_S = 60.0
@@ -43,13 +43,16 @@ def write_run(directory: Path, **planner: object) -> None:
             track_detection_probability=0.05), log_time_ns=0)
         for step, time_s in enumerate(np.arange(0.0, END_S + 1.0, STEP_S)):
             stamp = Time(sec=int(time_s))
-            vehicles = [VehicleState(stamp=stamp, auv_id=auv, step=step,
-                                     x=10000.0 + 2.0 * time_s, y=20000.0 * (auv + 1),
-                                     energy=speed * speed * time_s, active=True)
-                        for auv in range(AUV_COUNT)]
-            writer.write_message('/fleet_state', FleetState(stamp=stamp, step=step,
-                                                            vehicles=vehicles),
-                                 log_time_ns=int(time_s * 1e9))
+            auvs = np.arange(AUV_COUNT)
+            positions = np.column_stack([np.full(AUV_COUNT, 10000.0 + 2.0 * time_s),
+                                         20000.0 * (auvs + 1)])
+            writer.write_message('/fleet_state', fleet_to_msg(
+                stamp=stamp, step=step, obstacles_known=0, auv_ids=auvs[::-1],
+                positions_m=positions[::-1], ground_velocity_mps=np.zeros((AUV_COUNT, 2)),
+                body_velocity_mps=np.zeros((AUV_COUNT, 2)), headings_rad=np.zeros(AUV_COUNT),
+                yaw_rate_radps=np.zeros(AUV_COUNT),
+                energy=np.full(AUV_COUNT, speed * speed * time_s),
+                active=np.ones(AUV_COUNT, dtype=bool)), log_time_ns=int(time_s * 1e9))
     (directory / 'summary.json').write_text(json.dumps(
         {'collision_count': 0, 'real_time_factor': 42.0}), encoding='utf-8')
 

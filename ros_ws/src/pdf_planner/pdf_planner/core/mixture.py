@@ -161,7 +161,7 @@ class GaussianMixture:
         return self.density_and_gradient(points)[1]
 
     def density_and_gradient(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """f_x (...,) and d f_x / d x (..., 2) at points (..., 2), from one pass over the components.
+        """f_x (...,) and d f_x / d x (..., 2) at points (..., 2), in one pass over the components.
 
         d f_i / d x = -f_i(x) Sigma_i^-1 (x - mu_i) for each Gaussian component of eq. 9.
         """

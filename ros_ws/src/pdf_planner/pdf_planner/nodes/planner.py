@@ -23,6 +23,7 @@ from pdf_planner.core.potential import PeerIndex
 from pdf_planner.core.scenario import ScenarioError, as_int, default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
+from pdf_planner.nodes.fleet_messages import fleet_from_msg
 from pdf_planner.nodes.mixture_messages import mixture_from_msg
 from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureMsg
 from pdf_planner_msgs.msg import HeadingCommand, ObstacleMap
@@ -174,17 +175,23 @@ class PlannerNode(Node):
 
     def parse_fleet(self, msg: FleetState) -> dict[int, np.ndarray] | None:
         """Positions of the valid, active vehicles by id; None (logged) without our own."""
+        try:
+            fleet = fleet_from_msg(msg)
+        except ValueError as error:
+            self.reject(f'step {msg.step}: {error}, no answer')
+            return None
+        finite = np.isfinite(fleet.positions_m).all(axis=1).tolist()
         positions: dict[int, np.ndarray] = {}
-        for vehicle in msg.vehicles:
-            position = np.array([vehicle.x, vehicle.y], dtype=float)
-            if not 0 <= vehicle.auv_id < self.fleet_count:
-                self.reject(f'step {msg.step}: unknown AUV id {vehicle.auv_id}')
-            elif vehicle.auv_id in positions:
-                self.reject(f'step {msg.step}: AUV {vehicle.auv_id} listed twice')
-            elif not np.all(np.isfinite(position)):
-                self.reject(f'step {msg.step}: AUV {vehicle.auv_id} position is not finite')
-            elif vehicle.active or vehicle.auv_id == self.auv_id:
-                positions[vehicle.auv_id] = position
+        for auv_id, position, is_finite, active in zip(
+                fleet.auv_ids.tolist(), fleet.positions_m, finite, fleet.active.tolist()):
+            if not 0 <= auv_id < self.fleet_count:
+                self.reject(f'step {msg.step}: unknown AUV id {auv_id}')
+            elif auv_id in positions:
+                self.reject(f'step {msg.step}: AUV {auv_id} listed twice')
+            elif not is_finite:
+                self.reject(f'step {msg.step}: AUV {auv_id} position is not finite')
+            elif active or auv_id == self.auv_id:
+                positions[auv_id] = position
         if self.auv_id not in positions:
             self.reject(f'step {msg.step}: no valid state of AUV {self.auv_id}, no answer')
             return None

@@ -6,6 +6,7 @@ import math
 import time
 from pathlib import Path
 
+import numpy as np
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -18,8 +19,9 @@ from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.core.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
+from pdf_planner.nodes.fleet_messages import fleet_to_msg
 from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
-                                  HeadingCommand, ObstacleDetection, ObstacleMap, VehicleState)
+                                  HeadingCommand, ObstacleDetection, ObstacleMap)
 
 
 COLLISION_KINDS = {OBSTACLE: CollisionEvent.KIND_OBSTACLE, AUV: CollisionEvent.KIND_VEHICLE,
@@ -223,20 +225,12 @@ class SimulatorNode(Node):
     def fleet_message(self, stamp: Time) -> FleetState:
         """The FleetState of the current step."""
         fleet = self.setup.dynamics
-        vehicles = [
-            VehicleState(
-                stamp=stamp, auv_id=auv_id, step=self.step_index,
-                x=float(fleet.positions_m[auv_id, 0]), y=float(fleet.positions_m[auv_id, 1]),
-                ground_velocity_x=float(fleet.ground_velocity_mps[auv_id, 0]),
-                ground_velocity_y=float(fleet.ground_velocity_mps[auv_id, 1]),
-                surge_velocity=float(fleet.body_velocity_mps[auv_id, 0]),
-                sway_velocity=float(fleet.body_velocity_mps[auv_id, 1]),
-                heading_rad=float(fleet.headings_rad[auv_id]),
-                yaw_rate=float(fleet.yaw_rate_radps[auv_id]),
-                energy=float(fleet.energy[auv_id]), active=bool(self.setup.active[auv_id]))
-            for auv_id in range(self.setup.auv_count)]
-        return FleetState(stamp=stamp, step=self.step_index,
-                          obstacles_known=len(self.known_obstacles), vehicles=vehicles)
+        return fleet_to_msg(
+            stamp=stamp, step=self.step_index, obstacles_known=len(self.known_obstacles),
+            auv_ids=np.arange(self.setup.auv_count), positions_m=fleet.positions_m,
+            ground_velocity_mps=fleet.ground_velocity_mps,
+            body_velocity_mps=fleet.body_velocity_mps, headings_rad=fleet.headings_rad,
+            yaw_rate_radps=fleet.yaw_rate_radps, energy=fleet.energy, active=self.setup.active)
 
     def finish(self) -> None:
         """Publish the final state, write the summary and stop stepping."""

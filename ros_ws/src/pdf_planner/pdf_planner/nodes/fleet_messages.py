@@ -1,0 +1,63 @@
+"""FleetState message <-> the fleet's arrays, validating what is received."""
+from __future__ import annotations
+
+import array
+from dataclasses import dataclass
+
+import numpy as np
+from builtin_interfaces.msg import Time
+
+from pdf_planner_msgs.msg import FleetState
+
+FLOAT_FIELDS = ('x', 'y', 'ground_velocity_x', 'ground_velocity_y', 'surge_velocity',
+                'sway_velocity', 'heading_rad', 'yaw_rate', 'energy')
+"""The float64[] fields of FleetState, one entry per AUV."""
+
+
+@dataclass(frozen=True)
+class FleetArrays:
+    """A FleetState's per-AUV fields as arrays, row i for AUV auv_ids[i]."""
+
+    auv_ids: np.ndarray              # (N,) int
+    positions_m: np.ndarray          # (N, 2) x, y [m]
+    energy: np.ndarray               # (N,) eq. 3 with R = I [m^2/s]
+    active: np.ndarray               # (N,) bool
+
+
+def _floats(values: np.ndarray) -> array.array:
+    """A float64[] field's value, without converting element by element."""
+    return array.array('d', np.ascontiguousarray(values, dtype=np.float64).tobytes())
+
+
+def fleet_to_msg(*, stamp: Time, step: int, obstacles_known: int, auv_ids: np.ndarray,
+                 positions_m: np.ndarray, ground_velocity_mps: np.ndarray,
+                 body_velocity_mps: np.ndarray, headings_rad: np.ndarray,
+                 yaw_rate_radps: np.ndarray, energy: np.ndarray,
+                 active: np.ndarray) -> FleetState:
+    """Fill a FleetState from (N,) and (N, 2) arrays of the fleet's state."""
+    msg = FleetState(stamp=stamp, step=int(step), obstacles_known=int(obstacles_known))
+    msg.auv_id = array.array('I', np.asarray(auv_ids, dtype=np.uint32).tobytes())
+    msg.x, msg.y = _floats(positions_m[:, 0]), _floats(positions_m[:, 1])
+    msg.ground_velocity_x = _floats(ground_velocity_mps[:, 0])
+    msg.ground_velocity_y = _floats(ground_velocity_mps[:, 1])
+    msg.surge_velocity = _floats(body_velocity_mps[:, 0])
+    msg.sway_velocity = _floats(body_velocity_mps[:, 1])
+    msg.heading_rad = _floats(headings_rad)
+    msg.yaw_rate = _floats(yaw_rate_radps)
+    msg.energy = _floats(energy)
+    msg.active = np.asarray(active, dtype=bool).tolist()
+    return msg
+
+
+def fleet_from_msg(msg: FleetState) -> FleetArrays:
+    """The arrays of a FleetState; ValueError naming the field if the arrays' lengths differ."""
+    count = len(msg.auv_id)
+    for name in FLOAT_FIELDS + ('active',):
+        if len(getattr(msg, name)) != count:
+            raise ValueError(f'FleetState.{name}: {len(getattr(msg, name))} entries for '
+                             f'{count} auv_id entries')
+    return FleetArrays(
+        auv_ids=np.asarray(msg.auv_id, dtype=np.int64),
+        positions_m=np.column_stack([np.asarray(msg.x, dtype=float),
+                                     np.asarray(msg.y, dtype=float)]).reshape(count, 2),
+        energy=np.asarray(msg.energy, dtype=float), active=np.asarray(msg.active, dtype=bool))
