@@ -23,7 +23,8 @@ def step_payloads(step: int) -> list[tuple[str, bytes]]:
     state = FleetState(stamp=stamp, step=step, auv_id=ids, x=[1.0 * i for i in ids],
                        y=[2.0 * i for i in ids], ground_velocity_x=zeros, ground_velocity_y=zeros,
                        surge_velocity=zeros, sway_velocity=zeros, heading_rad=zeros,
-                       yaw_rate=zeros, energy=zeros, active=[True] * FLEET)
+                       yaw_rate=zeros, energy=zeros, active=[True] * FLEET,
+                       stale=[False] * FLEET)
     payloads = [('/fleet_state', serialize_message(state))]
     payloads += [(f'/auv_{i}/heading_command', serialize_message(
         HeadingCommand(stamp=stamp, auv_id=i, step=step, heading_rad=0.1 * i)))

@@ -68,7 +68,8 @@ def measure(kind: str, auvs: int, steps: int) -> float:
         publisher.publish(FleetState(
             step=step[0], auv_id=ids, x=zeros, y=zeros, ground_velocity_x=zeros,
             ground_velocity_y=zeros, surge_velocity=zeros, sway_velocity=zeros,
-            heading_rad=zeros, yaw_rate=zeros, energy=zeros, active=[True] * auvs))
+            heading_rad=zeros, yaw_rate=zeros, energy=zeros, active=[True] * auvs,
+            stale=[False] * auvs))
         while len(answered) < auvs:
             executor.spin_once(timeout_sec=1.0)
     rate = steps / (time.perf_counter() - began)

@@ -7,15 +7,16 @@ from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, 
 
 
 def fleet_state(step: int, rows: list[tuple[int, float, float]], *, obstacles_known: int = 0,
-                active: bool = True) -> FleetState:
-    """A FleetState of (auv_id, x, y) rows at simulated time step s, other fields zero."""
+                active: bool = True, stale: tuple[int, ...] = ()) -> FleetState:
+    """A FleetState of (auv_id, x, y) rows at simulated time step s, other fields zero; the
+    AUVs with an id in stale are marked stale."""
     zeros = [0.0] * len(rows)
     return FleetState(
         stamp=Time(sec=step), step=step, obstacles_known=obstacles_known,
         auv_id=[row[0] for row in rows], x=[float(row[1]) for row in rows],
         y=[float(row[2]) for row in rows], ground_velocity_x=zeros, ground_velocity_y=zeros,
         surge_velocity=zeros, sway_velocity=zeros, heading_rad=zeros, yaw_rate=zeros,
-        energy=zeros, active=[active] * len(rows))
+        energy=zeros, active=[active] * len(rows), stale=[row[0] in stale for row in rows])
 
 
 def obstacle(obstacle_id: int) -> ObstacleDetection:
@@ -48,7 +49,7 @@ def all_messages() -> dict[str, object]:
             x=[1000.5, 1001.5], y=[2000.25, 2000.5], ground_velocity_x=[1.5, 1.25],
             ground_velocity_y=[-0.5, -0.25], surge_velocity=[1.8, 1.7], sway_velocity=[0.1, 0.2],
             heading_rad=[0.3, 0.4], yaw_rate=[-0.01, 0.02], energy=[42.0, 43.0],
-            active=[True, False]),
+            active=[True, False], stale=[False, True]),
         'CollisionEvent': CollisionEvent(
             stamp=Time(sec=20), step=20, kind=CollisionEvent.KIND_VEHICLE, auv_id=1,
             other_id=2, x=10.0, y=20.0, distance=3.5),

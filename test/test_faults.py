@@ -132,8 +132,11 @@ def test_planner_current_field_and_recorder_killed_mission_goes_on(tmp_path, env
     assert not report.was_finalized and report.message_count > 0
     with Reader(bag) as reader:
         assert reader.message_count == report.message_count
-    steps = [state.step for _, _, _, state in read_bag(bag, topics=['/fleet_state'])]
+    states = [state for _, _, _, state in read_bag(bag, topics=['/fleet_state'])]
+    steps = [state.step for state in states]
     assert steps == list(range(len(steps)))
+    assert any(state.stale[KILLED_AUV] for state in states)       # the others are told
+    assert not states[-1].stale[KILLED_AUV]
     # At most the open chunk is lost: flush_period_s = 1 s of wall time, i.e. about one
     # real-time factor's worth of steps (two, for the lag between the kill and its mark).
     fastest = max(float(line.split('rtf=')[1].split()[0]) for line in lines if 'rtf=' in line)
@@ -182,3 +185,35 @@ def test_ctrl_c_on_the_runner_finalizes_everything(tmp_path, environment):
     with Reader(out / 'bag') as reader:
         assert '/fleet_state' in {connection.topic for connection in reader.connections}
     assert (out / 'logs' / 'planners_0-1.log').stat().st_size > 0
+
+
+def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_stale(
+        tmp_path, environment):
+    end_s = 3600.0                  # progress lines come every 5 s of wall time, ~1000 steps
+    scenario = small_scenario(tmp_path, auv_count=3, end_s=end_s,
+                              track_detection={'grid_cells': [32, 32]})
+    out = tmp_path / 'run'
+    runner = start_runner(scenario, out, environment, '--restart-planners')
+    lines: list[str] = []
+    killed_at = None
+    for t_sim in progress_times(runner, lines):
+        if killed_at is None and t_sim > 0.0:
+            os.kill(node_processes(out)[f'planner_{KILLED_AUV}'][0], signal.SIGKILL)
+            killed_at = t_sim
+    assert runner.wait(timeout=120) == 0, ''.join(lines)
+    assert killed_at is not None and killed_at < end_s - 300.0, ''.join(lines)
+    assert any(f'planner_{KILLED_AUV} exited (-9): restarted (restart 1)' in line
+               for line in lines), ''.join(lines)
+    summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
+    assert summary['planner_restarts'] == {f'planner_{KILLED_AUV}': 1}
+    assert summary['stale_planners_at_end'] == []
+    assert summary['collision_count'] == 0, summary['collisions']
+
+    states = [state for _, _, _, state in read_bag(out / 'bag', topics=['/fleet_state'])]
+    flagged = [state.step for state in states if state.stale[KILLED_AUV]]
+    assert flagged, 'the killed planner was never marked stale'
+    assert min(flagged) >= killed_at and max(flagged) < end_s   # taken back before the end
+    assert not any(state.stale[auv] for state in states for auv in (0, 2))
+    answered = {message.step for topic, _, _, message in read_bag(out / 'bag')
+                if topic == f'/auv_{KILLED_AUV}/heading_command'}
+    assert set(range(max(flagged) + 1, int(end_s) + 1)) <= answered

@@ -20,7 +20,7 @@ def message() -> FleetState:
         ground_velocity_mps=rng.normal(size=(COUNT, 2)),
         body_velocity_mps=rng.normal(size=(COUNT, 2)), headings_rad=rng.normal(size=COUNT),
         yaw_rate_radps=rng.normal(size=COUNT), energy=rng.uniform(0.0, 1e5, COUNT),
-        active=np.array([True, False, True, True]))
+        active=np.array([True, False, True, True]), stale=np.array([False, False, True, False]))
 
 
 def test_arrays_survive_serialization_exactly():
@@ -31,11 +31,12 @@ def test_arrays_survive_serialization_exactly():
     np.testing.assert_array_equal(fleet.positions_m, np.column_stack([sent.x, sent.y]))
     np.testing.assert_array_equal(fleet.energy, sent.energy)
     assert fleet.active.tolist() == [True, False, True, True]
+    assert fleet.stale.tolist() == [False, False, True, False]
     for name in FLOAT_FIELDS:
         np.testing.assert_array_equal(getattr(received, name), getattr(sent, name))
 
 
-@pytest.mark.parametrize('field', FLOAT_FIELDS + ('active',))
+@pytest.mark.parametrize('field', FLOAT_FIELDS + ('active', 'stale'))
 def test_an_array_of_another_length_is_refused_by_name(field):
     msg = message()
     setattr(msg, field, getattr(msg, field)[:-1])

@@ -15,6 +15,7 @@ from pdf_planner.nodes.mixture_messages import mixture_to_msg
 from pdf_planner.nodes.planner import PlannerNode
 from pdf_planner_msgs.msg import (GaussianMixture as GaussianMixtureMsg, ObstacleDetection,
                                   ObstacleMap)
+from interface_samples import fleet_state
 from planner_harness import CURRENT_MPS, SCENARIO, Harness
 from ros_helpers import ros_context, spin_until, spinning
 
@@ -108,3 +109,24 @@ def test_pdf_only_planner_needs_no_current_service_and_bad_auv_id_is_refused():
             assert harness.queries == 0
         with pytest.raises(ScenarioError, match='auv_id'):
             PlannerNode(context=context, parameter_overrides=[Parameter('auv_id', value=12)])
+
+
+def test_a_stale_peer_still_repels_but_no_longer_covers_its_area():
+    """Eq. 14 cuts a steered peer's FOV out of the PDF; a stale one's area is free to take."""
+    own, peer = (30000.0, 40000.0), (32000.0, 40000.0)       # 2 km apart, inside r = 5 km
+    with ros_context() as context:
+        harness = Harness(context)
+        planner = make_planner(context, energy_weight=0.0)
+        with spinning(context, harness, planner) as executor:
+            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0, 10.0)
+            harness.pdf.publish(pdf_msg())
+            for step, stale in enumerate([(), (), (1,), ()]):
+                harness.fleet.publish(fleet_state(step, [(0, *own), (1, *peer)], stale=stale))
+            assert spin_until(executor, lambda: len(harness.headings) == 4, 20.0)
+    steered, _, unsteered, steered_again = harness.headings
+    for heading in (steered, steered_again):
+        assert (heading.attraction_gradient_x, heading.attraction_gradient_y) == (0.0, 0.0)
+    assert math.hypot(unsteered.attraction_gradient_x, unsteered.attraction_gradient_y) > 0.0
+    for heading in (steered, unsteered, steered_again):
+        assert heading.repulsion_gradient_x > 0.0        # pushed west, away from the peer
+        assert heading.repulsion_gradient_x == steered.repulsion_gradient_x

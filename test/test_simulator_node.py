@@ -94,6 +94,8 @@ def test_silent_planner_goes_stale_and_its_auv_keeps_its_command(tmp_path):
             planners.silent.add(1)
             assert spin_until(executor, lambda: sim.finished, timeout_s=60.0)
     assert sim.barrier.stale.tolist() == [False, True]
+    assert list(planners.states[0].stale) == [False, False]
+    assert list(planners.states[-1].stale) == [False, True]          # the planners are told
     last = planners.states[-1]
     assert abs(math.remainder(math.atan2(last.ground_velocity_y[1], last.ground_velocity_x[1])
                               - math.pi / 2, 2 * math.pi)) < 0.2

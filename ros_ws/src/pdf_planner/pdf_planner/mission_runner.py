@@ -21,14 +21,25 @@ from pdf_planner.core.validation import validate_mission
 
 PROGRESS_PATTERN = re.compile(r'progress (t_sim=.*)$')
 
+MAX_RESTARTS = 5
+"""--restart-planners starts one planner at most this many times again (a crash loop stops)."""
+
 
 @dataclass
 class NodeProcess:
-    """One started node: its name, process and log file."""
+    """One started node: its name, process, log file and how to start it again."""
 
     name: str
     process: subprocess.Popen
     log_path: Path
+    command: list[str]
+    restarts: int = 0
+    abandoned: bool = False        # died once more after MAX_RESTARTS: left stopped
+
+    def restart(self) -> None:
+        """Start the node again with the same command line, appending to its log."""
+        self.process = launch(self.command, self.log_path, mode='a')
+        self.restarts += 1
 
 
 def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
@@ -50,6 +61,9 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument('--planners-per-process', type=int, default=1, metavar='N',
                         help='planners sharing one process (planner_group) and executor; '
                         '1 (default): one `planner` process per AUV')
+    parser.add_argument('--restart-planners', action='store_true',
+                        help='start a planner process again when it dies before the mission '
+                        'ends (it rejoins from the latched topics and the queued steps)')
     parser.add_argument('--external-planners', action='store_true',
                         help='start no planner: they run elsewhere (e.g. on the AUVs) on the '
                         'same ROS_DOMAIN_ID; the simulator waits for them')
@@ -90,11 +104,15 @@ def start_node(name: str, executable: str, parameters: dict[str, object], *, log
     if namespace:
         command += ['-r', f'__ns:={namespace}']
     log_path = log_dir / f'{name}.log'
-    log_file = log_path.open('w', encoding='utf-8')
-    process = subprocess.Popen(command, stdout=log_file, stderr=subprocess.STDOUT,
-                               stdin=subprocess.DEVNULL, start_new_session=True)
-    log_file.close()
-    return NodeProcess(name=name, process=process, log_path=log_path)
+    return NodeProcess(name=name, process=launch(command, log_path, mode='w'),
+                       log_path=log_path, command=command)
+
+
+def launch(command: list[str], log_path: Path, *, mode: str) -> subprocess.Popen:
+    """Start command in its own session, its output written (mode 'w') or appended to log_path."""
+    with log_path.open(mode, encoding='utf-8') as log_file:
+        return subprocess.Popen(command, stdout=log_file, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, start_new_session=True)
 
 
 def stop_nodes(nodes: list[NodeProcess], *, grace_s: float = 15.0) -> None:
@@ -127,6 +145,22 @@ def start_planners(arguments: argparse.Namespace, *, auv_count: int, common: dic
               for first in range(0, auv_count, size)]
     return [start_node(f'planners_{ids[0]}-{ids[-1]}', 'planner_group', {
         **common, 'auv_ids': ids}, log_dir=log_dir) for ids in groups]
+
+
+def restart_dead(planners: list[NodeProcess], *, running: bool) -> None:
+    """Start again every planner process that died while the mission runs (MAX_RESTARTS)."""
+    for node in planners:
+        if not running or node.process.poll() is None or node.abandoned:
+            continue
+        code = node.process.returncode
+        if node.restarts == MAX_RESTARTS:
+            node.abandoned = True
+            print(f'[mission] {node.name} exited ({code}) after {MAX_RESTARTS} restarts: left '
+                  f'stopped, its AUV keeps its last command; log in {node.log_path}', flush=True)
+            continue
+        node.restart()
+        print(f'[mission] {node.name} exited ({code}): restarted (restart {node.restarts}); '
+              f'log in {node.log_path}', flush=True)
 
 
 def follow_progress(log_path: Path, position: int) -> int:
@@ -162,6 +196,7 @@ def run(arguments: argparse.Namespace) -> int:
           f'ROS_DOMAIN_ID {os.environ.get("ROS_DOMAIN_ID", "0")}, output in {out}', flush=True)
 
     nodes: list[NodeProcess] = []
+    planners: list[NodeProcess] = []
     interrupted = False
     wall_start = time.monotonic()
     try:
@@ -173,8 +208,9 @@ def run(arguments: argparse.Namespace) -> int:
         nodes.append(start_node('current_field', 'current_field', common, log_dir=log_dir))
         nodes.append(start_node('mixture_optimizer', 'mixture_optimizer', common,
                                 log_dir=log_dir))
-        nodes.extend(start_planners(arguments, auv_count=auv_count, common=common,
-                                    log_dir=log_dir))
+        planners.extend(start_planners(arguments, auv_count=auv_count, common=common,
+                                       log_dir=log_dir))
+        nodes.extend(planners)
         simulator = start_node('simulator', 'simulator', {
             **common, 'summary_path': summary_path, 'step_deadline_s': arguments.step_deadline,
             'min_fleet_subscribers': auv_count + (0 if arguments.no_record else 1)},
@@ -189,6 +225,8 @@ def run(arguments: argparse.Namespace) -> int:
                         node.name in ('current_field', 'mixture_optimizer'):
                     print(f'[mission] {node.name} exited ({node.process.returncode}); '
                           f'see {node.log_path}', flush=True)
+            if arguments.restart_planners:
+                restart_dead(planners, running=simulator.process.poll() is None)
         follow_progress(simulator.log_path, position)
     except KeyboardInterrupt:
         interrupted = True
@@ -203,6 +241,8 @@ def run(arguments: argparse.Namespace) -> int:
         return 130 if interrupted else 1
     summary = json.loads(summary_path.read_text(encoding='utf-8'))
     summary['total_wall_s'] = wall_s
+    summary['planner_restarts'] = {node.name: node.restarts for node in planners
+                                   if node.restarts}
     summary['bag'] = None if arguments.no_record else str((out / 'bag').resolve())
     summary_path.write_text(json.dumps(summary, indent=2), encoding='utf-8')
     outcome = 'done' if summary.get('completed') else 'stopped early'

@@ -49,7 +49,8 @@ def fleet(step: int) -> FleetState:
         x=[100.0 * step + auv for auv in range(3)], y=[-2.5 * auv for auv in range(3)],
         ground_velocity_x=[1.5] * 3, ground_velocity_y=[-0.25] * 3, surge_velocity=[1.75] * 3,
         sway_velocity=[0.125] * 3, heading_rad=[0.1 * auv for auv in range(3)],
-        yaw_rate=[-0.01] * 3, energy=[3.0 * step] * 3, active=[True, True, False])
+        yaw_rate=[-0.01] * 3, energy=[3.0 * step] * 3, active=[True, True, False],
+        stale=[False, step % 2 == 0, False])
 
 
 def run_messages(steps: int) -> list[tuple[str, object, int]]:

@@ -52,7 +52,8 @@ def write_run(directory: Path, **planner: object) -> None:
                 body_velocity_mps=np.zeros((AUV_COUNT, 2)), headings_rad=np.zeros(AUV_COUNT),
                 yaw_rate_radps=np.zeros(AUV_COUNT),
                 energy=np.full(AUV_COUNT, speed * speed * time_s),
-                active=np.ones(AUV_COUNT, dtype=bool)), log_time_ns=int(time_s * 1e9))
+                active=np.ones(AUV_COUNT, dtype=bool), stale=np.zeros(AUV_COUNT, dtype=bool)),
+                log_time_ns=int(time_s * 1e9))
     (directory / 'summary.json').write_text(json.dumps(
         {'collision_count': 0, 'real_time_factor': 42.0}), encoding='utf-8')
 

@@ -17,3 +17,4 @@ float64[] heading_rad                # [rad] yaw of the body x axis, ENU (0 = +x
 float64[] yaw_rate                   # [rad/s] body yaw rate
 float64[] energy                     # [m^2/s] integral of |x_dot - v|^2 since t_0 (eq. 3, R = I)
 bool[] active                        # false once the AUV has collided or left the ROI
+bool[] stale                         # true while its planner is stale: it keeps its last command

@@ -22,6 +22,7 @@ class FleetArrays:
     positions_m: np.ndarray          # (N, 2) x, y [m]
     energy: np.ndarray               # (N,) eq. 3 with R = I [m^2/s]
     active: np.ndarray               # (N,) bool
+    stale: np.ndarray                # (N,) bool: its planner missed a deadline
 
 
 def _floats(values: np.ndarray) -> array.array:
@@ -32,8 +33,8 @@ def _floats(values: np.ndarray) -> array.array:
 def fleet_to_msg(*, stamp: Time, step: int, obstacles_known: int, auv_ids: np.ndarray,
                  positions_m: np.ndarray, ground_velocity_mps: np.ndarray,
                  body_velocity_mps: np.ndarray, headings_rad: np.ndarray,
-                 yaw_rate_radps: np.ndarray, energy: np.ndarray,
-                 active: np.ndarray) -> FleetState:
+                 yaw_rate_radps: np.ndarray, energy: np.ndarray, active: np.ndarray,
+                 stale: np.ndarray) -> FleetState:
     """Fill a FleetState from (N,) and (N, 2) arrays of the fleet's state."""
     msg = FleetState(stamp=stamp, step=int(step), obstacles_known=int(obstacles_known))
     msg.auv_id = array.array('I', np.asarray(auv_ids, dtype=np.uint32).tobytes())
@@ -46,13 +47,14 @@ def fleet_to_msg(*, stamp: Time, step: int, obstacles_known: int, auv_ids: np.nd
     msg.yaw_rate = _floats(yaw_rate_radps)
     msg.energy = _floats(energy)
     msg.active = np.asarray(active, dtype=bool).tolist()
+    msg.stale = np.asarray(stale, dtype=bool).tolist()
     return msg
 
 
 def fleet_from_msg(msg: FleetState) -> FleetArrays:
     """The arrays of a FleetState; ValueError naming the field if the arrays' lengths differ."""
     count = len(msg.auv_id)
-    for name in FLOAT_FIELDS + ('active',):
+    for name in FLOAT_FIELDS + ('active', 'stale'):
         if len(getattr(msg, name)) != count:
             raise ValueError(f'FleetState.{name}: {len(getattr(msg, name))} entries for '
                              f'{count} auv_id entries')
@@ -60,4 +62,5 @@ def fleet_from_msg(msg: FleetState) -> FleetArrays:
         auv_ids=np.asarray(msg.auv_id, dtype=np.int64),
         positions_m=np.column_stack([np.asarray(msg.x, dtype=float),
                                      np.asarray(msg.y, dtype=float)]).reshape(count, 2),
-        energy=np.asarray(msg.energy, dtype=float), active=np.asarray(msg.active, dtype=bool))
+        energy=np.asarray(msg.energy, dtype=float), active=np.asarray(msg.active, dtype=bool),
+        stale=np.asarray(msg.stale, dtype=bool))

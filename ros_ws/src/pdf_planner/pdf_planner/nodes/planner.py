@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -40,6 +40,13 @@ REQUEST_TIMEOUT_S = 2.0
 
 CURRENT_TIMEOUT_S = 5.0
 """Default wall seconds a step waits for its current window before the fallback is used."""
+
+
+class FleetStep(NamedTuple):
+    """What a planner takes from one FleetState."""
+
+    positions: dict[int, np.ndarray]   # the valid, active vehicles' positions by id (own too)
+    unsteered: frozenset[int]          # ids whose planner the simulator marked stale
 
 
 def seconds_of(stamp: Time) -> float:
@@ -83,7 +90,7 @@ class PlannerNode(Node):
         self.home_m: np.ndarray | None = None
         self.needs_current = (self.baseline.mode == 'pdf'
                               and self.planner.params.energy_weight > 0.0)
-        self.pending: deque[tuple[FleetState, float, dict[int, np.ndarray]]] = deque()
+        self.pending: deque[tuple[FleetState, float, FleetStep]] = deque()
         self.snapshots: list[tuple[float, float, GaussianMixture]] = []
         self.obstacle_polygons: dict[int, tuple[float, np.ndarray]] = {}
         self.obstacle_entries = 0
@@ -165,16 +172,16 @@ class PlannerNode(Node):
     def on_fleet(self, msg: FleetState) -> None:
         """Queue a valid step; it is answered once its obstacles, PDF and current are at hand."""
         time_s = seconds_of(msg.stamp)
-        positions = self.parse_fleet(msg)
-        if positions is not None and msg.step <= self.last_step:
+        fleet = self.parse_fleet(msg)
+        if fleet is not None and msg.step <= self.last_step:
             self.reject(f'step {msg.step}: repeated or out of order (last step {self.last_step})')
-        elif positions is not None:
+        elif fleet is not None:
             self.last_step = msg.step
-            self.pending.append((msg, time_s, positions))
+            self.pending.append((msg, time_s, fleet))
             self.process()
 
-    def parse_fleet(self, msg: FleetState) -> dict[int, np.ndarray] | None:
-        """Positions of the valid, active vehicles by id; None (logged) without our own."""
+    def parse_fleet(self, msg: FleetState) -> FleetStep | None:
+        """The valid, active vehicles of a step; None (logged) without our own."""
         try:
             fleet = fleet_from_msg(msg)
         except ValueError as error:
@@ -195,7 +202,9 @@ class PlannerNode(Node):
         if self.auv_id not in positions:
             self.reject(f'step {msg.step}: no valid state of AUV {self.auv_id}, no answer')
             return None
-        return positions
+        return FleetStep(positions, frozenset(
+            auv_id for auv_id, stale in zip(fleet.auv_ids.tolist(), fleet.stale.tolist())
+            if stale and auv_id in positions))
 
     def snapshot_at(self, time_s: float) -> GaussianMixture | None:
         """The snapshot valid at time_s (the earliest one before any), None to wait."""
@@ -312,8 +321,8 @@ class PlannerNode(Node):
     def process(self) -> None:
         """Answer the queued steps, in order, as far as their inputs allow."""
         while self.pending:
-            msg, time_s, positions = self.pending[0]
-            own = positions[self.auv_id]
+            msg, time_s, fleet = self.pending[0]
+            own = fleet.positions[self.auv_id]
             mixture = self.snapshot_at(time_s)
             obstacles = self.obstacles_at(msg, time_s)
             current = self.current_at(own, time_s)
@@ -326,12 +335,16 @@ class PlannerNode(Node):
             else:
                 self.current_wait_since_s = None
             self.pending.popleft()
-            self.answer(msg, time_s, positions, mixture, obstacles, current)
+            self.answer(msg, time_s, fleet, mixture, obstacles, current)
 
-    def answer(self, msg: FleetState, time_s: float, positions: dict[int, np.ndarray],
+    def answer(self, msg: FleetState, time_s: float, fleet: FleetStep,
                mixture: GaussianMixture, obstacles: list[np.ndarray],
                current: np.ndarray) -> None:
-        """Compute and publish the heading of one step."""
+        """Compute and publish the heading of one step.
+
+        Every peer repels (eq. 18), but an unsteered one (stale planner) cuts no FOV out of the
+        PDF (eq. 14): nobody keeps it on its area, so the others move in to cover it.
+        """
         field = self.planner.field
         if field.mixture is not mixture:
             field.set_mixture(mixture)
@@ -342,11 +355,13 @@ class PlannerNode(Node):
                 self.lloyd.set_obstacles(obstacles)
             self.obstacle_key = key
         if self.baseline.mode != 'pdf':
-            self.answer_baseline(msg, positions, mixture)
+            self.answer_baseline(msg, fleet, mixture)
             return
+        positions = fleet.positions
         previous = self.previous_positions if self.previous_positions is not None else positions
         others = [auv for auv in positions if auv != self.auv_id]
-        before = [previous[auv] for auv in others if auv in previous]
+        before = [previous[auv] for auv in others
+                  if auv in previous and auv not in fleet.unsteered]
         decision = self.planner.step(
             positions[self.auv_id], time_s,
             peers=PeerIndex(np.array([positions[auv] for auv in others]).reshape(-1, 2)),
@@ -370,9 +385,13 @@ class PlannerNode(Node):
             escaping=bool(decision.escaping)))
         self.answered += 1
 
-    def answer_baseline(self, msg: FleetState, positions: dict[int, np.ndarray],
+    def answer_baseline(self, msg: FleetState, fleet: FleetStep,
                         mixture: GaussianMixture) -> None:
-        """Publish a baseline's command (pdf_planner.core.baselines): station or Lloyd."""
+        """Publish a baseline's command (pdf_planner.core.baselines): station or Lloyd.
+
+        Lloyd partitions among the steered AUVs: an unsteered one's cell goes to the others.
+        """
+        positions = fleet.positions
         own = positions[self.auv_id]
         if self.home_m is None:
             self.home_m = own.copy()
@@ -380,7 +399,8 @@ class PlannerNode(Node):
         steering = np.zeros(2)
         obstacle_gradient = np.zeros(2)
         if self.lloyd is not None:
-            ids = sorted(positions)
+            ids = sorted(auv for auv in positions
+                         if auv == self.auv_id or auv not in fleet.unsteered)
             centroid = self.lloyd.centroid(ids.index(self.auv_id),
                                            np.array([positions[auv] for auv in ids]), mixture)
             obstacle_gradient = self.planner.field.obstacle(own)[1]

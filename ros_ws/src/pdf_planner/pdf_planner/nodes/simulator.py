@@ -230,7 +230,8 @@ class SimulatorNode(Node):
             auv_ids=np.arange(self.setup.auv_count), positions_m=fleet.positions_m,
             ground_velocity_mps=fleet.ground_velocity_mps,
             body_velocity_mps=fleet.body_velocity_mps, headings_rad=fleet.headings_rad,
-            yaw_rate_radps=fleet.yaw_rate_radps, energy=fleet.energy, active=self.setup.active)
+            yaw_rate_radps=fleet.yaw_rate_radps, energy=fleet.energy, active=self.setup.active,
+            stale=self.barrier.stale)
 
     def finish(self) -> None:
         """Publish the final state, write the summary and stop stepping."""
