@@ -58,9 +58,9 @@ def fleet_from_msg(msg: FleetState) -> FleetArrays:
         if len(getattr(msg, name)) != count:
             raise ValueError(f'FleetState.{name}: {len(getattr(msg, name))} entries for '
                              f'{count} auv_id entries')
+    positions_m = np.empty((count, 2))
+    positions_m[:, 0], positions_m[:, 1] = msg.x, msg.y
     return FleetArrays(
-        auv_ids=np.asarray(msg.auv_id, dtype=np.int64),
-        positions_m=np.column_stack([np.asarray(msg.x, dtype=float),
-                                     np.asarray(msg.y, dtype=float)]).reshape(count, 2),
+        auv_ids=np.asarray(msg.auv_id, dtype=np.int64), positions_m=positions_m,
         energy=np.asarray(msg.energy, dtype=float), active=np.asarray(msg.active, dtype=bool),
         stale=np.asarray(msg.stale, dtype=bool))

@@ -202,9 +202,8 @@ class PlannerNode(Node):
         if self.auv_id not in positions:
             self.reject(f'step {msg.step}: no valid state of AUV {self.auv_id}, no answer')
             return None
-        return FleetStep(positions, frozenset(
-            auv_id for auv_id, stale in zip(fleet.auv_ids.tolist(), fleet.stale.tolist())
-            if stale and auv_id in positions))
+        unsteered = frozenset(positions.keys() & set(fleet.auv_ids[fleet.stale].tolist()))
+        return FleetStep(positions, unsteered)
 
     def snapshot_at(self, time_s: float) -> GaussianMixture | None:
         """The snapshot valid at time_s (the earliest one before any), None to wait."""
