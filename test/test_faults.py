@@ -189,19 +189,24 @@ def test_ctrl_c_on_the_runner_finalizes_everything(tmp_path, environment):
 
 def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_stale(
         tmp_path, environment):
-    end_s = 3600.0                  # progress lines come every 5 s of wall time, ~1000 steps
+    end_s = 7200.0                  # progress lines come every 5 s of wall time, ~1000 steps
     scenario = small_scenario(tmp_path, auv_count=3, end_s=end_s,
                               track_detection={'grid_cells': [32, 32]})
     out = tmp_path / 'run'
     runner = start_runner(scenario, out, environment, '--restart-planners')
     lines: list[str] = []
-    killed_at = None
+    stopped_at = killed_at = None
     for t_sim in progress_times(runner, lines):
-        if killed_at is None and t_sim > 0.0:
-            os.kill(node_processes(out)[f'planner_{KILLED_AUV}'][0], signal.SIGKILL)
+        if stopped_at is None and t_sim > 0.0:
+            # frozen first, so that it surely misses its deadline before the restart
+            pid = node_processes(out)[f'planner_{KILLED_AUV}'][0]
+            os.kill(pid, signal.SIGSTOP)
+            stopped_at = t_sim
+        elif killed_at is None and stopped_at is not None and 'stale=1' in lines[-1]:
+            os.kill(pid, signal.SIGKILL)
             killed_at = t_sim
     assert runner.wait(timeout=120) == 0, ''.join(lines)
-    assert killed_at is not None and killed_at < end_s - 300.0, ''.join(lines)
+    assert killed_at is not None and killed_at < end_s - 1000.0, ''.join(lines)
     assert any(f'planner_{KILLED_AUV} exited (-9): restarted (restart 1)' in line
                for line in lines), ''.join(lines)
     summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
@@ -212,7 +217,7 @@ def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_s
     states = [state for _, _, _, state in read_bag(out / 'bag', topics=['/fleet_state'])]
     flagged = [state.step for state in states if state.stale[KILLED_AUV]]
     assert flagged, 'the killed planner was never marked stale'
-    assert min(flagged) >= killed_at and max(flagged) < end_s   # taken back before the end
+    assert min(flagged) >= stopped_at and max(flagged) < end_s   # taken back before the end
     assert not any(state.stale[auv] for state in states for auv in (0, 2))
     answered = {message.step for topic, _, _, message in read_bag(out / 'bag')
                 if topic == f'/auv_{KILLED_AUV}/heading_command'}
