@@ -56,5 +56,8 @@ def all_messages() -> dict[str, object]:
         'CurrentModelInfo': CurrentModelInfo(
             model_id='abc123', version=2, data_source='synthetic seed 7',
             trained_at='2026-12-13T08:00:00Z', hidden_units=20, training_rmse=0.01,
-            effective_parameters=80.5, time_min_s=0.0, time_max_s=32400.0),
+            effective_parameters=80.5, time_min_s=0.0, time_max_s=32400.0,
+            w1=[0.1, 0.2, 0.3], b1=[0.4], w2=[0.5, 0.6], b2=[0.7, 0.8],
+            input_min=[1.0, 2.0, 3.0], input_max=[4.0, 5.0, 6.0], target_min=[-1.0, -2.0],
+            target_max=[1.0, 2.0]),
     }

@@ -16,12 +16,14 @@ import yaml
 
 from pdf_planner.bag import bag_metadata, read_bag
 from pdf_planner.core.coverage import parse_track_detection
+from pdf_planner.core.current_model import CurrentModel
 from pdf_planner.core.metrics import (detection_counts, detection_probability_by_time,
                                       min_obstacle_distance, min_pairwise_distance,
                                       overlap_fraction, sample_tracks, union_mass)
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.ocean import ocean_from_scenario
 from pdf_planner.core.scenario import Scenario, ScenarioError, scenario_from_mapping
+from pdf_planner.nodes.current_messages import model_from_info
 from pdf_planner.nodes.fleet_messages import fleet_from_msg
 from pdf_planner.nodes.mixture_messages import mixture_from_msg
 
@@ -55,6 +57,7 @@ class RunData:
     active: np.ndarray             # (K, n) bool
     energy: np.ndarray             # (K, n) integral of |x_dot - v|^2 [m^2/s] (eq. 3, R = I)
     snapshots: list[tuple[float, float, GaussianMixture, float]]  # start, until, f*, P_t
+    current_model: CurrentModel | None   # the eq.-20 network served (None: not in the bag)
 
     def snapshot_at(self, time_s: float) -> GaussianMixture:
         """The /goal_pdf snapshot valid at time_s (the first one before any)."""
@@ -76,8 +79,16 @@ def load_run(path: Path) -> RunData:
     scenario = scenario_from_mapping(yaml.safe_load(text))
     times, positions, active, energy = [], [], [], []
     snapshots = []
-    for message in read_bag(bag, ['/fleet_state', '/goal_pdf']):
+    current_model = None
+    for message in read_bag(bag, ['/fleet_state', '/goal_pdf', '/current_model']):
         msg = message.message
+        if message.topic == '/current_model':
+            try:
+                current_model = model_from_info(msg)
+            except ValueError as error:
+                print(f'[report] {bag}: /current_model without a usable network ({error}); '
+                      'Fig. 3 shows the ground truth only', file=sys.stderr)
+            continue
         if message.topic == '/goal_pdf':
             snapshots.append((msg.time_s, msg.valid_until_s, mixture_from_msg(msg),
                               msg.track_detection_probability))
@@ -101,7 +112,8 @@ def load_run(path: Path) -> RunData:
                    obstacles_m=info.obstacles_m, times_s=times_s[keep],
                    positions_m=np.asarray(positions, dtype=float)[order][keep],
                    active=np.asarray(active, dtype=bool)[order][keep],
-                   energy=np.asarray(energy, dtype=float)[order][keep], snapshots=snapshots)
+                   energy=np.asarray(energy, dtype=float)[order][keep], snapshots=snapshots,
+                   current_model=current_model)
 
 
 def sample_indices(run: RunData) -> np.ndarray:
@@ -254,28 +266,41 @@ def _pdf_image(axis: Any, mixture: GaussianMixture, scenario: Scenario) -> Any:
 
 
 def figure_current(run: RunData, out: Path, *, time_s: float = 0.0) -> Path:
-    """Fig. 3: the ocean current over the ROI (the ground truth the eq.-20 network is fit to)."""
+    """Fig. 3: the ocean current over the ROI: the ground truth, and beside it the eq.-20
+    network the planners were served (from the bag's /current_model) with its error."""
     scenario = run.scenario
     roi = scenario.roi
-    ocean = ocean_from_scenario(scenario)
+    fields = [('ground truth', ocean_from_scenario(scenario).velocity)]
+    if run.current_model is not None:
+        fields.append((f'eq.-20 network (s = {run.current_model.hidden_units})',
+                       run.current_model.predict))
     xs = np.linspace(0.0, roi.length_x_m, 19)
     ys = np.linspace(0.0, roi.length_y_m, 17)
     points = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
-    velocity = ocean.velocity(points, time_s).reshape(len(ys), len(xs), 2)
     fine_x = np.linspace(0.0, roi.length_x_m, 91)
     fine_y = np.linspace(0.0, roi.length_y_m, 84)
     fine = np.stack(np.meshgrid(fine_x, fine_y), axis=-1).reshape(-1, 2)
-    speed = np.hypot(*ocean.velocity(fine, time_s).T).reshape(len(fine_y), len(fine_x))
-    figure, axis = plt.subplots(figsize=(7.5, 6.2))
-    image = axis.imshow(speed, origin='lower', cmap='Blues',
-                        extent=(0, roi.length_x_m / KM, 0, roi.length_y_m / KM))
-    axis.quiver(xs / KM, ys / KM, velocity[..., 0], velocity[..., 1], color='black',
-                scale=4.0, width=0.003)
-    _roi_axes(axis, scenario, run.obstacles_m)
-    figure.colorbar(image, ax=axis, label='current speed [m/s]', shrink=0.85)
+    fine_velocity = [velocity(fine, time_s) for _, velocity in fields]
+    speed_max = max(float(np.hypot(*v.T).max()) for v in fine_velocity)
+    figure, axes = plt.subplots(1, len(fields), figsize=(7.5 * len(fields), 6.2), squeeze=False)
+    for axis, (label, velocity), on_fine in zip(axes[0], fields, fine_velocity):
+        coarse = velocity(points, time_s).reshape(len(ys), len(xs), 2)
+        image = axis.imshow(np.hypot(*on_fine.T).reshape(len(fine_y), len(fine_x)),
+                            origin='lower', cmap='Blues', vmin=0.0, vmax=speed_max,
+                            extent=(0, roi.length_x_m / KM, 0, roi.length_y_m / KM))
+        axis.quiver(xs / KM, ys / KM, coarse[..., 0], coarse[..., 1], color='black',
+                    scale=4.0, width=0.003)
+        _roi_axes(axis, scenario, run.obstacles_m)
+        axis.set_title(f'{label} at t = {time_s / 3600.0:g} h', fontsize=10)
+    figure.colorbar(image, ax=list(axes[0]), label='current speed [m/s]', shrink=0.85)
     source = scenario.section('current').get('source', 'synthetic')
-    axis.set_title(f'Ocean current at t = {time_s / 3600.0:g} h: {source} ground truth\n'
-                   '(the field the eq.-20 network is trained on)', fontsize=10)
+    if len(fields) == 2:
+        error = np.hypot(*(fine_velocity[1] - fine_velocity[0]).T)
+        figure.suptitle(f'{source} current and the network fit to it: RMS error '
+                        f'{np.sqrt(np.mean(error ** 2)):.3f} m/s, max {error.max():.3f} m/s',
+                        fontsize=11)
+    else:
+        figure.suptitle(f'{source} current (the bag carries no network)', fontsize=11)
     return _save(figure, out / 'fig3_current.png')
 
 

@@ -11,15 +11,26 @@ import yaml
 from builtin_interfaces.msg import Time
 
 from pdf_planner.bag import BagWriter
+from pdf_planner.core.current_model import CurrentModel
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.scenario import default_scenario_path, scenario_from_mapping
+from pdf_planner.nodes.current_messages import model_info
 from pdf_planner.nodes.fleet_messages import fleet_to_msg
 from pdf_planner.nodes.mixture_messages import mixture_to_msg
-from pdf_planner.report import fig5_times, main
+from pdf_planner.report import fig5_times, load_run, main
 
 END_S = 4200.0
 STEP_S = 60.0
 AUV_COUNT = 3
+
+
+def network() -> CurrentModel:
+    """A small eq.-20 network over the paper's ROI and 9 h."""
+    rng = np.random.default_rng(4)
+    return CurrentModel(w1=rng.normal(size=(3, 3)), b1=rng.normal(size=3),
+                        w2=rng.normal(size=(2, 3)), b2=rng.normal(size=2),
+                        input_min=[0.0, 0.0, 0.0], input_max=[90000.0, 82510.0, 32400.0],
+                        target_min=[-0.3, -0.2], target_max=[0.3, 0.2])
 
 
 def write_run(directory: Path, **planner: object) -> None:
@@ -38,6 +49,8 @@ def write_run(directory: Path, **planner: object) -> None:
     with BagWriter(directory / 'bag', scenario_path=scenario_path) as writer:
         writer.add_topic('/goal_pdf', 'pdf_planner_msgs/msg/GaussianMixture')
         writer.add_topic('/fleet_state', 'pdf_planner_msgs/msg/FleetState')
+        writer.add_topic('/current_model', 'pdf_planner_msgs/msg/CurrentModelInfo')
+        writer.write_message('/current_model', model_info(network(), version=1), log_time_ns=0)
         writer.write_message('/goal_pdf', mixture_to_msg(
             mixture, time_s=0.0, valid_until_s=END_S + 60.0, stamp=Time(),
             track_detection_probability=0.05), log_time_ns=0)
@@ -77,6 +90,14 @@ def test_a_comparison_directory_gives_every_figure_and_the_table(tmp_path):
     assert metrics['series']['track_start_s'] == [0.0, 600.0]
     assert 0.0 <= metrics['track_detection_mean'] <= 1.0
     assert metrics['real_time_factor'] == 42.0
+
+
+def test_a_run_carries_the_served_network_and_its_fleet_sorted_by_id(tmp_path):
+    write_run(tmp_path / 'pdf')
+    run = load_run(tmp_path / 'pdf')
+    assert run.current_model is not None
+    assert run.current_model.model_id == network().model_id
+    np.testing.assert_array_equal(run.positions_m[0, :, 1], 20000.0 * (np.arange(AUV_COUNT) + 1))
 
 
 def test_a_directory_without_runs_is_an_error_not_a_traceback(tmp_path, capsys):

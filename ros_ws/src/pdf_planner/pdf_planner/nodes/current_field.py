@@ -15,6 +15,7 @@ from pdf_planner.core.current_model import (CurrentModel, CurrentSettings, Train
 from pdf_planner.core.ocean import ocean_from_scenario
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
+from pdf_planner.nodes.current_messages import model_info
 from pdf_planner.nodes.executors import run_nodes
 from pdf_planner_msgs.msg import CurrentModelInfo
 from pdf_planner_msgs.srv import CurrentVelocity
@@ -100,17 +101,8 @@ class CurrentFieldNode(Node):
                 f'{report.gamma:.1f}, mu {report.mu:.3g}')
 
     def model_info(self) -> CurrentModelInfo:
-        """The latched identity of the model being served."""
-        training = self.model.metadata.get('training', {})
-        low, high = self.model.time_span_s
-        return CurrentModelInfo(
-            model_id=self.model_id, version=self.version,
-            data_source=str(self.model.metadata.get('data_source', '')),
-            trained_at=str(self.model.metadata.get('trained_at', '')),
-            hidden_units=self.model.hidden_units,
-            training_rmse=float(training.get('training_rmse_mps', 0.0)),
-            effective_parameters=float(training.get('gamma', 0.0)),
-            time_min_s=low, time_max_s=high)
+        """The latched identity of the model being served, with its weights."""
+        return model_info(self.model, version=self.version)
 
     def _on_query(self, request: CurrentVelocity.Request,
                   response: CurrentVelocity.Response) -> CurrentVelocity.Response:
