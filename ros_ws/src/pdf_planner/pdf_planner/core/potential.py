@@ -232,12 +232,15 @@ class PotentialField:
         radius = self.params.fov_radius_m
         if self.params.cutout == 'hard':
             return (0.0 if np.any(distances <= radius) else 1.0), np.zeros(2)
+        if not len(distances):
+            return 1.0, np.zeros(2)
         width = self.params.cutout_smoothing_m
-        ramp = np.clip((distances - radius) / width, 0.0, 1.0)
-        value = float(np.prod(ramp * ramp * (3.0 - 2.0 * ramp)))
+        ramp = np.minimum(np.maximum((distances - radius) / width, 0.0), 1.0)
+        shape = 3.0 - 2.0 * ramp
+        value = float(np.prod(ramp * ramp * shape))
         if value == 0.0:
             return 0.0, np.zeros(2)
-        log_slope = 6.0 * (1.0 - ramp) / (width * ramp * (3.0 - 2.0 * ramp))
+        log_slope = 6.0 * (1.0 - ramp) / (width * ramp * shape)
         gradient = value * (log_slope / distances) @ offsets
         return value, gradient
 
