@@ -91,6 +91,8 @@ def test_short_mission_end_to_end_with_a_planner_killed(mission):
     bag = out / 'bag'
     states = [message for topic, _, _, message in read_bag(bag, topics=['/fleet_state'])]
     assert [state.step for state in states] == list(range(int(END_S) + 1))
+    assert not any(state.stale[KILLED_AUV] for state in states[:300])     # killed at t >= 300
+    assert states[-1].stale[KILLED_AUV] and not any(states[-1].stale[:KILLED_AUV])
     for auv_id in range(AUV_COUNT):
         surge = np.array([state.surge_velocity[auv_id] for state in states[1:]])
         sway = np.array([state.sway_velocity[auv_id] for state in states[1:]])
