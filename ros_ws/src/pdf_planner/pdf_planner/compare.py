@@ -44,6 +44,8 @@ def run_specs(energy_weights: list[float]) -> list[RunSpec]:
                                                 'planner.attraction_weight=0']),
         RunSpec('pdf_equal_weights', 'PDF planner on equal weights (the paper\'s Sec. V)',
                 ['planner.mode=pdf', 'optimizer.enabled=false']),
+        RunSpec('wf0_equal_weights', 'PDF planner, w_f = 0, on equal weights',
+                ['planner.mode=pdf', 'planner.attraction_weight=0', 'optimizer.enabled=false']),
     ]
     for weight in energy_weights:
         specs.append(RunSpec(f'we_{weight:g}', f'PDF planner, w_E = {weight:g}',

@@ -447,11 +447,14 @@ def report(directory: Path, *, tracks_per_time: int, seed: int | None) -> Path:
     figures = [('Fig. 3: ocean current', figure_current(main_run, out)),
                ('Fig. 4: goal PDF at t = 2 h', figure_pdf(main_run, out)),
                ('Fig. 5: AUV positions over the PDF', figure_positions(main_run, out))]
-    if 'wf0' in runs:
-        figures.append(('Fig. 6: trajectories with w_f = 0 (left) and w_f = 1 (right)',
-                        figure_trajectories([runs['wf0'], main_run], out,
-                                            'fig6_trajectories_wf0.png')))
-    else:
+    pairs = [('wf0', 'pdf', ''), ('wf0_equal_weights', 'pdf_equal_weights', ', equal weights')]
+    pairs = [(runs[without], runs[with_pdf], label) for without, with_pdf, label in pairs
+             if without in runs and with_pdf in runs]
+    for without, with_pdf, label in pairs:
+        figures.append((f'Fig. 6: trajectories with w_f = 0 (left) and w_f = 1 (right){label}',
+                        figure_trajectories([without, with_pdf], out,
+                                            f'fig6_trajectories_{without.name}.png')))
+    if not pairs:
         figures.append(('Trajectories', figure_trajectories([main_run], out,
                                                             'fig_trajectories.png')))
     sweep = [run for run in runs.values() if run.scenario.section('planner').get(

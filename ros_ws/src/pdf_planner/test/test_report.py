@@ -74,15 +74,19 @@ def write_run(directory: Path, **planner: object) -> None:
 def test_a_comparison_directory_gives_every_figure_and_the_table(tmp_path):
     write_run(tmp_path / 'pdf')
     write_run(tmp_path / 'wf0', attraction_weight=0.0)
+    write_run(tmp_path / 'pdf_equal_weights')
+    write_run(tmp_path / 'wf0_equal_weights', attraction_weight=0.0)
     write_run(tmp_path / 'we_4', energy_weight=4.0)
     assert main([str(tmp_path), '--tracks-per-time', '200']) == 0
     out = tmp_path / 'report'
     for name in ('fig3_current.png', 'fig4_pdf.png', 'fig5_positions.png',
-                 'fig6_trajectories_wf0.png', 'fig7_energy.png', 'fig_track_detection.png'):
+                 'fig6_trajectories_wf0.png', 'fig6_trajectories_wf0_equal_weights.png',
+                 'fig7_energy.png', 'fig_track_detection.png'):
         assert (out / name).stat().st_size > 10000, name
         assert f'({name})' in (out / 'report.md').read_text(encoding='utf-8')
     rows = list(csv.DictReader((out / 'metrics.csv').open(encoding='utf-8')))
-    assert sorted(row['run'] for row in rows) == ['pdf', 'we_4', 'wf0']
+    assert sorted(row['run'] for row in rows) == ['pdf', 'pdf_equal_weights', 'we_4', 'wf0',
+                                                  'wf0_equal_weights']
     metrics = json.loads((tmp_path / 'we_4' / 'metrics.json').read_text(encoding='utf-8'))
     assert metrics['energy_total'] == pytest.approx(AUV_COUNT * 25.0 * END_S)
     assert metrics['min_auv_separation_m'] == pytest.approx(20000.0)
