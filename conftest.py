@@ -1,4 +1,5 @@
-"""Test-session isolation: a DDS domain of our own, discovery on this host, no stray processes."""
+"""Test-session isolation: a DDS domain of our own (claimed, see pdf_planner.domains), discovery on
+this host, no stray processes."""
 import os
 import signal
 import warnings
@@ -6,8 +7,15 @@ from pathlib import Path
 
 import pytest
 
-os.environ['ROS_DOMAIN_ID'] = os.environ.get('PDF_PLANNER_TEST_DOMAIN_ID',
-                                             str(1 + os.getpid() % 100))
+from pdf_planner.domains import claim, claim_free, refusal
+
+if 'PDF_PLANNER_TEST_DOMAIN_ID' in os.environ:
+    DOMAIN = claim(int(os.environ['PDF_PLANNER_TEST_DOMAIN_ID']))
+    if DOMAIN is None:
+        raise pytest.UsageError(refusal(int(os.environ['PDF_PLANNER_TEST_DOMAIN_ID'])))
+else:
+    DOMAIN = claim_free(1 + os.getpid() % 100)      # held for the session, never shared
+os.environ['ROS_DOMAIN_ID'] = str(DOMAIN.domain_id)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 SESSION_MARK = f'PDF_PLANNER_TEST_SESSION={os.getpid()}'
 os.environ['PDF_PLANNER_TEST_SESSION'] = str(os.getpid())

@@ -16,6 +16,7 @@ from pdf_planner.bag import bag_metadata, read_bag
 from pdf_planner.core.baselines import sample_initial_positions
 from pdf_planner.core.scenario import (ScenarioError, apply_overrides, as_float, as_int,
                                        default_scenario_path, scenario_from_mapping)
+from pdf_planner.mission_runner import claim_domain
 from pdf_planner.nodes.mixture_messages import mixture_from_msg
 
 SAMPLED_CLEARANCE_M = 1000.0
@@ -129,8 +130,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f'[compare] ERROR: --energy-weights: not numbers: {arguments.energy_weights!r}',
               file=sys.stderr)
         return 2
+    try:
+        domain = claim_domain(None)     # for the whole comparison; every runner inherits it
+    except ValueError as error:
+        print(f'[compare] ERROR: {error}', file=sys.stderr, flush=True)
+        return 2
     out = arguments.out or Path('runs') / time.strftime('compare-%Y%m%dT%H%M%SZ', time.gmtime())
     out.mkdir(parents=True, exist_ok=True)
+    print(f'[compare] ROS_DOMAIN_ID {domain.domain_id}, output in {out}', flush=True)
     only = {name for name in arguments.only.split(',') if name}
     try:
         raw = apply_overrides(yaml.safe_load(arguments.scenario.read_text(encoding='utf-8')),

@@ -18,6 +18,7 @@ import yaml
 from pdf_planner.core.scenario import (ScenarioError, apply_overrides, default_scenario_path,
                                        load_scenario, scenario_from_mapping)
 from pdf_planner.core.validation import validate_mission
+from pdf_planner.domains import DomainClaim, claim, refusal
 
 PROGRESS_PATTERN = re.compile(r'progress (t_sim=.*)$')
 
@@ -174,6 +175,23 @@ def follow_progress(log_path: Path, position: int) -> int:
         return log.tell()
 
 
+def claim_domain(domain_id: int | None) -> DomainClaim:
+    """Use domain_id (default: the environment's ROS_DOMAIN_ID) if no other run on this machine
+    does; ValueError with what to do otherwise. Keep the claim while the run lasts (the nodes
+    inherit it)."""
+    if domain_id is not None:
+        os.environ['ROS_DOMAIN_ID'] = str(domain_id)
+    text = os.environ.get('ROS_DOMAIN_ID', '0')
+    try:
+        domain_id = int(text)
+    except ValueError:
+        raise ValueError(f'ROS_DOMAIN_ID: not an integer: {text!r}') from None
+    held = claim(domain_id)
+    if held is None:
+        raise ValueError(refusal(domain_id))
+    return held
+
+
 def run(arguments: argparse.Namespace) -> int:
     """Run one mission; return the process exit code."""
     raw = apply_overrides(load_scenario(arguments.scenario).raw, arguments.assignments)
@@ -181,6 +199,7 @@ def run(arguments: argparse.Namespace) -> int:
         raw['time']['end_s'] = raw['time']['start_s'] + arguments.hours * 3600.0
     scenario = scenario_from_mapping(raw, source_path=arguments.scenario)
     validate_mission(scenario)
+    domain = claim_domain(arguments.domain_id)
     started = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
     out = arguments.out or Path('runs') / f'{scenario.name}-{started}'
     out.mkdir(parents=True, exist_ok=True)
@@ -190,10 +209,8 @@ def run(arguments: argparse.Namespace) -> int:
     scenario_path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding='utf-8')
     summary_path = (out / 'summary.json').resolve()
     auv_count = int(scenario.section('fleet')['count'])
-    if arguments.domain_id is not None:
-        os.environ['ROS_DOMAIN_ID'] = str(arguments.domain_id)
     print(f'[mission] {scenario.name}: {auv_count} AUVs, t_f = {scenario.time.end_s:g} s, '
-          f'ROS_DOMAIN_ID {os.environ.get("ROS_DOMAIN_ID", "0")}, output in {out}', flush=True)
+          f'ROS_DOMAIN_ID {domain.domain_id}, output in {out}', flush=True)
 
     nodes: list[NodeProcess] = []
     planners: list[NodeProcess] = []
@@ -235,6 +252,7 @@ def run(arguments: argparse.Namespace) -> int:
         recorders = [node for node in nodes if node.name == 'recorder']
         stop_nodes([node for node in nodes if node.name != 'recorder'])
         stop_nodes(recorders)          # last, so that it records the others' final messages
+        domain.release()
     wall_s = time.monotonic() - wall_start
     if not summary_path.exists():
         print(f'[mission] no summary: the simulator did not finish (see {log_dir})', flush=True)
