@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -196,13 +197,18 @@ def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_s
     runner = start_runner(scenario, out, environment, '--restart-planners')
     lines: list[str] = []
     stopped_at = killed_at = None
+    simulator_log = out / 'logs' / 'simulator.log'
     for t_sim in progress_times(runner, lines):
         if stopped_at is None and t_sim > 0.0:
-            # frozen first, so that it surely misses its deadline before the restart
+            # frozen until it misses its deadline (the mission waits for it meanwhile), so that
+            # it is surely marked stale before the runner restarts it
             pid = node_processes(out)[f'planner_{KILLED_AUV}'][0]
             os.kill(pid, signal.SIGSTOP)
             stopped_at = t_sim
-        elif killed_at is None and stopped_at is not None and 'stale=1' in lines[-1]:
+            deadline = time.monotonic() + 30.0
+            while (f'planner of AUV {KILLED_AUV} missed step' not in simulator_log.read_text(
+                    encoding='utf-8') and time.monotonic() < deadline):
+                time.sleep(0.02)
             os.kill(pid, signal.SIGKILL)
             killed_at = t_sim
     assert runner.wait(timeout=120) == 0, ''.join(lines)
@@ -212,7 +218,8 @@ def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_s
     summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
     assert summary['planner_restarts'] == {f'planner_{KILLED_AUV}': 1}
     assert summary['stale_planners_at_end'] == []
-    assert summary['collision_count'] == 0, summary['collisions']
+    # only the AUV that drove blind on its last command may have run into something
+    assert {event['auv_id'] for event in summary['collisions']} <= {KILLED_AUV}, summary
 
     states = [state for _, _, _, state in read_bag(out / 'bag', topics=['/fleet_state'])]
     flagged = [state.step for state in states if state.stale[KILLED_AUV]]
