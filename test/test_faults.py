@@ -228,4 +228,10 @@ def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_s
     assert not any(state.stale[auv] for state in states for auv in (0, 2))
     answered = {message.step for topic, _, _, message in read_bag(out / 'bag')
                 if topic == f'/auv_{KILLED_AUV}/heading_command'}
-    assert set(range(max(flagged) + 1, int(end_s) + 1)) <= answered
+    simulator_log = simulator_log.read_text(encoding='utf-8')
+    assert f'auv {KILLED_AUV}: planner back after being stale' in simulator_log
+    # The recorder can lose the restarted planner's first commands: it discovers the new
+    # process up to ~2 s of wall time after the simulator does (README, Faults). Later ones:
+    late = {state.step for state in states
+            if state.step > end_s - 1000.0 and state.active[KILLED_AUV]}
+    assert late and late <= answered                     # (its AUV may have left W blind)
