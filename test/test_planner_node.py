@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -94,19 +95,26 @@ def test_a_heading_per_step_with_every_term_and_bad_input_dropped():
             assert harness.headings[-1].obstacle_gradient_y > 0.0   # the north block counts
 
 
-def test_pdf_only_planner_needs_no_current_service_and_bad_auv_id_is_refused():
+@contextmanager
+def pdf_only_planner():
+    """A planner with w_E = 0 (no current service needed) and its harness, the PDF published."""
     with ros_context() as context:
         harness = Harness(context)
         planner = make_planner(context, energy_weight=0.0)
         with spinning(context, harness, planner) as executor:
             assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0, 10.0)
             harness.pdf.publish(pdf_msg())
-            harness.obstacles.publish(obstacle_map())
-            harness.publish_step(0, obstacles_known=0)
-            assert spin_until(executor, lambda: len(harness.headings) == 1, 20.0)
-            heading = harness.headings[0]
-            assert heading.flow_gradient_x == 0.0 and heading.flow_gradient_y == 0.0
-            assert harness.queries == 0
+            yield context, harness, executor
+
+
+def test_pdf_only_planner_needs_no_current_service_and_bad_auv_id_is_refused():
+    with pdf_only_planner() as (context, harness, executor):
+        harness.obstacles.publish(obstacle_map())
+        harness.publish_step(0, obstacles_known=0)
+        assert spin_until(executor, lambda: len(harness.headings) == 1, 20.0)
+        heading = harness.headings[0]
+        assert heading.flow_gradient_x == 0.0 and heading.flow_gradient_y == 0.0
+        assert harness.queries == 0
         with pytest.raises(ScenarioError, match='auv_id'):
             PlannerNode(context=context, parameter_overrides=[Parameter('auv_id', value=12)])
 
@@ -114,15 +122,10 @@ def test_pdf_only_planner_needs_no_current_service_and_bad_auv_id_is_refused():
 def test_a_stale_peer_still_repels_but_no_longer_covers_its_area():
     """Eq. 14 cuts a steered peer's FOV out of the PDF; a stale one's area is free to take."""
     own, peer = (30000.0, 40000.0), (32000.0, 40000.0)       # 2 km apart, inside r = 5 km
-    with ros_context() as context:
-        harness = Harness(context)
-        planner = make_planner(context, energy_weight=0.0)
-        with spinning(context, harness, planner) as executor:
-            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0, 10.0)
-            harness.pdf.publish(pdf_msg())
-            for step, stale in enumerate([(), (), (1,), ()]):
-                harness.fleet.publish(fleet_state(step, [(0, *own), (1, *peer)], stale=stale))
-            assert spin_until(executor, lambda: len(harness.headings) == 4, 20.0)
+    with pdf_only_planner() as (_, harness, executor):
+        for step, stale in enumerate([(), (), (1,), ()]):
+            harness.fleet.publish(fleet_state(step, [(0, *own), (1, *peer)], stale=stale))
+        assert spin_until(executor, lambda: len(harness.headings) == 4, 20.0)
     steered, _, unsteered, steered_again = harness.headings
     for heading in (steered, steered_again):
         assert (heading.attraction_gradient_x, heading.attraction_gradient_y) == (0.0, 0.0)

@@ -218,9 +218,10 @@ class LocalMinimumEscape:
         if pull == 0.0 or float(obstacle @ attraction) > -self.params.opposition_ratio * pull:
             return False
         centre = self._sums['positions'] / (size + 1)
-        density = float(field.mixture.density(centre))
+        density, gradient = field.mixture.density_and_gradient(centre)
+        density = float(density)
         if density > 0.0:
-            slope = float(np.linalg.norm(field.mixture.gradient(centre))) / density
+            slope = float(np.linalg.norm(gradient)) / density
             if slope * self.fov_radius_m < self.params.station_tolerance:
                 return False
         return True
