@@ -116,6 +116,7 @@ def test_planner_current_field_and_recorder_killed_mission_goes_on(tmp_path, env
     simulator_log = (out / 'logs' / 'simulator.log').read_text(encoding='utf-8')
     assert f'planner of AUV {KILLED_AUV} missed step' in simulator_log
     assert f'auv {KILLED_AUV}: planner back after being stale' in simulator_log
+    assert (out / 'summary.json').exists(), ''.join(lines)      # the runner says why not
     summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
     assert summary['completed'] is False
     assert summary['stale_planners_at_end'] == [], summary['stale_planners_at_end']

@@ -175,6 +175,18 @@ def follow_progress(log_path: Path, position: int) -> int:
         return log.tell()
 
 
+def report_missing_summary(simulator: NodeProcess | None) -> None:
+    """Say why there is no summary.json: the simulator never started, or how it ended."""
+    if simulator is None:
+        print('[mission] no summary: stopped before the simulator started', flush=True)
+        return
+    tail = simulator.log_path.read_text(encoding='utf-8', errors='replace').splitlines()[-5:]
+    print(f'[mission] no summary: the simulator exited ({simulator.process.returncode}) without '
+          f'writing one; the end of its log {simulator.log_path}:', flush=True)
+    for line in tail:
+        print(f'[mission]   {line}', flush=True)
+
+
 def claim_domain(domain_id: int | None) -> DomainClaim:
     """Use domain_id (default: the environment's ROS_DOMAIN_ID) if no other run on this machine
     does; ValueError with what to do otherwise. Keep the claim while the run lasts (the nodes
@@ -214,6 +226,7 @@ def run(arguments: argparse.Namespace) -> int:
 
     nodes: list[NodeProcess] = []
     planners: list[NodeProcess] = []
+    simulator: NodeProcess | None = None
     interrupted = False
     wall_start = time.monotonic()
     try:
@@ -255,7 +268,7 @@ def run(arguments: argparse.Namespace) -> int:
         domain.release()
     wall_s = time.monotonic() - wall_start
     if not summary_path.exists():
-        print(f'[mission] no summary: the simulator did not finish (see {log_dir})', flush=True)
+        report_missing_summary(simulator)
         return 130 if interrupted else 1
     summary = json.loads(summary_path.read_text(encoding='utf-8'))
     summary['total_wall_s'] = wall_s

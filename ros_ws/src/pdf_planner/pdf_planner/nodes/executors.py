@@ -64,6 +64,9 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence[Node]], *,
 
     A ScenarioError while building (a bad scenario or parameter) exits 1 with its reason;
     Ctrl-C or an external shutdown before until() holds calls on_interrupt(), then exits normally.
+    So does an error raised after the context went down: rclpy's signal handler shuts the
+    context down from its own thread, so a callback busy at Ctrl-C can fail in its next rclpy
+    call (a publish on an invalid context) before the KeyboardInterrupt is delivered.
     stock_while is spin_fast's.
     """
     rclpy.init(args=args)
@@ -77,6 +80,10 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence[Node]], *,
     except ScenarioError as error:
         failure = f'{program}: bad input: {error}'
     except (KeyboardInterrupt, ExternalShutdownException):
+        on_interrupt()
+    except Exception:
+        if rclpy.ok():
+            raise
         on_interrupt()
     finally:
         for node in nodes:

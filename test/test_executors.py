@@ -1,0 +1,49 @@
+"""run_nodes, the main() of every node program: what is an interruption, what is an error."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+
+PROGRAM = textwrap.dedent('''
+    import sys
+    import rclpy
+    from rclpy.node import Node
+    from std_msgs.msg import Empty
+    from pdf_planner.nodes.executors import run_nodes
+
+    class Failing(Node):
+        """Its first timer callback fails in a publish; shut_down first if asked."""
+
+        def __init__(self):
+            super().__init__('failing')
+            self.publisher = self.create_publisher(Empty, 'run_nodes_probe', 1)
+            self.create_timer(0.01, self.tick)
+
+        def tick(self):
+            if sys.argv[1] == 'shut_down':
+                rclpy.shutdown()              # as rclpy's SIGINT handler thread does
+                self.publisher.publish(Empty())
+            raise RuntimeError('a genuine bug')
+
+    run_nodes('probe', lambda: [Failing()], on_interrupt=lambda: print('on_interrupt called'))
+    print('exited normally')
+''')
+
+
+def run_probe(mode: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, '-c', PROGRAM, mode], capture_output=True, text=True,
+                          timeout=60)
+
+
+def test_an_rclpy_failure_after_shutdown_is_an_interruption():
+    result = run_probe('shut_down')
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines() == ['on_interrupt called', 'exited normally'], result.stderr
+
+
+def test_an_error_while_the_context_is_up_is_raised():
+    result = run_probe('keep_up')
+    assert result.returncode == 1
+    assert 'RuntimeError: a genuine bug' in result.stderr
+    assert 'on_interrupt called' not in result.stdout
