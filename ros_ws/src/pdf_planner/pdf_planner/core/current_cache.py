@@ -10,8 +10,9 @@ mission, not on service latency.
 """
 from __future__ import annotations
 
+import bisect
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -49,6 +50,13 @@ class CurrentWindow:
     ts: np.ndarray                 # (nt,) [s], increasing
     u: np.ndarray                  # (nt, ny, nx) [m/s] east
     v: np.ndarray                  # (nt, ny, nx) [m/s] north
+    _lists: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        """Keep the grid as Python lists too: `at` runs once per planner step on 2 x 2 x 2
+        nodes, where numpy's per-call overhead would cost more than the arithmetic."""
+        object.__setattr__(self, '_lists', (self.ts.tolist(), self.ys.tolist(),
+                                            self.xs.tolist(), self.u.tolist(), self.v.tolist()))
 
     def covers(self, point: np.ndarray, time_s: float) -> bool:
         """True if (point, time_s) lies in the grid's box (tolerance 1 m, 1 ms)."""
@@ -58,22 +66,27 @@ class CurrentWindow:
 
     def at(self, point: np.ndarray, time_s: float) -> np.ndarray:
         """(2,) current [m/s] at point and time_s, clamped to the grid's box."""
-        weights = []
-        for axis, value in ((self.ts, time_s), (self.ys, point[1]), (self.xs, point[0])):
-            value = min(max(value, axis[0]), axis[-1])
-            upper = int(min(max(np.searchsorted(axis, value, side='right'), 1), len(axis) - 1))
-            fraction = (value - axis[upper - 1]) / (axis[upper] - axis[upper - 1])
-            weights.append((upper, fraction))
-        (t1, ft), (y1, fy), (x1, fx) = weights
-        result = np.zeros(2)
+        ts, ys, xs, u, v = self._lists
+        (t1, ft), (y1, fy), (x1, fx) = (_bracket(ts, float(time_s)), _bracket(ys, float(point[1])),
+                                        _bracket(xs, float(point[0])))
+        east = north = 0.0
         for dt, wt in ((0, 1.0 - ft), (1, ft)):
             for dy, wy in ((0, 1.0 - fy), (1, fy)):
                 for dx, wx in ((0, 1.0 - fx), (1, fx)):
                     weight = wt * wy * wx
                     if weight:
-                        index = (t1 - 1 + dt, y1 - 1 + dy, x1 - 1 + dx)
-                        result += weight * np.array([self.u[index], self.v[index]])
-        return result
+                        t, y, x = t1 - 1 + dt, y1 - 1 + dy, x1 - 1 + dx
+                        east += weight * u[t][y][x]
+                        north += weight * v[t][y][x]
+        return np.array([east, north])
+
+
+def _bracket(axis: list[float], value: float) -> tuple[int, float]:
+    """The upper index i (1 <= i < len(axis)) of the cell holding value clamped to the axis,
+    and value's fraction of the way from axis[i - 1] to axis[i]."""
+    value = min(max(value, axis[0]), axis[-1])
+    upper = min(max(bisect.bisect_right(axis, value), 1), len(axis) - 1)
+    return upper, (value - axis[upper - 1]) / (axis[upper] - axis[upper - 1])
 
 
 @dataclass(frozen=True)

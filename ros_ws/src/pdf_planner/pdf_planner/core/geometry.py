@@ -76,8 +76,8 @@ class ConvexPolygons:
             distances (P',) [m], negative inside, and unit gradients (P', 2) of the signed
             distance (pointing away from the polygon outside, towards its nearest edge inside).
         """
-        if self.count == 0 or not np.any(
-                np.hypot(*(point - self._centres).T) - self._radii <= within_m):
+        if self.count == 0 or not (
+                np.hypot(*(point - self._centres).T) - self._radii <= within_m).any():
             return np.zeros(0), np.zeros((0, 2))
         relative = point - self._starts
         fraction = np.clip(np.einsum('ij,ij->i', relative, self._edges) / self._lengths2,

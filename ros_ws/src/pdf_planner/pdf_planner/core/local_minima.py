@@ -162,7 +162,7 @@ class LocalMinimumEscape:
         self._record(point, attraction_gradient, obstacle_gradient)
         stuck = False
         if not self.escaping:
-            if not np.any(total_gradient):
+            if not (total_gradient[0] or total_gradient[1]):
                 self._start_kick(np.zeros(2))
             elif self._is_stuck(field):
                 stuck = True

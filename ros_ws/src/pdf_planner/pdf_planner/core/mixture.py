@@ -145,8 +145,14 @@ class GaussianMixture:
         slope_y = self._precisions[:, 1, 0].reshape(lead) * dx + \
             self._precisions[:, 1, 1].reshape(lead) * dy
         values = self._scales.reshape(lead) * np.exp(-0.5 * (dx * slope_x + dy * slope_y))
-        values = values * self.roi.contains(points)
-        return np.stack([slope_x, slope_y], axis=-1), values
+        if points.ndim == 1:     # the planner's single point: no array ops for the mask
+            x, y = points
+            values = values * (0.0 <= x <= self.roi.length_x_m and 0.0 <= y <= self.roi.length_y_m)
+        else:
+            values = values * self.roi.contains(points)
+        slopes = np.empty(dx.shape + (2,))
+        slopes[..., 0], slopes[..., 1] = slope_x, slope_y
+        return slopes, values
 
     def component_densities(self, points: np.ndarray) -> np.ndarray:
         """Truncated, W-normalized component densities f_i(x) (eq. 9), shape (m, ...)."""

@@ -199,7 +199,7 @@ class PotentialTerms:
     def heading_rad(self) -> float | None:
         """Eq. 22: direction of -grad U (ENU, 0 = +x), None where the gradient vanishes."""
         gradient = self.gradient
-        if not np.any(gradient):
+        if not (gradient[0] or gradient[1]):
             return None
         return math.atan2(-gradient[1], -gradient[0])
 
