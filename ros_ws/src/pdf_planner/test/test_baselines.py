@@ -9,7 +9,7 @@ from scipy.stats import truncnorm
 
 from pdf_planner.core.baselines import (BaselineSettings, LloydCoverage, approach,
                                         lloyd_steering, sample_initial_positions)
-from pdf_planner.core.metrics import polygon_distances
+from pdf_planner.core.geometry import polygon_distances
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi, ScenarioError, load_scenario, scenario_from_mapping
 

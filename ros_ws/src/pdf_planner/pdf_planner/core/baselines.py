@@ -7,7 +7,7 @@ from typing import Sequence
 
 import numpy as np
 
-from pdf_planner.core.metrics import polygon_distances
+from pdf_planner.core.geometry import polygon_distances
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.potential import LENGTH_SCALE_M
 from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float

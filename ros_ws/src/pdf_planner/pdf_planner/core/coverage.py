@@ -9,6 +9,7 @@ import numpy as np
 import scipy.fft
 from scipy.special import comb, gammaln
 
+from pdf_planner.core.geometry import segment_distances
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.scenario import (
     Roi, Scenario, ScenarioError, as_float, as_int, require)
@@ -157,16 +158,6 @@ class TrackModel:
         speeds = self.speed_min_mps + (speed_bins + rng.uniform(0.0, 1.0, count)) * (
             self.speed_max_mps - self.speed_min_mps) / speed_count
         return headings, speeds
-
-
-def segment_distances(points: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
-    """Distance from points (..., 2) to segments [starts, ends] (..., 2) that broadcast [m]."""
-    direction = ends - starts
-    length2 = np.sum(direction * direction, axis=-1)
-    along = np.sum((points - starts) * direction, axis=-1) / np.where(length2 > 0, length2, 1.0)
-    along = np.clip(along, 0.0, 1.0)
-    nearest = starts + along[..., np.newaxis] * direction
-    return np.linalg.norm(points - nearest, axis=-1)
 
 
 def _fft_length(minimum: int, stride: int) -> int:

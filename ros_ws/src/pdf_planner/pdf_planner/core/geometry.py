@@ -97,3 +97,27 @@ class ConvexPolygons:
         directions = np.where((inside & (nearest > 1e-9))[:, None], -directions, directions)
         keep = distances <= within_m
         return distances[keep], directions[keep]
+
+
+def segment_distances(points: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Distance from points (..., 2) to segments [starts, ends] (..., 2) that broadcast [m]."""
+    direction = ends - starts
+    length2 = np.sum(direction * direction, axis=-1)
+    along = np.sum((points - starts) * direction, axis=-1) / np.where(length2 > 0, length2, 1.0)
+    along = np.clip(along, 0.0, 1.0)
+    nearest = starts + along[..., np.newaxis] * direction
+    return np.linalg.norm(points - nearest, axis=-1)
+
+
+def polygon_distances(points_m: np.ndarray, polygon_m: np.ndarray) -> np.ndarray:
+    """Signed distance from points (..., 2) to a convex CCW polygon (k, 2): negative inside [m]."""
+    points = np.asarray(points_m, dtype=float)
+    vertices = np.asarray(polygon_m, dtype=float)
+    following = np.roll(vertices, -1, axis=0)
+    flat = points.reshape(-1, 1, 2)
+    distances = segment_distances(flat, vertices[None], following[None]).min(axis=1)
+    edges = following - vertices
+    cross = (edges[None, :, 0] * (flat[:, :, 1] - vertices[None, :, 1])
+             - edges[None, :, 1] * (flat[:, :, 0] - vertices[None, :, 0]))
+    inside = np.all(cross >= 0.0, axis=1)
+    return np.where(inside, -distances, distances).reshape(points.shape[:-1])

@@ -7,7 +7,8 @@ from typing import Sequence
 
 import numpy as np
 
-from pdf_planner.core.coverage import TrackModel, segment_distances
+from pdf_planner.core.coverage import TrackModel
+from pdf_planner.core.geometry import polygon_distances, segment_distances
 from pdf_planner.core.scenario import Roi
 
 
@@ -167,20 +168,6 @@ def min_pairwise_distance(positions_m: np.ndarray) -> np.ndarray:
     distances = np.sqrt((offsets ** 2).sum(axis=-1))
     distances[:, np.arange(positions.shape[1]), np.arange(positions.shape[1])] = math.inf
     return distances.min(axis=(1, 2))
-
-
-def polygon_distances(points_m: np.ndarray, polygon_m: np.ndarray) -> np.ndarray:
-    """Signed distance from points (..., 2) to a convex CCW polygon (k, 2): negative inside [m]."""
-    points = np.asarray(points_m, dtype=float)
-    vertices = np.asarray(polygon_m, dtype=float)
-    following = np.roll(vertices, -1, axis=0)
-    flat = points.reshape(-1, 1, 2)
-    distances = segment_distances(flat, vertices[None], following[None]).min(axis=1)
-    edges = following - vertices
-    cross = (edges[None, :, 0] * (flat[:, :, 1] - vertices[None, :, 1])
-             - edges[None, :, 1] * (flat[:, :, 0] - vertices[None, :, 0]))
-    inside = np.all(cross >= 0.0, axis=1)
-    return np.where(inside, -distances, distances).reshape(points.shape[:-1])
 
 
 def min_obstacle_distance(positions_m: np.ndarray, polygons_m: Sequence[np.ndarray]) -> np.ndarray:

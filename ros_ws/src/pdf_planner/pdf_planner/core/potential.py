@@ -42,7 +42,6 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from pdf_planner.core.geometry import ConvexPolygons
 from pdf_planner.core.mixture import GaussianMixture
@@ -163,8 +162,10 @@ class PeerIndex:
     def __init__(self, positions_m: np.ndarray) -> None:
         """Index (N, 2) peer positions [m] (the AUV itself excluded)."""
         self.positions_m = np.asarray(positions_m, dtype=float).reshape(-1, 2)
-        self._tree = (cKDTree(self.positions_m) if len(self.positions_m) > BRUTE_FORCE_PEERS
-                      else None)
+        self._tree = None
+        if len(self.positions_m) > BRUTE_FORCE_PEERS:
+            from scipy.spatial import cKDTree   # here: only large fleets pay its import
+            self._tree = cKDTree(self.positions_m)
 
     def near(self, point: np.ndarray, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
         """Offsets point - peer (k, 2) [m] and distances (k,) [m] of the peers within radius_m."""
