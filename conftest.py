@@ -2,6 +2,7 @@
 this host, no stray processes."""
 import os
 import signal
+import tempfile
 import warnings
 from pathlib import Path
 
@@ -17,6 +18,8 @@ else:
     DOMAIN = claim_free(1 + os.getpid() % 100)      # held for the session, never shared
 os.environ['ROS_DOMAIN_ID'] = str(DOMAIN.domain_id)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+CACHE_HOME = tempfile.TemporaryDirectory(prefix='pdf_planner_test_cache_')
+os.environ['XDG_CACHE_HOME'] = CACHE_HOME.name       # never the user's trained models or weights
 SESSION_MARK = f'PDF_PLANNER_TEST_SESSION={os.getpid()}'
 os.environ['PDF_PLANNER_TEST_SESSION'] = str(os.getpid())
 

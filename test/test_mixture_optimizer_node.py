@@ -38,11 +38,12 @@ def write(tmp_path, raw: dict):
     return path
 
 
-def make_node(context, path) -> MixtureOptimizerNode:
+def make_node(context, path, cache_dir: str = '') -> MixtureOptimizerNode:
     return MixtureOptimizerNode(context=context, parameter_overrides=[
         Parameter('scenario', value=str(path)),
         Parameter('snapshot_period_s', value=PERIOD_S),
-        Parameter('use_sim_time', value=True)])
+        Parameter('use_sim_time', value=True),
+        Parameter('cache_dir', value=cache_dir)])
 
 
 def check_distribution(msg: GaussianMixtureMsg) -> None:
@@ -104,6 +105,46 @@ def test_snapshots_follow_the_clock_and_reach_late_joiners(tmp_path):
             assert [msg.time_s for msg in latched] == [11400.0]
             executor.remove_node(late)
             late.destroy_node()
+
+
+def solved(context, path, cache_dir: str) -> tuple[MixtureOptimizerNode, GaussianMixtureMsg]:
+    """A node on path with cache_dir, once it has published its first snapshot (then destroyed)."""
+    optimizer = make_node(context, path, cache_dir)
+    probe = rclpy.create_node('goal_pdf_probe', context=context)
+    received: list[GaussianMixtureMsg] = []
+    probe.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, received.append,
+                              topics.LATCHED)
+    with spinning(context, optimizer, probe) as executor:
+        assert spin_until(executor, lambda: bool(received), timeout_s=60.0)
+    return optimizer, received[0]
+
+
+def test_a_solution_is_cached_and_reused_and_a_bad_cache_file_is_ignored(tmp_path):
+    path = write(tmp_path, small_raw())
+    cache = tmp_path / 'cache'
+    with ros_context() as context:
+        first, first_snapshot = solved(context, path, str(cache))
+        files = list(cache.glob('weights_*.npz'))
+        assert len(files) == 1
+        again, again_snapshot = solved(context, path, str(cache))
+        assert again._worker is None                          # nothing was optimized
+        np.testing.assert_array_equal(again.result.schedule.weights,
+                                      first.result.schedule.weights)
+        np.testing.assert_array_equal(again.result.optimized_probability,
+                                      first.result.optimized_probability)
+        assert list(again_snapshot.weights) == list(first_snapshot.weights)
+
+        other = small_raw()
+        other['optimizer']['random_starts'] = 3               # another key: solved anew
+        (tmp_path / 'other').mkdir()
+        solved(context, write(tmp_path / 'other', other), str(cache))
+        assert len(list(cache.glob('weights_*.npz'))) == 2
+
+        files[0].write_bytes(b'not an npz file')
+        recomputed, _ = solved(context, path, str(cache))
+        assert recomputed._worker is not None
+        np.testing.assert_array_equal(recomputed.result.schedule.weights,
+                                      first.result.schedule.weights)
 
 
 @pytest.mark.parametrize('edit, message', [

@@ -10,8 +10,8 @@ import pytest
 from pdf_planner.core.coverage import CoverageModel
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.optimizer import (
-    OptimizerSettings, coupled_weights, optimize_schedule, project_to_bounds_simplex,
-    starting_points)
+    OptimizerSettings, cache_key, coupled_weights, load_result, optimize_schedule,
+    project_to_bounds_simplex, save_result, starting_points)
 from pdf_planner.core.scenario import (
     ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
 
@@ -161,3 +161,35 @@ def test_scenario_validation_names_the_field(section, field, value, message):
     with pytest.raises(ScenarioError, match=message):
         CoverageModel.from_scenario(scenario)
         OptimizerSettings.from_scenario(scenario)
+
+
+def test_the_cache_key_follows_what_the_solution_depends_on():
+    raw = small_raw()
+    key = cache_key(scenario_from_mapping(raw))
+    assert cache_key(scenario_from_mapping(copy.deepcopy(raw))) == key
+    unrelated = copy.deepcopy(raw)
+    unrelated['planner']['repulsion_gain'] = 1.0
+    assert cache_key(scenario_from_mapping(unrelated)) == key
+    for edit in (lambda r: r['optimizer'].update(random_starts=5),
+                 lambda r: r['track_detection'].update(start_stride=3),
+                 lambda r: r['fleet'].update(fov_radius_m=4000.0),
+                 lambda r: r.update(seed=8)):
+        changed = copy.deepcopy(raw)
+        edit(changed)
+        assert cache_key(scenario_from_mapping(changed)) != key
+
+
+def test_a_saved_result_loads_back_only_for_its_schedule(tmp_path):
+    schedule, _, result, _ = solve(small_raw())
+    path = tmp_path / 'weights.npz'
+    save_result(result, path)
+    loaded = load_result(path, schedule)
+    np.testing.assert_array_equal(loaded.schedule.weights, result.schedule.weights)
+    np.testing.assert_array_equal(loaded.optimized_probability, result.optimized_probability)
+    assert (loaded.evaluations, loaded.elapsed_s) == (result.evaluations, result.elapsed_s)
+    other = MixtureSchedule.from_scenario(scenario_from_mapping(small_raw(collocations=4)))
+    with pytest.raises(ValueError, match='shaped for another schedule'):
+        load_result(path, other)
+    path.write_bytes(b'garbage')
+    with pytest.raises(ValueError, match='not an optimization result'):
+        load_result(path, schedule)

@@ -1,9 +1,12 @@
 """Mixing-proportion optimizer of NLP 10-12: maximize P_t over the weights w_ik by SLSQP."""
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -75,6 +78,49 @@ class OptimizationResult:
     def uniform_time_integrated_probability(self) -> float:
         """The same with uniform weights."""
         return float(np.mean(self.uniform_probability))
+
+
+CACHE_FORMAT = 1
+"""Version of the cached results; raise it when a change of this module changes them."""
+
+CACHE_SECTIONS = ('roi', 'time', 'fleet', 'track_detection', 'mixture', 'optimizer')
+"""The scenario sections a result depends on (with the seed), hashed into its cache key."""
+
+
+def cache_key(scenario: Scenario) -> str:
+    """Hash of everything optimize_schedule's result depends on (16 hex digits)."""
+    key = {'format': CACHE_FORMAT, 'seed': scenario.seed,
+           **{name: scenario.section(name) for name in CACHE_SECTIONS}}
+    text = json.dumps(key, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode('utf-8')).hexdigest()[:16]
+
+
+def save_result(result: OptimizationResult, path: Path) -> None:
+    """Write the optimized weights and P_t values to an .npz file (schedule not included)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open('wb') as stream:
+        np.savez(stream, weights=result.schedule.weights,
+                 optimized_probability=result.optimized_probability,
+                 uniform_probability=result.uniform_probability,
+                 evaluations=np.array(result.evaluations), elapsed_s=np.array(result.elapsed_s))
+
+
+def load_result(path: Path, schedule: MixtureSchedule) -> OptimizationResult:
+    """The result save_result wrote for schedule; ValueError if the file is not one for it."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            weights = data['weights']
+            optimized, uniform = data['optimized_probability'], data['uniform_probability']
+            evaluations, elapsed_s = int(data['evaluations']), float(data['elapsed_s'])
+    except (OSError, KeyError, ValueError) as error:
+        raise ValueError(f'{path}: not an optimization result ({error})') from None
+    count = schedule.collocation_count
+    if (weights.shape != schedule.weights.shape or optimized.shape != (count,)
+            or uniform.shape != (count,)):
+        raise ValueError(f'{path}: shaped for another schedule ({weights.shape} weights)')
+    return OptimizationResult(schedule=schedule.with_weights(weights),
+                              optimized_probability=optimized, uniform_probability=uniform,
+                              evaluations=evaluations, elapsed_s=elapsed_s)
 
 
 FEASIBILITY_TOLERANCE = 1e-9

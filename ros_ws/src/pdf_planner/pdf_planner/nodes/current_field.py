@@ -2,13 +2,13 @@
 from __future__ import annotations
 
 import array
-import os
 from pathlib import Path
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
+from pdf_planner.cache import cache_directory
 from pdf_planner.core.current_model import (CurrentModel, CurrentSettings, TrainbrOptions,
                                             TrainingReport, query_refusal, train_trainbr,
                                             training_cache_key, training_set)
@@ -21,12 +21,6 @@ from pdf_planner_msgs.msg import CurrentModelInfo
 from pdf_planner_msgs.srv import CurrentVelocity
 
 LOG_EVERY_EPOCHS = 25
-
-
-def default_cache_dir() -> Path:
-    """$XDG_CACHE_HOME/pdf_planner/current_models (~/.cache by default)."""
-    base = os.environ.get('XDG_CACHE_HOME') or str(Path.home() / '.cache')
-    return Path(base) / 'pdf_planner' / 'current_models'
 
 
 def _doubles(values: np.ndarray) -> array.array:
@@ -43,7 +37,7 @@ class CurrentFieldNode(Node):
             'scenario', str(default_scenario_path()),
             ParameterDescriptor(description='path to the scenario YAML')).value
         cache_dir = self.declare_parameter(
-            'cache_dir', str(default_cache_dir()),
+            'cache_dir', str(cache_directory('current_models')),
             ParameterDescriptor(description='directory of trained models keyed by the hash of '
                                             'the training configuration; empty: no cache')).value
         self.scenario = load_scenario(scenario_path)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import threading
+from pathlib import Path
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -11,9 +12,11 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from pdf_planner.core.coverage import CoverageModel
+from pdf_planner.cache import cache_directory
+from pdf_planner.core.coverage import CoverageModel, parse_track_detection
 from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.optimizer import OptimizationResult, OptimizerSettings, optimize_schedule
+from pdf_planner.core.optimizer import (OptimizationResult, OptimizerSettings, cache_key,
+                                        load_result, optimize_schedule, save_result)
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
@@ -29,15 +32,17 @@ class _Stopped(Exception):
 
 
 class MixtureOptimizerNode(Node):
-    """Solves NLP 10-12 for the scenario, then publishes the time-varying PDF.
+    """Solves NLP 10-12 for the scenario (or loads the cached solution), then publishes the PDF.
 
     Snapshots go to topics.GOAL_PDF (latched): one as soon as the optimization ends, at the
     latest /clock time (t_0 if none yet), then one at every multiple of snapshot_period_s of
-    simulated time; each is valid until the next.
+    simulated time; each is valid until the next. A solution is cached under the hash of the
+    scenario sections it depends on (optimizer.cache_key), so a rerun starts at once.
     """
 
     def __init__(self, **kwargs) -> None:
-        """Declare the parameters, validate the scenario and start the optimization thread.
+        """Declare the parameters, validate the scenario, load the cached solution or start the
+        optimization thread.
 
         Raises:
             ScenarioError: for a scenario that cannot be used, naming the field.
@@ -51,10 +56,15 @@ class MixtureOptimizerNode(Node):
             ParameterDescriptor(description='Simulated seconds between goal-PDF snapshots',
                                 floating_point_range=[FloatingPointRange(
                                     from_value=1e-3, to_value=1e6)])).value)
+        cache_dir = self.declare_parameter(
+            'cache_dir', str(cache_directory('optimized_weights')),
+            ParameterDescriptor(description='directory of solutions keyed by the hash of what '
+                                            'they depend on; empty: no cache')).value
         self.scenario = load_scenario(scenario_path)
         self.schedule = MixtureSchedule.from_scenario(self.scenario)
-        self.coverage = CoverageModel.from_scenario(self.scenario)
         self.settings = OptimizerSettings.from_scenario(self.scenario)
+        self.cache_path = (Path(cache_dir) / f'weights_{cache_key(self.scenario)}.npz'
+                           if cache_dir else None)
         self.result: OptimizationResult | None = None
         self._lock = threading.Lock()
         self._stopping = threading.Event()
@@ -64,11 +74,29 @@ class MixtureOptimizerNode(Node):
                                                topics.LATCHED)
         self.create_subscription(Clock, topics.CLOCK, self._on_clock,
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        cached = self._load_cached()
+        if cached is not None:
+            parse_track_detection(self.scenario)        # validated all the same
+            self._worker = None
+            self._publish_result(cached, f'loaded from {self.cache_path}')
+            return
+        self.coverage = CoverageModel.from_scenario(self.scenario)
         self.get_logger().info(
             f'optimizing {self.schedule.component_count} weights at '
             f'{self.schedule.collocation_count} collocation times for {self.scenario.name}')
         self._worker = threading.Thread(target=self._optimize, daemon=True)
         self._worker.start()
+
+    def _load_cached(self) -> OptimizationResult | None:
+        """The cached solution for this scenario, None (a bad file logged) to optimize."""
+        if self.cache_path is None or not self.cache_path.is_file():
+            return None
+        try:
+            result = load_result(self.cache_path, self.schedule)
+        except ValueError as error:
+            self.get_logger().warning(f'ignoring the cached solution: {error}')
+            return None
+        return result
 
     def _progress(self, index: int, count: int, optimized: float, uniform: float) -> None:
         """Log one finished collocation time; abort if the node is going away."""
@@ -88,8 +116,19 @@ class MixtureOptimizerNode(Node):
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
             self.get_logger().error(f'optimization failed, no goal PDF published: {error}')
             return
+        if self.cache_path is not None:
+            try:
+                save_result(result, self.cache_path)
+            except OSError as error:
+                self.get_logger().warning(f'cannot cache the solution at {self.cache_path}: '
+                                          f'{error}')
+        self._publish_result(result, f'optimized in {result.elapsed_s:.2f} s')
+
+    def _publish_result(self, result: OptimizationResult, origin: str) -> None:
+        """Log the solution and where it comes from, keep it and publish the snapshot at the
+        latest /clock time."""
         self.get_logger().info(
-            f'optimized in {result.elapsed_s:.2f} s: time-integrated P_t '
+            f'{origin}: time-integrated P_t '
             f'{result.time_integrated_probability:.6f} against '
             f'{result.uniform_time_integrated_probability:.6f} with uniform weights')
         with self._lock:
@@ -126,12 +165,13 @@ class MixtureOptimizerNode(Node):
     @property
     def optimizing(self) -> bool:
         """Whether the optimization thread is still running."""
-        return self._worker.is_alive()
+        return self._worker is not None and self._worker.is_alive()
 
     def destroy_node(self) -> None:
         """Stop the optimization thread (at its next collocation time) and destroy the node."""
         self._stopping.set()
-        self._worker.join()
+        if self._worker is not None:
+            self._worker.join()
         super().destroy_node()
 
 
