@@ -29,6 +29,7 @@ def test_bad_answers_are_refused_with_a_reason():
     assert 'unknown auv_id' in lock.record(auv_id=7, step=4, course_rad=0.0, speed_mps=2.0).reason
     assert 'open step is 4' in lock.record(auv_id=0, step=3, course_rad=0.0, speed_mps=2.0).reason
     assert 'invalid' in lock.record(auv_id=0, step=4, course_rad=np.nan, speed_mps=2.0).reason
+    assert 'invalid' in lock.record(auv_id=0, step=3, course_rad=0.0, speed_mps=-1.0).reason
     assert lock.record(auv_id=0, step=4, course_rad=0.5, speed_mps=2.0).accepted
     assert 'twice' in lock.record(auv_id=0, step=4, course_rad=0.9, speed_mps=2.0).reason
     assert lock.course_rad[0] == 0.5

@@ -42,14 +42,17 @@ class LockstepBarrier:
         self.answered[:] = False
 
     def record(self, *, auv_id: int, step: int, course_rad: float, speed_mps: float) -> Answer:
-        """Take a planner's command for the open step; refuse unknown ids, other steps, NaN."""
+        """Take a planner's command for the open step; refuse unknown ids, NaN, other steps.
+
+        A malformed command is reported as such whatever step it names.
+        """
         if not 0 <= auv_id < self.auv_count:
             return Answer(False, f'unknown auv_id {auv_id} (fleet has {self.auv_count})')
+        if not (math.isfinite(course_rad) and math.isfinite(speed_mps)) or speed_mps < 0.0:
+            return Answer(False, f'auv {auv_id}: invalid command ({course_rad}, {speed_mps})')
         if step != self.step:
             return Answer(False,
                           f'auv {auv_id}: command for step {step}, open step is {self.step}')
-        if not (math.isfinite(course_rad) and math.isfinite(speed_mps)) or speed_mps < 0.0:
-            return Answer(False, f'auv {auv_id}: invalid command ({course_rad}, {speed_mps})')
         if self.answered[auv_id]:
             return Answer(False, f'auv {auv_id}: step {step} answered twice')
         self.answered[auv_id] = True
