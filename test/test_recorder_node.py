@@ -14,6 +14,7 @@ from builtin_interfaces.msg import Time
 from pdf_planner_msgs.msg import FleetState, GaussianMixture, ObstacleMap
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 
@@ -89,6 +90,16 @@ def recorded_topics(bag: Path) -> set[str]:
         return set()
 
 
+def recorder_process(bag: Path, *parameters: str) -> subprocess.Popen:
+    """The recorder executable writing bag, with quick discovery and flushes."""
+    return subprocess.Popen(
+        [str(RECORDER) if RECORDER.exists() else sys.executable, *(
+            [] if RECORDER.exists() else ['-m', 'pdf_planner.nodes.recorder']),
+         '--ros-args', '-p', f'output_dir:={bag}', '-p', 'discovery_period_s:=0.05',
+         '-p', 'flush_period_s:=0.05', *parameters],
+        env=dict(os.environ), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
 @pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
 def test_signal_finalizes_the_bag_of_a_recorder_process(tmp_path, signum):
     bag = tmp_path / 'run'
@@ -96,12 +107,7 @@ def test_signal_finalizes_the_bag_of_a_recorder_process(tmp_path, signum):
         source = Node('source', context=context)
         goal = source.create_publisher(GaussianMixture, GOAL_PDF, LATCHED)
         goal.publish(GaussianMixture(time_s=3.0, weights=[1.0]))
-        process = subprocess.Popen(
-            [str(RECORDER) if RECORDER.exists() else sys.executable, *(
-                [] if RECORDER.exists() else ['-m', 'pdf_planner.nodes.recorder']),
-             '--ros-args', '-p', f'output_dir:={bag}', '-p', 'discovery_period_s:=0.05',
-             '-p', 'flush_period_s:=0.05'],
-            env=dict(os.environ), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        process = recorder_process(bag)
         try:
             assert wait_for(lambda: GOAL_PDF in recorded_topics(bag), 20.0)
             process.send_signal(signum)
@@ -116,3 +122,26 @@ def test_signal_finalizes_the_bag_of_a_recorder_process(tmp_path, signum):
     assert info.finalized and info.topics[GOAL_PDF].message_count == 1
     with Reader(bag) as reader:
         assert GOAL_PDF in {connection.topic for connection in reader.connections}
+
+
+def test_a_stopped_recorder_first_takes_what_is_still_queued(tmp_path):
+    bag = tmp_path / 'run'
+    burst = 3000
+    with ros_context() as context:
+        source = Node('source', context=context)
+        deep = QoSProfile(depth=burst, reliability=ReliabilityPolicy.RELIABLE)
+        clock = source.create_publisher(Clock, CLOCK, deep)
+        process = recorder_process(bag, '-p', f'queue_depth:={burst}')
+        try:
+            assert wait_for(lambda: clock.get_subscription_count() > 0, 20.0)
+            for second in range(burst):
+                clock.publish(Clock(clock=Time(sec=second)))
+            process.send_signal(signal.SIGINT)           # before it can have taken them all
+            assert process.wait(timeout=30) == 0, process.stderr.read()
+        finally:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+        source.destroy_node()
+    seconds = [message.clock.sec for _, _, _, message in read_bag(bag, topics=[CLOCK])]
+    assert seconds == list(range(burst))

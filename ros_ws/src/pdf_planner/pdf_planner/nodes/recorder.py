@@ -25,6 +25,12 @@ from pdf_planner.nodes.executors import spin_fast
 
 DEFAULT_EXCLUDED = ['/rosout', '/parameter_events']
 
+DRAIN_QUIET_S = 0.3
+"""After SIGINT / SIGTERM, messages are still taken until none arrived for this long [s]..."""
+
+DRAIN_LIMIT_S = 5.0
+"""... or for at most this long [s]: a recorder behind its publishers catches up first."""
+
 
 def subscription_qos(offered: Sequence[QoSProfile], *, depth: int) -> QoSProfile:
     """A subscription QoS compatible with every offered one, as rosbag2 adapts to offers.
@@ -87,6 +93,7 @@ class Recorder(Node):
             compression=self.get_parameter('compression').value)
         self._ignored: set[str] = set()
         self._bag_closed = False
+        self._last_record_s = time.monotonic()
         self._logged_count = 0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(discovery_period_s, self.discover, clock=steady)
@@ -136,7 +143,12 @@ class Recorder(Node):
         self._ignored.add(topic)
         self.get_logger().warning(f'not recording {topic}: {reason}')
 
+    def quiet_for(self, seconds: float) -> bool:
+        """True if no message was recorded in the last `seconds` of wall time."""
+        return time.monotonic() - self._last_record_s >= seconds
+
     def _record(self, topic: str, data: bytes) -> None:
+        self._last_record_s = time.monotonic()
         if not self._bag_closed:
             self.writer.write(topic, data, log_time_ns=self.get_clock().now().nanoseconds)
 
@@ -167,7 +179,8 @@ class Recorder(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Record until SIGINT or SIGTERM, then finalize the bag (also on any other exit)."""
+    """Record until SIGINT or SIGTERM and what is still queued then, then finalize the bag
+    (also on any other exit)."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -178,8 +191,19 @@ def main(args: list[str] | None = None) -> int:
         print(f'recorder: {error}', file=sys.stderr)
         rclpy.try_shutdown()
         return 1
+    stopped_at_s: list[float] = []
+
+    def drained() -> bool:
+        """Once stopped, whether the subscriptions' queues are empty (or DRAIN_LIMIT_S passed)."""
+        if not stop.is_set():
+            return False
+        if not stopped_at_s:
+            stopped_at_s.append(time.monotonic())
+        return (recorder.quiet_for(DRAIN_QUIET_S)
+                or time.monotonic() - stopped_at_s[0] > DRAIN_LIMIT_S)
+
     try:
-        spin_fast(recorder, until=stop.is_set)
+        spin_fast(recorder, until=drained)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
