@@ -26,7 +26,7 @@ from pdf_planner_msgs.srv import CurrentVelocity
 from ros_helpers import ros_context
 
 AUV_COUNT = 3
-END_S = 300.0
+END_S = 900.0
 NAN = math.nan
 INJECT_EVERY_STEPS = 10
 """A batch of malformed inputs every this many simulated steps (a flood would only starve
@@ -137,6 +137,9 @@ def inject_until_done(runner: subprocess.Popen) -> dict[str, int]:
                         and all(math.isfinite(x) for x in state.x)]
                 if not real or real[-1].step < injected_at + INJECT_EVERY_STEPS:
                     continue
+                if fleet.get_subscription_count() < AUV_COUNT or not all(
+                        publisher.get_subscription_count() for publisher in commands):
+                    continue                    # not matched yet: the nodes would not hear it
                 injected_at = real[-1].step
                 for message in bad_fleet_states():
                     fleet.publish(message)
