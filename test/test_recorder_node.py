@@ -133,7 +133,11 @@ def test_a_stopped_recorder_first_takes_what_is_still_queued(tmp_path):
         clock = source.create_publisher(Clock, CLOCK, deep)
         process = recorder_process(bag, '-p', f'queue_depth:={burst}')
         try:
-            assert wait_for(lambda: clock.get_subscription_count() > 0, 20.0)
+            def recording() -> bool:                     # the recorder itself, not a stale peer
+                clock.publish(Clock(clock=Time(sec=-1)))
+                return CLOCK in recorded_topics(bag)
+
+            assert wait_for(recording, 30.0)
             for second in range(burst):
                 clock.publish(Clock(clock=Time(sec=second)))
             process.send_signal(signal.SIGINT)           # before it can have taken them all
@@ -144,4 +148,4 @@ def test_a_stopped_recorder_first_takes_what_is_still_queued(tmp_path):
                 process.wait()
         source.destroy_node()
     seconds = [message.clock.sec for _, _, _, message in read_bag(bag, topics=[CLOCK])]
-    assert seconds == list(range(burst))
+    assert [second for second in seconds if second >= 0] == list(range(burst))
