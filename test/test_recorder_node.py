@@ -2,12 +2,14 @@
 simulated time, and leaves a finalized bag on destroy, SIGINT and SIGTERM."""
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Iterator
 
 import pytest
 from builtin_interfaces.msg import Time
@@ -90,14 +92,22 @@ def recorded_topics(bag: Path) -> set[str]:
         return set()
 
 
-def recorder_process(bag: Path, *parameters: str) -> subprocess.Popen:
-    """The recorder executable writing bag, with quick discovery and flushes."""
-    return subprocess.Popen(
+@contextlib.contextmanager
+def recorder_process(bag: Path, *parameters: str) -> Iterator[subprocess.Popen]:
+    """The recorder executable writing bag, with quick discovery and flushes; killed after the
+    block if it is still running."""
+    process = subprocess.Popen(
         [str(RECORDER) if RECORDER.exists() else sys.executable, *(
             [] if RECORDER.exists() else ['-m', 'pdf_planner.nodes.recorder']),
          '--ros-args', '-p', f'output_dir:={bag}', '-p', 'discovery_period_s:=0.05',
          '-p', 'flush_period_s:=0.05', *parameters],
         env=dict(os.environ), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        yield process
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
 
 
 @pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
@@ -107,15 +117,10 @@ def test_signal_finalizes_the_bag_of_a_recorder_process(tmp_path, signum):
         source = Node('source', context=context)
         goal = source.create_publisher(GaussianMixture, GOAL_PDF, LATCHED)
         goal.publish(GaussianMixture(time_s=3.0, weights=[1.0]))
-        process = recorder_process(bag)
-        try:
+        with recorder_process(bag) as process:
             assert wait_for(lambda: GOAL_PDF in recorded_topics(bag), 20.0)
             process.send_signal(signum)
             assert process.wait(timeout=20) == 0, process.stderr.read()
-        finally:
-            if process.poll() is None:
-                process.kill()
-                process.wait()
         source.destroy_node()
     assert (bag / 'metadata.yaml').is_file()
     info = bag_metadata(bag)
@@ -131,8 +136,7 @@ def test_a_stopped_recorder_first_takes_what_is_still_queued(tmp_path):
         source = Node('source', context=context)
         deep = QoSProfile(depth=burst, reliability=ReliabilityPolicy.RELIABLE)
         clock = source.create_publisher(Clock, CLOCK, deep)
-        process = recorder_process(bag, '-p', f'queue_depth:={burst}')
-        try:
+        with recorder_process(bag, '-p', f'queue_depth:={burst}') as process:
             def recording() -> bool:                     # the recorder itself, not a stale peer
                 clock.publish(Clock(clock=Time(sec=-1)))
                 return CLOCK in recorded_topics(bag)
@@ -142,10 +146,6 @@ def test_a_stopped_recorder_first_takes_what_is_still_queued(tmp_path):
                 clock.publish(Clock(clock=Time(sec=second)))
             process.send_signal(signal.SIGINT)           # before it can have taken them all
             assert process.wait(timeout=30) == 0, process.stderr.read()
-        finally:
-            if process.poll() is None:
-                process.kill()
-                process.wait()
         source.destroy_node()
     seconds = [message.clock.sec for _, _, _, message in read_bag(bag, topics=[CLOCK])]
     assert [second for second in seconds if second >= 0] == list(range(burst))
