@@ -55,3 +55,27 @@ def test_late_planner_goes_stale_keeps_its_command_and_comes_back():
     lock.begin_step(3, deadline_s=4.0)
     lock.record(auv_id=0, step=3, course_rad=0.3, speed_mps=2.0)
     assert not lock.complete(active)
+
+
+def test_stale_planner_one_step_behind_is_waited_for_again():
+    """A stale planner only slower than the others loses every race for the open step: its
+    answer to the step before brings it back, and the barrier waits for it from then on."""
+    lock = barrier(2)
+    active = np.ones(2, dtype=bool)
+    lock.begin_step(0, deadline_s=1.0)
+    lock.record(auv_id=0, step=0, course_rad=0.2, speed_mps=2.0)
+    assert lock.expire(1.5, active) == [1]
+    lock.begin_step(1, deadline_s=2.0)
+    lock.record(auv_id=0, step=1, course_rad=0.3, speed_mps=2.0)
+    lock.begin_step(2, deadline_s=3.0)
+    too_old = lock.record(auv_id=1, step=0, course_rad=0.9, speed_mps=2.0)
+    assert not too_old.accepted and not too_old.rejoined and lock.stale[1]
+    answer = lock.record(auv_id=1, step=1, course_rad=0.9, speed_mps=2.0)
+    assert not answer.accepted and answer.rejoined and 'back' in answer.reason
+    assert lock.course_rad[1] == 0.0                  # the late command itself is dropped
+    lock.record(auv_id=0, step=2, course_rad=0.3, speed_mps=2.0)
+    assert not lock.complete(active)
+    assert lock.record(auv_id=1, step=2, course_rad=0.8, speed_mps=2.0).accepted
+    assert lock.complete(active) and lock.course_rad[1] == 0.8
+    live = lock.record(auv_id=0, step=1, course_rad=0.1, speed_mps=2.0)
+    assert not live.rejoined and 'open step is 2' in live.reason

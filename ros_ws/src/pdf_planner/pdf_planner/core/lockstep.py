@@ -13,13 +13,16 @@ class Answer:
 
     accepted: bool
     reason: str = ''
+    rejoined: bool = False      # a stale planner is back, though this command came too late
 
 
 class LockstepBarrier:
     """Collects one heading per AUV per step; missing planners past the deadline go stale.
 
     A stale planner's AUV keeps its last command and the barrier stops waiting for it; the
-    planner is taken back as soon as it answers the current step again. With no stale planner
+    planner is taken back as soon as it answers the open step or the one before it (it is in
+    step again, only slower than the others that the barrier no longer waits for: from then on
+    the barrier waits for it, within the deadline). With no stale planner
     the simulation is deterministic whatever the scheduling, since each step integrates only once
     every planner has answered that very step.
     """
@@ -50,6 +53,10 @@ class LockstepBarrier:
             return Answer(False, f'unknown auv_id {auv_id} (fleet has {self.auv_count})')
         if not (math.isfinite(course_rad) and math.isfinite(speed_mps)) or speed_mps < 0.0:
             return Answer(False, f'auv {auv_id}: invalid command ({course_rad}, {speed_mps})')
+        if step == self.step - 1 and self.stale[auv_id]:
+            self.stale[auv_id] = False
+            return Answer(False, f'auv {auv_id}: planner back after being stale (answered step '
+                                 f'{step}, waited for from open step {self.step})', rejoined=True)
         if step != self.step:
             return Answer(False,
                           f'auv {auv_id}: command for step {step}, open step is {self.step}')

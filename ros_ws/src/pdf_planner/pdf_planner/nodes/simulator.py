@@ -168,7 +168,7 @@ class SimulatorNode(Node):
         answer = self.barrier.record(auv_id=message.auv_id, step=message.step,
                                      course_rad=message.heading_rad,
                                      speed_mps=message.speed_mps)
-        if answer.reason and answer.accepted:
+        if answer.reason and (answer.accepted or answer.rejoined):
             self.get_logger().info(answer.reason)
         elif answer.reason:
             self.get_logger().warning(answer.reason)
