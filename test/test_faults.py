@@ -218,7 +218,10 @@ def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_s
                for line in lines), ''.join(lines)
     summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
     assert summary['planner_restarts'] == {f'planner_{KILLED_AUV}': 1}
-    assert summary['stale_planners_at_end'] == []
+    story = [line for line in simulator_log.read_text(encoding='utf-8').splitlines()
+             if 'stale' in line or f'auv {KILLED_AUV}:' in line or 'progress' in line]
+    assert summary['stale_planners_at_end'] == [], '\n'.join(
+        story[:20] + ['...'] + story[-20:] + [f'summary: {summary}'])
     # only the AUV that drove blind on its last command may have run into something
     assert {event['auv_id'] for event in summary['collisions']} <= {KILLED_AUV}, summary
 
