@@ -6,7 +6,7 @@
 # Usage: scripts/netns_mission.sh [--out DIR] [--auvs N] [--seconds S]
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-OUT=/tmp/netns_mission
+OUT="/tmp/netns_mission-$(date +%Y%m%dT%H%M%S)"   # new for each run: the runner refuses a used one
 AUVS=3
 SECONDS_SIM=120
 while [ $# -gt 0 ]; do
@@ -53,7 +53,7 @@ done
 export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
 export FASTDDS_BUILTIN_TRANSPORTS=UDPv4
 export XDG_CACHE_HOME="${XDG_CACHE_HOME:-${OUT}.cache}"
-mkdir -p "${OUT}"
+mkdir -p "$(dirname "${OUT}")"
 SCENARIO="${OUT}.scenario.yaml"
 python - "${SCENARIO}" "${AUVS}" "${SECONDS_SIM}" <<'PY'
 import sys

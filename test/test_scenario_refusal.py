@@ -119,3 +119,42 @@ def test_bad_override_and_flags_are_refused(tmp_path):
         [sys.executable, '-m', 'pdf_planner.mission_runner', '--domain-id', '500'],
         capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and '--domain-id: must be in 0..101' in result.stderr
+
+
+@pytest.mark.parametrize('used', ['earlier run', 'file'])
+def test_an_output_that_is_not_new_is_refused_untouched(tmp_path, used):
+    out = tmp_path / 'run'
+    if used == 'file':
+        out.write_text('notes', encoding='utf-8')
+    else:
+        (out / 'bag').mkdir(parents=True)
+        (out / 'summary.json').write_text('{"completed": true}', encoding='utf-8')
+    with pytest.MonkeyPatch.context() as patch:
+        started: list[str] = []
+        patch.setattr(mission_runner, 'start_node', lambda name, *_, **__: started.append(name))
+        errors = io.StringIO()
+        patch.setattr(sys, 'stderr', errors)
+        code = mission_runner.main(['--out', str(out), '--hours', '0.1'])
+    assert code == 2 and started == [], errors.getvalue()
+    assert f'--out {out}: ' in errors.getvalue()
+    if used == 'file':
+        assert out.read_text(encoding='utf-8') == 'notes'
+    else:
+        assert sorted(path.name for path in out.iterdir()) == ['bag', 'summary.json']
+        assert (out / 'summary.json').read_text(encoding='utf-8') == '{"completed": true}'
+
+
+def test_an_empty_output_directory_is_used(tmp_path):
+    out = tmp_path / 'run'
+    out.mkdir()
+
+    def refuse_to_start(name: str, *_, **__) -> None:
+        raise OSError(f'{name}: not started in this test')
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(mission_runner, 'start_node', refuse_to_start)
+        errors = io.StringIO()
+        patch.setattr(sys, 'stderr', errors)
+        code = mission_runner.main(['--out', str(out), '--hours', '0.1', '--no-record'])
+    assert code == 2 and 'current_field: not started in this test' in errors.getvalue()
+    assert (out / 'scenario.yaml').exists()

@@ -71,7 +71,15 @@ def first_snapshot_positions(pdf_run: Path, raw: dict, *, count: int, seed: int)
 def run_mission(spec: RunSpec, *, out: Path, scenario: Path, hours: float,
                 step_deadline_s: float, planners_per_process: int, common: list[str],
                 extra: list[str]) -> int:
-    """Run one mission through pdf_planner.mission_runner into out/spec.name."""
+    """Run one mission through pdf_planner.mission_runner into out/spec.name. An earlier run
+    there (the runner refuses a used directory) is moved to out/previous/, out of the report's
+    sight but not lost."""
+    earlier = out / spec.name
+    if earlier.exists():
+        kept = out / 'previous' / f'{spec.name}-{time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())}'
+        kept.parent.mkdir(exist_ok=True)
+        earlier.rename(kept)
+        print(f'[compare] {spec.name}: the earlier run there moved to {kept}', flush=True)
     command = [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
                '--hours', f'{hours:g}', '--out', str(out / spec.name),
                '--step-deadline', f'{step_deadline_s:g}',

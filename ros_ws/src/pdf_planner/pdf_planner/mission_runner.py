@@ -175,6 +175,22 @@ def follow_progress(log_path: Path, position: int) -> int:
         return log.tell()
 
 
+REPORTED_EXITS = {
+    'recorder': 'the rest of the run is not recorded',
+    'current_field': 'planners fall back to their cached current windows',
+    'mixture_optimizer': 'planners keep the PDF snapshots they have'}
+"""Nodes whose exit the mission outlives, and what it then lacks."""
+
+
+def report_exits(nodes: list[NodeProcess], reported: set[int]) -> None:
+    """Say once per process that a node exited, where its log is and what the run now lacks."""
+    for node in nodes:
+        if node.process.poll() is not None and node.process.pid not in reported:
+            reported.add(node.process.pid)
+            print(f'[mission] {node.name} exited ({node.process.returncode}): '
+                  f'{REPORTED_EXITS[node.name]}; see {node.log_path}', flush=True)
+
+
 def report_missing_summary(simulator: NodeProcess | None) -> None:
     """Say why there is no summary.json: the simulator never started, or how it ended."""
     if simulator is None:
@@ -185,6 +201,15 @@ def report_missing_summary(simulator: NodeProcess | None) -> None:
           f'writing one; the end of its log {simulator.log_path}:', flush=True)
     for line in tail:
         print(f'[mission]   {line}', flush=True)
+
+
+def refuse_used_output(out: Path) -> None:
+    """ValueError unless out is new or an empty directory: a run there would overwrite an
+    earlier run's logs and summary, and the recorder refuses an existing bag (the mission would
+    go on unrecorded, next to the old bag)."""
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        kind = 'a directory that is not empty' if out.is_dir() else 'not a directory'
+        raise ValueError(f'--out {out}: {kind}; give a new directory (or remove this one)')
 
 
 def claim_domain(domain_id: int | None) -> DomainClaim:
@@ -211,9 +236,10 @@ def run(arguments: argparse.Namespace) -> int:
         raw['time']['end_s'] = raw['time']['start_s'] + arguments.hours * 3600.0
     scenario = scenario_from_mapping(raw, source_path=arguments.scenario)
     validate_mission(scenario)
-    domain = claim_domain(arguments.domain_id)
     started = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
     out = arguments.out or Path('runs') / f'{scenario.name}-{started}'
+    refuse_used_output(out)
+    domain = claim_domain(arguments.domain_id)
     out.mkdir(parents=True, exist_ok=True)
     log_dir = out / 'logs'
     log_dir.mkdir(exist_ok=True)
@@ -247,14 +273,11 @@ def run(arguments: argparse.Namespace) -> int:
             log_dir=log_dir)
         nodes.append(simulator)
         position = 0
+        reported: set[int] = set()
         while simulator.process.poll() is None:
             time.sleep(0.5)
             position = follow_progress(simulator.log_path, position)
-            for node in nodes:
-                if node is not simulator and node.process.poll() is not None and \
-                        node.name in ('current_field', 'mixture_optimizer'):
-                    print(f'[mission] {node.name} exited ({node.process.returncode}); '
-                          f'see {node.log_path}', flush=True)
+            report_exits([node for node in nodes if node.name in REPORTED_EXITS], reported)
             if arguments.restart_planners:
                 restart_dead(planners, running=simulator.process.poll() is None)
         follow_progress(simulator.log_path, position)
