@@ -1,6 +1,7 @@
 """Faults through the mission runner: kill -9 a planner, the current field, the recorder; ^C."""
 from __future__ import annotations
 
+import io
 import json
 import os
 import signal
@@ -14,6 +15,7 @@ import yaml
 from rosbags.rosbag2 import Reader
 
 from mission_fixtures import small_scenario
+from pdf_planner import mission_runner
 from pdf_planner.bag import read_bag, recover_bag
 
 KILLED_AUV = 1
@@ -235,7 +237,61 @@ def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_s
     simulator_log = simulator_log.read_text(encoding='utf-8')
     assert f'auv {KILLED_AUV}: planner back after being stale' in simulator_log
     # The recorder can lose the restarted planner's first commands: it discovers the new
-    # process up to ~2 s of wall time after the simulator does (README, Faults). Later ones:
+    # process up to ~2 s of wall time after the simulator does (README, Faults). Later ones
+    # (but the final state's, which nothing waits for: the nodes are stopped once it is out):
     late = {state.step for state in states
-            if state.step > end_s - 1000.0 and state.active[KILLED_AUV]}
+            if end_s - 1000.0 < state.step < end_s and state.active[KILLED_AUV]}
     assert late and late <= answered                     # (its AUV may have left W blind)
+
+
+def test_a_recorder_that_fails_at_start_up_stops_the_mission_with_its_reason(tmp_path):
+    """The user asked for a recorded run: the runner stops everything rather than step unrecorded
+    (stand-in processes here: the recorder fails at once, the other nodes would wait forever)."""
+    failing = "print('recorder: cannot create the bag'); raise SystemExit(1)"
+    waiting = 'import time; time.sleep(120)'
+    started: list[mission_runner.NodeProcess] = []
+
+    def stand_in(name: str, executable: str, parameters: dict, *, log_dir: Path,
+                 namespace: str = '') -> mission_runner.NodeProcess:
+        command = [sys.executable, '-c', failing if name == 'recorder' else waiting]
+        log_path = log_dir / f'{name}.log'
+        started.append(mission_runner.NodeProcess(
+            name=name, process=mission_runner.launch(command, log_path, mode='w'),
+            log_path=log_path, command=command))
+        return started[-1]
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(mission_runner, 'start_node', stand_in)
+        errors = io.StringIO()
+        patch.setattr(sys, 'stderr', errors)
+        began = time.monotonic()
+        code = mission_runner.main(['--hours', '0.1', '--out', str(tmp_path / 'run')])
+    assert code == 1, errors.getvalue()
+    assert ('recorder exited (1) before the first step: recorder: cannot create the bag'
+            in errors.getvalue())
+    assert time.monotonic() - began < 30.0
+    assert {node.name for node in started} >= {'recorder', 'simulator', 'planner_0'}
+    assert all(node.process.poll() is not None for node in started)
+
+
+def test_a_node_that_does_not_stop_writes_its_stacks_before_it_is_killed(tmp_path, capsys):
+    """A node stuck at shutdown is killed after the grace period, and its log tells where."""
+    stuck = ('import signal, time\n'
+             'from pdf_planner.stack_dumps import enable_stack_dumps\n'
+             'enable_stack_dumps()\n'
+             'signal.signal(signal.SIGINT, signal.SIG_IGN)\n'
+             'def stuck_in_shutdown():\n'
+             '    time.sleep(120)\n'
+             'print("up", flush=True)\n'
+             'stuck_in_shutdown()\n')
+    log_path = tmp_path / 'stuck.log'
+    command = [sys.executable, '-c', stuck]
+    node = mission_runner.NodeProcess(name='stuck', log_path=log_path, command=command,
+                                      process=mission_runner.launch(command, log_path, mode='w'))
+    deadline = time.monotonic() + 30.0
+    while 'up' not in log_path.read_text(encoding='utf-8') and time.monotonic() < deadline:
+        time.sleep(0.05)
+    mission_runner.stop_nodes([node], grace_s=1.0)
+    assert node.process.returncode == -signal.SIGKILL
+    assert 'stuck did not stop within 1 s: killed' in capsys.readouterr().out
+    assert 'in stuck_in_shutdown' in log_path.read_text(encoding='utf-8')

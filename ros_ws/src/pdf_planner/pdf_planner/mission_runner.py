@@ -19,8 +19,13 @@ from pdf_planner.core.scenario import (ScenarioError, apply_overrides, default_s
                                        load_scenario, scenario_from_mapping)
 from pdf_planner.core.validation import validate_mission
 from pdf_planner.domains import DomainClaim, claim, refusal
+from pdf_planner.stack_dumps import STACK_DUMP_SIGNAL
 
 PROGRESS_PATTERN = re.compile(r'progress (t_sim=.*)$')
+STARTED_PATTERN = re.compile(r'\]: starting with \d+/\d+ planners')
+
+STACK_DUMP_WAIT_S = 1.0
+"""How long a node that does not stop gets to write its stacks before it is killed."""
 
 MAX_RESTARTS = 5
 """--restart-planners starts one planner at most this many times again (a crash loop stops)."""
@@ -117,7 +122,8 @@ def launch(command: list[str], log_path: Path, *, mode: str) -> subprocess.Popen
 
 
 def stop_nodes(nodes: list[NodeProcess], *, grace_s: float = 15.0) -> None:
-    """SIGINT every node still running, then SIGKILL whatever is left after grace_s."""
+    """SIGINT every node still running, then SIGKILL whatever is left after grace_s, once it
+    has written its threads' stacks to its log (pdf_planner.stack_dumps) for a diagnosis."""
     for node in nodes:
         if node.process.poll() is None:
             node.process.send_signal(signal.SIGINT)
@@ -127,9 +133,12 @@ def stop_nodes(nodes: list[NodeProcess], *, grace_s: float = 15.0) -> None:
         try:
             node.process.wait(timeout=remaining)
         except subprocess.TimeoutExpired:
-            print(f'[mission] {node.name} did not stop within {grace_s:g} s: killed', flush=True)
+            node.process.send_signal(STACK_DUMP_SIGNAL)
+            time.sleep(STACK_DUMP_WAIT_S)
             node.process.kill()
             node.process.wait()
+            print(f'[mission] {node.name} did not stop within {grace_s:g} s: killed; the stacks '
+                  f'of its threads then are at the end of {node.log_path}', flush=True)
 
 
 def start_planners(arguments: argparse.Namespace, *, auv_count: int, common: dict[str, object],
@@ -164,15 +173,31 @@ def restart_dead(planners: list[NodeProcess], *, running: bool) -> None:
               f'log in {node.log_path}', flush=True)
 
 
-def follow_progress(log_path: Path, position: int) -> int:
-    """Print the simulator's new progress lines from its log; return the new read position."""
+def follow_progress(log_path: Path, position: int) -> tuple[int, bool]:
+    """Print the simulator's new progress lines from its log; return the new read position and
+    whether the new lines say that it started stepping."""
+    started = False
     with log_path.open('r', encoding='utf-8', errors='replace') as log:
         log.seek(position)
         for line in log:
+            started = started or bool(STARTED_PATTERN.search(line))
             match = PROGRESS_PATTERN.search(line.rstrip())
             if match:
                 print(f'[mission] {match.group(1)}', flush=True)
-        return log.tell()
+        return log.tell(), started
+
+
+def startup_failure(nodes: list[NodeProcess]) -> str:
+    """Why the mission cannot start as asked ('' if it can): a recorder, current field or
+    optimizer that exited before the first step (the run would be unrecorded or have no current
+    or PDF to plan on)."""
+    for node in nodes:
+        if node.name in REPORTED_EXITS and node.process.poll() is not None:
+            lines = node.log_path.read_text(encoding='utf-8', errors='replace').splitlines()
+            last = lines[-1].strip() if lines else '(its log is empty)'
+            return (f'{node.name} exited ({node.process.returncode}) before the first step: '
+                    f'{last} (log: {node.log_path})')
+    return ''
 
 
 REPORTED_EXITS = {
@@ -254,6 +279,7 @@ def run(arguments: argparse.Namespace) -> int:
     planners: list[NodeProcess] = []
     simulator: NodeProcess | None = None
     interrupted = False
+    failure = ''
     wall_start = time.monotonic()
     try:
         common = {'scenario': scenario_path}
@@ -273,10 +299,15 @@ def run(arguments: argparse.Namespace) -> int:
             log_dir=log_dir)
         nodes.append(simulator)
         position = 0
+        stepping = False
         reported: set[int] = set()
         while simulator.process.poll() is None:
             time.sleep(0.5)
-            position = follow_progress(simulator.log_path, position)
+            position, started_now = follow_progress(simulator.log_path, position)
+            stepping = stepping or started_now
+            failure = '' if stepping else startup_failure(nodes)
+            if failure:
+                break
             report_exits([node for node in nodes if node.name in REPORTED_EXITS], reported)
             if arguments.restart_planners:
                 restart_dead(planners, running=simulator.process.poll() is None)
@@ -290,6 +321,9 @@ def run(arguments: argparse.Namespace) -> int:
         stop_nodes(recorders)          # last, so that it records the others' final messages
         domain.release()
     wall_s = time.monotonic() - wall_start
+    if failure:
+        print(f'[mission] ERROR: {failure}; every node stopped', file=sys.stderr, flush=True)
+        return 1
     if not summary_path.exists():
         report_missing_summary(simulator)
         return 130 if interrupted else 1

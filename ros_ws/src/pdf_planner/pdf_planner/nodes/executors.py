@@ -10,6 +10,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from pdf_planner.core.scenario import ScenarioError
+from pdf_planner.stack_dumps import enable_stack_dumps
 
 POLL_PERIOD_S = 0.1
 """Longest wait inside the executor, so that Python sees signals and `until` at this rate."""
@@ -69,6 +70,7 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence[Node]], *,
     call (a publish on an invalid context) before the KeyboardInterrupt is delivered.
     stock_while is spin_fast's.
     """
+    enable_stack_dumps()
     rclpy.init(args=args)
     nodes: list[Node] = []
     failure = ''

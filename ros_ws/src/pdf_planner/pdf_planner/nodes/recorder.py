@@ -22,6 +22,7 @@ from pdf_planner.bag import BagError, BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZ
     message_class
 from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.nodes.executors import spin_fast
+from pdf_planner.stack_dumps import enable_stack_dumps
 
 DEFAULT_EXCLUDED = ['/rosout', '/parameter_events']
 
@@ -181,6 +182,7 @@ class Recorder(Node):
 def main(args: list[str] | None = None) -> int:
     """Record until SIGINT or SIGTERM and what is still queued then, then finalize the bag
     (also on any other exit)."""
+    enable_stack_dumps()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):

@@ -1,0 +1,15 @@
+"""Stack dumps of a node process on request, for a node that hangs (no rclpy here: the mission
+runner uses it too)."""
+from __future__ import annotations
+
+import faulthandler
+import signal
+
+STACK_DUMP_SIGNAL = signal.SIGUSR1
+"""`kill -USR1 PID` makes a node program write every thread's Python stack to stderr (its log)."""
+
+
+def enable_stack_dumps() -> None:
+    """Let STACK_DUMP_SIGNAL dump the stacks, even of a thread stuck in C holding the GIL: the
+    mission runner asks for them before it kills a node that does not stop."""
+    faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)
