@@ -1,6 +1,7 @@
 """run_nodes, the main() of every node program: what is an interruption, what is an error."""
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 import textwrap
@@ -21,6 +22,10 @@ PROGRAM = textwrap.dedent('''
             self.create_timer(0.01, self.tick)
 
         def tick(self):
+            if sys.argv[1] == 'busy':
+                print('spinning', flush=True)
+                sum(range(2_000_000))         # Python work in every callback, as a planner's
+                return
             if sys.argv[1] == 'shut_down':
                 rclpy.shutdown()              # as rclpy's SIGINT handler thread does
                 self.publisher.publish(Empty())
@@ -47,3 +52,18 @@ def test_an_error_while_the_context_is_up_is_raised():
     assert result.returncode == 1
     assert 'RuntimeError: a genuine bug' in result.stderr
     assert 'on_interrupt called' not in result.stdout
+
+
+def test_a_stop_signal_lets_the_busy_callback_finish_then_stops_in_order():
+    """SIGINT/SIGTERM during Python work in a callback: no exception inside the callback (rclpy's
+    own handler raised KeyboardInterrupt there), on_interrupt, a normal exit."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        probe = subprocess.Popen([sys.executable, '-c', PROGRAM, 'busy'], stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
+        assert probe.stdout is not None
+        assert probe.stdout.readline() == 'spinning\n'
+        probe.send_signal(signum)
+        out, errors = probe.communicate(timeout=30)
+        assert probe.returncode == 0, errors
+        assert out.splitlines()[-2:] == ['on_interrupt called', 'exited normally'], errors
+        assert 'Traceback' not in errors and 'Exception in' not in errors, errors

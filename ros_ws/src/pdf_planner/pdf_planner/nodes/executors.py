@@ -1,19 +1,41 @@
 """How the node programs run: one main() for all, on rclpy's C++ EventsExecutor where it pays."""
 from __future__ import annotations
 
+import signal
 import sys
-from typing import Callable, Sequence
+import threading
+from contextlib import contextmanager
+from typing import Callable, Iterator, Sequence
 
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from pdf_planner.core.scenario import ScenarioError
 from pdf_planner.stack_dumps import enable_stack_dumps
 
 POLL_PERIOD_S = 0.1
 """Longest wait inside the executor, so that Python sees signals and `until` at this rate."""
+
+
+@contextmanager
+def stop_signals() -> Iterator[threading.Event]:
+    """An event that SIGINT and SIGTERM set while the block runs (the handlers before are put
+    back after it); on a thread other than the main one, where Python takes no signal, an event
+    nothing sets."""
+    stopped = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield stopped
+        return
+    previous = {signum: signal.signal(signum, lambda *_: stopped.set())
+                for signum in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield stopped
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 def fast_executor() -> Executor:
@@ -63,22 +85,27 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence[Node]], *,
               on_interrupt: Callable[[], None] = lambda: None) -> None:
     """The main() of a node program: init, build the nodes, spin, always clean up.
 
+    Once the nodes are built, SIGINT and SIGTERM only set a flag the spin loop polls: rclpy's own
+    handler shuts the context down from another thread and raises KeyboardInterrupt wherever
+    the main thread is, also inside a callback that C++ called (a suspect in a planner process
+    that never stopped after Ctrl-C). So the nodes stop, are destroyed and the context shuts
+    down in order, on this thread.
     A ScenarioError while building (a bad scenario or parameter) exits 1 with its reason;
-    Ctrl-C or an external shutdown before until() holds calls on_interrupt(), then exits normally.
-    So does an error raised after the context went down: rclpy's signal handler shuts the
-    context down from its own thread, so a callback busy at Ctrl-C can fail in its next rclpy
-    call (a publish on an invalid context) before the KeyboardInterrupt is delivered.
-    stock_while is spin_fast's.
+    a stop signal or an external shutdown before until() holds calls on_interrupt(), then exits
+    normally. So does an error raised after the context went down (a callback's next rclpy
+    call fails once someone else shut the context down). stock_while is spin_fast's.
     """
     enable_stack_dumps()
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[Node] = []
     failure = ''
     try:
-        nodes = list(make_nodes())
-        spin_fast(*nodes, until=until, stock_while=stock_while)
-        if not until():
-            on_interrupt()          # the context was shut down: rclpy handled the SIGINT
+        nodes = list(make_nodes())      # Ctrl-C here (e.g. while training) interrupts at once
+        with stop_signals() as stopped:
+            spin_fast(*nodes, until=lambda: until() or stopped.is_set(),
+                      stock_while=stock_while)
+            if not until():
+                on_interrupt()      # stopped by a signal, or the context was shut down
     except ScenarioError as error:
         failure = f'{program}: bad input: {error}'
     except (KeyboardInterrupt, ExternalShutdownException):

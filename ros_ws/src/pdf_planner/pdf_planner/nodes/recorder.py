@@ -1,9 +1,7 @@
 """recorder node: records every topic of a run, serialized, into a self-contained MCAP bag."""
 from __future__ import annotations
 
-import signal
 import sys
-import threading
 import time
 from functools import partial
 from pathlib import Path
@@ -21,7 +19,7 @@ from rclpy.signals import SignalHandlerOptions
 from pdf_planner.bag import BagError, BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE_BYTES, \
     message_class
 from pdf_planner.core.scenario import default_scenario_path
-from pdf_planner.nodes.executors import spin_fast
+from pdf_planner.nodes.executors import spin_fast, stop_signals
 from pdf_planner.stack_dumps import enable_stack_dumps
 
 DEFAULT_EXCLUDED = ['/rosout', '/parameter_events']
@@ -184,33 +182,32 @@ def main(args: list[str] | None = None) -> int:
     (also on any other exit)."""
     enable_stack_dumps()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
-    try:
-        recorder = Recorder()
-    except ValueError as error:                 # BagError, ScenarioError, bad parameters
-        print(f'recorder: {error}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 1
-    stopped_at_s: list[float] = []
+    with stop_signals() as stop:
+        try:
+            recorder = Recorder()
+        except ValueError as error:                 # BagError, ScenarioError, bad parameters
+            print(f'recorder: {error}', file=sys.stderr)
+            rclpy.try_shutdown()
+            return 1
+        stopped_at_s: list[float] = []
 
-    def drained() -> bool:
-        """Once stopped, whether the subscriptions' queues are empty (or DRAIN_LIMIT_S passed)."""
-        if not stop.is_set():
-            return False
-        if not stopped_at_s:
-            stopped_at_s.append(time.monotonic())
-        return (recorder.quiet_for(DRAIN_QUIET_S)
-                or time.monotonic() - stopped_at_s[0] > DRAIN_LIMIT_S)
+        def drained() -> bool:
+            """Once stopped, whether the subscriptions' queues are empty (or DRAIN_LIMIT_S
+            passed)."""
+            if not stop.is_set():
+                return False
+            if not stopped_at_s:
+                stopped_at_s.append(time.monotonic())
+            return (recorder.quiet_for(DRAIN_QUIET_S)
+                    or time.monotonic() - stopped_at_s[0] > DRAIN_LIMIT_S)
 
-    try:
-        spin_fast(recorder, until=drained)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        recorder.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            spin_fast(recorder, until=drained)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            recorder.destroy_node()
+            rclpy.try_shutdown()
     return 0
 
 
