@@ -204,7 +204,8 @@ REPORTED_EXITS = {
     'recorder': 'the rest of the run is not recorded',
     'current_field': 'planners fall back to their cached current windows',
     'mixture_optimizer': 'planners keep the PDF snapshots they have'}
-"""Nodes whose exit the mission outlives, and what it then lacks."""
+"""Nodes whose exit once stepping has begun the mission outlives, and what it then lacks
+(before the first step such an exit stops the mission: startup_failure)."""
 
 
 def report_exits(nodes: list[NodeProcess], reported: set[int]) -> None:
