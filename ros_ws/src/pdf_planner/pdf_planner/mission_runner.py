@@ -209,9 +209,11 @@ REPORTED_EXITS = {
 
 
 def report_exits(nodes: list[NodeProcess], reported: set[int]) -> None:
-    """Say once per process that a node exited, where its log is and what the run now lacks."""
+    """Say once per process that a node of REPORTED_EXITS exited, where its log is and what
+    the run now lacks."""
     for node in nodes:
-        if node.process.poll() is not None and node.process.pid not in reported:
+        if (node.name in REPORTED_EXITS and node.process.poll() is not None
+                and node.process.pid not in reported):
             reported.add(node.process.pid)
             print(f'[mission] {node.name} exited ({node.process.returncode}): '
                   f'{REPORTED_EXITS[node.name]}; see {node.log_path}', flush=True)
@@ -309,7 +311,7 @@ def run(arguments: argparse.Namespace) -> int:
             failure = '' if stepping else startup_failure(nodes)
             if failure:
                 break
-            report_exits([node for node in nodes if node.name in REPORTED_EXITS], reported)
+            report_exits(nodes, reported)
             if arguments.restart_planners:
                 restart_dead(planners, running=simulator.process.poll() is None)
         follow_progress(simulator.log_path, position)
