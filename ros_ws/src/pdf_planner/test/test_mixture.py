@@ -68,6 +68,17 @@ def test_gradient_matches_finite_differences():
     np.testing.assert_array_equal(gradient, mixture.gradient(points))
 
 
+def test_a_single_point_gets_the_density_and_gradient_of_many():
+    mixture = small_mixture()
+    points = np.random.default_rng(5).uniform([-1.0, -1.0], [11.0, 9.0], size=(300, 2))
+    density, gradient = mixture.density_and_gradient(points)
+    assert np.count_nonzero(density == 0.0) > 10 and np.count_nonzero(density) > 100
+    for point, expected_density, expected_gradient in zip(points, density, gradient):
+        single_density, single_gradient = mixture.density_and_gradient(point)
+        assert single_density == pytest.approx(expected_density, rel=1e-12, abs=0.0)
+        np.testing.assert_allclose(single_gradient, expected_gradient, rtol=1e-12, atol=1e-300)
+
+
 def test_sampling_refuses_a_component_almost_outside_the_roi():
     far = GaussianMixture(means=np.array([[0.0, 0.0], [5.0, 4.0]]),
                           covariances=np.array([[[1e-2, 0.0], [0.0, 1e9]], np.eye(2)]),

@@ -115,8 +115,8 @@ def test_total_gradient_is_the_sum_and_heading_is_its_descent():
 
 
 def test_repulsive_potential_vanishes_at_the_influence_distance():
-    value, slope = repulsive_potential(np.array([4999.0, 5000.0, 5001.0, 2000.0]), gain=200.0,
-                                       influence_m=5000.0)
+    value, slope = np.array([repulsive_potential(distance, 200.0, 5000.0)
+                             for distance in (4999.0, 5000.0, 5001.0, 2000.0)]).T
     assert value[0] > 0.0 and value[1] == 0.0 and value[2] == 0.0
     assert slope[2] == 0.0 and slope[3] < slope[0] < 0.0
     assert value[3] == pytest.approx(0.5 * 200.0 * (1.0 / 2.0 - 1.0 / 5.0) ** 2)
@@ -225,14 +225,31 @@ def test_peer_index_tree_and_scan_agree():
     rng = np.random.default_rng(3)
     positions = rng.uniform(0.0, 90000.0, size=(1000, 2))
     tree = PeerIndex(positions)
-    scan = PeerIndex(positions[:50])
     point = np.array([45000.0, 45000.0])
-    offsets, distances = tree.near(point, 10000.0)
+    distances = np.hypot(*(point - tree.around(point, 10000.0)).T)
     expected = np.hypot(*(point - positions).T)
-    assert sorted(distances) == pytest.approx(sorted(expected[expected <= 10000.0]))
-    offsets, distances = scan.near(point, 20000.0)
-    expected = expected[:50]
-    assert sorted(distances) == pytest.approx(sorted(expected[expected <= 20000.0]))
+    assert sorted(distances[distances <= 10000.0]) == pytest.approx(
+        sorted(expected[expected <= 10000.0]))
+    assert len(PeerIndex(positions[:50]).around(point, 20000.0)) == 50   # a scan takes all
+
+
+def test_peers_indexed_by_a_tree_give_the_terms_of_scanned_ones():
+    rng = np.random.default_rng(4)
+    angles = rng.uniform(0.0, 2.0 * math.pi, size=200)
+    radii = rng.uniform(6000.0, 20000.0, size=200)
+    point = np.array([45000.0, 45000.0])
+    peers = point + radii[:, None] * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    field = PotentialField(params(), ROI)
+    chunks = [PeerIndex(part) for part in np.array_split(peers, 4)]    # 50 each: scanned
+    value, gradient = field.repulsion(point, PeerIndex(peers))
+    assert value > 0.0 and np.any(gradient)
+    assert value == pytest.approx(sum(field.repulsion(point, c)[0] for c in chunks), rel=1e-12)
+    np.testing.assert_allclose(gradient, sum(field.repulsion(point, c)[1] for c in chunks),
+                               rtol=1e-12)
+    likelihood, likelihood_gradient = field.likelihood(point, PeerIndex(peers))
+    assert 0.0 < likelihood < 1.0
+    assert likelihood == pytest.approx(
+        math.prod(field.likelihood(point, c)[0] for c in chunks), rel=1e-12)
 
 
 def test_signed_distance_to_convex_polygons():

@@ -5,6 +5,7 @@ import math
 from typing import Sequence
 
 import numpy as np
+from numba import njit
 
 AREA_TOLERANCE_M2 = 1e-6
 """A polygon with less area than this is degenerate."""
@@ -36,33 +37,92 @@ def validate_convex_polygon(vertices: np.ndarray, field: str) -> np.ndarray:
     return vertices
 
 
+@njit(cache=True)
+def polygon_signed_distance(x: float, y: float, starts: np.ndarray, edges: np.ndarray,
+                            lengths2: np.ndarray, normals: np.ndarray, begin: int,
+                            end: int) -> tuple[float, float, float]:
+    """Signed distance from (x, y) to the convex polygon of edges begin..end-1, and its gradient.
+
+    The edges are stacked as ConvexPolygons keeps them (start vertex, edge vector, squared
+    length, unit outward normal). Negative inside; the unit gradient points away from the
+    polygon outside and towards its nearest edge inside (that edge's normal on the boundary).
+    Compiled (numba): the planner and the simulator ask this for single points every step.
+    """
+    nearest = math.inf
+    edge = begin
+    away_x = away_y = 0.0
+    inside = True
+    for j in range(begin, end):
+        relative_x = x - starts[j, 0]
+        relative_y = y - starts[j, 1]
+        fraction = min(max((relative_x * edges[j, 0] + relative_y * edges[j, 1]) / lengths2[j],
+                           0.0), 1.0)
+        offset_x = relative_x - fraction * edges[j, 0]
+        offset_y = relative_y - fraction * edges[j, 1]
+        length = math.sqrt(offset_x * offset_x + offset_y * offset_y)
+        if length < nearest:
+            nearest, edge, away_x, away_y = length, j, offset_x, offset_y
+        if relative_x * normals[j, 0] + relative_y * normals[j, 1] > 0.0:
+            inside = False
+    if nearest <= 1e-9:
+        return (-nearest if inside else nearest), normals[edge, 0], normals[edge, 1]
+    sign = -1.0 if inside else 1.0
+    return sign * nearest, sign * away_x / nearest, sign * away_y / nearest
+
+
+@njit(cache=True)
+def _signed_distances(x: float, y: float, within_m: float, starts: np.ndarray,
+                      edges: np.ndarray, lengths2: np.ndarray, normals: np.ndarray,
+                      bounds: np.ndarray, centres: np.ndarray,
+                      radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """ConvexPolygons.signed_distances on the stacked arrays; bounding circles prune."""
+    count = len(bounds) - 1
+    distances = np.empty(count)
+    directions = np.empty((count, 2))
+    kept = 0
+    for polygon in range(count):
+        if math.hypot(x - centres[polygon, 0], y - centres[polygon, 1]) \
+                - radii[polygon] > within_m:
+            continue
+        distance, direction_x, direction_y = polygon_signed_distance(
+            x, y, starts, edges, lengths2, normals, bounds[polygon], bounds[polygon + 1])
+        if distance <= within_m:
+            distances[kept] = distance
+            directions[kept, 0] = direction_x
+            directions[kept, 1] = direction_y
+            kept += 1
+    return distances[:kept], directions[:kept]
+
+
 class ConvexPolygons:
-    """A set of convex CCW polygons with all edges stacked for vectorized distance queries."""
+    """A set of convex CCW polygons with all edges stacked for compiled distance queries.
+
+    Edge j of polygon i is row bounds[i] <= j < bounds[i + 1] of starts (its first vertex),
+    edges (vector to the next vertex), lengths2 (squared length) and normals (unit, outward);
+    centres and radii are the polygons' bounding circles.
+    """
 
     def __init__(self, polygons: Sequence[np.ndarray]) -> None:
         """Validate and stack the polygons (each (k_i, 2) [m], CCW, convex)."""
         checked = [validate_convex_polygon(p, f'polygons[{i}]') for i, p in enumerate(polygons)]
         self.count = len(checked)
+        self.bounds = np.cumsum([0] + [len(p) for p in checked]).astype(np.int64)
         if not checked:
-            self._starts = np.zeros((0, 2))
-            self._edges = np.zeros((0, 2))
-            self._normals = np.zeros((0, 2))
-            self._offsets = np.zeros(0, dtype=int)
-            self._owners = np.zeros(0, dtype=int)
-            self._centres = np.zeros((0, 2))
-            self._radii = np.zeros(0)
-            self._lengths2 = np.zeros(0)
+            self.starts = np.zeros((0, 2))
+            self.edges = np.zeros((0, 2))
+            self.normals = np.zeros((0, 2))
+            self.centres = np.zeros((0, 2))
+            self.radii = np.zeros(0)
+            self.lengths2 = np.zeros(0)
             return
-        self._starts = np.concatenate(checked)
-        self._edges = np.concatenate([np.roll(p, -1, axis=0) - p for p in checked])
-        self._lengths2 = np.einsum('ij,ij->i', self._edges, self._edges)
-        lengths = np.sqrt(self._lengths2)
-        self._normals = (np.stack([self._edges[:, 1], -self._edges[:, 0]], axis=1)
-                         / lengths[:, None])
-        self._offsets = np.cumsum([0] + [len(p) for p in checked[:-1]])
-        self._owners = np.repeat(np.arange(self.count), [len(p) for p in checked])
-        self._centres = np.array([p.mean(axis=0) for p in checked])
-        self._radii = np.array([np.max(np.hypot(*(p - p.mean(axis=0)).T)) for p in checked])
+        self.starts = np.concatenate(checked)
+        self.edges = np.concatenate([np.roll(p, -1, axis=0) - p for p in checked])
+        self.lengths2 = np.einsum('ij,ij->i', self.edges, self.edges)
+        lengths = np.sqrt(self.lengths2)
+        self.normals = (np.stack([self.edges[:, 1], -self.edges[:, 0]], axis=1)
+                        / lengths[:, None])
+        self.centres = np.array([p.mean(axis=0) for p in checked])
+        self.radii = np.array([np.max(np.hypot(*(p - p.mean(axis=0)).T)) for p in checked])
 
     def signed_distances(self, point: np.ndarray, *,
                          within_m: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
@@ -74,29 +134,12 @@ class ConvexPolygons:
 
         Returns:
             distances (P',) [m], negative inside, and unit gradients (P', 2) of the signed
-            distance (pointing away from the polygon outside, towards its nearest edge inside).
+            distance (pointing away from the polygon outside, towards its nearest edge inside),
+            in polygon order.
         """
-        if self.count == 0 or not (
-                np.hypot(*(point - self._centres).T) - self._radii <= within_m).any():
-            return np.zeros(0), np.zeros((0, 2))
-        relative = point - self._starts
-        fraction = np.clip(np.einsum('ij,ij->i', relative, self._edges) / self._lengths2,
-                           0.0, 1.0)
-        away = relative - fraction[:, None] * self._edges
-        lengths = np.hypot(away[:, 0], away[:, 1])
-        nearest = np.minimum.reduceat(lengths, self._offsets)
-        side = np.einsum('ij,ij->i', relative, self._normals)
-        inside = np.maximum.reduceat(side, self._offsets) <= 0.0
-        candidates = np.where(lengths == nearest[self._owners], np.arange(len(lengths)),
-                              len(lengths))
-        edge = np.minimum.reduceat(candidates, self._offsets)
-        directions = np.where((nearest > 1e-9)[:, None],
-                              away[edge] / np.maximum(nearest, 1e-300)[:, None],
-                              self._normals[edge])
-        distances = np.where(inside, -nearest, nearest)
-        directions = np.where((inside & (nearest > 1e-9))[:, None], -directions, directions)
-        keep = distances <= within_m
-        return distances[keep], directions[keep]
+        return _signed_distances(float(point[0]), float(point[1]), float(within_m),
+                                 self.starts, self.edges, self.lengths2, self.normals,
+                                 self.bounds, self.centres, self.radii)
 
 
 def segment_distances(points: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:

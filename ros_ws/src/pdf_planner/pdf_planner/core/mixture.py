@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
+from numba import njit
 from scipy.special import ndtr, owens_t
 
 from pdf_planner.core.scenario import (
@@ -73,6 +74,30 @@ def check_covariances(covariances: np.ndarray, field: str) -> None:
             raise ValueError(f'{field}[{index}]: not positive definite')
 
 
+@njit(cache=True)
+def density_and_gradient_at(x: float, y: float, means: np.ndarray, precisions: np.ndarray,
+                            scales: np.ndarray, weights: np.ndarray, length_x_m: float,
+                            length_y_m: float) -> tuple[float, float, float]:
+    """f_x and its gradient at one point (x, y): GaussianMixture.density_and_gradient compiled
+    (numba) for the planner, which asks it once per AUV and step.
+
+    Component i is scales[i] exp(-(x - mu_i)' precisions[i] (x - mu_i) / 2), 0 outside W.
+    """
+    if not (0.0 <= x <= length_x_m and 0.0 <= y <= length_y_m):
+        return 0.0, 0.0, 0.0
+    density = gradient_x = gradient_y = 0.0
+    for i in range(len(weights)):
+        dx = x - means[i, 0]
+        dy = y - means[i, 1]
+        slope_x = precisions[i, 0, 0] * dx + precisions[i, 0, 1] * dy
+        slope_y = precisions[i, 1, 0] * dx + precisions[i, 1, 1] * dy
+        value = weights[i] * scales[i] * math.exp(-0.5 * (dx * slope_x + dy * slope_y))
+        density += value
+        gradient_x -= value * slope_x
+        gradient_y -= value * slope_y
+    return density, gradient_x, gradient_y
+
+
 class GaussianMixture:
     """One snapshot of eq. 9: sum_i w_i f_i(x) with each f_i a Gaussian truncated to W.
 
@@ -125,9 +150,9 @@ class GaussianMixture:
         self.weights = weights / weights.sum()
         self.roi = roi
         self.masses = masses
-        self._precisions = np.linalg.inv(covariances)
+        self.precisions = np.linalg.inv(covariances)
         determinants = np.linalg.det(covariances)
-        self._scales = 1.0 / (2.0 * math.pi * np.sqrt(determinants) * masses)
+        self.scales = 1.0 / (2.0 * math.pi * np.sqrt(determinants) * masses)
 
     @property
     def component_count(self) -> int:
@@ -140,16 +165,12 @@ class GaussianMixture:
         lead = (-1,) + (1,) * (points.ndim - 1)
         dx = points[..., 0] - self.means[:, 0].reshape(lead)
         dy = points[..., 1] - self.means[:, 1].reshape(lead)
-        slope_x = self._precisions[:, 0, 0].reshape(lead) * dx + \
-            self._precisions[:, 0, 1].reshape(lead) * dy
-        slope_y = self._precisions[:, 1, 0].reshape(lead) * dx + \
-            self._precisions[:, 1, 1].reshape(lead) * dy
-        values = self._scales.reshape(lead) * np.exp(-0.5 * (dx * slope_x + dy * slope_y))
-        if points.ndim == 1:     # the planner's single point: no array ops for the mask
-            x, y = points
-            values = values * (0.0 <= x <= self.roi.length_x_m and 0.0 <= y <= self.roi.length_y_m)
-        else:
-            values = values * self.roi.contains(points)
+        slope_x = self.precisions[:, 0, 0].reshape(lead) * dx + \
+            self.precisions[:, 0, 1].reshape(lead) * dy
+        slope_y = self.precisions[:, 1, 0].reshape(lead) * dx + \
+            self.precisions[:, 1, 1].reshape(lead) * dy
+        values = self.scales.reshape(lead) * np.exp(-0.5 * (dx * slope_x + dy * slope_y))
+        values = values * self.roi.contains(points)
         slopes = np.empty(dx.shape + (2,))
         slopes[..., 0], slopes[..., 1] = slope_x, slope_y
         return slopes, values
@@ -170,7 +191,14 @@ class GaussianMixture:
         """f_x (...,) and d f_x / d x (..., 2) at points (..., 2), in one pass over the components.
 
         d f_i / d x = -f_i(x) Sigma_i^-1 (x - mu_i) for each Gaussian component of eq. 9.
+        A single point (2,) goes through the compiled density_and_gradient_at.
         """
+        points = np.asarray(points, dtype=float)
+        if points.shape == (2,):
+            density, gradient_x, gradient_y = density_and_gradient_at(
+                points[0], points[1], self.means, self.precisions, self.scales, self.weights,
+                self.roi.length_x_m, self.roi.length_y_m)
+            return np.float64(density), np.array([gradient_x, gradient_y])
         slopes, values = self._slopes_and_densities(points)
         return (self._weighted_sum(values),
                 -self._weighted_sum(values[..., np.newaxis] * slopes))

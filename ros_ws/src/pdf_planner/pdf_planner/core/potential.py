@@ -39,12 +39,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import numpy as np
+from numba import njit
 
-from pdf_planner.core.geometry import ConvexPolygons
-from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.geometry import ConvexPolygons, polygon_signed_distance
+from pdf_planner.core.mixture import GaussianMixture, density_and_gradient_at
 from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, require
 
 LENGTH_SCALE_M = 1000.0
@@ -58,7 +59,18 @@ BRUTE_FORCE_PEERS = 64
 
 CUTOUT_MODES = ('hard', 'smooth')
 
-_WALL_DIRECTIONS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+
+class _MixtureArrays(NamedTuple):
+    """What the compiled attraction reads of a GaussianMixture."""
+
+    means: np.ndarray
+    precisions: np.ndarray
+    scales: np.ndarray
+    weights: np.ndarray
+
+
+_NO_MIXTURE = _MixtureArrays(np.zeros((0, 2)), np.zeros((0, 2, 2)), np.zeros(0), np.zeros(0))
+"""No snapshot yet: no component, no attraction."""
 
 
 @dataclass(frozen=True)
@@ -131,51 +143,151 @@ class PlannerParams:
                                         'planner.cutout_smoothing_m', strictly_positive=True))
 
 
-def repulsive_potential(distance_m: np.ndarray, *, gain: float,
-                        influence_m: float) -> tuple[np.ndarray, np.ndarray]:
+@njit(cache=True)
+def repulsive_potential(distance_m: float, gain: float,
+                        influence_m: float) -> tuple[float, float]:
     """Eqs. 16 and 18: U = eta/2 (1/rho - 1/rho_0)^2 for rho <= rho_0, else 0, rho in km.
 
     Args:
-        distance_m: distances rho [m]; values below RHO_FLOOR_M (or negative) are floored.
+        distance_m: distance rho [m]; below RHO_FLOOR_M (or negative) it is floored.
         gain: eta.
         influence_m: rho_0 [m].
 
     Returns:
-        U (nondimensional) and dU/drho [1/m], shaped like distance_m.
+        U (nondimensional) and dU/drho [1/m].
     """
-    distance_m = np.asarray(distance_m, dtype=float)
-    rho = np.maximum(distance_m, RHO_FLOOR_M) / LENGTH_SCALE_M
+    if distance_m > influence_m:
+        return 0.0, 0.0
+    rho = max(distance_m, RHO_FLOOR_M) / LENGTH_SCALE_M
     excess = 1.0 / rho - LENGTH_SCALE_M / influence_m
-    active = distance_m <= influence_m
-    value = np.where(active, 0.5 * gain * excess * excess, 0.0)
-    slope = np.where(active, -gain * excess / (rho * rho) / LENGTH_SCALE_M, 0.0)
-    return value, slope
+    return 0.5 * gain * excess * excess, -gain * excess / (rho * rho) / LENGTH_SCALE_M
+
+
+@njit(cache=True)
+def _likelihood_at(x: float, y: float, previous: np.ndarray, fov_radius_m: float,
+                   smoothing_m: float, hard: bool) -> tuple[float, float, float]:
+    """Eq. 14 at (x, y) over the FOV disks of previous (k, 2) [m], and its gradient [1/m].
+
+    hard: L = 0 inside a disk, else 1. Smooth: each peer at distance d contributes the C1
+    smoothstep s^2 (3 - 2 s), s = clip((d - r) / smoothing, 0, 1), and L is their product.
+    """
+    reach = fov_radius_m if hard else fov_radius_m + smoothing_m
+    value = 1.0
+    gradient_x = gradient_y = 0.0
+    for peer in range(previous.shape[0]):
+        offset_x = x - previous[peer, 0]
+        offset_y = y - previous[peer, 1]
+        squared = offset_x * offset_x + offset_y * offset_y
+        if squared > reach * reach:
+            continue
+        if hard:
+            return 0.0, 0.0, 0.0
+        distance = math.sqrt(squared)
+        ramp = min(max((distance - fov_radius_m) / smoothing_m, 0.0), 1.0)
+        if ramp == 0.0:
+            return 0.0, 0.0, 0.0
+        shape = 3.0 - 2.0 * ramp
+        value *= ramp * ramp * shape
+        log_slope = 6.0 * (1.0 - ramp) / (smoothing_m * ramp * shape) / distance
+        gradient_x += log_slope * offset_x
+        gradient_y += log_slope * offset_y
+    return value, value * gradient_x, value * gradient_y
+
+
+@njit(cache=True)
+def _attraction_at(x: float, y: float, previous: np.ndarray, weight: float, area_m2: float,
+                   means: np.ndarray, precisions: np.ndarray, scales: np.ndarray,
+                   weights: np.ndarray, length_x_m: float, length_y_m: float,
+                   fov_radius_m: float, smoothing_m: float,
+                   hard: bool) -> tuple[float, float, float]:
+    """Eqs. 13-15 weighted at (x, y): -w_f A f*(x) L(x) and its gradient [1/m]
+    (grad pi = L grad f* + f* grad L); 0 without components or weight."""
+    if weight == 0.0 or len(weights) == 0:
+        return 0.0, 0.0, 0.0
+    likelihood, likelihood_x, likelihood_y = _likelihood_at(x, y, previous, fov_radius_m,
+                                                            smoothing_m, hard)
+    if likelihood == 0.0:
+        return 0.0, 0.0, 0.0
+    density, density_x, density_y = density_and_gradient_at(
+        x, y, means, precisions, scales, weights, length_x_m, length_y_m)
+    scale = -weight * area_m2
+    return (scale * density * likelihood,
+            scale * (likelihood * density_x + density * likelihood_x),
+            scale * (likelihood * density_y + density * likelihood_y))
+
+
+@njit(cache=True)
+def _obstacle_at(x: float, y: float, starts: np.ndarray, edges: np.ndarray,
+                 lengths2: np.ndarray, normals: np.ndarray, bounds: np.ndarray,
+                 centres: np.ndarray, radii: np.ndarray, length_x_m: float, length_y_m: float,
+                 gain: float, influence_m: float,
+                 auv_radius_m: float) -> tuple[float, float, float]:
+    """Eqs. 16-17 at (x, y) summed over the C-obstacles and ROI walls within rho_0, and the
+    gradient [1/m]; rho to a C-obstacle is the signed polygon distance minus the AUV radius."""
+    value = gradient_x = gradient_y = 0.0
+    within = influence_m + auv_radius_m
+    for polygon in range(len(bounds) - 1):
+        if math.hypot(x - centres[polygon, 0], y - centres[polygon, 1]) \
+                - radii[polygon] > within:
+            continue
+        distance, direction_x, direction_y = polygon_signed_distance(
+            x, y, starts, edges, lengths2, normals, bounds[polygon], bounds[polygon + 1])
+        if distance <= within:
+            term, slope = repulsive_potential(distance - auv_radius_m, gain, influence_m)
+            value += term
+            gradient_x += slope * direction_x
+            gradient_y += slope * direction_y
+    for distance, direction_x, direction_y in ((x, 1.0, 0.0), (length_x_m - x, -1.0, 0.0),
+                                               (y, 0.0, 1.0), (length_y_m - y, 0.0, -1.0)):
+        if distance <= influence_m:
+            term, slope = repulsive_potential(distance, gain, influence_m)
+            value += term
+            gradient_x += slope * direction_x
+            gradient_y += slope * direction_y
+    return value, gradient_x, gradient_y
+
+
+@njit(cache=True)
+def _repulsion_at(x: float, y: float, peers: np.ndarray, gain: float,
+                  influence_m: float) -> tuple[float, float, float]:
+    """Eqs. 18-19 at (x, y) summed over the peers (k, 2) within rho_0, and the gradient [1/m]."""
+    value = gradient_x = gradient_y = 0.0
+    for peer in range(peers.shape[0]):
+        offset_x = x - peers[peer, 0]
+        offset_y = y - peers[peer, 1]
+        squared = offset_x * offset_x + offset_y * offset_y
+        if squared > influence_m * influence_m:
+            continue
+        distance = math.sqrt(squared)
+        term, slope = repulsive_potential(distance, gain, influence_m)
+        scale = slope / max(distance, RHO_FLOOR_M)
+        value += term
+        gradient_x += scale * offset_x
+        gradient_y += scale * offset_y
+    return value, gradient_x, gradient_y
 
 
 class PeerIndex:
     """Positions of the other AUVs at one step, indexed for radius queries.
 
-    Up to BRUTE_FORCE_PEERS peers a vectorized scan is faster than a tree; beyond, a k-d tree
-    (scipy cKDTree) keeps each query O(log N + k).
+    Up to BRUTE_FORCE_PEERS peers the compiled terms scan all of them, faster than any
+    pre-selection; beyond, a k-d tree (scipy cKDTree) keeps each query O(log N + k).
     """
 
     def __init__(self, positions_m: np.ndarray) -> None:
         """Index (N, 2) peer positions [m] (the AUV itself excluded)."""
-        self.positions_m = np.asarray(positions_m, dtype=float).reshape(-1, 2)
+        self.positions_m = np.ascontiguousarray(positions_m, dtype=float).reshape(-1, 2)
         self._tree = None
         if len(self.positions_m) > BRUTE_FORCE_PEERS:
             from scipy.spatial import cKDTree   # here: only large fleets pay its import
             self._tree = cKDTree(self.positions_m)
 
-    def near(self, point: np.ndarray, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
-        """Offsets point - peer (k, 2) [m] and distances (k,) [m] of the peers within radius_m."""
+    def around(self, point: np.ndarray, radius_m: float) -> np.ndarray:
+        """Positions (k, 2) [m] of a superset of the peers within radius_m of point: all of
+        them for a small fleet, the k-d tree's ball for a large one."""
         if self._tree is None:
-            offsets = point - self.positions_m
-            squared = np.einsum('ij,ij->i', offsets, offsets)
-            inside = squared <= radius_m * radius_m
-            return offsets[inside], np.sqrt(squared[inside])
-        offsets = point - self.positions_m[self._tree.query_ball_point(point, radius_m)]
-        return offsets, np.hypot(offsets[:, 0], offsets[:, 1])
+            return self.positions_m
+        return self.positions_m[self._tree.query_ball_point(point, radius_m)]
 
 
 @dataclass(frozen=True)
@@ -226,68 +338,55 @@ class PotentialField:
         """Use these obstacles B(t_k) (convex CCW polygons [m]); ValueError if one is bad."""
         self.obstacles = ConvexPolygons(polygons)
 
+    def _mixture_arrays(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """w_f and the snapshot's means, precisions, scales and weights (none: no attraction)."""
+        mixture = _NO_MIXTURE if self.mixture is None else self.mixture
+        return (self.params.attraction_weight, mixture.means, mixture.precisions,
+                mixture.scales, mixture.weights)
+
+    def _cutout(self) -> tuple[float, float, bool]:
+        """r, the smooth ramp width and whether the cut-out is the paper's hard one."""
+        params = self.params
+        return params.fov_radius_m, params.cutout_smoothing_m, params.cutout == 'hard'
+
+    def _obstacle_arrays(self) -> tuple:
+        """The stacked C-obstacle edges and the wall geometry _obstacle_at takes."""
+        shapes, params = self.obstacles, self.params
+        return (shapes.starts, shapes.edges, shapes.lengths2, shapes.normals, shapes.bounds,
+                shapes.centres, shapes.radii, self.roi.length_x_m, self.roi.length_y_m,
+                params.repulsion_gain, params.obstacle_influence_m, params.auv_radius_m)
+
     def likelihood(self, point: np.ndarray,
                    previous_peers: PeerIndex) -> tuple[float, np.ndarray]:
         """Eq. 14: L[x | X(t_(k-1))] over the other AUVs' FOV disks, and grad L [1/m]."""
-        offsets, distances = previous_peers.near(point, self._cutout_reach_m)
-        radius = self.params.fov_radius_m
-        if self.params.cutout == 'hard':
-            return (0.0 if np.any(distances <= radius) else 1.0), np.zeros(2)
-        if not len(distances):
-            return 1.0, np.zeros(2)
-        width = self.params.cutout_smoothing_m
-        ramp = np.minimum(np.maximum((distances - radius) / width, 0.0), 1.0)
-        shape = 3.0 - 2.0 * ramp
-        value = float(np.prod(ramp * ramp * shape))
-        if value == 0.0:
-            return 0.0, np.zeros(2)
-        log_slope = 6.0 * (1.0 - ramp) / (width * ramp * shape)
-        gradient = value * (log_slope / distances) @ offsets
-        return value, gradient
+        x, y = float(point[0]), float(point[1])
+        value, gradient_x, gradient_y = _likelihood_at(
+            x, y, previous_peers.around(point, self._cutout_reach_m), *self._cutout())
+        return value, np.array([gradient_x, gradient_y])
 
     def attraction(self, point: np.ndarray,
                    previous_peers: PeerIndex) -> tuple[float, np.ndarray]:
-        """Eqs. 13-15 weighted: w_f U_att = -w_f A f*(x) L(x) and its gradient [1/m].
-
-        grad pi = L grad f* + f* grad L.
-        """
-        weight = self.params.attraction_weight
-        if self.mixture is None or weight == 0.0:
-            return 0.0, np.zeros(2)
-        likelihood, likelihood_gradient = self.likelihood(point, previous_peers)
-        if likelihood == 0.0:
-            return 0.0, np.zeros(2)
-        scale = -weight * self.area_m2
-        density, density_gradient = self.mixture.density_and_gradient(point)
-        density = float(density)
-        return (scale * density * likelihood,
-                scale * likelihood * density_gradient + scale * density * likelihood_gradient)
+        """Eqs. 13-15 weighted: w_f U_att = -w_f A f*(x) L(x) and its gradient [1/m]."""
+        weight, means, precisions, scales, weights = self._mixture_arrays()
+        value, gradient_x, gradient_y = _attraction_at(
+            float(point[0]), float(point[1]), previous_peers.around(point, self._cutout_reach_m),
+            weight, self.area_m2, means, precisions, scales, weights, self.roi.length_x_m,
+            self.roi.length_y_m, *self._cutout())
+        return value, np.array([gradient_x, gradient_y])
 
     def obstacle(self, point: np.ndarray) -> tuple[float, np.ndarray]:
         """Eqs. 16-17 summed over C-obstacles and ROI walls within rho_0, and gradient [1/m]."""
-        influence = self.params.obstacle_influence_m
-        distances, directions = self.obstacles.signed_distances(
-            point, within_m=influence + self.params.auv_radius_m)
-        walls = np.array([point[0], self.roi.length_x_m - point[0],
-                          point[1], self.roi.length_y_m - point[1]])
-        near_walls = walls <= influence
-        if not len(distances) and not near_walls.any():
-            return 0.0, np.zeros(2)
-        rho = np.concatenate([distances - self.params.auv_radius_m, walls[near_walls]])
-        directions = np.concatenate([directions, _WALL_DIRECTIONS[near_walls]])
-        value, slope = repulsive_potential(rho, gain=self.params.repulsion_gain,
-                                           influence_m=influence)
-        return float(value.sum()), slope @ directions
+        value, gradient_x, gradient_y = _obstacle_at(float(point[0]), float(point[1]),
+                                                     *self._obstacle_arrays())
+        return value, np.array([gradient_x, gradient_y])
 
     def repulsion(self, point: np.ndarray, peers: PeerIndex) -> tuple[float, np.ndarray]:
         """Eqs. 18-19 summed over the peers within rho_0 at t_k, and gradient [1/m]."""
-        offsets, distances = peers.near(point, self.params.auv_influence_m)
-        if not len(distances):
-            return 0.0, np.zeros(2)
-        value, slope = repulsive_potential(distances, gain=self.params.repulsion_gain,
-                                           influence_m=self.params.auv_influence_m)
-        directions = offsets / np.maximum(distances, RHO_FLOOR_M)[:, None]
-        return float(value.sum()), slope @ directions
+        influence = self.params.auv_influence_m
+        value, gradient_x, gradient_y = _repulsion_at(
+            float(point[0]), float(point[1]), peers.around(point, influence),
+            self.params.repulsion_gain, influence)
+        return value, np.array([gradient_x, gradient_y])
 
     def flow_gradient(self, current_mps: np.ndarray) -> np.ndarray:
         """grad (w_E phi~) = -w_E v / (V r) [1/m], since v = -grad phi and phi~ = phi / (V r)."""
@@ -308,7 +407,7 @@ class PotentialField:
 
     def evaluate(self, point: np.ndarray, *, peers: PeerIndex, previous_peers: PeerIndex,
                  current_mps: np.ndarray) -> PotentialTerms:
-        """All terms of eq. 21 at point [m].
+        """All terms of eq. 21 at point [m], in one call of the compiled terms.
 
         Args:
             point: (2,) AUV position x_j(t_k) [m].
@@ -317,12 +416,54 @@ class PotentialField:
             current_mps: (2,) current velocity v(x_j, t_k) [m/s] (eq. 20).
         """
         point = np.asarray(point, dtype=float)
-        attraction, attraction_gradient = self.attraction(point, previous_peers)
-        obstacle, obstacle_gradient = self.obstacle(point)
-        repulsion, repulsion_gradient = self.repulsion(point, peers)
+        influence = self.params.auv_influence_m
+        terms = _terms_at(
+            point[0], point[1], previous_peers.around(point, self._cutout_reach_m),
+            peers.around(point, influence), *self._mixture_arrays(), self.area_m2,
+            *self._cutout(), *self._obstacle_arrays(), influence)
         return PotentialTerms(
-            attraction=attraction, obstacle=obstacle, repulsion=repulsion,
-            attraction_gradient=np.asarray(attraction_gradient, dtype=float),
-            obstacle_gradient=np.asarray(obstacle_gradient, dtype=float),
-            repulsion_gradient=np.asarray(repulsion_gradient, dtype=float),
-            flow_gradient=self.flow_gradient(current_mps))
+            attraction=terms[0], obstacle=terms[1], repulsion=terms[2],
+            attraction_gradient=np.array(terms[3:5]), obstacle_gradient=np.array(terms[5:7]),
+            repulsion_gradient=np.array(terms[7:9]), flow_gradient=self.flow_gradient(current_mps))
+
+
+@njit(cache=True)
+def _terms_at(x: float, y: float, previous: np.ndarray, peers: np.ndarray, weight: float,
+              means: np.ndarray, precisions: np.ndarray, scales: np.ndarray,
+              weights: np.ndarray, area_m2: float, fov_radius_m: float, smoothing_m: float,
+              hard: bool, starts: np.ndarray, edges: np.ndarray, lengths2: np.ndarray,
+              normals: np.ndarray, bounds: np.ndarray, centres: np.ndarray, radii: np.ndarray,
+              length_x_m: float, length_y_m: float, gain: float, obstacle_influence_m: float,
+              auv_radius_m: float, auv_influence_m: float) -> tuple:
+    """PotentialField.evaluate's attraction, obstacle and repulsion terms: values, then
+    gradients (x, y each), in one compiled call."""
+    attraction, attraction_x, attraction_y = _attraction_at(
+        x, y, previous, weight, area_m2, means, precisions, scales, weights, length_x_m,
+        length_y_m, fov_radius_m, smoothing_m, hard)
+    obstacle, obstacle_x, obstacle_y = _obstacle_at(
+        x, y, starts, edges, lengths2, normals, bounds, centres, radii, length_x_m, length_y_m,
+        gain, obstacle_influence_m, auv_radius_m)
+    repulsion, repulsion_x, repulsion_y = _repulsion_at(x, y, peers, gain, auv_influence_m)
+    return (attraction, obstacle, repulsion, attraction_x, attraction_y, obstacle_x,
+            obstacle_y, repulsion_x, repulsion_y)
+
+
+def compile_kernels() -> None:
+    """Compile the numba kernels of a planner's step, or load them from numba's cache (next to
+    the sources), so that the planners of a first mission do not each compile them while it
+    starts; scripts/setup.sh calls this."""
+    roi = Roi(length_x_m=10000.0, length_y_m=10000.0)
+    field = PotentialField(PlannerParams(
+        attraction_weight=1.0, energy_weight=1.0, repulsion_gain=1.0, auv_influence_m=1000.0,
+        obstacle_influence_m=1000.0, auv_radius_m=1.0, fov_radius_m=100.0, speed_mps=1.0), roi)
+    field.set_mixture(GaussianMixture(means=[[5000.0, 5000.0]], covariances=[np.eye(2) * 1e6],
+                                      weights=[1.0], roi=roi))
+    field.set_obstacles([np.array([[1000.0, 1000.0], [2000.0, 1000.0], [2000.0, 2000.0]])])
+    point, peers = np.array([1500.0, 1200.0]), PeerIndex(np.array([[1600.0, 1300.0]]))
+    field.evaluate(point, peers=peers, previous_peers=peers, current_mps=np.zeros(2))
+    field.attraction(point, peers)
+    field.likelihood(point, peers)
+    field.obstacle(point)
+    field.repulsion(point, peers)
+    field.obstacles.signed_distances(point)
+    field.mixture.density_and_gradient(point)
