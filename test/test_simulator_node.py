@@ -22,6 +22,7 @@ class FakePlanners(Node):
         super().__init__('fake_planners', context=context)
         self.courses = courses
         self.silent: set[int] = set()
+        self.garbage_at_step: int | None = None   # sends a malformed payload first then
         self.states: list[FleetState] = []
         self.obstacle_maps: list[ObstacleMap] = []
         self.collisions: list[CollisionEvent] = []
@@ -39,6 +40,8 @@ class FakePlanners(Node):
     def on_state(self, state: FleetState) -> None:
         self.states.append(state)
         for auv_id, publisher in enumerate(self.publishers_by_auv):
+            if state.step == self.garbage_at_step:
+                publisher.publish(b'\x00\x01\x00\x00not a command')
             if auv_id not in self.silent:
                 publisher.publish(HeadingCommand(stamp=state.stamp, auv_id=auv_id,
                                                  step=state.step,
@@ -82,6 +85,19 @@ def test_every_step_is_published_and_energy_matches_eq_3(tmp_path):
     assert summary['simulated_s'] == 120.0
     assert summary['collision_count'] == 0
     np.testing.assert_allclose(summary['energy_per_auv'], final.energy)
+
+
+def test_a_malformed_heading_payload_is_dropped_and_the_mission_goes_on(tmp_path):
+    scenario = small_scenario(tmp_path, auv_count=2, end_s=20.0)
+    with ros_context() as context:
+        planners = FakePlanners(context=context, courses=[0.0, 1.0])
+        planners.garbage_at_step = 5
+        sim = simulator(context, scenario, tmp_path / 'summary.json')
+        with spinning(context, planners, sim) as executor:
+            assert spin_until(executor, lambda: sim.finished, timeout_s=60.0)
+            assert spin_until(executor, lambda: len(planners.states) == 21, timeout_s=10.0)
+    assert [state.step for state in planners.states] == list(range(21))
+    assert not any(any(state.stale) for state in planners.states)
 
 
 def test_silent_planner_goes_stale_and_its_auv_keeps_its_command(tmp_path):

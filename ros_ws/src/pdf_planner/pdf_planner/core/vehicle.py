@@ -6,6 +6,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
 import numpy as np
+from numba import njit
 
 from pdf_planner.core.scenario import Scenario, ScenarioError, as_float, require
 
@@ -105,6 +106,73 @@ def wrap_angle(angle_rad: np.ndarray) -> np.ndarray:
     return (angle_rad + math.pi) % TWO_PI - math.pi
 
 
+@njit(cache=True)
+def _integrate_fleet(position: np.ndarray, heading: np.ndarray, nu: np.ndarray,
+                     integral: np.ndarray, command: np.ndarray, previous_sog: np.ndarray,
+                     energy: np.ndarray, current: np.ndarray, speed_cmd: np.ndarray,
+                     course_cmd: np.ndarray, active: np.ndarray, substeps: int, h: float,
+                     gain: np.ndarray, linear: np.ndarray, quadratic: np.ndarray,
+                     rudder_gain: np.ndarray, kp: np.ndarray, ki: np.ndarray, kd: np.ndarray,
+                     low: np.ndarray, high: np.ndarray, integral_low: np.ndarray,
+                     integral_high: np.ndarray, blend: float, mass: float,
+                     energy_gain: float) -> None:
+    """FleetDynamics.step's sub-steps for every active AUV, in place (compiled: the simulator
+    runs them every step, between the planners' answers and the next FleetState).
+
+    Per sub-step of h: the PIDs (index 0 speed over ground, 1 course; anti-windup clamps),
+    then the implicit-damping update of nu = (u, v, r) (gain = h / inertia per axis), then
+    heading, position (complex x + i y) and the eq. 3 energy from the updated velocity.
+    """
+    error = np.empty(2)
+    rate = np.empty(2)
+    raw = np.empty(2)
+    force = np.empty(3)
+    for auv in range(len(heading)):
+        if not active[auv]:
+            continue
+        psi = heading[auv]
+        sog_before = previous_sog[auv]
+        sog = sog_before
+        for _ in range(substeps):
+            cos_psi, sin_psi = math.cos(psi), math.sin(psi)
+            flow = current[auv]
+            # ground velocity in body axes: nu + R(psi)^T v
+            ground_u = nu[0, auv] + flow.real * cos_psi + flow.imag * sin_psi
+            ground_v = nu[1, auv] + flow.imag * cos_psi - flow.real * sin_psi
+            sog = math.hypot(ground_u, ground_v)
+            weight = min(max(nu[0, auv] * blend, 0.0), 1.0)
+            error[0] = speed_cmd[auv] - sog
+            crab = math.atan2(ground_v, ground_u)           # course minus heading
+            error[1] = (course_cmd[auv] - psi - weight * crab + math.pi) % TWO_PI - math.pi
+            rate[0] = (sog - sog_before) / h
+            rate[1] = nu[2, auv]
+            for k in range(2):
+                raw[k] = kp[k] * error[k] + ki[k] * integral[k, auv] - kd[k] * rate[k]
+                command[k, auv] = min(max(raw[k], low[k]), high[k])
+                step_error = h * error[k]
+                if raw[k] == command[k, auv] or step_error * (raw[k] - command[k, auv]) < 0.0:
+                    integral[k, auv] += step_error
+                integral[k, auv] = min(max(integral[k, auv], integral_low[k]), integral_high[k])
+            surge = nu[0, auv]
+            for k in range(3):
+                force[k] = rudder_gain[k] * (surge * abs(surge) * command[1, auv])
+            coriolis = mass * nu[2, auv]
+            force[0] += command[0, auv] + coriolis * nu[1, auv]
+            force[1] -= coriolis * surge
+            for k in range(3):
+                nu[k, auv] = (nu[k, auv] + gain[k] * force[k]) / (
+                    1.0 + gain[k] * (linear[k] + quadratic[k] * abs(nu[k, auv])))
+            psi = psi + h * nu[2, auv]
+            cos_psi, sin_psi = math.cos(psi), math.sin(psi)
+            u, v = nu[0, auv], nu[1, auv]
+            position[auv] += h * complex(u * cos_psi - v * sin_psi + flow.real,
+                                         u * sin_psi + v * cos_psi + flow.imag)
+            energy[auv] += energy_gain * (u * u + v * v)
+            sog_before = sog
+        heading[auv] = (psi + math.pi) % TWO_PI - math.pi
+        previous_sog[auv] = sog_before
+
+
 class FleetDynamics:
     """n AUVs of eq. 1 in a current, each flown by a speed-over-ground and a course PID.
 
@@ -161,21 +229,21 @@ class FleetDynamics:
         self._current = np.zeros(n, dtype=complex)                 # last current used [m/s]
         self._energy = np.zeros(n)
         p = params
-        self._inertia = np.array([[p.mass_kg + p.added_mass_surge_kg],
-                                  [p.mass_kg + p.added_mass_sway_kg],
-                                  [p.yaw_inertia_kgm2 + p.added_yaw_inertia_kgm2]])
-        self._linear = np.array([[p.damping_surge_linear_nspm], [p.damping_sway_linear_nspm],
-                                 [p.damping_yaw_linear_nmsprad]])
-        self._quadratic = np.array([[p.damping_surge_quadratic_kgpm],
-                                    [p.damping_sway_quadratic_kgpm],
-                                    [p.damping_yaw_quadratic_kgm2]])
-        self._rudder_gain = np.array([[0.0], [-p.rudder_lift_coefficient_kgprad],
-                                      [p.rudder_lift_coefficient_kgprad * p.rudder_lever_arm_m]])
-        self._kp = np.array([[p.speed_kp_nspm], [p.course_kp]])
-        self._ki = np.array([[p.speed_ki_npm], [p.course_ki_ps]])
-        self._kd = np.array([[p.speed_kd_ns2pm], [p.course_kd_s]])
-        self._low = np.array([[-p.thrust_reverse_max_n], [-p.rudder_max_rad]])
-        self._high = np.array([[p.thrust_max_n], [p.rudder_max_rad]])
+        # per axis (surge, sway, yaw) and per PID (speed, course), as _integrate_fleet takes them
+        self._inertia = np.array([p.mass_kg + p.added_mass_surge_kg,
+                                  p.mass_kg + p.added_mass_sway_kg,
+                                  p.yaw_inertia_kgm2 + p.added_yaw_inertia_kgm2])
+        self._linear = np.array([p.damping_surge_linear_nspm, p.damping_sway_linear_nspm,
+                                 p.damping_yaw_linear_nmsprad])
+        self._quadratic = np.array([p.damping_surge_quadratic_kgpm,
+                                    p.damping_sway_quadratic_kgpm, p.damping_yaw_quadratic_kgm2])
+        self._rudder_gain = np.array([0.0, -p.rudder_lift_coefficient_kgprad,
+                                      p.rudder_lift_coefficient_kgprad * p.rudder_lever_arm_m])
+        self._kp = np.array([p.speed_kp_nspm, p.course_kp])
+        self._ki = np.array([p.speed_ki_npm, p.course_ki_ps])
+        self._kd = np.array([p.speed_kd_ns2pm, p.course_kd_s])
+        self._low = np.array([-p.thrust_reverse_max_n, -p.rudder_max_rad])
+        self._high = np.array([p.thrust_max_n, p.rudder_max_rad])
         with np.errstate(divide='ignore'):
             self._integral_low = np.where(self._ki > 0.0, self._low / self._ki, -np.inf)
             self._integral_high = np.where(self._ki > 0.0, self._high / self._ki, np.inf)
@@ -245,58 +313,13 @@ class FleetDynamics:
         if self._previous_sog is None:
             self._previous_sog = np.abs(
                 (self._nu[0] + 1j * self._nu[1]) * np.exp(1j * self._heading) + self._current)
-        frozen = not active.all()
-        if frozen:
-            saved = (self._position.copy(), self._heading.copy(), self._nu.copy(),
-                     self._integral.copy(), self._command.copy(), self._previous_sog.copy(),
-                     self._energy.copy())
-        speed_cmd = np.asarray(speed_cmd_mps, dtype=float)
-        course_cmd = np.asarray(course_cmd_rad, dtype=float)
         substeps = max(1, math.ceil(dt_s / self.params.max_substep_s - 1e-9))
         h = dt_s / substeps
-        gain, blend = h / self._inertia, 1.0 / self.params.course_blend_speed_mps
-        energy_gain, mass = h * self.energy_weight, self.params.mass_kg
-        kp, ki, kd, low, high = self._kp, self._ki, self._kd, self._low, self._high
-        nu, integral, sog_before = self._nu, self._integral, self._previous_sog
-        heading, position, energy = self._heading, self._position, self._energy
-        current = self._current
-        rotation = np.exp(1j * heading)
-        body = nu[0] + 1j * nu[1]
-        error, rate = np.empty_like(integral), np.empty_like(integral)
-        for _ in range(substeps):
-            water_to_body = current * rotation.conjugate()
-            ground_body = body + water_to_body      # ground velocity in body axes
-            sog = np.abs(ground_body)
-            weight = np.minimum(np.maximum(nu[0] * blend, 0.0), 1.0)
-            error[0] = speed_cmd - sog
-            crab = np.arctan2(ground_body.imag, ground_body.real)   # course minus heading
-            error[1] = (course_cmd - heading - weight * crab + math.pi) % TWO_PI - math.pi
-            rate[0] = (sog - sog_before) / h
-            rate[1] = nu[2]
-            raw = kp * error + ki * integral - kd * rate
-            command = np.minimum(np.maximum(raw, low), high)
-            # Anti-windup: integrate unless saturated with the error pushing further out.
-            step_error = h * error
-            integral += step_error * ((raw == command) | (step_error * (raw - command) < 0.0))
-            np.minimum(np.maximum(integral, self._integral_low, out=integral),
-                       self._integral_high, out=integral)
-            surge = nu[0]
-            force = self._rudder_gain * (surge * np.abs(surge) * command[1])
-            coriolis = mass * nu[2]
-            force[0] += command[0] + coriolis * nu[1]
-            force[1] -= coriolis * surge
-            nu = (nu + gain * force) / (1.0 + gain * (self._linear + self._quadratic * np.abs(nu)))
-            heading = heading + h * nu[2]
-            rotation = np.exp(1j * heading)
-            body = nu[0] + 1j * nu[1]
-            position = position + h * (body * rotation + current)
-            energy = energy + energy_gain * (nu[0] * nu[0] + nu[1] * nu[1])
-            sog_before = sog
-        self._nu, self._integral, self._command = nu, integral, command
-        self._heading, self._position, self._energy = wrap_angle(heading), position, energy
-        self._previous_sog = sog_before
-        if frozen:
-            hold = ~active
-            for array, old in zip((self._position, self._heading, self._nu, self._integral,
-                                   self._command, self._previous_sog, self._energy), saved):
-                array[..., hold] = old[..., hold]
+        _integrate_fleet(
+            self._position, self._heading, self._nu, self._integral, self._command,
+            self._previous_sog, self._energy, self._current,
+            np.asarray(speed_cmd_mps, dtype=float), np.asarray(course_cmd_rad, dtype=float),
+            active, substeps, h, h / self._inertia, self._linear, self._quadratic,
+            self._rudder_gain, self._kp, self._ki, self._kd, self._low, self._high,
+            self._integral_low, self._integral_high, 1.0 / self.params.course_blend_speed_mps,
+            self.params.mass_kg, h * self.energy_weight)

@@ -24,6 +24,7 @@ from pdf_planner.core.scenario import ScenarioError, as_int, default_scenario_pa
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
 from pdf_planner.nodes.fleet_messages import fleet_from_msg
+from pdf_planner.nodes.heading_messages import heading_command_cdr
 from pdf_planner.nodes.mixture_messages import mixture_from_msg
 from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureMsg
 from pdf_planner_msgs.msg import HeadingCommand, ObstacleMap
@@ -368,19 +369,13 @@ class PlannerNode(Node):
         self.previous_positions = positions
         terms = decision.terms
         gradient = terms.gradient
-        self.publisher.publish(HeadingCommand(
+        self.publisher.publish(heading_command_cdr(
             stamp=msg.stamp, auv_id=self.auv_id, step=msg.step,
             heading_rad=float(decision.heading_rad),
-            speed_mps=float(self.planner.params.speed_mps),
-            gradient_x=float(gradient[0]), gradient_y=float(gradient[1]),
-            attraction_gradient_x=float(terms.attraction_gradient[0]),
-            attraction_gradient_y=float(terms.attraction_gradient[1]),
-            obstacle_gradient_x=float(terms.obstacle_gradient[0]),
-            obstacle_gradient_y=float(terms.obstacle_gradient[1]),
-            repulsion_gradient_x=float(terms.repulsion_gradient[0]),
-            repulsion_gradient_y=float(terms.repulsion_gradient[1]),
-            flow_gradient_x=float(terms.flow_gradient[0]),
-            flow_gradient_y=float(terms.flow_gradient[1]),
+            speed_mps=float(self.planner.params.speed_mps), gradient=gradient,
+            attraction_gradient=terms.attraction_gradient,
+            obstacle_gradient=terms.obstacle_gradient,
+            repulsion_gradient=terms.repulsion_gradient, flow_gradient=terms.flow_gradient,
             escaping=bool(decision.escaping)))
         self.answered += 1
 
@@ -412,14 +407,11 @@ class PlannerNode(Node):
             heading, speed = approach(own, self.home_m, speed_max_mps=speed_max,
                                       time_constant_s=settings.time_constant_s)
         self.planner.last_heading_rad = heading
-        self.publisher.publish(HeadingCommand(
+        self.publisher.publish(heading_command_cdr(
             stamp=msg.stamp, auv_id=self.auv_id, step=msg.step, heading_rad=float(heading),
-            speed_mps=float(speed), gradient_x=float(-steering[0]),
-            gradient_y=float(-steering[1]),
-            attraction_gradient_x=float(-steering[0] - obstacle_gradient[0]),
-            attraction_gradient_y=float(-steering[1] - obstacle_gradient[1]),
-            obstacle_gradient_x=float(obstacle_gradient[0]),
-            obstacle_gradient_y=float(obstacle_gradient[1])))
+            speed_mps=float(speed), gradient=-steering,
+            attraction_gradient=-steering - obstacle_gradient,
+            obstacle_gradient=obstacle_gradient))
         self.answered += 1
 
 

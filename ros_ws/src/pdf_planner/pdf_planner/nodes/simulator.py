@@ -20,6 +20,7 @@ from pdf_planner.core.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
 from pdf_planner.nodes.fleet_messages import fleet_to_msg
+from pdf_planner.nodes.heading_messages import command_of
 from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
                                   HeadingCommand, ObstacleDetection, ObstacleMap)
 
@@ -91,7 +92,7 @@ class SimulatorNode(Node):
         self.heading_subscriptions = [
             self.create_subscription(
                 HeadingCommand, f'{topics.auv_namespace(auv_id)}/{topics.HEADING_COMMAND}',
-                self.on_heading, topics.STEPPED)
+                self.on_heading, topics.STEPPED, raw=True)
             for auv_id in range(self.setup.auv_count)]
         self.inputs_seen: set[str] = set()
         if self.get_parameter('wait_for_inputs').value:
@@ -161,13 +162,18 @@ class SimulatorNode(Node):
             f'rtf={factor:.0f} collisions={self.collision_count} '
             f'stale={int(self.barrier.stale.sum())}')
 
-    def on_heading(self, message: HeadingCommand) -> None:
-        """Take one planner's answer; integrate as soon as every live planner has answered."""
+    def on_heading(self, data: bytes) -> None:
+        """Take one planner's answer (its CDR payload, unpacked without a message object);
+        integrate as soon as every live planner has answered."""
         if not self.started or self.finished:
             return
-        answer = self.barrier.record(auv_id=message.auv_id, step=message.step,
-                                     course_rad=message.heading_rad,
-                                     speed_mps=message.speed_mps)
+        try:
+            auv_id, step, course_rad, speed_mps = command_of(data)
+        except ValueError as error:
+            self.get_logger().warning(f'dropped a HeadingCommand: {error}')
+            return
+        answer = self.barrier.record(auv_id=auv_id, step=step, course_rad=course_rad,
+                                     speed_mps=speed_mps)
         if answer.reason and (answer.accepted or answer.rejoined):
             self.get_logger().info(answer.reason)
         elif answer.reason:

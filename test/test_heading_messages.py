@@ -1,0 +1,73 @@
+"""HeadingCommand payloads packed without a message object (nodes.cdr): exact against rclpy."""
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from rclpy.serialization import deserialize_message, serialize_message
+
+from pdf_planner.nodes.cdr import FixedLayout
+from pdf_planner.nodes.heading_messages import LAYOUT, command_of, heading_command_cdr
+from pdf_planner_msgs.msg import FleetState, HeadingCommand
+
+
+def random_command(rng: np.random.Generator) -> HeadingCommand:
+    message = HeadingCommand(auv_id=int(rng.integers(0, 2**32)), step=int(rng.integers(0, 2**63)),
+                             escaping=bool(rng.integers(0, 2)))
+    message.stamp = Time(sec=int(rng.integers(-2**31, 2**31)), nanosec=int(rng.integers(0, 10**9)))
+    for name in LAYOUT.names:
+        if name not in ('stamp.sec', 'stamp.nanosec', 'auv_id', 'step', 'escaping'):
+            setattr(message, name, float(rng.normal(0.0, 1e3)))
+    return message
+
+
+def values_of(message: HeadingCommand) -> tuple:
+    return tuple(getattr(message.stamp, name.split('.')[1]) if name.startswith('stamp.')
+                 else getattr(message, name) for name in LAYOUT.names)
+
+
+def test_the_layout_reads_and_writes_what_rclpy_serializes():
+    rng = np.random.default_rng(6)
+    for _ in range(200):
+        message = random_command(rng)
+        assert LAYOUT.decode(serialize_message(message)) == values_of(message)
+        assert deserialize_message(LAYOUT.encode(values_of(message)), HeadingCommand) == message
+    assert LAYOUT.names[:4] == ('stamp.sec', 'stamp.nanosec', 'auv_id', 'step')
+    assert len(serialize_message(message)) == len(LAYOUT.encode(values_of(message))) == 128
+    assert LAYOUT.decode(serialize_message(message)[:125]) == values_of(message)   # unpadded
+
+
+def test_a_big_endian_payload_is_read_too():
+    message = random_command(np.random.default_rng(7))
+    little = LAYOUT.encode(values_of(message))
+    fields = struct.unpack_from(LAYOUT._little.format, little, 4)
+    big = b'\x00\x00\x00\x00' + struct.pack(LAYOUT._big.format, *fields)
+    assert LAYOUT.decode(big) == values_of(message)
+
+
+def test_the_planner_payload_carries_its_command_and_gradients():
+    data = heading_command_cdr(stamp=Time(sec=12, nanosec=3), auv_id=4, step=12,
+                               heading_rad=0.5, speed_mps=2.0, gradient=np.array([1e-4, -2e-4]),
+                               obstacle_gradient=(3e-5, 0.0), escaping=True)
+    message = deserialize_message(data, HeadingCommand)
+    assert (message.auv_id, message.step) == (4, 12)
+    assert (message.stamp.sec, message.stamp.nanosec) == (12, 3)
+    assert (message.gradient_x, message.gradient_y, message.obstacle_gradient_x) == (
+        1e-4, -2e-4, 3e-5)
+    assert message.escaping and message.flow_gradient_x == 0.0
+    assert command_of(data) == (4, 12, 0.5, 2.0)
+
+
+@pytest.mark.parametrize('payload', [b'', b'\x00\x01\x00\x00' + bytes(120),
+                                     b'\x00\x07\x00\x00' + bytes(124), b'garbage' * 30])
+def test_a_malformed_payload_is_refused_with_its_size(payload):
+    with pytest.raises(ValueError,
+                       match=r'HeadingCommand: not a CDR payload of at least 125 bytes'):
+        command_of(payload)
+
+
+def test_a_message_with_a_sequence_has_no_fixed_layout():
+    with pytest.raises(TypeError, match=r'FleetState.auv_id: .* is not of fixed size'):
+        FixedLayout(FleetState)
