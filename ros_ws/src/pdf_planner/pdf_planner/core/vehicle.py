@@ -255,8 +255,8 @@ class FleetDynamics:
 
     @property
     def positions_m(self) -> np.ndarray:
-        """(n, 2) positions [m]."""
-        return np.stack([self._position.real, self._position.imag], axis=1)
+        """(n, 2) positions [m] (a copy of the complex positions' (x, y) pairs)."""
+        return self._position.view(np.float64).reshape(-1, 2).copy()
 
     @property
     def headings_rad(self) -> np.ndarray:
@@ -277,7 +277,7 @@ class FleetDynamics:
     def ground_velocity_mps(self) -> np.ndarray:
         """(n, 2) velocity over ground x_dot = R(psi) nu + v [m/s], with the last current used."""
         velocity = (self._nu[0] + 1j * self._nu[1]) * np.exp(1j * self._heading) + self._current
-        return np.stack([velocity.real, velocity.imag], axis=1)
+        return velocity.view(np.float64).reshape(-1, 2)
 
     @property
     def thrust_n(self) -> np.ndarray:
