@@ -122,7 +122,6 @@ def test_planner_current_field_and_recorder_killed_mission_goes_on(tmp_path, env
     summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
     assert summary['completed'] is False
     assert summary['stale_planners_at_end'] == [], summary['stale_planners_at_end']
-    assert summary['collision_count'] == 0, summary['collisions']
 
     planner_logs = [(out / 'logs' / f'planner_{auv}.log').read_text(encoding='utf-8')
                     for auv in (0, 2)]
@@ -141,6 +140,15 @@ def test_planner_current_field_and_recorder_killed_mission_goes_on(tmp_path, env
     assert steps == list(range(len(steps)))
     assert any(state.stale[KILLED_AUV] for state in states)       # the others are told
     assert not states[-1].stale[KILLED_AUV]
+    # While its planner is down the AUV flies its last command: with three AUVs the outage
+    # lasts thousands of simulated seconds, enough to reach the ROI's edge, which the
+    # simulator must then report. Nothing else may collide.
+    unsteered = {float(state.step) for state in states if state.stale[KILLED_AUV]}
+    for event in summary['collisions']:
+        assert (event['kind'], event['auv_id']) == ('boundary', KILLED_AUV), summary['collisions']
+        assert min(unsteered) <= event['time_s'] - 1.0 <= max(unsteered) + 1.0, (
+            event, min(unsteered), max(unsteered))
+    assert summary['collision_count'] == len(summary['collisions'])
     # At most the open chunk is lost: flush_period_s = 1 s of wall time, i.e. about one
     # real-time factor's worth of steps (two, for the lag between the kill and its mark).
     fastest = max(float(line.split('rtf=')[1].split()[0]) for line in lines if 'rtf=' in line)
