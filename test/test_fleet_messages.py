@@ -6,7 +6,8 @@ import pytest
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
 
-from pdf_planner.nodes.fleet_messages import FLOAT_FIELDS, fleet_from_msg, fleet_to_msg
+from pdf_planner.nodes.fleet_messages import (FLOAT_FIELDS, LAYOUT, fleet_from_msg, fleet_state_of,
+                                              fleet_to_msg)
 from pdf_planner_msgs.msg import FleetState
 
 COUNT = 4
@@ -47,3 +48,39 @@ def test_an_array_of_another_length_is_refused_by_name(field):
 def test_an_empty_fleet_gives_empty_arrays():
     fleet = fleet_from_msg(FleetState())
     assert fleet.positions_m.shape == (0, 2) and fleet.active.shape == (0,)
+
+
+def test_a_payload_read_without_rclpy_gives_the_same_arrays():
+    sent = message()
+    received = fleet_state_of(serialize_message(sent))
+    assert (received.stamp.sec, received.stamp.nanosec, received.step,
+            received.obstacles_known) == (9, 5, 9, 2)
+    direct, via_rclpy = fleet_from_msg(received), fleet_from_msg(sent)
+    for field in ('auv_ids', 'positions_m', 'energy', 'active', 'stale'):
+        np.testing.assert_array_equal(getattr(direct, field), getattr(via_rclpy, field))
+    for name in FLOAT_FIELDS:
+        np.testing.assert_array_equal(getattr(received, name), getattr(sent, name))
+
+
+def test_the_layout_writes_what_rclpy_reads_for_any_fleet_size():
+    rng = np.random.default_rng(8)
+    for count in (0, 1, 2, 3, 12, 100):
+        values = {name: rng.normal(size=count) for name in FLOAT_FIELDS}
+        values.update({'stamp.sec': 4, 'stamp.nanosec': 2, 'step': 2**40, 'obstacles_known': 1,
+                       'auv_id': np.arange(count), 'active': rng.integers(0, 2, count) > 0,
+                       'stale': rng.integers(0, 2, count) > 0})
+        data = LAYOUT.encode(tuple(values[name] for name in LAYOUT.names))
+        received = deserialize_message(data, FleetState)
+        assert (received.step, received.stamp.sec, len(received.auv_id)) == (2**40, 4, count)
+        for name in FLOAT_FIELDS:
+            np.testing.assert_array_equal(getattr(received, name), values[name])
+        assert list(received.active) == values['active'].tolist()
+        decoded = dict(zip(LAYOUT.names, LAYOUT.decode(data)))
+        np.testing.assert_array_equal(decoded['stale'], values['stale'])
+
+
+@pytest.mark.parametrize('cut', [0, 10, 40, 100])
+def test_a_truncated_payload_is_refused(cut):
+    data = serialize_message(message())
+    with pytest.raises(ValueError, match='FleetState: '):
+        fleet_state_of(data[:cut] if cut < 40 else data[:-cut])

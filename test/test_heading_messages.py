@@ -8,9 +8,9 @@ import pytest
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
 
-from pdf_planner.nodes.cdr import FixedLayout
+from pdf_planner.nodes.cdr import MessageLayout
 from pdf_planner.nodes.heading_messages import LAYOUT, command_of, heading_command_cdr
-from pdf_planner_msgs.msg import FleetState, HeadingCommand
+from pdf_planner_msgs.msg import HeadingCommand, ObstacleMap
 
 
 def random_command(rng: np.random.Generator) -> HeadingCommand:
@@ -68,6 +68,7 @@ def test_a_malformed_payload_is_refused_with_its_size(payload):
         command_of(payload)
 
 
-def test_a_message_with_a_sequence_has_no_fixed_layout():
-    with pytest.raises(TypeError, match=r'FleetState.auv_id: .* is not of fixed size'):
-        FixedLayout(FleetState)
+def test_a_message_with_a_sequence_of_messages_has_no_layout():
+    with pytest.raises(TypeError, match=r'ObstacleMap.obstacles: UnboundedSequence is not a '
+                                        r'primitive or a sequence of primitives'):
+        MessageLayout(ObstacleMap)

@@ -1,12 +1,13 @@
-"""CDR payloads of fixed-size messages packed and unpacked with one struct call.
+"""CDR payloads of simple messages packed and unpacked without a Python message object.
 
 rclpy builds a Python message object per publish and per reception (about 11 us to build and
 serialize a HeadingCommand, 12 us to deserialize one); the lockstep moves 12 of them per
-step through the simulator. A FixedLayout derives the struct format of a message made only of
-primitives and nested such messages from the message class itself (rosidl's SLOT_TYPES), so the
-.msg file stays the one definition of the layout. Encoding: CDR (XCDR1) as rmw_fastrtps_cpp
-writes it, a 4-byte encapsulation header, every primitive aligned to its size from the end of
-the header, the payload padded to a multiple of 4 bytes.
+step through the simulator, and every planner receives a FleetState per step. A MessageLayout
+derives the layout of a message of primitives and sequences of primitives from the message
+class itself (rosidl's SLOT_TYPES), so the .msg file stays the one definition of the layout.
+Encoding: CDR (XCDR1) as rmw_fastrtps_cpp writes it, a 4-byte encapsulation header, every
+primitive aligned to its size from the end of the header, a sequence as a uint32 count then its
+items, the payload padded to a multiple of 4 bytes.
 """
 from __future__ import annotations
 
@@ -14,7 +15,8 @@ import importlib
 import struct
 from typing import Any, Iterator
 
-from rosidl_parser.definition import BasicType, NamespacedType
+import numpy as np
+from rosidl_parser.definition import BasicType, NamespacedType, UnboundedSequence
 
 PRIMITIVES = {'boolean': '?', 'octet': 'B', 'uint8': 'B', 'int8': 'b', 'char': 'B',
               'uint16': 'H', 'int16': 'h', 'uint32': 'I', 'int32': 'i', 'uint64': 'Q',
@@ -30,32 +32,44 @@ def _message_class(namespaced: NamespacedType) -> type:
     return getattr(importlib.import_module('.'.join(namespaced.namespaces)), namespaced.name)
 
 
-def _primitives(message_class: type, prefix: str = '') -> Iterator[tuple[str, str]]:
-    """(dotted field name, struct code) of every primitive, in serialization order."""
+def _fields(message_class: type, prefix: str = '') -> Iterator[tuple[str, str, bool]]:
+    """(dotted field name, struct code, is a sequence) of every primitive and every sequence of
+    primitives, in serialization order."""
     names = message_class.get_fields_and_field_types()
     for name, slot in zip(names, message_class.SLOT_TYPES):
         if isinstance(slot, BasicType):
-            yield prefix + name, PRIMITIVES[slot.typename]
+            yield prefix + name, PRIMITIVES[slot.typename], False
         elif isinstance(slot, NamespacedType):
-            yield from _primitives(_message_class(slot), f'{prefix}{name}.')
+            yield from _fields(_message_class(slot), f'{prefix}{name}.')
+        elif isinstance(slot, UnboundedSequence) and isinstance(slot.value_type, BasicType):
+            yield prefix + name, PRIMITIVES[slot.value_type.typename], True
         else:
             raise TypeError(f'{message_class.__name__}.{prefix}{name}: {type(slot).__name__} '
-                            f'is not of fixed size')
+                            f'is not a primitive or a sequence of primitives')
 
 
-class FixedLayout:
-    """The CDR layout of one fixed-size message type.
+class MessageLayout:
+    """The CDR layout of a message of primitives (also in nested messages) followed by
+    unbounded sequences of primitives, like FleetState's struct of arrays.
 
-    values are tuples in `names` order (nested fields dotted: 'stamp.sec').
+    Values are tuples in `names` order (nested fields dotted: 'stamp.sec'); a sequence's value
+    is a numpy array (decoded: a read-only view of the payload).
     """
 
     def __init__(self, message_class: type) -> None:
-        """Derive the layout; TypeError if the message has a string or sequence field."""
+        """Derive the layout; TypeError for a string, a fixed array, a sequence of messages or
+        a primitive after a sequence."""
         self.message_class = message_class
-        fields = list(_primitives(message_class))
-        self.names = tuple(name for name, _ in fields)
+        fields = list(_fields(message_class))
+        self.names = tuple(name for name, _, _ in fields)
         body, offset = '', 0
-        for _, code in fields:
+        self._sequences: list[tuple[str, int]] = []
+        for name, code, is_sequence in fields:
+            if is_sequence:
+                self._sequences.append((code, struct.calcsize(code)))
+                continue
+            if self._sequences:
+                raise TypeError(f'{message_class.__name__}.{name}: a primitive after a sequence')
             size = struct.calcsize(code)
             padding = -offset % size
             body += 'x' * padding + code
@@ -71,7 +85,19 @@ class FixedLayout:
 
     def encode(self, values: tuple[Any, ...]) -> bytes:
         """A little-endian CDR payload of values; struct.error if one does not fit its type."""
-        return LITTLE_ENDIAN_HEADER + self._little.pack(*values) + self._end_padding
+        fixed = len(self.names) - len(self._sequences)
+        parts = [LITTLE_ENDIAN_HEADER, self._little.pack(*values[:fixed])]
+        offset = self._little.size
+        for (code, size), value in zip(self._sequences, values[fixed:]):
+            items = np.ascontiguousarray(value, dtype='<' + code).tobytes()
+            length_padding = -offset % 4
+            offset += length_padding + 4
+            item_padding = -offset % size if items else 0
+            parts += [bytes(length_padding), struct.pack('<I', len(items) // size),
+                      bytes(item_padding), items]
+            offset += item_padding + len(items)
+        parts.append(bytes(-offset % 4))
+        return b''.join(parts)
 
     def decode(self, data: bytes) -> tuple[Any, ...]:
         """The values of a CDR payload of either byte order (its end padding optional: an
@@ -80,5 +106,24 @@ class FixedLayout:
             raise ValueError(f'{self.message_class.__name__}: not a CDR payload of at least '
                              f'{self.payload_bytes} bytes (got {len(data)}: '
                              f'{bytes(data[:4]).hex()}...)')
-        layout = self._little if data[1] == 1 else self._big
-        return layout.unpack_from(data, HEADER_BYTES)
+        order = '<' if data[1] == 1 else '>'
+        values = (self._little if data[1] == 1 else self._big).unpack_from(data, HEADER_BYTES)
+        if not self._sequences:
+            return values
+        arrays = []
+        offset = self._little.size
+        for code, size in self._sequences:
+            offset += -offset % 4
+            if HEADER_BYTES + offset + 4 > len(data):
+                raise ValueError(f'{self.message_class.__name__}: payload of {len(data)} bytes '
+                                 f'ends before sequence {len(arrays) + 1}')
+            count, = struct.unpack_from(order + 'I', data, HEADER_BYTES + offset)
+            offset += 4
+            if count:
+                offset += -offset % size
+            if HEADER_BYTES + offset + count * size > len(data):
+                raise ValueError(f'{self.message_class.__name__}: payload of {len(data)} bytes '
+                                 f'ends inside sequence {len(arrays) + 1} of {count} items')
+            arrays.append(np.frombuffer(data, order + code, count, HEADER_BYTES + offset))
+            offset += count * size
+        return values + tuple(arrays)

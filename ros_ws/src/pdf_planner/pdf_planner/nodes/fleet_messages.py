@@ -3,15 +3,19 @@ from __future__ import annotations
 
 import array
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 from builtin_interfaces.msg import Time
 
+from pdf_planner.nodes.cdr import MessageLayout
 from pdf_planner_msgs.msg import FleetState
 
 FLOAT_FIELDS = ('x', 'y', 'ground_velocity_x', 'ground_velocity_y', 'surge_velocity',
                 'sway_velocity', 'heading_rad', 'yaw_rate', 'energy')
 """The float64[] fields of FleetState, one entry per AUV."""
+
+LAYOUT = MessageLayout(FleetState)
 
 
 @dataclass(frozen=True)
@@ -51,8 +55,9 @@ def fleet_to_msg(*, stamp: Time, step: int, obstacles_known: int, auv_ids: np.nd
     return msg
 
 
-def fleet_from_msg(msg: FleetState) -> FleetArrays:
-    """The arrays of a FleetState; ValueError naming the field if the arrays' lengths differ."""
+def fleet_from_msg(msg: FleetState | SimpleNamespace) -> FleetArrays:
+    """The arrays of a FleetState (or of fleet_state_of's object); ValueError naming the field
+    if the arrays' lengths differ."""
     count = len(msg.auv_id)
     for name in FLOAT_FIELDS + ('active', 'stale'):
         if len(getattr(msg, name)) != count:
@@ -64,3 +69,16 @@ def fleet_from_msg(msg: FleetState) -> FleetArrays:
         auv_ids=np.asarray(msg.auv_id, dtype=np.int64), positions_m=positions_m,
         energy=np.asarray(msg.energy, dtype=float), active=np.asarray(msg.active, dtype=bool),
         stale=np.asarray(msg.stale, dtype=bool))
+
+
+def fleet_state_of(data: bytes) -> SimpleNamespace:
+    """A FleetState's CDR payload as an object with its fields (stamp a builtin_interfaces
+    Time, the sequences numpy arrays): what a planner reads of it, without rclpy's message
+    object (21 us to deserialize, against 11 us here).
+
+    Raises:
+        ValueError: if data is not a FleetState's payload.
+    """
+    fields = dict(zip(LAYOUT.names, LAYOUT.decode(data)))
+    stamp = Time(sec=fields.pop('stamp.sec'), nanosec=fields.pop('stamp.nanosec'))
+    return SimpleNamespace(stamp=stamp, **fields)

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 from builtin_interfaces.msg import Time
 
-from pdf_planner.nodes.cdr import FixedLayout
+from pdf_planner.nodes.cdr import MessageLayout
 from pdf_planner_msgs.msg import HeadingCommand
 
-LAYOUT = FixedLayout(HeadingCommand)
+LAYOUT = MessageLayout(HeadingCommand)
 
 _COMMAND = tuple(LAYOUT.index(name) for name in ('auv_id', 'step', 'heading_rad', 'speed_mps'))
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
+from types import SimpleNamespace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -23,7 +24,7 @@ from pdf_planner.core.potential import PeerIndex
 from pdf_planner.core.scenario import ScenarioError, as_int, default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
-from pdf_planner.nodes.fleet_messages import fleet_from_msg
+from pdf_planner.nodes.fleet_messages import fleet_from_msg, fleet_state_of
 from pdf_planner.nodes.heading_messages import heading_command_cdr
 from pdf_planner.nodes.mixture_messages import mixture_from_msg
 from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureMsg
@@ -91,7 +92,7 @@ class PlannerNode(Node):
         self.home_m: np.ndarray | None = None
         self.needs_current = (self.baseline.mode == 'pdf'
                               and self.planner.params.energy_weight > 0.0)
-        self.pending: deque[tuple[FleetState, float, FleetStep]] = deque()
+        self.pending: deque[tuple[SimpleNamespace, float, FleetStep]] = deque()
         self.snapshots: list[tuple[float, float, GaussianMixture]] = []
         self.obstacle_polygons: dict[int, tuple[float, np.ndarray]] = {}
         self.obstacle_entries = 0
@@ -110,7 +111,8 @@ class PlannerNode(Node):
                                                topics.STEPPED)
         self.client = self.create_client(CurrentVelocity, topics.CURRENT_VELOCITY,
                                          qos_profile=topics.SERVICE)
-        self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet, topics.STEPPED)
+        self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet, topics.STEPPED,
+                                 raw=True)
         self.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf,
                                  topics.LATCHED_INPUT)
         self.create_subscription(ObstacleMap, topics.OBSTACLES, self.on_obstacles,
@@ -170,8 +172,14 @@ class PlannerNode(Node):
         self.obstacle_entries = max(self.obstacle_entries, valid)
         self.process()
 
-    def on_fleet(self, msg: FleetState) -> None:
-        """Queue a valid step; it is answered once its obstacles, PDF and current are at hand."""
+    def on_fleet(self, data: bytes) -> None:
+        """Queue a valid step (its CDR payload, read without rclpy's message object); it is
+        answered once its obstacles, PDF and current are at hand."""
+        try:
+            msg = fleet_state_of(data)
+        except ValueError as error:
+            self.reject(f'a FleetState: {error}')
+            return
         time_s = seconds_of(msg.stamp)
         fleet = self.parse_fleet(msg)
         if fleet is not None and msg.step <= self.last_step:
@@ -181,7 +189,7 @@ class PlannerNode(Node):
             self.pending.append((msg, time_s, fleet))
             self.process()
 
-    def parse_fleet(self, msg: FleetState) -> FleetStep | None:
+    def parse_fleet(self, msg: SimpleNamespace) -> FleetStep | None:
         """The valid, active vehicles of a step; None (logged) without our own."""
         try:
             fleet = fleet_from_msg(msg)
@@ -215,7 +223,7 @@ class PlannerNode(Node):
             return self.snapshots[0][2]
         return None
 
-    def obstacles_at(self, msg: FleetState, time_s: float) -> list[np.ndarray] | None:
+    def obstacles_at(self, msg: SimpleNamespace, time_s: float) -> list[np.ndarray] | None:
         """The obstacles sensed by time_s, None to wait for a fuller ObstacleMap."""
         if self.obstacle_entries < msg.obstacles_known:
             return None
@@ -337,7 +345,7 @@ class PlannerNode(Node):
             self.pending.popleft()
             self.answer(msg, time_s, fleet, mixture, obstacles, current)
 
-    def answer(self, msg: FleetState, time_s: float, fleet: FleetStep,
+    def answer(self, msg: SimpleNamespace, time_s: float, fleet: FleetStep,
                mixture: GaussianMixture, obstacles: list[np.ndarray],
                current: np.ndarray) -> None:
         """Compute and publish the heading of one step.
@@ -379,7 +387,7 @@ class PlannerNode(Node):
             escaping=bool(decision.escaping)))
         self.answered += 1
 
-    def answer_baseline(self, msg: FleetState, fleet: FleetStep,
+    def answer_baseline(self, msg: SimpleNamespace, fleet: FleetStep,
                         mixture: GaussianMixture) -> None:
         """Publish a baseline's command (pdf_planner.core.baselines): station or Lloyd.
 
