@@ -71,11 +71,12 @@ def polygon_signed_distance(x: float, y: float, starts: np.ndarray, edges: np.nd
 
 
 @njit(cache=True)
-def _signed_distances(x: float, y: float, within_m: float, starts: np.ndarray,
-                      edges: np.ndarray, lengths2: np.ndarray, normals: np.ndarray,
-                      bounds: np.ndarray, centres: np.ndarray,
-                      radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """ConvexPolygons.signed_distances on the stacked arrays; bounding circles prune."""
+def polygon_distances_within(x: float, y: float, within_m: float, starts: np.ndarray,
+                             edges: np.ndarray, lengths2: np.ndarray, normals: np.ndarray,
+                             bounds: np.ndarray, centres: np.ndarray,
+                             radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """ConvexPolygons.signed_distances on its stacked arrays (for compiled callers too);
+    bounding circles prune."""
     count = len(bounds) - 1
     distances = np.empty(count)
     directions = np.empty((count, 2))
@@ -137,9 +138,9 @@ class ConvexPolygons:
             distance (pointing away from the polygon outside, towards its nearest edge inside),
             in polygon order.
         """
-        return _signed_distances(float(point[0]), float(point[1]), float(within_m),
-                                 self.starts, self.edges, self.lengths2, self.normals,
-                                 self.bounds, self.centres, self.radii)
+        return polygon_distances_within(
+            float(point[0]), float(point[1]), float(within_m), self.starts, self.edges,
+            self.lengths2, self.normals, self.bounds, self.centres, self.radii)
 
 
 def segment_distances(points: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:

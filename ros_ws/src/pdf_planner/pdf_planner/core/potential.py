@@ -44,7 +44,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 from numba import njit
 
-from pdf_planner.core.geometry import ConvexPolygons, polygon_signed_distance
+from pdf_planner.core.geometry import ConvexPolygons, polygon_distances_within
 from pdf_planner.core.mixture import GaussianMixture, density_and_gradient_at
 from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, require
 
@@ -225,18 +225,14 @@ def _obstacle_at(x: float, y: float, starts: np.ndarray, edges: np.ndarray,
     """Eqs. 16-17 at (x, y) summed over the C-obstacles and ROI walls within rho_0, and the
     gradient [1/m]; rho to a C-obstacle is the signed polygon distance minus the AUV radius."""
     value = gradient_x = gradient_y = 0.0
-    within = influence_m + auv_radius_m
-    for polygon in range(len(bounds) - 1):
-        if math.hypot(x - centres[polygon, 0], y - centres[polygon, 1]) \
-                - radii[polygon] > within:
-            continue
-        distance, direction_x, direction_y = polygon_signed_distance(
-            x, y, starts, edges, lengths2, normals, bounds[polygon], bounds[polygon + 1])
-        if distance <= within:
-            term, slope = repulsive_potential(distance - auv_radius_m, gain, influence_m)
-            value += term
-            gradient_x += slope * direction_x
-            gradient_y += slope * direction_y
+    distances, directions = polygon_distances_within(
+        x, y, influence_m + auv_radius_m, starts, edges, lengths2, normals, bounds, centres,
+        radii)
+    for polygon in range(len(distances)):
+        term, slope = repulsive_potential(distances[polygon] - auv_radius_m, gain, influence_m)
+        value += term
+        gradient_x += slope * directions[polygon, 0]
+        gradient_y += slope * directions[polygon, 1]
     for distance, direction_x, direction_y in ((x, 1.0, 0.0), (length_x_m - x, -1.0, 0.0),
                                                (y, 0.0, 1.0), (length_y_m - y, 0.0, -1.0)):
         if distance <= influence_m:
