@@ -76,7 +76,6 @@ class MessageLayout:
             offset += padding + size
         self._little = struct.Struct('<' + body)
         self._big = struct.Struct('>' + body)
-        self._end_padding = bytes(-offset % 4)
         self.payload_bytes = HEADER_BYTES + self._little.size
 
     def index(self, name: str) -> int:
