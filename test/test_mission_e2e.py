@@ -9,6 +9,7 @@ import subprocess
 import sys
 import threading
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -49,9 +50,18 @@ def planner_pid(scenario: Path, auv_id: int) -> int | None:
     return None
 
 
+class Mission(NamedTuple):
+    """The run's output directory and the simulated time of the progress line at which one
+    planner was killed."""
+
+    out: Path
+    killed_at_s: float
+
+
 @pytest.fixture(scope='module')
-def mission(tmp_path_factory) -> Path:
-    """Run the short mission once for the module; SIGKILL one planner at t = 300 s."""
+def mission(tmp_path_factory) -> Mission:
+    """Run the short mission once for the module; SIGKILL one planner at its first progress
+    line (at this fleet's pace the mission ends within two or three lines, 5 s apart)."""
     tmp_path = tmp_path_factory.mktemp('mission')
     scenario = small_scenario(tmp_path, auv_count=AUV_COUNT, end_s=END_S,
                               track_detection={'grid_cells': [64, 64]})
@@ -62,23 +72,23 @@ def mission(tmp_path_factory) -> Path:
          '--out', str(out), '--step-deadline', '3'],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=environment)
     lines: list[str] = []
-    killed = False
+    killed_at_s = None
     assert runner.stdout is not None
     for line in runner.stdout:
         lines.append(line)
-        progress = 't_sim=' in line
-        if progress and not killed and int(line.split('t_sim=')[1].split('/')[0]) >= 300:
+        t_sim = int(line.split('t_sim=')[1].split('/')[0]) if 't_sim=' in line else 0
+        if killed_at_s is None and 0 < t_sim < END_S:
             pid = planner_pid(out / 'scenario.yaml', KILLED_AUV)
             assert pid is not None, 'planner process not found'
             os.kill(pid, signal.SIGKILL)
-            killed = True
+            killed_at_s = float(t_sim)
     assert runner.wait(timeout=300) == 0, ''.join(lines)
-    assert killed, ''.join(lines)
-    return out
+    assert killed_at_s is not None and killed_at_s < END_S - 200.0, ''.join(lines)
+    return Mission(out, killed_at_s)
 
 
 def test_short_mission_end_to_end_with_a_planner_killed(mission):
-    out = mission
+    out, killed_at_s = mission
     summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
     assert summary['simulated_s'] == END_S
     assert summary['collision_count'] == 0, summary['collisions']
@@ -91,7 +101,7 @@ def test_short_mission_end_to_end_with_a_planner_killed(mission):
     bag = out / 'bag'
     states = [message for topic, _, _, message in read_bag(bag, topics=['/fleet_state'])]
     assert [state.step for state in states] == list(range(int(END_S) + 1))
-    assert not any(state.stale[KILLED_AUV] for state in states[:300])     # killed at t >= 300
+    assert not any(state.stale[KILLED_AUV] for state in states[:int(killed_at_s)])
     assert states[-1].stale[KILLED_AUV] and not any(states[-1].stale[:KILLED_AUV])
     for auv_id in range(AUV_COUNT):
         surge = np.array([state.surge_velocity[auv_id] for state in states[1:]])
@@ -124,7 +134,7 @@ def test_short_mission_end_to_end_with_a_planner_killed(mission):
 
 
 def test_a_planner_fed_from_the_replayed_bag_reproduces_the_recorded_headings(mission):
-    out = mission
+    out = mission.out
     bag = out / 'bag'
     recorded = {message.step: message.heading_rad for topic, _, _, message
                 in read_bag(bag, topics=['/auv_0/heading_command'])}
