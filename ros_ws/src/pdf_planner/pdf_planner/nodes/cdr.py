@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import importlib
 import struct
-from typing import Any, Iterator
+from typing import Any, Iterator, NamedTuple
 
 import numpy as np
 from rosidl_parser.definition import BasicType, NamespacedType, UnboundedSequence
@@ -25,6 +25,19 @@ PRIMITIVES = {'boolean': '?', 'octet': 'B', 'uint8': 'B', 'int8': 'b', 'char': '
 
 HEADER_BYTES = 4
 LITTLE_ENDIAN_HEADER = b'\x00\x01\x00\x00'   # CDR_LE, options 0
+
+
+MAX_CACHED_SHAPES = 64
+"""Sequence shapes a MessageLayout remembers (by byte order and payload size)."""
+
+
+class _SequenceShape(NamedTuple):
+    """Where a payload's sequences lie, remembered for the next payload of its size: a
+    payload whose count words read the same counts has its items at the same offsets."""
+
+    counts: tuple[int, ...]
+    count_words: struct.Struct                  # unpacks the count words from the payload
+    arrays: list[tuple[np.dtype, int, int]]     # (item dtype, count, byte offset) each
 
 
 def _message_class(namespaced: NamespacedType) -> type:
@@ -77,6 +90,8 @@ class MessageLayout:
         self._little = struct.Struct('<' + body)
         self._big = struct.Struct('>' + body)
         self.payload_bytes = HEADER_BYTES + self._little.size
+        self._shapes: dict[tuple[bool, int], _SequenceShape] = {}
+        self._end_padding = bytes(-self._little.size % 4)
 
     def index(self, name: str) -> int:
         """Position of a field in the value tuples."""
@@ -84,6 +99,8 @@ class MessageLayout:
 
     def encode(self, values: tuple[Any, ...]) -> bytes:
         """A little-endian CDR payload of values; struct.error if one does not fit its type."""
+        if not self._sequences:
+            return LITTLE_ENDIAN_HEADER + self._little.pack(*values) + self._end_padding
         fixed = len(self.names) - len(self._sequences)
         parts = [LITTLE_ENDIAN_HEADER, self._little.pack(*values[:fixed])]
         offset = self._little.size
@@ -105,17 +122,30 @@ class MessageLayout:
             raise ValueError(f'{self.message_class.__name__}: not a CDR payload of at least '
                              f'{self.payload_bytes} bytes (got {len(data)}: '
                              f'{bytes(data[:4]).hex()}...)')
-        order = '<' if data[1] == 1 else '>'
-        values = (self._little if data[1] == 1 else self._big).unpack_from(data, HEADER_BYTES)
+        little = data[1] == 1
+        values = (self._little if little else self._big).unpack_from(data, HEADER_BYTES)
         if not self._sequences:
             return values
-        arrays = []
+        shape = self._shapes.get((little, len(data)))
+        if shape is None or shape.count_words.unpack_from(data) != shape.counts:
+            shape = self._sequence_shape(data, '<' if little else '>')
+            if len(self._shapes) >= MAX_CACHED_SHAPES:
+                self._shapes.clear()
+            self._shapes[(little, len(data))] = shape
+        return values + tuple(np.frombuffer(data, dtype, count, offset)
+                              for dtype, count, offset in shape.arrays)
+
+    def _sequence_shape(self, data: bytes, order: str) -> _SequenceShape:
+        """Walk the sequences of a payload: their counts and where their items start."""
+        arrays: list[tuple[np.dtype, int, int]] = []
+        count_offsets: list[int] = []
         offset = self._little.size
         for code, size in self._sequences:
             offset += -offset % 4
             if HEADER_BYTES + offset + 4 > len(data):
                 raise ValueError(f'{self.message_class.__name__}: payload of {len(data)} bytes '
                                  f'ends before sequence {len(arrays) + 1}')
+            count_offsets.append(HEADER_BYTES + offset)
             count, = struct.unpack_from(order + 'I', data, HEADER_BYTES + offset)
             offset += 4
             if count:
@@ -123,6 +153,9 @@ class MessageLayout:
             if HEADER_BYTES + offset + count * size > len(data):
                 raise ValueError(f'{self.message_class.__name__}: payload of {len(data)} bytes '
                                  f'ends inside sequence {len(arrays) + 1} of {count} items')
-            arrays.append(np.frombuffer(data, order + code, count, HEADER_BYTES + offset))
+            arrays.append((np.dtype(order + code), count, HEADER_BYTES + offset))
             offset += count * size
-        return values + tuple(arrays)
+        gaps = [start - end for start, end in zip(count_offsets, [0] + [
+            position + 4 for position in count_offsets])]
+        count_words = struct.Struct(order + ''.join(f'{gap}xI' for gap in gaps))
+        return _SequenceShape(tuple(count for _, count, _ in arrays), count_words, arrays)

@@ -2,8 +2,9 @@
 from __future__ import annotations
 
 import array
+from collections import namedtuple
 from dataclasses import dataclass
-from types import SimpleNamespace
+from typing import NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -55,14 +56,21 @@ def fleet_to_msg(*, stamp: Time, step: int, obstacles_known: int, auv_ids: np.nd
     return msg
 
 
-def fleet_from_msg(msg: FleetState | SimpleNamespace) -> FleetArrays:
-    """The arrays of a FleetState (or of fleet_state_of's object); ValueError naming the field
-    if the arrays' lengths differ."""
+def check_lengths(msg: FleetState | FleetPayload) -> int:
+    """The number of vehicles of a FleetState; ValueError naming the field if the arrays'
+    lengths differ."""
     count = len(msg.auv_id)
     for name in FLOAT_FIELDS + ('active', 'stale'):
         if len(getattr(msg, name)) != count:
             raise ValueError(f'FleetState.{name}: {len(getattr(msg, name))} entries for '
                              f'{count} auv_id entries')
+    return count
+
+
+def fleet_from_msg(msg: FleetState | FleetPayload) -> FleetArrays:
+    """The arrays of a FleetState (or of fleet_state_of's object); ValueError naming the field
+    if the arrays' lengths differ."""
+    count = check_lengths(msg)
     positions_m = np.empty((count, 2))
     positions_m[:, 0], positions_m[:, 1] = msg.x, msg.y
     return FleetArrays(
@@ -71,14 +79,30 @@ def fleet_from_msg(msg: FleetState | SimpleNamespace) -> FleetArrays:
         stale=np.asarray(msg.stale, dtype=bool))
 
 
-def fleet_state_of(data: bytes) -> SimpleNamespace:
-    """A FleetState's CDR payload as an object with its fields (stamp a builtin_interfaces
-    Time, the sequences numpy arrays): what a planner reads of it, without rclpy's message
-    object (21 us to deserialize, against 11 us here).
+class Stamp(NamedTuple):
+    """A builtin_interfaces/Time's fields, without building the rclpy message."""
+
+    sec: int
+    nanosec: int
+
+
+class FleetPayload(namedtuple('FleetPayload', [name.replace('.', '_') for name in LAYOUT.names])):
+    """A FleetState read from its payload: its fields by name (stamp.sec as stamp_sec), the
+    sequences numpy arrays (read-only views of the payload)."""
+
+    __slots__ = ()
+
+    @property
+    def stamp(self) -> Stamp:
+        """The stamp, as FleetState.stamp."""
+        return Stamp(self.stamp_sec, self.stamp_nanosec)
+
+
+def fleet_state_of(data: bytes) -> FleetPayload:
+    """A FleetState's CDR payload read without rclpy's message object (21 us to deserialize,
+    against 6 us here).
 
     Raises:
         ValueError: if data is not a FleetState's payload.
     """
-    fields = dict(zip(LAYOUT.names, LAYOUT.decode(data)))
-    stamp = Time(sec=fields.pop('stamp.sec'), nanosec=fields.pop('stamp.nanosec'))
-    return SimpleNamespace(stamp=stamp, **fields)
+    return FleetPayload._make(LAYOUT.decode(data))

@@ -1,6 +1,8 @@
 """HeadingCommand payloads <-> values, without a Python message object per step (nodes.cdr)."""
 from __future__ import annotations
 
+from operator import itemgetter
+
 from builtin_interfaces.msg import Time
 
 from pdf_planner.nodes.cdr import MessageLayout
@@ -11,6 +13,14 @@ LAYOUT = MessageLayout(HeadingCommand)
 _COMMAND = tuple(LAYOUT.index(name) for name in ('auv_id', 'step', 'heading_rad', 'speed_mps'))
 
 
+_ARGUMENTS = ('stamp.sec', 'stamp.nanosec', 'auv_id', 'step', 'heading_rad', 'speed_mps',
+              'gradient_x', 'gradient_y', 'attraction_gradient_x', 'attraction_gradient_y',
+              'obstacle_gradient_x', 'obstacle_gradient_y', 'repulsion_gradient_x',
+              'repulsion_gradient_y', 'flow_gradient_x', 'flow_gradient_y', 'escaping')
+_IN_LAYOUT_ORDER = itemgetter(*(_ARGUMENTS.index(name) for name in LAYOUT.names))
+"""Reorders heading_command_cdr's values (in _ARGUMENTS order) into the message's order."""
+
+
 def heading_command_cdr(*, stamp: Time, auv_id: int, step: int, heading_rad: float,
                         speed_mps: float, gradient: tuple[float, float],
                         attraction_gradient: tuple[float, float] = (0.0, 0.0),
@@ -18,16 +28,15 @@ def heading_command_cdr(*, stamp: Time, auv_id: int, step: int, heading_rad: flo
                         repulsion_gradient: tuple[float, float] = (0.0, 0.0),
                         flow_gradient: tuple[float, float] = (0.0, 0.0),
                         escaping: bool = False) -> bytes:
-    """The CDR payload of a HeadingCommand, for Publisher.publish (gradients as (x, y))."""
-    values = {'stamp.sec': stamp.sec, 'stamp.nanosec': stamp.nanosec, 'auv_id': auv_id,
-              'step': step, 'heading_rad': heading_rad, 'speed_mps': speed_mps,
-              'escaping': escaping}
-    for name, (x, y) in (('gradient', gradient), ('attraction_gradient', attraction_gradient),
-                         ('obstacle_gradient', obstacle_gradient),
-                         ('repulsion_gradient', repulsion_gradient),
-                         ('flow_gradient', flow_gradient)):
-        values[f'{name}_x'], values[f'{name}_y'] = float(x), float(y)
-    return LAYOUT.encode(tuple(values[name] for name in LAYOUT.names))
+    """The CDR payload of a HeadingCommand, for Publisher.publish (gradients as (x, y); stamp
+    anything with sec and nanosec)."""
+    return LAYOUT.encode(_IN_LAYOUT_ORDER((
+        stamp.sec, stamp.nanosec, auv_id, step, heading_rad, speed_mps,
+        float(gradient[0]), float(gradient[1]),
+        float(attraction_gradient[0]), float(attraction_gradient[1]),
+        float(obstacle_gradient[0]), float(obstacle_gradient[1]),
+        float(repulsion_gradient[0]), float(repulsion_gradient[1]),
+        float(flow_gradient[0]), float(flow_gradient[1]), escaping)))
 
 
 def command_of(data: bytes) -> tuple[int, int, float, float]:
