@@ -106,6 +106,6 @@ else
 fi
 python -c 'import rclpy, pdf_planner_msgs.msg, pdf_planner' \
   || fail "the workspace built but its packages do not import"
-python -c 'from pdf_planner.core.potential import compile_kernels; compile_kernels()' \
+python -c 'from pdf_planner.core.planner import compile_kernels; compile_kernels()' \
   || fail "numba could not compile the planner's kernels (see above)"
 stage "done: source scripts/env.sh to use it"

@@ -5,7 +5,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pdf_planner.core.current_cache import CurrentCacheSettings
+from pdf_planner.core import potential
+from pdf_planner.core.current_cache import CurrentCacheSettings, CurrentWindow
+from pdf_planner.core.fleet_view import split_fleet
 from pdf_planner.core.local_minima import EscapeParams, LocalMinimumEscape
 from pdf_planner.core.potential import PeerIndex, PlannerParams, PotentialField, PotentialTerms
 from pdf_planner.core.scenario import Roi, Scenario
@@ -73,3 +75,17 @@ class AuvPlanner:
                 heading = self.last_heading_rad
         self.last_heading_rad = heading
         return HeadingDecision(heading_rad=heading, terms=terms, escaping=escaping)
+
+
+def compile_kernels() -> None:
+    """Compile every numba kernel of a planner's step, or load them from numba's cache (next to
+    the sources), so that the planners of a first mission do not each compile them while it
+    starts; scripts/setup.sh calls this."""
+    potential.compile_kernels()
+    payload = bytes(16)       # read-only arrays, as a node reads a fleet state's payload
+    split_fleet(np.arange(2), np.frombuffer(payload), np.frombuffer(payload),
+                np.frombuffer(payload, bool, 2), np.frombuffer(payload, bool, 2), own_id=0,
+                fleet_count=2, previous_by_id=None)
+    axis = np.array([0.0, 1.0])
+    CurrentWindow(xs=axis, ys=axis, ts=axis, u=np.zeros((2, 2, 2)),
+                  v=np.zeros((2, 2, 2))).at(np.zeros(2), 0.5)

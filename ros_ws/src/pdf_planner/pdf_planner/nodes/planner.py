@@ -4,8 +4,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from types import SimpleNamespace
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -17,6 +16,7 @@ from pdf_planner.core.baselines import (BaselineSettings, LloydCoverage, approac
                                         lloyd_steering)
 from pdf_planner.core.current_cache import (CurrentWindow, WindowRequest, plan_window,
                                             window_index)
+from pdf_planner.core.fleet_view import REFUSALS, FleetView, split_fleet
 from pdf_planner.core.geometry import validate_convex_polygon
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.planner import AuvPlanner
@@ -24,7 +24,7 @@ from pdf_planner.core.potential import PeerIndex
 from pdf_planner.core.scenario import ScenarioError, as_int, default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
-from pdf_planner.nodes.fleet_messages import fleet_from_msg, fleet_state_of
+from pdf_planner.nodes.fleet_messages import FleetPayload, check_lengths, fleet_state_of
 from pdf_planner.nodes.heading_messages import heading_command_cdr
 from pdf_planner.nodes.mixture_messages import mixture_from_msg
 from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureMsg
@@ -42,13 +42,6 @@ REQUEST_TIMEOUT_S = 2.0
 
 CURRENT_TIMEOUT_S = 5.0
 """Default wall seconds a step waits for its current window before the fallback is used."""
-
-
-class FleetStep(NamedTuple):
-    """What a planner takes from one FleetState."""
-
-    positions: dict[int, np.ndarray]   # the valid, active vehicles' positions by id (own too)
-    unsteered: frozenset[int]          # ids whose planner the simulator marked stale
 
 
 def seconds_of(stamp: Time) -> float:
@@ -92,7 +85,7 @@ class PlannerNode(Node):
         self.home_m: np.ndarray | None = None
         self.needs_current = (self.baseline.mode == 'pdf'
                               and self.planner.params.energy_weight > 0.0)
-        self.pending: deque[tuple[SimpleNamespace, float, FleetStep]] = deque()
+        self.pending: deque[tuple[FleetPayload, float, FleetView]] = deque()
         self.snapshots: list[tuple[float, float, GaussianMixture]] = []
         self.obstacle_polygons: dict[int, tuple[float, np.ndarray]] = {}
         self.obstacle_entries = 0
@@ -103,7 +96,7 @@ class PlannerNode(Node):
         self.in_flight: dict[int, float] = {}
         self.current_wait_since_s: float | None = None
         self.current_outage = False
-        self.previous_positions: dict[int, np.ndarray] | None = None
+        self.previous_positions: np.ndarray | None = None    # last queued step, by id
         self.answered = 0
         self.dropped = 0
         self.last_step = -1
@@ -181,38 +174,33 @@ class PlannerNode(Node):
             self.reject(f'a FleetState: {error}')
             return
         time_s = seconds_of(msg.stamp)
-        fleet = self.parse_fleet(msg)
-        if fleet is not None and msg.step <= self.last_step:
+        view = self.parse_fleet(msg)
+        if view is not None and msg.step <= self.last_step:
             self.reject(f'step {msg.step}: repeated or out of order (last step {self.last_step})')
-        elif fleet is not None:
+        elif view is not None:
             self.last_step = msg.step
-            self.pending.append((msg, time_s, fleet))
+            self.previous_positions = view.positions_by_id
+            self.pending.append((msg, time_s, view))
             self.process()
 
-    def parse_fleet(self, msg: SimpleNamespace) -> FleetStep | None:
-        """The valid, active vehicles of a step; None (logged) without our own."""
+    def parse_fleet(self, msg: FleetPayload) -> FleetView | None:
+        """The vehicles of a step as this planner uses them (refused rows logged); None
+        (logged) without a valid state of our own AUV."""
         try:
-            fleet = fleet_from_msg(msg)
+            check_lengths(msg)
         except ValueError as error:
             self.reject(f'step {msg.step}: {error}, no answer')
             return None
-        finite = np.isfinite(fleet.positions_m).all(axis=1).tolist()
-        positions: dict[int, np.ndarray] = {}
-        for auv_id, position, is_finite, active in zip(
-                fleet.auv_ids.tolist(), fleet.positions_m, finite, fleet.active.tolist()):
-            if not 0 <= auv_id < self.fleet_count:
-                self.reject(f'step {msg.step}: unknown AUV id {auv_id}')
-            elif auv_id in positions:
-                self.reject(f'step {msg.step}: AUV {auv_id} listed twice')
-            elif not is_finite:
-                self.reject(f'step {msg.step}: AUV {auv_id} position is not finite')
-            elif active or auv_id == self.auv_id:
-                positions[auv_id] = position
-        if self.auv_id not in positions:
+        view = split_fleet(msg.auv_id, msg.x, msg.y, msg.active, msg.stale, own_id=self.auv_id,
+                           fleet_count=self.fleet_count, previous_by_id=self.previous_positions)
+        if view.refused:
+            for row in np.flatnonzero(view.refusals).tolist():
+                self.reject(f'step {msg.step}: '
+                            + REFUSALS[int(view.refusals[row])].format(id=int(msg.auv_id[row])))
+        if view.own < 0:
             self.reject(f'step {msg.step}: no valid state of AUV {self.auv_id}, no answer')
             return None
-        unsteered = frozenset(positions.keys() & set(fleet.auv_ids[fleet.stale].tolist()))
-        return FleetStep(positions, unsteered)
+        return view
 
     def snapshot_at(self, time_s: float) -> GaussianMixture | None:
         """The snapshot valid at time_s (the earliest one before any), None to wait."""
@@ -223,7 +211,7 @@ class PlannerNode(Node):
             return self.snapshots[0][2]
         return None
 
-    def obstacles_at(self, msg: SimpleNamespace, time_s: float) -> list[np.ndarray] | None:
+    def obstacles_at(self, msg: FleetPayload, time_s: float) -> list[np.ndarray] | None:
         """The obstacles sensed by time_s, None to wait for a fuller ObstacleMap."""
         if self.obstacle_entries < msg.obstacles_known:
             return None
@@ -329,8 +317,8 @@ class PlannerNode(Node):
     def process(self) -> None:
         """Answer the queued steps, in order, as far as their inputs allow."""
         while self.pending:
-            msg, time_s, fleet = self.pending[0]
-            own = fleet.positions[self.auv_id]
+            msg, time_s, view = self.pending[0]
+            own = view.positions_by_id[self.auv_id]
             mixture = self.snapshot_at(time_s)
             obstacles = self.obstacles_at(msg, time_s)
             current = self.current_at(own, time_s)
@@ -343,9 +331,9 @@ class PlannerNode(Node):
             else:
                 self.current_wait_since_s = None
             self.pending.popleft()
-            self.answer(msg, time_s, fleet, mixture, obstacles, current)
+            self.answer(msg, time_s, view, mixture, obstacles, current)
 
-    def answer(self, msg: SimpleNamespace, time_s: float, fleet: FleetStep,
+    def answer(self, msg: FleetPayload, time_s: float, view: FleetView,
                mixture: GaussianMixture, obstacles: list[np.ndarray],
                current: np.ndarray) -> None:
         """Compute and publish the heading of one step.
@@ -363,18 +351,11 @@ class PlannerNode(Node):
                 self.lloyd.set_obstacles(obstacles)
             self.obstacle_key = key
         if self.baseline.mode != 'pdf':
-            self.answer_baseline(msg, fleet, mixture)
+            self.answer_baseline(msg, view, mixture)
             return
-        positions = fleet.positions
-        previous = self.previous_positions if self.previous_positions is not None else positions
-        others = [auv for auv in positions if auv != self.auv_id]
-        before = [previous[auv] for auv in others
-                  if auv in previous and auv not in fleet.unsteered]
         decision = self.planner.step(
-            positions[self.auv_id], time_s,
-            peers=PeerIndex(np.array([positions[auv] for auv in others]).reshape(-1, 2)),
-            previous_peers=PeerIndex(np.array(before).reshape(-1, 2)), current_mps=current)
-        self.previous_positions = positions
+            view.positions_by_id[self.auv_id], time_s, peers=PeerIndex(view.peers_m),
+            previous_peers=PeerIndex(view.previous_peers_m), current_mps=current)
         terms = decision.terms
         gradient = terms.gradient
         self.publisher.publish(heading_command_cdr(
@@ -387,24 +368,26 @@ class PlannerNode(Node):
             escaping=bool(decision.escaping)))
         self.answered += 1
 
-    def answer_baseline(self, msg: SimpleNamespace, fleet: FleetStep,
+    def answer_baseline(self, msg: FleetPayload, view: FleetView,
                         mixture: GaussianMixture) -> None:
         """Publish a baseline's command (pdf_planner.core.baselines): station or Lloyd.
 
         Lloyd partitions among the steered AUVs: an unsteered one's cell goes to the others.
         """
-        positions = fleet.positions
-        own = positions[self.auv_id]
+        own = view.positions_by_id[self.auv_id]
         if self.home_m is None:
             self.home_m = own.copy()
         settings, speed_max = self.baseline, self.planner.params.speed_mps
         steering = np.zeros(2)
         obstacle_gradient = np.zeros(2)
         if self.lloyd is not None:
-            ids = sorted(auv for auv in positions
-                         if auv == self.auv_id or auv not in fleet.unsteered)
-            centroid = self.lloyd.centroid(ids.index(self.auv_id),
-                                           np.array([positions[auv] for auv in ids]), mixture)
+            ids = msg.auv_id[view.rows]
+            steered = ~msg.stale[view.rows]
+            steered[view.own] = True
+            order = np.flatnonzero(steered)[np.argsort(ids[steered], kind='stable')]
+            centroid = self.lloyd.centroid(
+                int(np.flatnonzero(order == view.own)[0]),
+                np.column_stack([msg.x[view.rows], msg.y[view.rows]])[order], mixture)
             obstacle_gradient = self.planner.field.obstacle(own)[1]
             steering = lloyd_steering(own, centroid, obstacle_gradient)
             _, speed = approach(own, centroid, speed_max_mps=speed_max,

@@ -1,0 +1,63 @@
+"""One planner's view of a fleet state (core.fleet_view): rows used, refused, peers, previous."""
+from __future__ import annotations
+
+import numpy as np
+
+from pdf_planner.core.fleet_view import NOT_FINITE, REPEATED_ID, UNKNOWN_ID, USED, split_fleet
+
+NAN = float('nan')
+
+
+def view(ids, xs, ys, active=None, stale=None, *, own_id=1, fleet_count=4, previous=None):
+    count = len(ids)
+    return split_fleet(np.array(ids, dtype=np.uint32), np.array(xs, dtype=float),
+                       np.array(ys, dtype=float),
+                       np.ones(count, bool) if active is None else np.array(active),
+                       np.zeros(count, bool) if stale is None else np.array(stale),
+                       own_id=own_id, fleet_count=fleet_count, previous_by_id=previous)
+
+
+def test_a_clean_state_gives_own_position_and_peers_in_message_order():
+    result = view([3, 1, 0], [30.0, 10.0, 0.0], [3.0, 1.0, 0.0])
+    assert result.refused == 0 and result.refusals.tolist() == [USED] * 3
+    assert result.rows.tolist() == [0, 1, 2] and result.own == 1
+    np.testing.assert_array_equal(result.peers_m, [[30.0, 3.0], [0.0, 0.0]])
+    np.testing.assert_array_equal(result.previous_peers_m, result.peers_m)    # first step
+    np.testing.assert_array_equal(result.positions_by_id[[0, 1, 3]],
+                                  [[0.0, 0.0], [10.0, 1.0], [30.0, 3.0]])
+    assert np.isnan(result.positions_by_id[2]).all()
+
+
+def test_bad_rows_are_refused_with_their_reason_and_the_first_row_of_an_id_counts():
+    result = view([1, 9, 1, 2, 3], [10.0, 0.0, 11.0, NAN, 30.0], [1.0, 0.0, 1.0, 2.0, 3.0])
+    assert result.refusals.tolist() == [USED, UNKNOWN_ID, REPEATED_ID, NOT_FINITE, USED]
+    assert result.refused == 3
+    assert result.rows.tolist() == [0, 4]
+    np.testing.assert_array_equal(result.positions_by_id[1], [10.0, 1.0])
+
+
+def test_inactive_peers_are_left_out_but_an_inactive_own_vehicle_is_kept():
+    result = view([0, 1, 2], [0.0, 10.0, 20.0], [0.0, 1.0, 2.0], active=[False, False, True])
+    assert result.refused == 0 and result.rows.tolist() == [1, 2] and result.own == 0
+    np.testing.assert_array_equal(result.peers_m, [[20.0, 2.0]])
+
+
+def test_without_its_own_vehicle_the_view_says_so():
+    assert view([0, 2], [0.0, 20.0], [0.0, 2.0]).own == -1
+    assert view([1], [NAN], [0.0]).own == -1
+
+
+def test_previous_peers_are_the_steered_peers_last_positions():
+    first = view([0, 1, 2, 3], [0.0, 10.0, 20.0, 30.0], [0.0, 1.0, 2.0, 3.0])
+    second = view([0, 1, 2, 3], [1.0, 11.0, 21.0, 31.0], [0.0, 1.0, 2.0, 3.0],
+                  stale=[False, False, True, False], previous=first.positions_by_id)
+    np.testing.assert_array_equal(second.peers_m, [[1.0, 0.0], [21.0, 2.0], [31.0, 3.0]])
+    np.testing.assert_array_equal(second.previous_peers_m, [[0.0, 0.0], [30.0, 3.0]])
+    newcomer = view([0, 1, 2], [2.0, 12.0, 22.0], [0.0, 1.0, 2.0],
+                    previous=view([1, 2], [10.0, 20.0], [1.0, 2.0]).positions_by_id)
+    np.testing.assert_array_equal(newcomer.previous_peers_m, [[20.0, 2.0]])
+
+
+def test_an_empty_state_has_no_rows():
+    result = view([], [], [])
+    assert result.own == -1 and result.rows.size == 0 and result.peers_m.shape == (0, 2)
