@@ -10,11 +10,11 @@ mission, not on service latency.
 """
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from pdf_planner.core.scenario import Roi, Scenario, as_float, as_int
 
@@ -50,13 +50,13 @@ class CurrentWindow:
     ts: np.ndarray                 # (nt,) [s], increasing
     u: np.ndarray                  # (nt, ny, nx) [m/s] east
     v: np.ndarray                  # (nt, ny, nx) [m/s] north
-    _lists: tuple = field(init=False, repr=False, compare=False)
+    _grids: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        """Keep the grid as Python lists too: `at` runs once per planner step on 2 x 2 x 2
-        nodes, where numpy's per-call overhead would cost more than the arithmetic."""
-        object.__setattr__(self, '_lists', (self.ts.tolist(), self.ys.tolist(),
-                                            self.xs.tolist(), self.u.tolist(), self.v.tolist()))
+        """Keep the grid as contiguous float arrays for the compiled interpolation."""
+        object.__setattr__(self, '_grids', tuple(
+            np.ascontiguousarray(values, dtype=np.float64)
+            for values in (self.ts, self.ys, self.xs, self.u, self.v)))
 
     def covers(self, point: np.ndarray, time_s: float) -> bool:
         """True if (point, time_s) lies in the grid's box (tolerance 1 m, 1 ms)."""
@@ -66,26 +66,36 @@ class CurrentWindow:
 
     def at(self, point: np.ndarray, time_s: float) -> np.ndarray:
         """(2,) current [m/s] at point and time_s, clamped to the grid's box."""
-        ts, ys, xs, u, v = self._lists
-        (t1, ft), (y1, fy), (x1, fx) = (_bracket(ts, float(time_s)), _bracket(ys, float(point[1])),
-                                        _bracket(xs, float(point[0])))
-        east = north = 0.0
-        for dt, wt in ((0, 1.0 - ft), (1, ft)):
-            for dy, wy in ((0, 1.0 - fy), (1, fy)):
-                for dx, wx in ((0, 1.0 - fx), (1, fx)):
-                    weight = wt * wy * wx
-                    if weight:
-                        t, y, x = t1 - 1 + dt, y1 - 1 + dy, x1 - 1 + dx
-                        east += weight * u[t][y][x]
-                        north += weight * v[t][y][x]
-        return np.array([east, north])
+        return np.array(_trilinear(*self._grids, float(time_s), float(point[1]),
+                                   float(point[0])))
 
 
-def _bracket(axis: list[float], value: float) -> tuple[int, float]:
+@njit(cache=True)
+def _trilinear(ts: np.ndarray, ys: np.ndarray, xs: np.ndarray, u: np.ndarray, v: np.ndarray,
+               time_s: float, y: float, x: float) -> tuple[float, float]:
+    """(u, v) at (time_s, y, x), trilinear in the (t, y, x) grid, clamped to its box."""
+    t1, ft = _bracket(ts, time_s)
+    y1, fy = _bracket(ys, y)
+    x1, fx = _bracket(xs, x)
+    east = north = 0.0
+    for dt in range(2):
+        wt = ft if dt else 1.0 - ft
+        for dy in range(2):
+            wy = fy if dy else 1.0 - fy
+            for dx in range(2):
+                weight = wt * wy * (fx if dx else 1.0 - fx)
+                if weight != 0.0:
+                    east += weight * u[t1 - 1 + dt, y1 - 1 + dy, x1 - 1 + dx]
+                    north += weight * v[t1 - 1 + dt, y1 - 1 + dy, x1 - 1 + dx]
+    return east, north
+
+
+@njit(cache=True)
+def _bracket(axis: np.ndarray, value: float) -> tuple[int, float]:
     """The upper index i (1 <= i < len(axis)) of the cell holding value clamped to the axis,
     and value's fraction of the way from axis[i - 1] to axis[i]."""
     value = min(max(value, axis[0]), axis[-1])
-    upper = min(max(bisect.bisect_right(axis, value), 1), len(axis) - 1)
+    upper = min(max(np.searchsorted(axis, value, side='right'), 1), len(axis) - 1)
     return upper, (value - axis[upper - 1]) / (axis[upper] - axis[upper - 1])
 
 

@@ -170,38 +170,52 @@ class LocalMinimumEscape:
         if self._kick_left > 0:
             self._kick_left -= 1
             return EscapeAction(heading_rad=self._kick_heading, stuck=stuck)
+        if not len(self._waypoints):
+            return EscapeAction(heading_rad=None, stuck=stuck)
         return EscapeAction(heading_rad=self._follow(point, time_s, obstacle_gradient
                                                      + repulsion_gradient), stuck=stuck)
 
     def _reset_window(self) -> None:
-        """Empty the sliding window (ring buffers with running sums)."""
+        """Empty the sliding window: ring buffers (Python floats: a step records one sample)
+        with running sums, of positions (window_steps + 1 of them) and of the step lengths,
+        attraction and obstacle gradients (window_steps)."""
         size = self.params.window_steps
-        self._positions = np.zeros((size + 1, 2))
-        self._steps = np.zeros(size)
-        self._attraction = np.zeros((size, 2))
-        self._obstacle = np.zeros((size, 2))
-        self._sums = {'positions': np.zeros(2), 'steps': 0.0, 'attraction': np.zeros(2),
-                      'obstacle': np.zeros(2)}
+        self._positions = [(0.0, 0.0)] * (size + 1)
+        self._samples = [(0.0, 0.0, 0.0, 0.0, 0.0)] * size
+        self._position_sum = (0.0, 0.0)
+        self._step_sum = 0.0
+        self._gradient_sums = (0.0, 0.0, 0.0, 0.0)     # attraction x, y, obstacle x, y
         self._count = 0
 
     def _record(self, point: np.ndarray, attraction: np.ndarray, obstacle: np.ndarray) -> None:
         size = self.params.window_steps
-        slot = self._count % size
-        position_slot = self._count % (size + 1)
+        count = self._count
+        x, y = float(point[0]), float(point[1])
         step = 0.0
-        if self._count:
-            previous = self._positions[(self._count - 1) % (size + 1)]
-            step = math.hypot(point[0] - previous[0], point[1] - previous[1])
-        sums = self._sums
-        sums['positions'] = sums['positions'] + point - self._positions[position_slot]
-        sums['steps'] += step - self._steps[slot]
-        sums['attraction'] = sums['attraction'] + attraction - self._attraction[slot]
-        sums['obstacle'] = sums['obstacle'] + obstacle - self._obstacle[slot]
-        self._positions[position_slot] = point
-        self._steps[slot] = step
-        self._attraction[slot] = attraction
-        self._obstacle[slot] = obstacle
+        if count:
+            previous_x, previous_y = self._positions[(count - 1) % (size + 1)]
+            step = math.hypot(x - previous_x, y - previous_y)
+        gone_x, gone_y = self._positions[count % (size + 1)]
+        gone_step, gone_ax, gone_ay, gone_ox, gone_oy = self._samples[count % size]
+        ax, ay, ox, oy = (float(attraction[0]), float(attraction[1]), float(obstacle[0]),
+                          float(obstacle[1]))
+        sum_x, sum_y = self._position_sum
+        self._position_sum = (sum_x + x - gone_x, sum_y + y - gone_y)
+        self._step_sum += step - gone_step
+        sum_ax, sum_ay, sum_ox, sum_oy = self._gradient_sums
+        self._gradient_sums = (sum_ax + ax - gone_ax, sum_ay + ay - gone_ay,
+                               sum_ox + ox - gone_ox, sum_oy + oy - gone_oy)
+        self._positions[count % (size + 1)] = (x, y)
+        self._samples[count % size] = (step, ax, ay, ox, oy)
         self._count += 1
+
+    def _window_means(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Centroid of the window's positions and means of its attraction and obstacle
+        gradients."""
+        size = self.params.window_steps
+        sums = self._gradient_sums
+        return (np.array(self._position_sum) / (size + 1), np.array(sums[:2]) / size,
+                np.array(sums[2:]) / size)
 
     def _is_stuck(self, field: PotentialField) -> bool:
         size = self.params.window_steps
@@ -209,15 +223,13 @@ class LocalMinimumEscape:
             return False
         newest = self._positions[(self._count - 1) % (size + 1)]
         oldest = self._positions[self._count % (size + 1)]
-        path = self._sums['steps']
+        path = self._step_sum
         if path <= 0.0 or math.dist(newest, oldest) >= self.params.progress_ratio * path:
             return False
-        attraction = self._sums['attraction'] / size
-        obstacle = self._sums['obstacle'] / size
+        centre, attraction, obstacle = self._window_means()
         pull = float(attraction @ attraction)
         if pull == 0.0 or float(obstacle @ attraction) > -self.params.opposition_ratio * pull:
             return False
-        centre = self._sums['positions'] / (size + 1)
         density, gradient = field.mixture.density_and_gradient(centre)
         density = float(density)
         if density > 0.0:
@@ -228,11 +240,10 @@ class LocalMinimumEscape:
 
     def _escape(self, point: np.ndarray, time_s: float, field: PotentialField) -> None:
         """Flood the trap's basin and follow the path out, or kick if there is none."""
-        size = self.params.window_steps
-        self.traps.append(self._sums['positions'] / (size + 1))
-        self._escape_pull = self.params.escape_gain * float(
-            np.linalg.norm(self._sums['attraction'] / size))
-        away = -self._sums['obstacle']
+        centre, attraction, _ = self._window_means()
+        self.traps.append(centre)
+        self._escape_pull = self.params.escape_gain * float(np.linalg.norm(attraction))
+        away = -np.array(self._gradient_sums[2:])
         self._reset_window()
         cell = self.params.fill_cell_m
         reach = self.params.fill_radius_m

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple, Sequence
 
 import numpy as np
@@ -298,7 +299,7 @@ class PotentialTerms:
     repulsion_gradient: np.ndarray
     flow_gradient: np.ndarray      # grad (w_E phi~) = -w_E v / (V r)
 
-    @property
+    @cached_property
     def gradient(self) -> np.ndarray:
         """grad U of eq. 21 [1/m]."""
         return (self.attraction_gradient + self.obstacle_gradient + self.repulsion_gradient
@@ -325,6 +326,7 @@ class PotentialField:
         self.obstacles = ConvexPolygons([])
         self._cutout_reach_m = params.fov_radius_m + (
             params.cutout_smoothing_m if params.cutout == 'smooth' else 0.0)
+        self._terms_inputs: tuple = (None, None, ())   # mixture, obstacles, _terms_at's inputs
 
     def set_mixture(self, mixture: GaussianMixture | None) -> None:
         """Use this snapshot f*(., t_k) from now on."""
@@ -412,11 +414,14 @@ class PotentialField:
             current_mps: (2,) current velocity v(x_j, t_k) [m/s] (eq. 20).
         """
         point = np.asarray(point, dtype=float)
-        influence = self.params.auv_influence_m
+        mixture, obstacles, _ = self._terms_inputs
+        if mixture is not self.mixture or obstacles is not self.obstacles:
+            self._terms_inputs = (self.mixture, self.obstacles, (
+                *self._mixture_arrays(), self.area_m2, *self._cutout(), *self._obstacle_arrays(),
+                self.params.auv_influence_m))
         terms = _terms_at(
             point[0], point[1], previous_peers.around(point, self._cutout_reach_m),
-            peers.around(point, influence), *self._mixture_arrays(), self.area_m2,
-            *self._cutout(), *self._obstacle_arrays(), influence)
+            peers.around(point, self.params.auv_influence_m), *self._terms_inputs[2])
         return PotentialTerms(
             attraction=terms[0], obstacle=terms[1], repulsion=terms[2],
             attraction_gradient=np.array(terms[3:5]), obstacle_gradient=np.array(terms[5:7]),
@@ -445,9 +450,8 @@ def _terms_at(x: float, y: float, previous: np.ndarray, peers: np.ndarray, weigh
 
 
 def compile_kernels() -> None:
-    """Compile the numba kernels of a planner's step, or load them from numba's cache (next to
-    the sources), so that the planners of a first mission do not each compile them while it
-    starts; scripts/setup.sh calls this."""
+    """Compile the potential's numba kernels, or load them from numba's cache (next to the
+    sources); core.planner.compile_kernels calls this."""
     roi = Roi(length_x_m=10000.0, length_y_m=10000.0)
     field = PotentialField(PlannerParams(
         attraction_weight=1.0, energy_weight=1.0, repulsion_gain=1.0, auv_influence_m=1000.0,
