@@ -61,7 +61,7 @@ class Mission(NamedTuple):
 @pytest.fixture(scope='module')
 def mission(tmp_path_factory) -> Mission:
     """Run the short mission once for the module; SIGKILL one planner at its first progress
-    line (at this fleet's pace the mission ends within two or three lines, 5 s apart)."""
+    line (lines 1 s apart: at this fleet's pace the mission ends within a few seconds)."""
     tmp_path = tmp_path_factory.mktemp('mission')
     scenario = small_scenario(tmp_path, auv_count=AUV_COUNT, end_s=END_S,
                               track_detection={'grid_cells': [64, 64]})
@@ -69,7 +69,7 @@ def mission(tmp_path_factory) -> Mission:
     environment = {**os.environ, 'XDG_CACHE_HOME': str(tmp_path / 'cache')}
     runner = subprocess.Popen(
         [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
-         '--out', str(out), '--step-deadline', '3'],
+         '--out', str(out), '--step-deadline', '3', '--progress-period', '1'],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=environment)
     lines: list[str] = []
     killed_at_s = None

@@ -63,6 +63,8 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
                         'planner.energy_weight=4 (repeatable)')
     parser.add_argument('--step-deadline', type=float, default=2.0,
                         help='wall seconds a planner may take for one step before it is stale')
+    parser.add_argument('--progress-period', type=float, default=5.0, metavar='S',
+                        help='wall seconds between progress lines (default: 5)')
     parser.add_argument('--no-record', action='store_true', help='do not record a bag')
     parser.add_argument('--planners-per-process', type=int, default=1, metavar='N',
                         help='planners sharing one process (planner_group) and executor; '
@@ -86,6 +88,8 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
         parser.error(f'--hours: must be > 0, got {arguments.hours}')
     if not arguments.step_deadline > 0.0:
         parser.error(f'--step-deadline: must be > 0, got {arguments.step_deadline}')
+    if not arguments.progress_period > 0.0:
+        parser.error(f'--progress-period: must be > 0, got {arguments.progress_period}')
     return arguments
 
 
@@ -298,6 +302,7 @@ def run(arguments: argparse.Namespace) -> int:
         nodes.extend(planners)
         simulator = start_node('simulator', 'simulator', {
             **common, 'summary_path': summary_path, 'step_deadline_s': arguments.step_deadline,
+            'progress_period_s': arguments.progress_period,
             'min_fleet_subscribers': auv_count + (0 if arguments.no_record else 1)},
             log_dir=log_dir)
         nodes.append(simulator)
