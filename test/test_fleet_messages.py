@@ -84,3 +84,20 @@ def test_a_truncated_payload_is_refused(cut):
     data = serialize_message(message())
     with pytest.raises(ValueError, match='FleetState: '):
         fleet_state_of(data[:cut] if cut < 40 else data[:-cut])
+
+
+def test_payloads_of_one_size_with_other_sequence_lengths_are_read_right():
+    """The layout remembers where a payload's sequences lie by its size: a payload of that size
+    with its items split differently among the sequences must still be read right."""
+    def payload(xs, ys):
+        values = {name: np.zeros(0) for name in LAYOUT.names}
+        values.update({'stamp.sec': 1, 'stamp.nanosec': 0, 'step': 1, 'obstacles_known': 0,
+                       'x': np.array(xs, dtype=float), 'y': np.array(ys, dtype=float)})
+        return LAYOUT.encode(tuple(values[name] for name in LAYOUT.names))
+    first, second = payload([1.0, 2.0, 3.0], [4.0]), payload([5.0], [6.0, 7.0, 8.0])
+    assert len(first) == len(second)
+    for _ in range(2):
+        for data, xs, ys in ((first, [1.0, 2.0, 3.0], [4.0]), (second, [5.0], [6.0, 7.0, 8.0])):
+            received = fleet_state_of(data)
+            assert received.x.tolist() == xs and received.y.tolist() == ys
+            assert received.x.tolist() == deserialize_message(data, FleetState).x.tolist()
