@@ -1,9 +1,11 @@
 """How the node programs run: one main() for all, on rclpy's C++ EventsExecutor where it pays."""
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 import threading
+import time
 from contextlib import contextmanager
 from typing import Callable, Iterator, Sequence
 
@@ -12,6 +14,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from pdf_planner.core.scenario import ScenarioError
 from pdf_planner.stack_dumps import enable_stack_dumps
@@ -36,6 +39,17 @@ def stop_signals() -> Iterator[threading.Event]:
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
+
+
+def freeze_startup_objects() -> None:
+    """Leave every object alive now (the modules, the nodes) out of the garbage collector's
+    passes.
+
+    A node process holds about 150,000 objects once started (numpy, scipy, numba, rclpy), and
+    each full pass of the cyclic collector visits them all (30 ms, measured), a few times a
+    minute at the lockstep's allocation rate; frozen, the passes visit what the steps allocate.
+    """
+    gc.freeze()
 
 
 def fast_executor() -> Executor:
@@ -63,6 +77,28 @@ def spin_fast(*nodes: Node, until: Callable[[], bool] = lambda: False,
         _spin(SingleThreadedExecutor(), nodes, lambda: not until() and stock_while())
     if rclpy.ok() and not until():
         _spin(fast_executor(), nodes, lambda: not until())
+
+
+def spin_in_bursts(*nodes: Node, until: Callable[[], bool], period_s: float) -> None:
+    """Spin nodes on fast_executor in bursts until shutdown or until(): sleep period_s, then
+    run what arrived meanwhile (and what arrives) for period_s / 2.
+
+    For a node off the lockstep's critical path (the recorder): a message no longer wakes its
+    thread when it arrives, so a burst of them costs one wake-up. Callbacks run in arrival
+    order, as with spin_fast, at most 1.5 period_s later.
+    """
+    executor = fast_executor()
+    for node in nodes:
+        executor.add_node(node)
+    never = Future()
+    try:
+        while rclpy.ok() and not until():
+            time.sleep(period_s)
+            executor.spin_until_future_complete(never, timeout_sec=period_s / 2.0)
+    finally:
+        for node in nodes:
+            executor.remove_node(node)
+        executor.shutdown()
 
 
 def _spin(executor: Executor, nodes: Sequence[Node], keep_on: Callable[[], bool]) -> None:
@@ -101,6 +137,7 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence[Node]], *,
     failure = ''
     try:
         nodes = list(make_nodes())      # Ctrl-C here (e.g. while training) interrupts at once
+        freeze_startup_objects()
         with stop_signals() as stopped:
             spin_fast(*nodes, until=lambda: until() or stopped.is_set(),
                       stock_while=stock_while)

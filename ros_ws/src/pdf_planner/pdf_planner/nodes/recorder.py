@@ -19,10 +19,13 @@ from rclpy.signals import SignalHandlerOptions
 from pdf_planner.bag import BagError, BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE_BYTES, \
     message_class
 from pdf_planner.core.scenario import default_scenario_path
-from pdf_planner.nodes.executors import spin_fast, stop_signals
+from pdf_planner.nodes.executors import freeze_startup_objects, spin_in_bursts, stop_signals
 from pdf_planner.stack_dumps import enable_stack_dumps
 
 DEFAULT_EXCLUDED = ['/rosout', '/parameter_events']
+
+BURST_PERIOD_S = 0.01
+"""Messages are taken in bursts this far apart [s] (nodes.executors.spin_in_bursts)."""
 
 DRAIN_QUIET_S = 0.3
 """After SIGINT / SIGTERM, messages are still taken until none arrived for this long [s]..."""
@@ -189,6 +192,7 @@ def main(args: list[str] | None = None) -> int:
             print(f'recorder: {error}', file=sys.stderr)
             rclpy.try_shutdown()
             return 1
+        freeze_startup_objects()
         stopped_at_s: list[float] = []
 
         def drained() -> bool:
@@ -202,7 +206,7 @@ def main(args: list[str] | None = None) -> int:
                     or time.monotonic() - stopped_at_s[0] > DRAIN_LIMIT_S)
 
         try:
-            spin_fast(recorder, until=drained)
+            spin_in_bursts(recorder, until=drained, period_s=BURST_PERIOD_S)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
