@@ -96,7 +96,8 @@ def test_short_mission_end_to_end_with_a_planner_killed(mission):
     assert all(energy > 0.0 for energy in summary['energy_per_auv'])
     assert min(summary['min_auv_separation_m']) > 100.0
     for name in ['simulator', 'recorder', 'current_field', 'mixture_optimizer', 'planner_0']:
-        assert (out / 'logs' / f'{name}.log').stat().st_size > 0, name
+        log = (out / 'logs' / f'{name}.log').read_text(encoding='utf-8')
+        assert log and 'XMLPARSER' not in log, name      # the runner's Fast DDS profile loads
 
     bag = out / 'bag'
     states = [message for topic, _, _, message in read_bag(bag, topics=['/fleet_state'])]

@@ -16,7 +16,8 @@ from pathlib import Path
 import yaml
 
 from pdf_planner.core.scenario import (ScenarioError, apply_overrides, default_scenario_path,
-                                       load_scenario, scenario_from_mapping)
+                                       load_scenario, package_config_path,
+                                       scenario_from_mapping)
 from pdf_planner.core.validation import validate_mission
 from pdf_planner.domains import DomainClaim, claim, refusal
 from pdf_planner.stack_dumps import STACK_DUMP_SIGNAL
@@ -26,6 +27,10 @@ STARTED_PATTERN = re.compile(r'\]: starting with \d+/\d+ planners')
 
 STACK_DUMP_WAIT_S = 1.0
 """How long a node that does not stop gets to write its stacks before it is killed."""
+
+DDS_PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+DDS_PROFILES_FILE = 'fastdds_lockstep.xml'
+"""Fast DDS profile of every node, unless the environment names one (see the file)."""
 
 MAX_RESTARTS = 5
 """--restart-planners starts one planner at most this many times again (a crash loop stops)."""
@@ -279,8 +284,10 @@ def run(arguments: argparse.Namespace) -> int:
     scenario_path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding='utf-8')
     summary_path = (out / 'summary.json').resolve()
     auv_count = int(scenario.section('fleet')['count'])
+    os.environ.setdefault(DDS_PROFILES_VARIABLE, str(package_config_path(DDS_PROFILES_FILE)))
     print(f'[mission] {scenario.name}: {auv_count} AUVs, t_f = {scenario.time.end_s:g} s, '
           f'ROS_DOMAIN_ID {domain.domain_id}, output in {out}', flush=True)
+    print(f'[mission] Fast DDS profile: {os.environ[DDS_PROFILES_VARIABLE]}', flush=True)
 
     nodes: list[NodeProcess] = []
     planners: list[NodeProcess] = []

@@ -182,10 +182,15 @@ def apply_overrides(raw: Mapping[str, Any], assignments: Sequence[str]) -> dict[
 
 def default_scenario_path() -> Path:
     """The paper's mission shipped with the package (config/paper_mission.yaml)."""
+    return package_config_path('paper_mission.yaml')
+
+
+def package_config_path(name: str) -> Path:
+    """A file of the package's config/ directory: in the source tree, else where it is
+    installed."""
     here = Path(__file__).resolve()
-    for candidate in (here.parents[2] / 'config' / 'paper_mission.yaml',
-                      here.parents[1] / 'config' / 'paper_mission.yaml'):
+    for candidate in (here.parents[2] / 'config' / name, here.parents[1] / 'config' / name):
         if candidate.is_file():
             return candidate
     from ament_index_python.packages import get_package_share_directory
-    return Path(get_package_share_directory('pdf_planner')) / 'config' / 'paper_mission.yaml'
+    return Path(get_package_share_directory('pdf_planner')) / 'config' / name
