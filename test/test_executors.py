@@ -67,3 +67,34 @@ def test_a_stop_signal_lets_the_busy_callback_finish_then_stops_in_order():
         assert probe.returncode == 0, errors
         assert out.splitlines()[-2:] == ['on_interrupt called', 'exited normally'], errors
         assert 'Traceback' not in errors and 'Exception in' not in errors, errors
+
+
+def test_bursts_deliver_every_message_in_order_and_return_once_until_holds():
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from std_msgs.msg import UInt32
+
+    from pdf_planner.nodes.executors import spin_in_bursts
+    from ros_helpers import spin_until
+
+    count = 500
+    rclpy.init()            # the default context, which spin_in_bursts spins on, as run_nodes
+    try:
+        receiver, sender = Node('burst_receiver'), Node('burst_sender')
+        received: list[int] = []
+        receiver.create_subscription(UInt32, 'burst_probe', lambda msg: received.append(msg.data),
+                                     count)
+        publisher = sender.create_publisher(UInt32, 'burst_probe', count)
+        matcher = SingleThreadedExecutor()
+        matcher.add_node(sender)
+        assert spin_until(matcher, lambda: publisher.get_subscription_count() == 1)
+        matcher.shutdown()
+        for value in range(count):
+            publisher.publish(UInt32(data=value))
+        spin_in_bursts(receiver, until=lambda: len(received) == count, period_s=0.01)
+        assert received == list(range(count))
+        sender.destroy_node()
+        receiver.destroy_node()
+    finally:
+        rclpy.try_shutdown()
