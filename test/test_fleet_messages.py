@@ -6,8 +6,8 @@ import pytest
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
 
-from pdf_planner.nodes.fleet_messages import (FLOAT_FIELDS, LAYOUT, fleet_from_msg, fleet_state_of,
-                                              fleet_to_msg)
+from pdf_planner.nodes.fleet_messages import (FLOAT_FIELDS, LAYOUT, fleet_from_msg,
+                                              fleet_state_cdr, fleet_state_of)
 from pdf_planner_msgs.msg import FleetState
 
 COUNT = 4
@@ -15,13 +15,14 @@ COUNT = 4
 
 def message() -> FleetState:
     rng = np.random.default_rng(3)
-    return fleet_to_msg(
+    return deserialize_message(fleet_state_cdr(
         stamp=Time(sec=9, nanosec=5), step=9, obstacles_known=2, auv_ids=np.arange(COUNT),
         positions_m=rng.uniform(0.0, 9e4, (COUNT, 2)),
         ground_velocity_mps=rng.normal(size=(COUNT, 2)),
         body_velocity_mps=rng.normal(size=(COUNT, 2)), headings_rad=rng.normal(size=COUNT),
         yaw_rate_radps=rng.normal(size=COUNT), energy=rng.uniform(0.0, 1e5, COUNT),
-        active=np.array([True, False, True, True]), stale=np.array([False, False, True, False]))
+        active=np.array([True, False, True, True]), stale=np.array([False, False, True, False])),
+        FleetState)
 
 
 def test_arrays_survive_serialization_exactly():
@@ -101,3 +102,29 @@ def test_payloads_of_one_size_with_other_sequence_lengths_are_read_right():
             received = fleet_state_of(data)
             assert received.x.tolist() == xs and received.y.tolist() == ys
             assert received.x.tolist() == deserialize_message(data, FleetState).x.tolist()
+
+
+def test_the_simulators_payload_carries_every_array_it_is_given():
+    rng = np.random.default_rng(5)
+    arrays = {'positions_m': rng.uniform(0.0, 9e4, (COUNT, 2)),
+              'ground_velocity_mps': rng.normal(size=(COUNT, 2)),
+              'body_velocity_mps': rng.normal(size=(COUNT, 2)),
+              'headings_rad': rng.normal(size=COUNT), 'yaw_rate_radps': rng.normal(size=COUNT),
+              'energy': rng.uniform(0.0, 1e5, COUNT)}
+    received = deserialize_message(fleet_state_cdr(
+        stamp=Time(sec=3, nanosec=7), step=3, obstacles_known=1, auv_ids=np.arange(COUNT)[::-1],
+        active=np.array([True, True, False, True]), stale=np.array([False, True, False, False]),
+        **arrays), FleetState)
+    assert (received.stamp.sec, received.stamp.nanosec, received.step) == (3, 7, 3)
+    assert list(received.auv_id) == [3, 2, 1, 0] and received.obstacles_known == 1
+    columns = {'x': arrays['positions_m'][:, 0], 'y': arrays['positions_m'][:, 1],
+               'ground_velocity_x': arrays['ground_velocity_mps'][:, 0],
+               'ground_velocity_y': arrays['ground_velocity_mps'][:, 1],
+               'surge_velocity': arrays['body_velocity_mps'][:, 0],
+               'sway_velocity': arrays['body_velocity_mps'][:, 1],
+               'heading_rad': arrays['headings_rad'], 'yaw_rate': arrays['yaw_rate_radps'],
+               'energy': arrays['energy']}
+    for name, values in columns.items():
+        np.testing.assert_array_equal(getattr(received, name), values)
+    assert list(received.active) == [True, True, False, True]
+    assert list(received.stale) == [False, True, False, False]

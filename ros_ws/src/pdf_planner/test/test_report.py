@@ -15,7 +15,7 @@ from pdf_planner.core.current_model import CurrentModel
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.scenario import default_scenario_path, scenario_from_mapping
 from pdf_planner.nodes.current_messages import model_info
-from pdf_planner.nodes.fleet_messages import fleet_to_msg
+from pdf_planner.nodes.fleet_messages import fleet_state_cdr
 from pdf_planner.nodes.mixture_messages import mixture_to_msg
 from pdf_planner.report import fig5_times, load_run, main
 
@@ -59,7 +59,7 @@ def write_run(directory: Path, **planner: object) -> None:
             auvs = np.arange(AUV_COUNT)
             positions = np.column_stack([np.full(AUV_COUNT, 10000.0 + 2.0 * time_s),
                                          20000.0 * (auvs + 1)])
-            writer.write_message('/fleet_state', fleet_to_msg(
+            writer.write('/fleet_state', fleet_state_cdr(
                 stamp=stamp, step=step, obstacles_known=0, auv_ids=auvs[::-1],
                 positions_m=positions[::-1], ground_velocity_mps=np.zeros((AUV_COUNT, 2)),
                 body_velocity_mps=np.zeros((AUV_COUNT, 2)), headings_rad=np.zeros(AUV_COUNT),

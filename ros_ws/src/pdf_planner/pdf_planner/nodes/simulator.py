@@ -19,7 +19,7 @@ from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.core.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
-from pdf_planner.nodes.fleet_messages import fleet_to_msg
+from pdf_planner.nodes.fleet_messages import fleet_state_cdr
 from pdf_planner.nodes.heading_messages import command_of
 from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
                                   HeadingCommand, ObstacleDetection, ObstacleMap)
@@ -228,10 +228,10 @@ class SimulatorNode(Node):
         allowed_s = self.step_deadline_s if deadline_s is None else deadline_s
         self.barrier.begin_step(self.step_index, deadline_s=time.monotonic() + allowed_s)
 
-    def fleet_message(self, stamp: Time) -> FleetState:
-        """The FleetState of the current step."""
+    def fleet_message(self, stamp: Time) -> bytes:
+        """The FleetState payload of the current step."""
         fleet = self.setup.dynamics
-        return fleet_to_msg(
+        return fleet_state_cdr(
             stamp=stamp, step=self.step_index, obstacles_known=len(self.known_obstacles),
             auv_ids=np.arange(self.setup.auv_count), positions_m=fleet.positions_m,
             ground_velocity_mps=fleet.ground_velocity_mps,
