@@ -104,8 +104,16 @@ if [ "$(cat "${stamp}" 2>/dev/null)" != "${sources_digest}|${pins_digest}" ]; th
 else
   stage "    up to date"
 fi
-python -c 'import rclpy, pdf_planner_msgs.msg, pdf_planner' \
-  || fail "the workspace built but its packages do not import"
-python -c 'from pdf_planner.core.planner import compile_kernels; compile_kernels()' \
-  || fail "numba could not compile the planner's kernels (see above)"
+# The compiled kernels live in numba's cache beside the core sources: checked (imports, then a
+# compile or cache load) once per version of those sources and of the workspace.
+kernels_dir="${ROOT}/ros_ws/src/pdf_planner/pdf_planner/core"
+kernels_digest="$(cat "${kernels_dir}"/*.py "${stamp}" | digest)"
+kernels_stamp="${kernels_dir}/__pycache__/kernels.sha256"
+if [ "$(cat "${kernels_stamp}" 2>/dev/null)" != "${kernels_digest}" ]; then
+  python -c 'import rclpy, pdf_planner_msgs.msg, pdf_planner' \
+    || fail "the workspace built but its packages do not import"
+  python -c 'from pdf_planner.core.planner import compile_kernels; compile_kernels()' \
+    || fail "numba could not compile the planner's kernels (see above)"
+  mkdir -p "$(dirname "${kernels_stamp}")" && printf '%s\n' "${kernels_digest}" > "${kernels_stamp}"
+fi
 stage "done: source scripts/env.sh to use it"

@@ -32,6 +32,9 @@ DDS_PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 DDS_PROFILES_FILE = 'fastdds_lockstep.xml'
 """Fast DDS profile of every node, unless the environment names one (see the file)."""
 
+POLL_PERIOD_S = 0.1
+"""How often the runner looks at its nodes (progress, exits) [s]."""
+
 MAX_RESTARTS = 5
 """--restart-planners starts one planner at most this many times again (a crash loop stops)."""
 
@@ -317,7 +320,7 @@ def run(arguments: argparse.Namespace) -> int:
         stepping = False
         reported: set[int] = set()
         while simulator.process.poll() is None:
-            time.sleep(0.5)
+            time.sleep(POLL_PERIOD_S)
             position, started_now = follow_progress(simulator.log_path, position)
             stepping = stepping or started_now
             failure = '' if stepping else startup_failure(nodes)
