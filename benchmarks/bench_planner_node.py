@@ -1,0 +1,107 @@
+"""Microseconds per planner callback: the fleet's PlannerNodes fed FleetState payloads, no DDS.
+
+Twelve PlannerNode objects (one process, rclpy initialized but nothing spun) answer every step
+of the paper's fleet from its CDR payload, as `on_fleet` does in a planner process: decode,
+peers, eq. 21-22, the HeadingCommand payload. Their commands drive the vehicles, so the states
+evolve as in a mission. The current comes from coarse windows over the whole ROI (no service).
+Prints the median and 10th percentile per AUV and step, and the total energy (a check that the
+headings did not change). Usage: python benchmarks/bench_planner_node.py [--steps 3000]
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import rclpy
+from rclpy.parameter import Parameter
+
+from pdf_planner.core.current_cache import CurrentWindow
+from pdf_planner.core.mission import MissionSetup
+from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.scenario import default_scenario_path, load_scenario
+from pdf_planner.nodes.fleet_messages import fleet_state_cdr
+from pdf_planner.nodes.heading_messages import command_of
+from pdf_planner.nodes.mixture_messages import mixture_to_msg
+from pdf_planner.nodes.planner import PlannerNode
+from pdf_planner.nodes.simulator import stamp_of
+from pdf_planner_msgs.msg import ObstacleMap
+
+GRID_POINTS = 5
+
+
+class EveryIndex(dict):
+    """A planner's `requested` windows: every index counts as asked for (no service here)."""
+
+    def __contains__(self, index: object) -> bool:
+        return True
+
+
+def whole_roi_window(index: int, roi, horizon_s: float) -> CurrentWindow:
+    """A random current on a coarse grid over the whole ROI for window `index`."""
+    rng = np.random.default_rng(index)
+    shape = (2, GRID_POINTS, GRID_POINTS)
+    return CurrentWindow(xs=np.linspace(0.0, roi.length_x_m, GRID_POINTS),
+                         ys=np.linspace(0.0, roi.length_y_m, GRID_POINTS),
+                         ts=np.array([index * horizon_s, (index + 1) * horizon_s]),
+                         u=rng.normal(0.0, 0.2, shape), v=rng.normal(0.0, 0.2, shape))
+
+
+def main() -> None:
+    """Build the planners, run the steps, print the figures."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument('--steps', type=int, default=3000)
+    arguments = parser.parse_args()
+    rclpy.init()
+    scenario = load_scenario(default_scenario_path())
+    setup = MissionSetup.from_scenario(scenario)
+    count = setup.auv_count
+    nodes = [PlannerNode(parameter_overrides=[Parameter('auv_id', value=auv)])
+             for auv in range(count)]
+    sent: list[bytes] = []
+    snapshot = mixture_to_msg(MixtureSchedule.from_scenario(scenario).at(0.0), time_s=0.0,
+                              valid_until_s=1e9, stamp=stamp_of(0.0))
+    for node in nodes:
+        node.publisher.publish = sent.append
+        node.requested = EveryIndex()
+        node.on_pdf(snapshot)
+        node.on_obstacles(ObstacleMap(stamp=stamp_of(0.0)))
+        horizon_s = node.planner.current.horizon_s
+        for index in range(int(scenario.time.end_s // horizon_s) + 1):
+            node.windows[index] = whole_roi_window(index, scenario.roi, horizon_s)
+    courses, speeds = np.zeros(count), np.full(count, setup.speed_mps)
+    per_step = []
+    time_s = setup.start_s
+    for step in range(arguments.steps):
+        fleet = setup.dynamics
+        data = fleet_state_cdr(
+            stamp=stamp_of(time_s), step=step, obstacles_known=0, auv_ids=np.arange(count),
+            positions_m=fleet.positions_m, ground_velocity_mps=fleet.ground_velocity_mps,
+            body_velocity_mps=fleet.body_velocity_mps, headings_rad=fleet.headings_rad,
+            yaw_rate_radps=fleet.yaw_rate_radps, energy=fleet.energy, active=setup.active,
+            stale=np.zeros(count, dtype=bool))
+        sent.clear()
+        began = time.perf_counter()
+        for node in nodes:
+            node.on_fleet(data)
+        per_step.append((time.perf_counter() - began) / count)
+        if len(sent) != count:
+            raise SystemExit(f'step {step}: {len(sent)} of {count} planners answered')
+        for payload in sent:
+            auv, _, course, speed = command_of(payload)
+            courses[auv], speeds[auv] = course, speed
+        setup.integrate(course_cmd_rad=courses, speed_cmd_mps=speeds, time_s=time_s,
+                        dt_s=scenario.time.step_s)
+        time_s += scenario.time.step_s
+    microseconds = 1e6 * np.array(per_step)
+    print(f'{arguments.steps} steps of {count} planner callbacks: median '
+          f'{np.median(microseconds):.1f} us, 10th percentile '
+          f'{np.percentile(microseconds, 10):.1f} us per AUV and step')
+    print(f'energy total {setup.dynamics.energy.sum():.10g} m^2/s')
+    for node in nodes:
+        node.destroy_node()
+    rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
