@@ -46,8 +46,8 @@ def freeze_startup_objects() -> None:
     passes.
 
     A node process holds about 150,000 objects once started (numpy, scipy, numba, rclpy), and
-    each full pass of the cyclic collector visits them all (30 ms, measured), a few times a
-    minute at the lockstep's allocation rate; frozen, the passes visit what the steps allocate.
+    each full pass of the cyclic collector visits them all (30 ms measured, in a process of
+    twelve planners); frozen, the passes visit only what the steps allocate.
     """
     gc.freeze()
 

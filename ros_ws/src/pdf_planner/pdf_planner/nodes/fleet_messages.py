@@ -35,7 +35,7 @@ def fleet_state_cdr(*, stamp: Time | Stamp, step: int, obstacles_known: int,
                     yaw_rate_radps: np.ndarray, energy: np.ndarray, active: np.ndarray,
                     stale: np.ndarray) -> bytes:
     """The CDR payload of a FleetState from (N,) and (N, 2) arrays of the fleet's state, for
-    Publisher.publish (43 us through rclpy's message object, against 12 us here)."""
+    Publisher.publish (43 us through rclpy's message object, against 16 us here)."""
     values = {'stamp.sec': stamp.sec, 'stamp.nanosec': stamp.nanosec, 'step': int(step),
               'obstacles_known': int(obstacles_known), 'auv_id': auv_ids,
               'x': positions_m[:, 0], 'y': positions_m[:, 1],
