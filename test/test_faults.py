@@ -201,11 +201,12 @@ def test_ctrl_c_on_the_runner_finalizes_everything(tmp_path, environment):
 
 def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_stale(
         tmp_path, environment):
-    end_s = 7200.0                  # progress lines come every 5 s of wall time, ~1000 steps
-    scenario = small_scenario(tmp_path, auv_count=3, end_s=end_s,
+    end_s = 14400.0          # a 3-AUV mission runs 500-600 steps per second: ~25 s in all,
+    scenario = small_scenario(tmp_path, auv_count=3, end_s=end_s,     # ample for the restart
                               track_detection={'grid_cells': [32, 32]})
     out = tmp_path / 'run'
-    runner = start_runner(scenario, out, environment, '--restart-planners')
+    runner = start_runner(scenario, out, environment, '--restart-planners',
+                          '--progress-period', '1')
     lines: list[str] = []
     stopped_at = killed_at = None
     simulator_log = out / 'logs' / 'simulator.log'

@@ -101,7 +101,7 @@ class PlannerNode(Node):
         self.dropped = 0
         self.last_step = -1
         self.publisher = self.create_publisher(HeadingCommand, topics.HEADING_COMMAND,
-                                               topics.STEPPED)
+                                               topics.STEPPED_PUBLISHER)
         self.client = self.create_client(CurrentVelocity, topics.CURRENT_VELOCITY,
                                          qos_profile=topics.SERVICE)
         self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet, topics.STEPPED,

@@ -82,13 +82,14 @@ class SimulatorNode(Node):
         self.statistics = MissionStatistics(auv_count=self.setup.auv_count)
         self.known_obstacles: list[ObstacleDetection] = []
 
-        self.clock_publisher = self.create_publisher(Clock, topics.CLOCK, QoSProfile(depth=10))
+        self.clock_publisher = self.create_publisher(
+            Clock, topics.CLOCK, QoSProfile(depth=topics.STEPPED_PUBLISHER.depth))
         self.fleet_publisher = self.create_publisher(FleetState, topics.FLEET_STATE,
-                                                     topics.STEPPED)
+                                                     topics.STEPPED_PUBLISHER)
         self.obstacle_publisher = self.create_publisher(ObstacleMap, topics.OBSTACLES,
                                                         topics.LATCHED)
         self.collision_publisher = self.create_publisher(CollisionEvent, topics.COLLISIONS,
-                                                         topics.STEPPED)
+                                                         topics.STEPPED_PUBLISHER)
         self.heading_subscriptions = [
             self.create_subscription(
                 HeadingCommand, f'{topics.auv_namespace(auv_id)}/{topics.HEADING_COMMAND}',
