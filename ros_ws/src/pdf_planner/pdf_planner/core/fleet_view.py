@@ -58,26 +58,25 @@ def _split_fleet(ids, xs, ys, active, stale, own_id, fleet_count, previous_by_id
     seen = np.zeros(fleet_count, dtype=np.bool_)
     rows = np.empty(count, dtype=np.int64)
     used = 0
-    inactive = 0
+    refused = 0
     own = -1
     for row in range(count):
         auv = ids[row]
         if auv < 0 or auv >= fleet_count:
             refusals[row] = UNKNOWN_ID
-            continue
-        if seen[auv]:
+        elif seen[auv]:
             refusals[row] = REPEATED_ID
-            continue
-        seen[auv] = True
-        if not (np.isfinite(xs[row]) and np.isfinite(ys[row])):
-            refusals[row] = NOT_FINITE
-        elif active[row] or auv == own_id:
-            if auv == own_id:
-                own = used
-            rows[used] = row
-            used += 1
         else:
-            inactive += 1
+            seen[auv] = True
+            if not (np.isfinite(xs[row]) and np.isfinite(ys[row])):
+                refusals[row] = NOT_FINITE
+            elif active[row] or auv == own_id:
+                if auv == own_id:
+                    own = used
+                rows[used] = row
+                used += 1
+        if refusals[row] != USED:
+            refused += 1
     rows = rows[:used]
     by_id = np.full((fleet_count, 2), np.nan)
     peers = np.empty((used, 2))
@@ -105,5 +104,4 @@ def _split_fleet(ids, xs, ys, active, stale, own_id, fleet_count, previous_by_id
             before[before_count, 0] = previous_by_id[auv, 0]
             before[before_count, 1] = previous_by_id[auv, 1]
             before_count += 1
-    return (refusals, count - used - inactive, rows, own, peers[:peer_count],
-            before[:before_count], by_id)
+    return refusals, refused, rows, own, peers[:peer_count], before[:before_count], by_id
