@@ -121,6 +121,16 @@ def test_bad_override_and_flags_are_refused(tmp_path):
     assert result.returncode == 2 and '--domain-id: must be in 0..101' in result.stderr
 
 
+@pytest.mark.parametrize('factor', ['-1', 'nan', 'inf'])
+def test_a_bad_real_time_factor_is_refused_before_anything_starts(factor, capsys):
+    with pytest.raises(SystemExit) as stopped:
+        mission_runner.parse_arguments(['--max-real-time-factor', factor])
+    assert stopped.value.code == 2
+    assert '--max-real-time-factor: must be >= 0' in capsys.readouterr().err
+    assert mission_runner.parse_arguments(
+        ['--max-real-time-factor', '1']).max_real_time_factor == 1.0
+
+
 @pytest.mark.parametrize('used', ['earlier run', 'file'])
 def test_an_output_that_is_not_new_is_refused_untouched(tmp_path, used):
     out = tmp_path / 'run'

@@ -5,10 +5,12 @@ import json
 import math
 
 import numpy as np
+import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from mission_fixtures import small_scenario
+from pdf_planner.core.scenario import ScenarioError
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.simulator import SimulatorNode
 from pdf_planner_msgs.msg import CollisionEvent, FleetState, HeadingCommand, ObstacleMap
@@ -115,6 +117,33 @@ def test_silent_planner_goes_stale_and_its_auv_keeps_its_command(tmp_path):
     last = planners.states[-1]
     assert abs(math.remainder(math.atan2(last.ground_velocity_y[1], last.ground_velocity_x[1])
                               - math.pi / 2, 2 * math.pi)) < 0.2
+
+
+def test_a_paced_mission_keeps_to_its_real_time_factor_and_still_drops_a_silent_planner(
+        tmp_path):
+    scenario = small_scenario(tmp_path, auv_count=2, end_s=60.0)
+    with ros_context() as context:
+        planners = FakePlanners(context=context, courses=[0.0, math.pi / 2])
+        sim = simulator(context, scenario, tmp_path / 'summary.json', max_real_time_factor=20.0)
+        with spinning(context, planners, sim) as executor:
+            assert spin_until(executor, lambda: len(planners.states) >= 20, timeout_s=20.0)
+            planners.silent.add(1)
+            assert spin_until(executor, lambda: sim.finished, timeout_s=60.0)
+            assert spin_until(executor, lambda: len(planners.states) == 61, timeout_s=10.0)
+    assert [state.step for state in planners.states] == list(range(61))
+    summary = json.loads((tmp_path / 'summary.json').read_text(encoding='utf-8'))
+    # 60 steps at 20x real time take 3 s, less the one quick step allowed after the start and
+    # after the 0.5 s the mission waited for the silent planner (0.05 s each), plus that wait
+    assert 3.2 < summary['wall_s'] < 10.0, summary['wall_s']
+    assert summary['real_time_factor'] <= 20.0
+    assert sim.barrier.stale.tolist() == [False, True]
+
+
+def test_a_bad_real_time_factor_is_refused_with_its_name(tmp_path):
+    scenario = small_scenario(tmp_path, auv_count=2, end_s=20.0)
+    with ros_context() as context:
+        with pytest.raises(ScenarioError, match='max_real_time_factor'):
+            simulator(context, scenario, tmp_path / 'summary.json', max_real_time_factor=-2.0)
 
 
 def test_obstacle_is_sensed_once_and_latched(tmp_path):

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import shutil
@@ -73,6 +74,9 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
                         help='wall seconds a planner may take for one step before it is stale')
     parser.add_argument('--progress-period', type=float, default=5.0, metavar='S',
                         help='wall seconds between progress lines (default: 5)')
+    parser.add_argument('--max-real-time-factor', type=float, default=0.0, metavar='X',
+                        help='step at most X times faster than real time, e.g. 1 to follow '
+                        'the mission live (default: 0, as fast as the planners answer)')
     parser.add_argument('--no-record', action='store_true', help='do not record a bag')
     parser.add_argument('--planners-per-process', type=int, default=1, metavar='N',
                         help='planners sharing one process (planner_group) and executor; '
@@ -98,6 +102,10 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
         parser.error(f'--step-deadline: must be > 0, got {arguments.step_deadline}')
     if not arguments.progress_period > 0.0:
         parser.error(f'--progress-period: must be > 0, got {arguments.progress_period}')
+    if not (math.isfinite(arguments.max_real_time_factor)
+            and arguments.max_real_time_factor >= 0.0):
+        parser.error(f'--max-real-time-factor: must be >= 0 (0: unlimited), got '
+                     f'{arguments.max_real_time_factor}')
     return arguments
 
 
@@ -313,6 +321,7 @@ def run(arguments: argparse.Namespace) -> int:
         simulator = start_node('simulator', 'simulator', {
             **common, 'summary_path': summary_path, 'step_deadline_s': arguments.step_deadline,
             'progress_period_s': arguments.progress_period,
+            'max_real_time_factor': arguments.max_real_time_factor,
             'min_fleet_subscribers': auv_count + (0 if arguments.no_record else 1)},
             log_dir=log_dir)
         nodes.append(simulator)

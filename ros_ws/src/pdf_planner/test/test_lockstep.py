@@ -1,9 +1,12 @@
 """The simulator's lockstep barrier: waits for every live planner, then gives up on stale ones."""
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from pdf_planner.core.lockstep import LockstepBarrier
+import numpy as np
+import pytest
+
+from pdf_planner.core.lockstep import LockstepBarrier, StepPacer
 
 
 def barrier(count: int = 3) -> LockstepBarrier:
@@ -27,7 +30,8 @@ def test_bad_answers_are_refused_with_a_reason():
     lock = barrier()
     lock.begin_step(4, deadline_s=10.0)
     assert 'unknown auv_id' in lock.record(auv_id=7, step=4, course_rad=0.0, speed_mps=2.0).reason
-    assert 'open step is 4' in lock.record(auv_id=0, step=3, course_rad=0.0, speed_mps=2.0).reason
+    behind = lock.record(auv_id=0, step=3, course_rad=0.0, speed_mps=2.0)
+    assert 'open step is 4' in behind.reason and behind.out_of_step
     assert 'invalid' in lock.record(auv_id=0, step=4, course_rad=np.nan, speed_mps=2.0).reason
     assert 'invalid' in lock.record(auv_id=0, step=3, course_rad=0.0, speed_mps=-1.0).reason
     assert lock.record(auv_id=0, step=4, course_rad=0.5, speed_mps=2.0).accepted
@@ -79,3 +83,29 @@ def test_stale_planner_one_step_behind_is_waited_for_again():
     assert lock.complete(active) and lock.course_rad[1] == 0.8
     live = lock.record(auv_id=0, step=1, course_rad=0.1, speed_mps=2.0)
     assert not live.rejoined and 'open step is 2' in live.reason
+
+
+def test_pacer_holds_fast_steps_to_the_real_time_factor():
+    pacer = StepPacer(step_s=1.0, max_real_time_factor=100.0)     # a step per 10 ms at most
+    first = pacer.next_due(50.0)
+    assert first <= 50.0                                          # the first goes out at once
+    dues = [pacer.next_due(50.0) for _ in range(5)]               # planners answer instantly
+    np.testing.assert_allclose(np.diff([first] + dues), 0.01)
+
+
+def test_pacer_lets_a_late_step_out_at_once_without_a_catch_up_burst():
+    pacer = StepPacer(step_s=1.0, max_real_time_factor=100.0)
+    pacer.next_due(0.0)
+    assert pacer.next_due(3.0) <= 3.0                             # a 3 s stall: out at once
+    assert pacer.next_due(3.0) == pytest.approx(3.0)              # one quick step, then paced
+    assert pacer.next_due(3.0) == pytest.approx(3.01)
+
+
+def test_unpaced_steps_are_always_due_and_bad_factors_are_refused():
+    pacer = StepPacer(step_s=1.0, max_real_time_factor=0.0)
+    assert all(pacer.next_due(now) <= now for now in (0.0, 0.0, 0.001, 5.0))
+    for factor in (-1.0, math.inf, math.nan):
+        with pytest.raises(ValueError, match='max_real_time_factor'):
+            StepPacer(step_s=1.0, max_real_time_factor=factor)
+    with pytest.raises(ValueError, match='step_s'):
+        StepPacer(step_s=0.0, max_real_time_factor=10.0)

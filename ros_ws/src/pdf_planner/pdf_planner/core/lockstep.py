@@ -14,6 +14,7 @@ class Answer:
     accepted: bool
     reason: str = ''
     rejoined: bool = False      # a stale planner is back, though this command came too late
+    out_of_step: bool = False   # for a step other than the open one (a planner catching up)
 
 
 class LockstepBarrier:
@@ -58,8 +59,8 @@ class LockstepBarrier:
             return Answer(False, f'auv {auv_id}: planner back after being stale (answered step '
                                  f'{step}, waited for from open step {self.step})', rejoined=True)
         if step != self.step:
-            return Answer(False,
-                          f'auv {auv_id}: command for step {step}, open step is {self.step}')
+            return Answer(False, f'auv {auv_id}: command for step {step}, open step is '
+                                 f'{self.step}', out_of_step=True)
         if self.answered[auv_id]:
             return Answer(False, f'auv {auv_id}: step {step} answered twice')
         self.answered[auv_id] = True
@@ -82,3 +83,27 @@ class LockstepBarrier:
         late = np.asarray(active, dtype=bool) & ~self.stale & ~self.answered
         self.stale |= late
         return [int(index) for index in np.flatnonzero(late)]
+
+
+class StepPacer:
+    """Holds the stepping to at most max_real_time_factor times real time (0: as fast as it goes).
+
+    Step k is due one interval (step_s / factor of wall time) after step k-1 was due. A step that
+    comes later than that (the planners were slower) may go out at once, but the schedule is
+    kept at most one interval behind the wall clock: a stall is followed by one quick step, not
+    by a burst that makes up for it.
+    """
+
+    def __init__(self, *, step_s: float, max_real_time_factor: float):
+        if not (math.isfinite(max_real_time_factor) and max_real_time_factor >= 0.0):
+            raise ValueError(f'max_real_time_factor: must be >= 0 (0: unlimited), got '
+                             f'{max_real_time_factor}')
+        if not (math.isfinite(step_s) and step_s > 0.0):
+            raise ValueError(f'step_s: must be > 0, got {step_s}')
+        self.interval_s = step_s / max_real_time_factor if max_real_time_factor > 0.0 else 0.0
+        self.due_s = -math.inf
+
+    def next_due(self, now_s: float) -> float:
+        """The wall time at which the next step may be published (now_s or earlier: at once)."""
+        self.due_s = max(self.due_s + self.interval_s, now_s - self.interval_s)
+        return self.due_s

@@ -13,9 +13,9 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 
-from pdf_planner.core.lockstep import LockstepBarrier
+from pdf_planner.core.lockstep import LockstepBarrier, StepPacer
 from pdf_planner.core.mission import MissionSetup, MissionStatistics
-from pdf_planner.core.scenario import default_scenario_path, load_scenario
+from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.core.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
@@ -46,6 +46,9 @@ class SimulatorNode(Node):
             description='[s] stop at this simulated time instead of the scenario\'s t_f (< 0)'))
         self.declare_parameter('step_deadline_s', 2.0, ParameterDescriptor(
             description='[s] wall time a planner may take for one step before it is marked stale'))
+        self.declare_parameter('max_real_time_factor', 0.0, ParameterDescriptor(
+            description='step at most this many times faster than real time, e.g. 1 to watch '
+            'live (0: as fast as the planners answer)'))
         self.declare_parameter('startup_timeout_s', 60.0, ParameterDescriptor(
             description='[s] wall time to wait for every planner to appear before starting'))
         self.declare_parameter('wait_for_inputs', True, ParameterDescriptor(
@@ -71,9 +74,16 @@ class SimulatorNode(Node):
         self.progress_period_s = self.get_parameter('progress_period_s').value
         self.summary_path = self.get_parameter('summary_path').value
         self.min_subscribers = self.get_parameter('min_fleet_subscribers').value
+        try:
+            self.pacer = StepPacer(step_s=self.step_s, max_real_time_factor=float(
+                self.get_parameter('max_real_time_factor').value))
+        except ValueError as error:
+            raise ScenarioError(str(error)) from error
+        self.publish_due_s: float | None = None    # wall time the integrated step goes out
         self.finished = False
         self.started = False
         self.collision_count = 0
+        self.out_of_step_commands = 0
 
         fleet = self.setup.dynamics
         self.barrier = LockstepBarrier(auv_count=self.setup.auv_count,
@@ -144,12 +154,16 @@ class SimulatorNode(Node):
                 self.run_wall_start_s = now_s
                 self.publish_step(deadline_s=self.startup_timeout_s)
             return
-        for auv_id in self.barrier.expire(now_s, self.setup.active):
-            self.get_logger().warning(
-                f'planner of AUV {auv_id} missed step {self.step_index}: marked stale, '
-                'its AUV keeps its last command')
-        if self.barrier.complete(self.setup.active):
-            self.advance()
+        if self.publish_due_s is not None:
+            if now_s >= self.publish_due_s:
+                self.publish_step()
+        else:
+            for auv_id in self.barrier.expire(now_s, self.setup.active):
+                self.get_logger().warning(
+                    f'planner of AUV {auv_id} missed step {self.step_index}: marked stale, '
+                    'its AUV keeps its last command')
+            if self.barrier.complete(self.setup.active):
+                self.advance()
         if now_s - self.last_progress_s >= self.progress_period_s:
             self.last_progress_s = now_s
             self.log_progress(now_s)
@@ -177,9 +191,16 @@ class SimulatorNode(Node):
                                      speed_mps=speed_mps)
         if answer.reason and (answer.accepted or answer.rejoined):
             self.get_logger().info(answer.reason)
+        elif answer.out_of_step:
+            # a restarted planner answers the queued steps it was sent: one line a second
+            self.out_of_step_commands += 1
+            self.get_logger().warning(
+                f'{answer.reason} ({self.out_of_step_commands} out-of-step commands dropped '
+                'so far)', throttle_duration_sec=1.0)
         elif answer.reason:
             self.get_logger().warning(answer.reason)
-        if answer.accepted and self.barrier.complete(self.setup.active):
+        if (answer.accepted and self.publish_due_s is None
+                and self.barrier.complete(self.setup.active)):
             self.advance()
 
     def advance(self) -> None:
@@ -214,6 +235,12 @@ class SimulatorNode(Node):
             self.get_logger().warning(f'collision at t={self.time_s:.0f} s: {event}')
         if self.time_s >= self.end_time_s - 1e-9:
             self.finish()
+            return
+        due_s = self.pacer.next_due(time.monotonic())
+        if due_s > time.monotonic():
+            # opened now, so that nothing counts for the step integrated; out when it is due
+            self.barrier.begin_step(self.step_index, deadline_s=math.inf)
+            self.publish_due_s = due_s
         else:
             self.publish_step()
 
@@ -223,6 +250,7 @@ class SimulatorNode(Node):
         Args:
             deadline_s: wall seconds the planners get for this step (default: step_deadline_s).
         """
+        self.publish_due_s = None
         stamp = stamp_of(self.time_s)
         self.clock_publisher.publish(Clock(clock=stamp))
         self.fleet_publisher.publish(self.fleet_message(stamp))
