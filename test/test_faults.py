@@ -4,6 +4,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -64,6 +65,12 @@ def start_runner(scenario: Path, out: Path, environment: dict[str, str],
         [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
          '--out', str(out), '--step-deadline', '2', *extra],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=environment)
+
+
+def planner_log(out: Path) -> str:
+    """The log of the killed AUV's planner (both of its processes: the runner appends)."""
+    log = out / 'logs' / f'planner_{KILLED_AUV}.log'
+    return log.read_text(encoding='utf-8', errors='replace')
 
 
 def restart(argv: list[str], log_path: Path, environment: dict[str, str]) -> subprocess.Popen:
@@ -161,7 +168,8 @@ def test_planner_current_field_and_recorder_killed_mission_goes_on(tmp_path, env
     assert gap, 'the killed planner kept answering'
     rejoined = min(step for step in answered if step > marks['planner_restarted'] - 100.0
                    and step > max(gap))
-    behind = simulator_log.count(f'auv {KILLED_AUV}: command for step')
+    behind = max(map(int, re.findall(r'\((\d+) out-of-step commands dropped', simulator_log)),
+                 default=0)
     print(f'planner of AUV {KILLED_AUV}: killed at t_sim >= {marks["planner_killed"]:.0f} s, '
           f'restarted at t_sim ~ {marks["planner_restarted"]:.0f} s, first answer for step '
           f'{rejoined}, {behind} queued steps answered late before it was taken back; '
@@ -201,12 +209,16 @@ def test_ctrl_c_on_the_runner_finalizes_everything(tmp_path, environment):
 
 def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_stale(
         tmp_path, environment):
-    end_s = 14400.0          # a 3-AUV mission runs 500-600 steps per second: ~25 s in all,
-    scenario = small_scenario(tmp_path, auv_count=3, end_s=end_s,     # ample for the restart
+    # Paced at 100x real time: the AUV drives blind on its last command from the kill until the
+    # restarted planner answers (imports, then DDS discovery of the current service: 2-4 s here,
+    # over 6 s on a loaded machine), 200 m per wall second, not the 1.2 km of an unpaced 3-AUV
+    # mission (600 steps per second), which once ran it out of W before its planner was back.
+    end_s = 3600.0
+    scenario = small_scenario(tmp_path, auv_count=3, end_s=end_s,
                               track_detection={'grid_cells': [32, 32]})
     out = tmp_path / 'run'
     runner = start_runner(scenario, out, environment, '--restart-planners',
-                          '--progress-period', '1')
+                          '--progress-period', '1', '--max-real-time-factor', '100')
     lines: list[str] = []
     stopped_at = killed_at = None
     simulator_log = out / 'logs' / 'simulator.log'
@@ -232,7 +244,8 @@ def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_s
     story = [line for line in simulator_log.read_text(encoding='utf-8').splitlines()
              if 'stale' in line or f'auv {KILLED_AUV}:' in line or 'progress' in line]
     assert summary['stale_planners_at_end'] == [], '\n'.join(
-        story[:20] + ['...'] + story[-20:] + [f'summary: {summary}'])
+        story[:20] + ['...'] + story[-20:] + [f'summary: {summary}', 'restarted planner:',
+                                              planner_log(out)[-3000:]])
     # only the AUV that drove blind on its last command may have run into something
     assert {event['auv_id'] for event in summary['collisions']} <= {KILLED_AUV}, summary
 
