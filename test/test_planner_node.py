@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import re
 from contextlib import contextmanager
 
 import numpy as np
@@ -117,6 +118,23 @@ def test_pdf_only_planner_needs_no_current_service_and_bad_auv_id_is_refused():
         assert harness.queries == 0
         with pytest.raises(ScenarioError, match='auv_id'):
             PlannerNode(context=context, parameter_overrides=[Parameter('auv_id', value=12)])
+
+
+def test_a_step_stuck_without_its_inputs_says_what_it_waits_for(capfd):
+    with ros_context() as context:
+        harness = Harness(context)
+        planner = make_planner(context, energy_weight=0.0)
+        with spinning(context, harness, planner) as executor:
+            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0, 10.0)
+            harness.publish_step(0, obstacles_known=1)      # no PDF, no obstacle map yet
+            assert not spin_until(executor, lambda: harness.headings, 3.0)
+            harness.pdf.publish(pdf_msg())
+            harness.obstacles.publish(obstacle_map(EAST_BLOCK))
+            assert spin_until(executor, lambda: len(harness.headings) == 1, 10.0)
+    log = capfd.readouterr().err
+    assert re.search(r'step 0 has waited [2-9]\.\d s for', log), log
+    assert '/goal_pdf (snapshots held: 0, publishers: 1)' in log, log
+    assert '/obstacles (0 of 1 obstacles, publishers: 1)' in log, log
 
 
 def test_a_stale_peer_still_repels_but_no_longer_covers_its_area():

@@ -43,6 +43,10 @@ REQUEST_TIMEOUT_S = 2.0
 CURRENT_TIMEOUT_S = 5.0
 """Default wall seconds a step waits for its current window before the fallback is used."""
 
+INPUT_WAIT_WARNING_S = 2.0
+"""Wall seconds a step may wait for the goal PDF or the obstacle map before the wait is logged
+(every 5 s): a step normally waits milliseconds, for the snapshot published at its own time."""
+
 
 def seconds_of(stamp: Time) -> float:
     """A builtin_interfaces/Time as seconds."""
@@ -96,6 +100,7 @@ class PlannerNode(Node):
         self.in_flight: dict[int, float] = {}
         self.current_wait_since_s: float | None = None
         self.current_outage = False
+        self.input_wait: tuple[int, float] | None = None    # (step, wall time it began waiting)
         self.previous_positions: np.ndarray | None = None    # last queued step, by id
         self.answered = 0
         self.dropped = 0
@@ -106,10 +111,10 @@ class PlannerNode(Node):
                                          qos_profile=topics.SERVICE)
         self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet, topics.STEPPED,
                                  raw=True)
-        self.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf,
-                                 topics.LATCHED_INPUT)
-        self.create_subscription(ObstacleMap, topics.OBSTACLES, self.on_obstacles,
-                                 topics.LATCHED_INPUT)
+        self.pdf_subscription = self.create_subscription(
+            GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf, topics.LATCHED_INPUT)
+        self.obstacle_subscription = self.create_subscription(
+            ObstacleMap, topics.OBSTACLES, self.on_obstacles, topics.LATCHED_INPUT)
         self.create_timer(RETRY_PERIOD_S, self.retry_requests,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         params = self.planner.params
@@ -323,6 +328,7 @@ class PlannerNode(Node):
             obstacles = self.obstacles_at(msg, time_s)
             current = self.current_at(own, time_s)
             if mixture is None or obstacles is None:
+                self.report_input_wait(msg, mixture is None, obstacles is None)
                 return
             if current is None:
                 current = self.fallback_current(own, time_s)
@@ -332,6 +338,28 @@ class PlannerNode(Node):
                 self.current_wait_since_s = None
             self.pending.popleft()
             self.answer(msg, time_s, view, mixture, obstacles, current)
+
+    def report_input_wait(self, msg: FleetPayload, pdf_missing: bool,
+                          obstacles_missing: bool) -> None:
+        """Log (throttled) a step that has waited over INPUT_WAIT_WARNING_S for the goal PDF
+        or the obstacle map, with the publishers matched: none (discovery) or some (delivery)."""
+        now_s = time.monotonic()
+        if self.input_wait is None or self.input_wait[0] != msg.step:
+            self.input_wait = (msg.step, now_s)
+            return
+        waited_s = now_s - self.input_wait[1]
+        if waited_s < INPUT_WAIT_WARNING_S:
+            return
+        missing = []
+        if pdf_missing:
+            missing.append(f'{topics.GOAL_PDF} (snapshots held: {len(self.snapshots)}, '
+                           f'publishers: {self.pdf_subscription.get_publisher_count()})')
+        if obstacles_missing:
+            missing.append(f'{topics.OBSTACLES} ({self.obstacle_entries} of '
+                           f'{msg.obstacles_known} obstacles, publishers: '
+                           f'{self.obstacle_subscription.get_publisher_count()})')
+        self.get_logger().warning(f'step {msg.step} has waited {waited_s:.1f} s for '
+                                  + ' and '.join(missing), throttle_duration_sec=5.0)
 
     def answer(self, msg: FleetPayload, time_s: float, view: FleetView,
                mixture: GaussianMixture, obstacles: list[np.ndarray],
