@@ -4,10 +4,15 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
+
+from rclpy.node import Node
+from std_msgs.msg import String
 
 from pdf_planner.core.scenario import package_config_path
 from pdf_planner.mission_runner import DDS_PROFILES_FILE, DDS_PROFILES_VARIABLE
+from ros_helpers import ros_context, spin_until, spinning
 
 PUBLISH = '''
 import rclpy
@@ -40,3 +45,30 @@ def test_a_broken_profile_is_reported(tmp_path):
     broken.write_text(package_config_path(DDS_PROFILES_FILE).read_text(encoding='utf-8')
                       .replace('<sec>0</sec>', '<sec>zero</sec>'), encoding='utf-8')
     assert 'XMLPARSER' in publish_with(broken)
+
+
+def test_a_killed_participant_is_dropped_within_the_profiles_lease(tmp_path):
+    """The profile's 5 s lease, not Fast DDS's 20 s: a killed node's endpoints go in seconds
+    (a restarted planner's process was otherwise, at times, cut off from the others' data)."""
+    script = PUBLISH.replace("print('published')", "print('published', flush=True)\n"
+                             "import time\ntime.sleep(60)")
+    child = subprocess.Popen(
+        [sys.executable, '-c', script], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True, env={**os.environ, DDS_PROFILES_VARIABLE: str(
+            package_config_path(DDS_PROFILES_FILE))})
+    try:
+        with ros_context() as context:
+            node = Node('lease_check', context=context)
+            subscription = node.create_subscription(String, 'profile_check', lambda _: None, 10)
+            with spinning(context, node) as executor:
+                assert spin_until(executor, lambda: subscription.get_publisher_count() == 1,
+                                  30.0)
+                child.kill()
+                killed_s = time.monotonic()
+                assert spin_until(executor, lambda: subscription.get_publisher_count() == 0,
+                                  15.0)
+                dropped_after_s = time.monotonic() - killed_s
+    finally:
+        child.kill()
+        child.wait(timeout=10)
+    assert dropped_after_s < 8.0, dropped_after_s
