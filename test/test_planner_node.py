@@ -137,6 +137,28 @@ def test_a_step_stuck_without_its_inputs_says_what_it_waits_for(capfd):
     assert '/obstacles (0 of 1 obstacles, publishers: 1)' in log, log
 
 
+def test_a_planner_whose_auv_is_inactive_answers_speed_0_without_asking_for_current():
+    with ros_context() as context:
+        harness = Harness(context)
+        planner = make_planner(context)
+        with spinning(context, harness, planner) as executor:
+            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0
+                              and planner.client.service_is_ready(), 10.0)
+            harness.pdf.publish(pdf_msg())
+            harness.obstacles.publish(obstacle_map())
+            harness.publish_step(0, obstacles_known=0)
+            assert spin_until(executor, lambda: len(harness.headings) == 1, 20.0)
+            assert harness.queries == 1
+            rows = [(0, -500.0, 8000.0), (1, 30000.0, 40000.0)]       # AUV 0 has left W
+            for step in (1, 2):
+                harness.fleet.publish(fleet_state(step, rows, active=False))
+            assert spin_until(executor, lambda: len(harness.headings) == 3, 10.0)
+            assert not spin_until(executor, lambda: harness.queries > 1, 1.0)
+    assert planner.out_of_mission
+    assert [(h.step, h.speed_mps) for h in harness.headings[1:]] == [(1, 0.0), (2, 0.0)]
+    assert harness.headings[2].heading_rad == harness.headings[0].heading_rad
+
+
 def test_a_stale_peer_still_repels_but_no_longer_covers_its_area():
     """Eq. 14 cuts a steered peer's FOV out of the PDF; a stale one's area is free to take."""
     own, peer = (30000.0, 40000.0), (32000.0, 40000.0)       # 2 km apart, inside r = 5 km

@@ -100,6 +100,7 @@ class PlannerNode(Node):
         self.in_flight: dict[int, float] = {}
         self.current_wait_since_s: float | None = None
         self.current_outage = False
+        self.out_of_mission = False
         self.input_wait: tuple[int, float] | None = None    # (step, wall time it began waiting)
         self.previous_positions: np.ndarray | None = None    # last queued step, by id
         self.answered = 0
@@ -323,6 +324,10 @@ class PlannerNode(Node):
         """Answer the queued steps, in order, as far as their inputs allow."""
         while self.pending:
             msg, time_s, view = self.pending[0]
+            if not msg.active[view.rows[view.own]]:
+                self.pending.popleft()
+                self.answer_inactive(msg)
+                continue
             own = view.positions_by_id[self.auv_id]
             mixture = self.snapshot_at(time_s)
             obstacles = self.obstacles_at(msg, time_s)
@@ -360,6 +365,21 @@ class PlannerNode(Node):
                            f'{self.obstacle_subscription.get_publisher_count()})')
         self.get_logger().warning(f'step {msg.step} has waited {waited_s:.1f} s for '
                                   + ' and '.join(missing), throttle_duration_sec=5.0)
+
+    def answer_inactive(self, msg: FleetPayload) -> None:
+        """Answer a step in which our AUV is inactive (it left W or hit an obstacle; the
+        simulator no longer moves it) with speed 0 and nothing planned: no PDF or current is
+        needed (a query per step for a point outside W once flooded the current service), and
+        the answer still tells the simulator that this planner is alive."""
+        if not self.out_of_mission:
+            self.out_of_mission = True
+            self.get_logger().info(f'step {msg.step}: AUV {self.auv_id} is inactive, out of '
+                                   'the mission: answering with speed 0, nothing planned')
+        self.publisher.publish(heading_command_cdr(
+            stamp=msg.stamp, auv_id=self.auv_id, step=msg.step,
+            heading_rad=float(self.planner.last_heading_rad), speed_mps=0.0,
+            gradient=(0.0, 0.0)))
+        self.answered += 1
 
     def answer(self, msg: FleetPayload, time_s: float, view: FleetView,
                mixture: GaussianMixture, obstacles: list[np.ndarray],
