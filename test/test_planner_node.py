@@ -133,8 +133,9 @@ def test_a_step_stuck_without_its_inputs_says_what_it_waits_for(capfd):
             assert spin_until(executor, lambda: len(harness.headings) == 1, 10.0)
     log = capfd.readouterr().err
     assert re.search(r'step 0 has waited [2-9]\.\d s for', log), log
-    assert '/goal_pdf (snapshots held: 0, publishers: 1)' in log, log
-    assert '/obstacles (0 of 1 obstacles, publishers: 1)' in log, log
+    # publishers: the harness's, and any a node of an earlier test left on the domain
+    assert re.search(r'/goal_pdf \(snapshots held: 0, publishers: [1-9]\d*\)', log), log
+    assert re.search(r'/obstacles \(0 of 1 obstacles, publishers: [1-9]\d*\)', log), log
 
 
 def test_a_planner_whose_auv_is_inactive_answers_speed_0_without_asking_for_current():
