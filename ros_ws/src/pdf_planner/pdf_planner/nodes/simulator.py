@@ -236,8 +236,9 @@ class SimulatorNode(Node):
         if self.time_s >= self.end_time_s - 1e-9:
             self.finish()
             return
-        due_s = self.pacer.next_due(time.monotonic())
-        if due_s > time.monotonic():
+        now_s = time.monotonic()
+        due_s = self.pacer.next_due(now_s)
+        if due_s > now_s:
             # opened now, so that nothing counts for the step integrated; out when it is due
             self.barrier.begin_step(self.step_index, deadline_s=math.inf)
             self.publish_due_s = due_s
