@@ -210,9 +210,8 @@ def test_ctrl_c_on_the_runner_finalizes_everything(tmp_path, environment):
 def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_stale(
         tmp_path, environment):
     # Paced at 100x real time: the AUV drives blind on its last command from the kill until the
-    # restarted planner answers (imports, then DDS discovery of the current service: 2-4 s here,
-    # over 6 s on a loaded machine), 200 m per wall second, not the 1.2 km of an unpaced 3-AUV
-    # mission (600 steps per second), which once ran it out of W before its planner was back.
+    # restarted planner answers (imports and DDS discovery: 1-4 s here, over 6 s in a CI run),
+    # 200 m per wall second rather than the 1.2 km of an unpaced 3-AUV mission (600 steps/s).
     end_s = 3600.0
     scenario = small_scenario(tmp_path, auv_count=3, end_s=end_s,
                               track_detection={'grid_cells': [32, 32]})
