@@ -50,8 +50,9 @@ def test_a_broken_profile_is_reported(tmp_path):
 def test_a_killed_participant_is_dropped_within_the_profiles_lease(tmp_path):
     """The profile's 5 s lease, not Fast DDS's 20 s: a killed node's endpoints go in seconds
     (a restarted planner's process was otherwise, at times, cut off from the others' data)."""
-    script = PUBLISH.replace("print('published')", "print('published', flush=True)\n"
-                             "import time\ntime.sleep(60)")
+    topic = f'lease_check_{os.getpid()}'    # no publisher of the other tests can count
+    script = PUBLISH.replace("'profile_check', 10", f"'{topic}', 10").replace(
+        "print('published')", "print('published', flush=True)\nimport time\ntime.sleep(60)")
     child = subprocess.Popen(
         [sys.executable, '-c', script], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True, env={**os.environ, DDS_PROFILES_VARIABLE: str(
@@ -59,7 +60,7 @@ def test_a_killed_participant_is_dropped_within_the_profiles_lease(tmp_path):
     try:
         with ros_context() as context:
             node = Node('lease_check', context=context)
-            subscription = node.create_subscription(String, 'profile_check', lambda _: None, 10)
+            subscription = node.create_subscription(String, topic, lambda _: None, 10)
             with spinning(context, node) as executor:
                 assert spin_until(executor, lambda: subscription.get_publisher_count() == 1,
                                   30.0)
