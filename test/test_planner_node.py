@@ -45,67 +45,71 @@ def make_planner(context, **overrides) -> PlannerNode:
                        parameter_overrides=parameters)
 
 
-def test_a_heading_per_step_with_every_term_and_bad_input_dropped():
+@contextmanager
+def running_planner(**overrides):
+    """A planner (parameters overridden) and its harness on one executor, matched, with the
+    current service up if the planner needs it."""
     with ros_context() as context:
         harness = Harness(context)
-        planner = make_planner(context)
+        planner = make_planner(context, **overrides)
         with spinning(context, harness, planner) as executor:
-            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0
-                              and planner.client.service_is_ready(), 10.0)
-            harness.pdf.publish(pdf_msg())
-            harness.obstacles.publish(obstacle_map(EAST_BLOCK))
-            for step in range(4):
-                harness.publish_step(step, obstacles_known=1)
-            assert spin_until(executor, lambda: len(harness.headings) == 4, 20.0)
-            assert [h.step for h in harness.headings] == [0, 1, 2, 3]
-            first = harness.headings[0]
-            assert first.auv_id == 0 and first.speed_mps == pytest.approx(2.0)
-            # the first step waited for the current: the flow term is -w_E v / (V r)
-            assert first.flow_gradient_x == pytest.approx(-CURRENT_MPS[0] / (2.0 * 5000.0))
-            assert first.flow_gradient_y == pytest.approx(-CURRENT_MPS[1] / (2.0 * 5000.0))
-            assert first.obstacle_gradient_x > 0.0        # the block 2 km east pushes west
-            assert math.hypot(first.attraction_gradient_x, first.attraction_gradient_y) > 0.0
-            assert math.hypot(first.repulsion_gradient_x, first.repulsion_gradient_y) > 0.0
-            total = np.array([first.attraction_gradient_x + first.obstacle_gradient_x
-                              + first.repulsion_gradient_x + first.flow_gradient_x,
-                              first.attraction_gradient_y + first.obstacle_gradient_y
-                              + first.repulsion_gradient_y + first.flow_gradient_y])
-            np.testing.assert_allclose([first.gradient_x, first.gradient_y], total)
-            assert first.heading_rad == pytest.approx(math.atan2(-total[1], -total[0]))
-            assert harness.queries == 1                   # one window for the first 600 s
+            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0 and (
+                not planner.needs_current or planner.client.service_is_ready()), 10.0)
+            yield context, harness, planner, executor
 
-            dropped = planner.dropped
-            harness.publish_step(4, obstacles_known=1, own=(math.nan, 8000.0))
-            bad_pdf = pdf_msg()
-            bad_pdf.weights[0] = math.nan
-            harness.pdf.publish(bad_pdf)
-            harness.obstacles.publish(obstacle_map([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]))
-            harness.publish_step(5, obstacles_known=1, extra=[(99, 9000.0, 8000.0)])
-            assert spin_until(executor, lambda: len(harness.headings) == 5
-                              and planner.dropped >= dropped + 4, 20.0)
-            answer = harness.headings[-1]
-            assert answer.step == 5                       # step 4 (NaN own state) dropped
-            assert answer.obstacle_gradient_x > 0.0       # the degenerate map kept the block
-            assert answer.attraction_gradient_x != 0.0    # the last good PDF is still used
 
-            # step 6 needs two obstacles: it is answered only with the fuller map
-            harness.publish_step(6, obstacles_known=2)
-            harness.obstacles.publish(obstacle_map(EAST_BLOCK, NORTH_BLOCK, stamp_s=6))
-            assert spin_until(executor, lambda: len(harness.headings) == 6, 20.0)
-            assert harness.headings[-1].step == 6
-            assert harness.headings[-1].obstacle_gradient_y > 0.0   # the north block counts
+def test_a_heading_per_step_with_every_term_and_bad_input_dropped():
+    with running_planner() as (_, harness, planner, executor):
+        harness.pdf.publish(pdf_msg())
+        harness.obstacles.publish(obstacle_map(EAST_BLOCK))
+        for step in range(4):
+            harness.publish_step(step, obstacles_known=1)
+        assert spin_until(executor, lambda: len(harness.headings) == 4, 20.0)
+        assert [h.step for h in harness.headings] == [0, 1, 2, 3]
+        first = harness.headings[0]
+        assert first.auv_id == 0 and first.speed_mps == pytest.approx(2.0)
+        # the first step waited for the current: the flow term is -w_E v / (V r)
+        assert first.flow_gradient_x == pytest.approx(-CURRENT_MPS[0] / (2.0 * 5000.0))
+        assert first.flow_gradient_y == pytest.approx(-CURRENT_MPS[1] / (2.0 * 5000.0))
+        assert first.obstacle_gradient_x > 0.0        # the block 2 km east pushes west
+        assert math.hypot(first.attraction_gradient_x, first.attraction_gradient_y) > 0.0
+        assert math.hypot(first.repulsion_gradient_x, first.repulsion_gradient_y) > 0.0
+        total = np.array([first.attraction_gradient_x + first.obstacle_gradient_x
+                          + first.repulsion_gradient_x + first.flow_gradient_x,
+                          first.attraction_gradient_y + first.obstacle_gradient_y
+                          + first.repulsion_gradient_y + first.flow_gradient_y])
+        np.testing.assert_allclose([first.gradient_x, first.gradient_y], total)
+        assert first.heading_rad == pytest.approx(math.atan2(-total[1], -total[0]))
+        assert harness.queries == 1                   # one window for the first 600 s
+
+        dropped = planner.dropped
+        harness.publish_step(4, obstacles_known=1, own=(math.nan, 8000.0))
+        bad_pdf = pdf_msg()
+        bad_pdf.weights[0] = math.nan
+        harness.pdf.publish(bad_pdf)
+        harness.obstacles.publish(obstacle_map([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]))
+        harness.publish_step(5, obstacles_known=1, extra=[(99, 9000.0, 8000.0)])
+        assert spin_until(executor, lambda: len(harness.headings) == 5
+                          and planner.dropped >= dropped + 4, 20.0)
+        answer = harness.headings[-1]
+        assert answer.step == 5                       # step 4 (NaN own state) dropped
+        assert answer.obstacle_gradient_x > 0.0       # the degenerate map kept the block
+        assert answer.attraction_gradient_x != 0.0    # the last good PDF is still used
+
+        # step 6 needs two obstacles: it is answered only with the fuller map
+        harness.publish_step(6, obstacles_known=2)
+        harness.obstacles.publish(obstacle_map(EAST_BLOCK, NORTH_BLOCK, stamp_s=6))
+        assert spin_until(executor, lambda: len(harness.headings) == 6, 20.0)
+        assert harness.headings[-1].step == 6
+        assert harness.headings[-1].obstacle_gradient_y > 0.0   # the north block counts
 
 
 @contextmanager
 def pdf_only_planner():
     """A planner with w_E = 0 (no current service needed) and its harness, the PDF published."""
-    with ros_context() as context:
-        harness = Harness(context)
-        planner = make_planner(context, energy_weight=0.0)
-        with spinning(context, harness, planner) as executor:
-            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0, 10.0)
-            harness.pdf.publish(pdf_msg())
-            yield context, harness, executor
+    with running_planner(energy_weight=0.0) as (context, harness, _, executor):
+        harness.pdf.publish(pdf_msg())
+        yield context, harness, executor
 
 
 def test_pdf_only_planner_needs_no_current_service_and_bad_auv_id_is_refused():
@@ -121,16 +125,12 @@ def test_pdf_only_planner_needs_no_current_service_and_bad_auv_id_is_refused():
 
 
 def test_a_step_stuck_without_its_inputs_says_what_it_waits_for(capfd):
-    with ros_context() as context:
-        harness = Harness(context)
-        planner = make_planner(context, energy_weight=0.0)
-        with spinning(context, harness, planner) as executor:
-            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0, 10.0)
-            harness.publish_step(0, obstacles_known=1)      # no PDF, no obstacle map yet
-            assert not spin_until(executor, lambda: harness.headings, 3.0)
-            harness.pdf.publish(pdf_msg())
-            harness.obstacles.publish(obstacle_map(EAST_BLOCK))
-            assert spin_until(executor, lambda: len(harness.headings) == 1, 10.0)
+    with running_planner(energy_weight=0.0) as (_, harness, _, executor):
+        harness.publish_step(0, obstacles_known=1)      # no PDF, no obstacle map yet
+        assert not spin_until(executor, lambda: harness.headings, 3.0)
+        harness.pdf.publish(pdf_msg())
+        harness.obstacles.publish(obstacle_map(EAST_BLOCK))
+        assert spin_until(executor, lambda: len(harness.headings) == 1, 10.0)
     log = capfd.readouterr().err
     assert re.search(r'step 0 has waited [2-9]\.\d s for', log), log
     # publishers: the harness's, and any a node of an earlier test left on the domain
@@ -139,22 +139,17 @@ def test_a_step_stuck_without_its_inputs_says_what_it_waits_for(capfd):
 
 
 def test_a_planner_whose_auv_is_inactive_answers_speed_0_without_asking_for_current():
-    with ros_context() as context:
-        harness = Harness(context)
-        planner = make_planner(context)
-        with spinning(context, harness, planner) as executor:
-            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0
-                              and planner.client.service_is_ready(), 10.0)
-            harness.pdf.publish(pdf_msg())
-            harness.obstacles.publish(obstacle_map())
-            harness.publish_step(0, obstacles_known=0)
-            assert spin_until(executor, lambda: len(harness.headings) == 1, 20.0)
-            assert harness.queries == 1
-            rows = [(0, -500.0, 8000.0), (1, 30000.0, 40000.0)]       # AUV 0 has left W
-            for step in (1, 2):
-                harness.fleet.publish(fleet_state(step, rows, active=False))
-            assert spin_until(executor, lambda: len(harness.headings) == 3, 10.0)
-            assert not spin_until(executor, lambda: harness.queries > 1, 1.0)
+    with running_planner() as (_, harness, planner, executor):
+        harness.pdf.publish(pdf_msg())
+        harness.obstacles.publish(obstacle_map())
+        harness.publish_step(0, obstacles_known=0)
+        assert spin_until(executor, lambda: len(harness.headings) == 1, 20.0)
+        assert harness.queries == 1
+        rows = [(0, -500.0, 8000.0), (1, 30000.0, 40000.0)]       # AUV 0 has left W
+        for step in (1, 2):
+            harness.fleet.publish(fleet_state(step, rows, active=False))
+        assert spin_until(executor, lambda: len(harness.headings) == 3, 10.0)
+        assert not spin_until(executor, lambda: harness.queries > 1, 1.0)
     assert planner.out_of_mission
     assert [(h.step, h.speed_mps) for h in harness.headings[1:]] == [(1, 0.0), (2, 0.0)]
     assert harness.headings[2].heading_rad == harness.headings[0].heading_rad
