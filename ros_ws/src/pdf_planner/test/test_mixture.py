@@ -64,7 +64,7 @@ def test_gradient_matches_finite_differences():
     assert mixture.gradient(points).shape == (2, 2, 2)
     np.testing.assert_allclose(mixture.gradient(points), numeric, rtol=1e-6, atol=1e-12)
     density, gradient = mixture.density_and_gradient(points)
-    np.testing.assert_array_equal(density, mixture.density(points))
+    np.testing.assert_allclose(density, mixture.density(points), rtol=1e-13)   # compiled
     np.testing.assert_array_equal(gradient, mixture.gradient(points))
 
 

@@ -21,6 +21,11 @@ MIN_SAMPLING_MASS = 1e-4
 MIN_COMPONENT_MASS = 1e-12
 """A component with less probability than this inside W cannot be normalized there."""
 
+FAR_FIELD_MIN_WEIGHT = 1e-3
+"""Components lighter than this do not steer the far-field attractions (core.potential's
+log_density, core.goals): far from every mode log-sum-exp follows the nearest component however
+light, and a weight of 1e-11 left by the optimizer would place goals."""
+
 
 def _bivariate_cdf(h: np.ndarray, k: np.ndarray, rho: np.ndarray) -> np.ndarray:
     """Standard bivariate normal CDF Phi_2(h, k; rho), vectorized, exact via Owen's T function.
@@ -96,6 +101,29 @@ def density_and_gradient_at(x: float, y: float, means: np.ndarray, precisions: n
         gradient_x -= value * slope_x
         gradient_y -= value * slope_y
     return density, gradient_x, gradient_y
+
+
+@njit(cache=True)
+def _density_at_points(points: np.ndarray, means: np.ndarray, precisions: np.ndarray,
+                       scales: np.ndarray, weights: np.ndarray, min_weight: float,
+                       length_x_m: float, length_y_m: float) -> np.ndarray:
+    """f_x at points (P, 2) over the components of weight min_weight or more, 0 excluded (0
+    outside W): GaussianMixture.density compiled, without numpy's temporary (m, P) arrays."""
+    values = np.zeros(len(points))
+    for i in range(len(weights)):
+        if weights[i] == 0.0 or weights[i] < min_weight:
+            continue
+        p00, p01, p10, p11 = (precisions[i, 0, 0], precisions[i, 0, 1], precisions[i, 1, 0],
+                              precisions[i, 1, 1])
+        factor = weights[i] * scales[i]
+        for point in range(len(points)):
+            x, y = points[point, 0], points[point, 1]
+            if not (0.0 <= x <= length_x_m and 0.0 <= y <= length_y_m):
+                continue
+            dx, dy = x - means[i, 0], y - means[i, 1]
+            values[point] += factor * math.exp(
+                -0.5 * (dx * (p00 * dx + p01 * dy) + dy * (p10 * dx + p11 * dy)))
+    return values
 
 
 class GaussianMixture:
@@ -179,9 +207,17 @@ class GaussianMixture:
         """Truncated, W-normalized component densities f_i(x) (eq. 9), shape (m, ...)."""
         return self._slopes_and_densities(points)[1]
 
-    def density(self, points: np.ndarray) -> np.ndarray:
-        """Mixture density f_x(x) of eq. 9 at points (..., 2) [1/m^2]; 0 outside W."""
-        return self._weighted_sum(self.component_densities(points))
+    def density(self, points: np.ndarray, *, min_weight: float = 0.0) -> np.ndarray:
+        """Mixture density f_x(x) of eq. 9 at points (..., 2) [1/m^2]; 0 outside W.
+
+        Components lighter than min_weight are left out (none by default); those of weight 0,
+        as an optimized snapshot often has, add nothing and are skipped.
+        """
+        points = np.asarray(points, dtype=float)
+        flat = np.ascontiguousarray(points.reshape(-1, 2))
+        return _density_at_points(flat, self.means, self.precisions, self.scales, self.weights,
+                                  min_weight, self.roi.length_x_m,
+                                  self.roi.length_y_m).reshape(points.shape[:-1])
 
     def gradient(self, points: np.ndarray) -> np.ndarray:
         """Analytic gradient d f_x / d x at points (..., 2) [1/m^3]; 0 outside W."""
