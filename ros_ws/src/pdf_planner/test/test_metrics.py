@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from pdf_planner.core.coverage import TrackModel
-from pdf_planner.core.metrics import (TrackSet, detection_counts, detection_probability_by_time,
+from pdf_planner.core.metrics import (TrackSet, density_self_distance, detection_counts,
+                                      detection_probability_by_time, energy_distance, following,
                                       min_obstacle_distance, min_pairwise_distance,
                                       overlap_fraction, polygon_distances, sample_tracks,
                                       union_mass)
@@ -139,3 +140,56 @@ def test_separations_and_obstacle_distances():
     assert distances == pytest.approx([-5.0, 5.0, 5.0])
     nearest = min_obstacle_distance(positions, [square])
     assert nearest == pytest.approx([math.hypot(7.0, 6.0), math.hypot(10.0, 9.0)])
+
+
+def gaussian_on_grid(sigma_m: float = 7000.0):
+    mixture = GaussianMixture(means=[[50000.0, 50000.0]], covariances=[np.eye(2) * sigma_m ** 2],
+                              weights=[1.0], roi=ROI)
+    xs, ys, density = mixture.grid(100, 100)
+    return mixture, np.stack(np.meshgrid(xs, ys), axis=-1), density
+
+
+def test_self_distance_of_a_gaussian_is_sigma_root_pi():
+    _, _, density = gaussian_on_grid()
+    # Y - Y' ~ N(0, 2 sigma^2 I): its length is Rayleigh with mean sigma sqrt(pi)
+    assert density_self_distance(density, (1000.0, 1000.0)) == pytest.approx(
+        7000.0 * math.sqrt(math.pi), rel=1e-3)
+
+
+def test_energy_distance_vanishes_for_a_large_sample_of_f_star_and_grows_with_the_offset():
+    mixture, points, density = gaussian_on_grid()
+    self_distance = density_self_distance(density, (1000.0, 1000.0))
+    many = energy_distance(mixture.sample(3000, np.random.default_rng(1)), density, points,
+                           self_distance_m=self_distance)
+    near = energy_distance(np.array([[52000.0, 50000.0]]), density, points,
+                           self_distance_m=self_distance)
+    far = energy_distance(np.array([[20000.0, 50000.0]]), density, points,
+                          self_distance_m=self_distance)
+    assert abs(many) < 20.0                              # ~ self distance / 3000 = 4 m
+    assert 0.0 < near < far
+    # E|x - Y| = d + sigma^2 / (2 d) to first order in sigma / d, at d = 30 km
+    assert far == pytest.approx(2 * (30000.0 + 7000.0 ** 2 / 60000.0) - self_distance,
+                                rel=0.002)
+
+
+def test_n_samples_of_f_star_are_at_the_self_distance_over_n_on_average():
+    mixture, points, density = gaussian_on_grid()
+    self_distance = density_self_distance(density, (1000.0, 1000.0))
+    rng = np.random.default_rng(2)
+    values = [energy_distance(mixture.sample(12, rng), density, points,
+                              self_distance_m=self_distance) for _ in range(400)]
+    assert np.mean(values) == pytest.approx(self_distance / 12, rel=0.1)
+
+
+def test_following_compares_a_fleet_with_sampled_fleets_of_its_size():
+    mixture, _, _ = gaussian_on_grid()
+    rng = np.random.default_rng(5)
+    on = following(mixture, np.array([[50000.0, 50000.0], [57000.0, 50000.0],
+                                      [43000.0, 50000.0], [50000.0, 57000.0]]),
+                   radius_m=RADIUS_M, cell_m=1000.0, draws=8, rng=rng)
+    away = following(mixture, np.array([[10000.0, 10000.0]] * 4), radius_m=RADIUS_M,
+                     cell_m=1000.0, draws=8, rng=rng)
+    assert on.fov_mass > 0.5 > away.fov_mass == pytest.approx(0.0, abs=1e-9)
+    assert on.energy_distance_m < on.sampled_energy_distance_m < away.energy_distance_m
+    assert 0.0 < on.sampled_fov_mass < 1.0
+    assert away.sampled_fov_mass == pytest.approx(on.sampled_fov_mass, rel=0.3)

@@ -9,6 +9,7 @@ import numpy as np
 
 from pdf_planner.core.coverage import TrackModel
 from pdf_planner.core.geometry import polygon_distances, segment_distances
+from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi
 
 
@@ -134,6 +135,105 @@ def union_mass(density: np.ndarray, points_m: np.ndarray, cell_area_m2: float,
     squared = ((points[:, None, :] - sensors[None, :, :]) ** 2).sum(axis=-1)
     covered = (squared <= radius_m * radius_m).any(axis=1)
     return float(np.asarray(density, dtype=float).ravel()[covered].sum() * cell_area_m2)
+
+
+def cell_probabilities(density: np.ndarray) -> np.ndarray:
+    """A gridded density as the probability of each cell (normalized to sum to 1)."""
+    mass = np.clip(np.asarray(density, dtype=float), 0.0, None)
+    total = float(mass.sum())
+    if not total > 0.0:
+        raise ValueError('density: has no mass on the grid')
+    return mass / total
+
+
+def density_self_distance(density: np.ndarray, cell_m: tuple[float, float]) -> float:
+    """E|Y - Y'| for Y, Y' independent draws of a density on a grid of cell centres [m].
+
+    Y - Y' is distributed as the autocorrelation of the cell probabilities, computed by FFT on
+    a grid padded to twice its size (no wrap-around): O(N log N) in the N cells, not N^2.
+
+    Args:
+        density: (ny, nx) density at the cell centres (any positive scale).
+        cell_m: (dx, dy) cell size [m].
+    """
+    mass = cell_probabilities(density)
+    rows, columns = mass.shape
+    spectrum = np.fft.rfft2(mass, s=(2 * rows, 2 * columns))
+    correlation = np.fft.irfft2(spectrum * np.conj(spectrum), s=(2 * rows, 2 * columns))
+    lag_y = np.fft.fftfreq(2 * rows, d=1.0 / (2 * rows)) * cell_m[1]
+    lag_x = np.fft.fftfreq(2 * columns, d=1.0 / (2 * columns)) * cell_m[0]
+    return float(np.sum(np.clip(correlation, 0.0, None)
+                        * np.hypot(lag_y[:, None], lag_x[None, :])))
+
+
+def energy_distance(positions_m: np.ndarray, density: np.ndarray, points_m: np.ndarray, *,
+                    self_distance_m: float) -> float:
+    """Energy distance D^2 = 2 E|X - Y| - E|X - X'| - E|Y - Y'| from the fleet to f* [m].
+
+    X is the empirical distribution of the n positions (a V-statistic: E|X - X'| averages all
+    n^2 pairs, each point with itself included), Y is f* on the grid. D^2 >= 0 and is 0 only
+    when the two agree; n independent samples of f* give E|Y - Y'| / n on average, the level
+    of a random deployment of the fleet's size.
+
+    Args:
+        positions_m: (n, 2) sensor positions [m], n >= 1.
+        density: f* at the cell centres points_m (..., 2).
+        self_distance_m: E|Y - Y'| of the same grid (density_self_distance).
+    """
+    sensors = np.asarray(positions_m, dtype=float).reshape(-1, 2)
+    if not len(sensors):
+        raise ValueError('energy_distance: needs at least one position')
+    points = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    mass = cell_probabilities(density).ravel()
+    to_density = np.hypot(sensors[:, None, 0] - points[None, :, 0],
+                          sensors[:, None, 1] - points[None, :, 1]) @ mass
+    among = np.hypot(sensors[:, None, 0] - sensors[None, :, 0],
+                     sensors[:, None, 1] - sensors[None, :, 1])
+    return float(2.0 * to_density.mean() - among.mean() - self_distance_m)
+
+
+@dataclass(frozen=True)
+class FollowingSample:
+    """How closely the fleet follows f* at one instant, beside n independent samples of f*."""
+
+    fov_mass: float               # f* mass inside the union of the FOVs
+    energy_distance_m: float      # energy distance from the fleet to f* [m]
+    sampled_fov_mass: float       # the same, averaged over draws of n samples of f*
+    sampled_energy_distance_m: float
+
+
+def following(mixture: GaussianMixture, positions_m: np.ndarray, *, radius_m: float,
+              cell_m: float, draws: int, rng: np.random.Generator) -> FollowingSample:
+    """f* mass in the FOVs and energy distance to f* of the fleet and of `draws` random fleets
+    of its size drawn from f*, on a grid of about cell_m cells over W (the paper's Fig. 5 claim:
+    the sensors' density reflects the goal PDF).
+
+    Args:
+        mixture: f*(., t).
+        positions_m: (n, 2) the active sensors' positions [m], n >= 1.
+        radius_m: FOV radius r [m].
+        cell_m: grid cell size [m].
+        draws: random fleets averaged for the sampled level.
+        rng: their generator.
+    """
+    sensors = np.asarray(positions_m, dtype=float).reshape(-1, 2)
+    roi = mixture.roi
+    nx = max(2, int(round(roi.length_x_m / cell_m)))
+    ny = max(2, int(round(roi.length_y_m / cell_m)))
+    xs, ys, density = mixture.grid(nx, ny)
+    points = np.stack(np.meshgrid(xs, ys), axis=-1)
+    cell = (roi.length_x_m / nx, roi.length_y_m / ny)
+    self_distance = density_self_distance(density, cell)
+
+    def measured(fleet: np.ndarray) -> tuple[float, float]:
+        return (union_mass(density, points, cell[0] * cell[1], fleet, radius_m),
+                energy_distance(fleet, density, points, self_distance_m=self_distance))
+
+    fov_mass, distance = measured(sensors)
+    sampled = np.array([measured(mixture.sample(len(sensors), rng)) for _ in range(draws)])
+    return FollowingSample(fov_mass=fov_mass, energy_distance_m=distance,
+                           sampled_fov_mass=float(sampled[:, 0].mean()),
+                           sampled_energy_distance_m=float(sampled[:, 1].mean()))
 
 
 def _disk_lattice(radius_m: float, per_side: int) -> np.ndarray:
