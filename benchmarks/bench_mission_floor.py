@@ -28,36 +28,50 @@ SNAPSHOT_PERIOD_S = 60.0
 
 
 def closed_loop(setup: MissionSetup, planners: list[AuvPlanner], schedule: MixtureSchedule,
-                model, *, steps: int, step_s: float) -> None:
-    """Step the fleet `steps` times: plan every AUV, integrate, sense, as the nodes do."""
+                model, *, steps: int, step_s: float, record_every: int = 0
+                ) -> tuple[list[tuple[float, np.ndarray, np.ndarray, np.ndarray]], int]:
+    """Step the fleet `steps` times: plan every AUV, integrate, sense, as the nodes do.
+
+    Returns (time, positions, active, energy) every record_every steps and at the end (none
+    if record_every is 0), and the number of collision onsets.
+    """
+    collisions = 0
+    record: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
     positions = setup.dynamics.positions_m.copy()
     previous = positions.copy()
-    known = 0
     courses = np.zeros(setup.auv_count)
     speeds = np.full(setup.auv_count, setup.speed_mps)
     time_s = setup.start_s
     for step in range(steps):
+        if record_every and step % record_every == 0:
+            record.append((time_s, positions.copy(), setup.active.copy(),
+                           setup.dynamics.energy.copy()))
         if step % int(SNAPSHOT_PERIOD_S / step_s) == 0:
             snapshot = schedule.at(time_s)
             for planner in planners:
                 planner.field.set_mixture(snapshot)
         currents = model.predict(positions, time_s)
+        steered = np.where(setup.active[:, None], positions, np.nan)
         for auv, planner in enumerate(planners):
             others = np.delete(np.arange(setup.auv_count), auv)
             decision = planner.step(positions[auv], time_s, peers=PeerIndex(positions[others]),
                                     previous_peers=PeerIndex(previous[others]),
-                                    current_mps=currents[auv])
+                                    current_mps=currents[auv], steered_by_id=steered)
             courses[auv] = decision.heading_rad
         result = setup.integrate(course_cmd_rad=courses, speed_cmd_mps=speeds, time_s=time_s,
                                  dt_s=step_s)
+        collisions += len(result.collisions)
         if result.detections:
-            known += len(result.detections)
             polygons = [setup.obstacle_polygons[i] for i in np.flatnonzero(setup.sensor.known)]
             for planner in planners:
-                planner.field.set_obstacles(polygons)
+                planner.set_obstacles(polygons)
         previous = positions
         positions = setup.dynamics.positions_m.copy()
         time_s += step_s
+    if record_every:
+        record.append((time_s, positions.copy(), setup.active.copy(),
+                       setup.dynamics.energy.copy()))
+    return record, collisions
 
 
 def main() -> None:

@@ -18,7 +18,8 @@ from pdf_planner.nodes.planner import PlannerNode
 from pdf_planner_msgs.msg import (GaussianMixture as GaussianMixtureMsg, ObstacleDetection,
                                   ObstacleMap)
 from interface_samples import fleet_state
-from planner_harness import CURRENT_MPS, SCENARIO, Harness
+from mission_fixtures import small_scenario
+from planner_harness import CURRENT_MPS, POSITIONS, SCENARIO, Harness
 from ros_helpers import ros_context, spin_until, spinning
 
 EAST_BLOCK = [(10000.0, 7000.0), (12000.0, 7000.0), (12000.0, 9000.0), (10000.0, 9000.0)]
@@ -155,10 +156,15 @@ def test_a_planner_whose_auv_is_inactive_answers_speed_0_without_asking_for_curr
     assert harness.headings[2].heading_rad == harness.headings[0].heading_rad
 
 
-def test_a_stale_peer_still_repels_but_no_longer_covers_its_area():
-    """Eq. 14 cuts a steered peer's FOV out of the PDF; a stale one's area is free to take."""
+def test_a_stale_peer_still_repels_but_no_longer_covers_its_area(tmp_path):
+    """Eq. 14 cuts a steered peer's FOV out of the PDF; a stale one's area is free to take
+    (eq. 15 alone: no far field pulls inside the cut-out)."""
     own, peer = (30000.0, 40000.0), (32000.0, 40000.0)       # 2 km apart, inside r = 5 km
-    with pdf_only_planner() as (_, harness, executor):
+    scenario = small_scenario(tmp_path, auv_count=len(POSITIONS), end_s=SCENARIO.time.end_s,
+                              planner={'attraction': 'paper'})
+    with running_planner(energy_weight=0.0, scenario=str(scenario)) as (_, harness, _planner,
+                                                                        executor):
+        harness.pdf.publish(pdf_msg())
         for step, stale in enumerate([(), (), (1,), ()]):
             harness.fleet.publish(fleet_state(step, [(0, *own), (1, *peer)], stale=stale))
         assert spin_until(executor, lambda: len(harness.headings) == 4, 20.0)
@@ -169,3 +175,36 @@ def test_a_stale_peer_still_repels_but_no_longer_covers_its_area():
     for heading in (steered, unsteered, steered_again):
         assert heading.repulsion_gradient_x > 0.0        # pushed west, away from the peer
         assert heading.repulsion_gradient_x == steered.repulsion_gradient_x
+
+
+def test_the_planners_of_a_fleet_agree_on_the_goals_and_a_stale_auv_gets_none():
+    """The goals attraction: each planner picks and assigns the goals alone, from the same
+    FleetState and snapshot, so that they agree without a message of their own; a planner the
+    simulator marked stale is left out by the others (it still counts itself)."""
+    with ros_context() as context:
+        harness = Harness(context)
+        planners = [PlannerNode(context=context, namespace=topics.auv_namespace(auv),
+                                parameter_overrides=[Parameter('auv_id', value=auv),
+                                                     Parameter('energy_weight', value=0.0)])
+                    for auv in range(3)]
+        assert all(planner.planner.goals is not None for planner in planners)
+        with spinning(context, harness, *planners) as executor:
+            assert spin_until(executor,
+                              lambda: harness.fleet.get_subscription_count() == 3, 10.0)
+            harness.pdf.publish(pdf_msg())
+            harness.obstacles.publish(obstacle_map())
+            harness.publish_step(0, obstacles_known=0)
+            assert spin_until(executor, lambda: all(p.answered == 1 for p in planners), 10.0)
+            first = [dict(p.planner.goals.goal_by_id) for p in planners]
+            harness.fleet.publish(fleet_state(1, [(auv, x, y) for auv, (x, y) in
+                                                  enumerate(POSITIONS)], stale=(2,)))
+            assert spin_until(executor, lambda: all(p.answered == 2 for p in planners), 10.0)
+            second = [dict(p.planner.goals.goal_by_id) for p in planners]
+    for goals in (first, second[:2]):       # the stale AUV's own planner still counts itself
+        assert all(goals[0].keys() == other.keys() for other in goals)
+        assert all(np.array_equal(goals[0][auv], other[auv]) for other in goals
+                   for auv in goals[0])
+    assert sorted(first[0]) == list(range(len(POSITIONS)))
+    assert 2 not in second[0] and len(second[0]) == len(POSITIONS) - 1
+    assert 2 in second[2]
+    assert len({tuple(goal) for goal in first[0].values()}) == len(POSITIONS)

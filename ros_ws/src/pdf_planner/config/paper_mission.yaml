@@ -144,6 +144,15 @@ planner:                       # potential of eq. 21
   auv_influence_m: 10000.0     # rho_0 between AUVs
   obstacle_influence_m: 5000.0 # rho_0 from obstacles and the ROI boundary
   auv_radius_m: 50.0           # grows obstacles into C-obstacles
+  attraction: goals            # paper: eq. 15 alone (vanishes a few sigma from the modes);
+                               # log_density: eq. 15 plus a pull along grad log pi beyond;
+                               # goals: eq. 15 plus a pull to a goal picked from f* per AUV
+  far_field_pull: 2.0          # pull of the far field (log_density, goals), U per km
+  goals:                       # goals attraction (pdf_planner.core.goals)
+    cell_m: 1000.0             # grid of the maxima of f*
+    exclusion_m: 5000.0        # each goal cuts a disk of this radius out of f* (eq. 14)
+    clearance_m: 5000.0        # goals keep this far from known obstacles and the ROI walls
+    arrival_m: 1000.0          # the pull to the goal falls off linearly inside this
   # Units (pdf_planner.core.potential): lengths in km, PDF x ROI area, current / fleet speed.
   cutout: smooth               # eq. 14 cut-out: hard (the paper's) or smooth (ramp beyond r)
   cutout_smoothing_m: 5000.0   # smooth: L ramps from 0 at r to 1 at r + this

@@ -38,13 +38,16 @@ def single_mode(x_km: float, y_km: float, sigma_km: float = 5.0) -> GaussianMixt
                            roi=ROI)
 
 
-def fly(auv: AuvPlanner, start_m, steps: int) -> tuple[np.ndarray, list[bool]]:
-    """Kinematic point at 2 m/s along the planner's heading; the track and escaping flags."""
+def fly(auv: AuvPlanner, start_m, steps: int, *,
+        current_mps=(0.0, 0.0)) -> tuple[np.ndarray, list[bool]]:
+    """Kinematic point at 2 m/s over ground along the planner's heading (the current enters
+    eq. 21 only); the track and escaping flags. The goals attraction has this one AUV."""
     point = np.asarray(start_m, dtype=float)
     track, flags = [point], []
     for step in range(steps):
         decision = auv.step(point, step * STEP_S, peers=NOBODY, previous_peers=NOBODY,
-                            current_mps=np.zeros(2))
+                            current_mps=np.asarray(current_mps, dtype=float),
+                            steered_by_id=point[np.newaxis])
         point = point + 2.0 * STEP_S * np.array([math.cos(decision.heading_rad),
                                                  math.sin(decision.heading_rad)])
         track.append(point)
@@ -122,11 +125,11 @@ def test_flood_exit_crosses_the_lowest_saddle():
     x = np.linspace(-3.0, 3.0, 61)
     line = (x * x - 4.0) ** 2 / 16.0 + 0.2 * x   # two wells, the one at x = -2 lower
     values = np.tile(line, (5, 1)) + np.linspace(0.0, 0.4, 5)[:, None]
-    route = flood_exit(values, (4, 50))          # start high in the right-hand well
+    route = flood_exit(values, (4, 50), margin=1e-3)   # start high in the right-hand well
     assert route[0] == (4, 50)
     assert values[route[-1]] < values[0, 50]     # below the right well's floor
     assert x[route[-1][1]] < 0.0                 # in the left well
-    assert flood_exit(np.add.outer(x * x, x * x), (30, 30)) is None
+    assert flood_exit(np.add.outer(x * x, x * x), (30, 30), margin=1e-3) is None
 
 
 def test_escape_section_is_validated():
@@ -134,3 +137,49 @@ def test_escape_section_is_validated():
     assert EscapeParams.from_section({'window_steps': 100}).window_steps == 100
     with pytest.raises(ScenarioError, match='planner.escape.fill_cell_m'):
         EscapeParams.from_section({'fill_cell_m': -1.0})
+
+
+WESTWARD_SHELF_CURRENT = (-0.27, -0.05)
+"""The paper mission's current near its west wall, pushing the AUVs onto it."""
+
+
+def test_paper_attraction_leaves_the_auv_at_the_west_wall():
+    """The trap of the paper's mission: eq. 15 is ~1e-10 per m this far from the mode, the
+    current's term ~1e-5, so the AUV rides onto the wall and stays there; and the escape
+    cannot fire, since the wall pushes east, the same way as the (negligible) attraction."""
+    auv = planner(attraction='paper')
+    auv.field.set_mixture(single_mode(60.0, 45.0, sigma_km=6.0))
+    track, flags = fly(auv, [9 * KM, 40 * KM], 3000, current_mps=WESTWARD_SHELF_CURRENT)
+    assert track[-1000:, 0].max() < 8 * KM
+    assert not auv.escape.traps and not any(flags)
+
+
+@pytest.mark.parametrize('attraction', ['log_density', 'goals'])
+def test_a_far_field_brings_the_auv_off_the_west_wall_to_the_mode(attraction):
+    auv = planner(attraction=attraction, far_field_pull=2.0)
+    auv.field.set_mixture(single_mode(60.0, 45.0, sigma_km=6.0))
+    track, _ = fly(auv, [6 * KM, 40 * KM], 3000, current_mps=WESTWARD_SHELF_CURRENT)
+    assert np.linalg.norm(track[-1] - [60 * KM, 45 * KM]) < 3 * KM
+
+
+@pytest.mark.parametrize('attraction', ['log_density', 'goals'])
+def test_a_far_field_trapped_in_a_u_pocket_escapes_by_filling(attraction):
+    auv = planner(attraction=attraction, far_field_pull=2.0)
+    auv.set_obstacles(POCKET)
+    auv.field.set_mixture(single_mode(54.0, 40.0))
+    track, flags = fly(auv, [25 * KM, 40.3 * KM], 4500)
+    assert auv.escape.traps and in_pocket(auv.escape.traps[0]) and any(flags)
+    entered = next(i for i, p in enumerate(track) if in_pocket(p))
+    assert not in_pocket(track[entered + 2000])
+    assert np.linalg.norm(track[-1] - [54 * KM, 40 * KM]) < 3 * KM
+    polygons = ConvexPolygons(POCKET)
+    assert min(polygons.signed_distances(p)[0].min() for p in track) > 1 * KM
+
+
+def test_a_goal_reached_beside_an_obstacle_is_station_not_a_trap():
+    auv = planner(attraction='goals', far_field_pull=2.0)
+    auv.set_obstacles([rectangle(58, 62, 38, 42)])        # its west face 4 km east of the mode
+    auv.field.set_mixture(single_mode(54.0, 40.0))
+    track, _ = fly(auv, [40 * KM, 40.2 * KM], 2000)
+    assert not auv.escape.traps
+    assert np.linalg.norm(track[-500:] - [54 * KM, 40 * KM], axis=1).max() < 2.5 * KM

@@ -316,3 +316,91 @@ def test_energy_weight_trades_the_pdf_for_energy():
     energies, misses = zip(*results)
     assert energies[0] > energies[1] > energies[2]
     assert misses[0] < 1000.0 < misses[2]
+
+
+FAR_FROM_THE_MODE = np.array([8000.0, 20000.0])   # 70 km from the mode at (75, 55) km
+
+
+def far_field(attraction: str, **changes) -> PotentialField:
+    field = PotentialField(params(attraction=attraction, far_field_pull=2.0, **changes), ROI)
+    field.set_mixture(mixture([[75.0, 55.0]], sigma_km=6.0))
+    return field
+
+
+def test_eq_15_vanishes_far_from_the_mode_and_the_far_fields_do_not():
+    paper = far_field('paper').attraction(FAR_FROM_THE_MODE, NOBODY)[1]
+    log_density = far_field('log_density').attraction(FAR_FROM_THE_MODE, NOBODY)[1]
+    goals = far_field('goals')
+    goals.set_goal(np.array([75000.0, 55000.0]))
+    towards_goal = goals.attraction(FAR_FROM_THE_MODE, NOBODY)[1]
+    assert np.linalg.norm(paper) < 1e-20
+    towards = (np.array([75000.0, 55000.0]) - FAR_FROM_THE_MODE)
+    towards /= np.linalg.norm(towards)
+    for gradient in (log_density, towards_goal):     # w_f c per km, down the slope to the mode
+        assert np.linalg.norm(gradient) == pytest.approx(2.0 / KM, rel=1e-9)
+        assert -gradient @ towards / np.linalg.norm(gradient) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_the_far_fields_scale_with_w_f_and_vanish_with_it():
+    for attraction in ('log_density', 'goals'):
+        field = far_field(attraction, attraction_weight=0.5)
+        field.set_goal(np.array([75000.0, 55000.0]))
+        assert np.linalg.norm(field.attraction(FAR_FROM_THE_MODE, NOBODY)[1]) == pytest.approx(
+            1.0 / KM, rel=1e-9)
+        field = far_field(attraction, attraction_weight=0.0)
+        field.set_goal(np.array([75000.0, 55000.0]))
+        assert not np.any(field.attraction(FAR_FROM_THE_MODE, NOBODY)[1])
+
+
+def test_near_the_mode_the_log_density_far_field_gives_way_to_eq_15():
+    steep = np.array([69000.0, 55000.0])              # 1 sigma west: eq. 15 pulls at ~4 per km
+    paper = far_field('paper').attraction(steep, NOBODY)[1]
+    log_density = far_field('log_density').attraction(steep, NOBODY)[1]
+    assert np.linalg.norm(paper) > 2.0 / KM
+    np.testing.assert_array_equal(log_density, paper)
+
+
+def test_the_log_density_far_field_pulls_nothing_inside_a_hard_cut_out():
+    field = far_field('log_density', cutout='hard')
+    peer = PeerIndex(FAR_FROM_THE_MODE[np.newaxis] + [2000.0, 0.0])
+    assert not np.any(field.attraction(FAR_FROM_THE_MODE, peer)[1])
+
+
+def test_the_goal_pull_is_the_gradient_of_its_conic_potential():
+    field = far_field('goals', attraction_weight=1.0)
+    goal = np.array([40000.0, 30000.0])
+    field.set_goal(goal)
+    for point in (goal + [300.0, -500.0], goal + [-7000.0, 2500.0]):   # inside, beyond arrival
+        value, gradient = field.attraction(point, NOBODY)
+        numeric = numeric_gradient(lambda p: field.attraction(p, NOBODY)[0], point)
+        np.testing.assert_allclose(gradient, numeric, rtol=1e-5, atol=1e-12)
+    assert np.linalg.norm(field.attraction(goal + [500.0, 0.0], NOBODY)[1]) == pytest.approx(
+        0.5 * 2.0 / KM, rel=1e-3)                    # linear inside the 1 km arrival radius
+
+
+def test_without_a_goal_the_goals_attraction_is_eq_15():
+    point = np.array([60000.0, 50000.0])
+    goals, paper = far_field('goals'), far_field('paper')
+    np.testing.assert_array_equal(goals.attraction(point, NOBODY)[1],
+                                  paper.attraction(point, NOBODY)[1])
+
+
+def test_the_static_landscape_of_each_far_field_falls_towards_the_mode():
+    xs = np.linspace(10000.0, 70000.0, 13)
+    points = np.column_stack([xs, np.full_like(xs, 55000.0)])
+    for attraction in ('log_density', 'goals'):
+        field = far_field(attraction)
+        field.set_goal(np.array([75000.0, 55000.0]))
+        assert np.all(np.diff(field.static_values(points)) < 0.0)
+    assert np.ptp(far_field('paper').static_values(points[:4])) < 1e-12   # eq. 15 is flat there
+
+
+def test_attraction_mode_is_read_and_refused_with_its_name():
+    raw = dict(load_scenario(default_scenario_path()).raw)
+    assert PlannerParams.from_scenario(scenario_from_mapping(raw)).attraction == 'goals'
+    raw['planner'] = dict(raw['planner'], attraction='magnet')
+    with pytest.raises(ScenarioError, match='planner.attraction'):
+        PlannerParams.from_scenario(scenario_from_mapping(raw))
+    raw['planner'] = dict(raw['planner'], attraction='goals', far_field_pull=0.0)
+    with pytest.raises(ScenarioError, match='planner.far_field_pull'):
+        PlannerParams.from_scenario(scenario_from_mapping(raw))

@@ -3,7 +3,8 @@
 A fleet state lists every vehicle (id, position, active, stale). The planner of AUV j uses the
 rows of valid ids with finite positions that are active, or its own; a peer repels at t_k
 (eq. 18) and, if its planner is steering it (not stale), cuts its FOV at t_(k-1) out of the PDF
-(eq. 14). Compiled: it runs once per planner per step, on arrays read straight from the message.
+(eq. 14); the steered AUVs, its own included, are also whom the goals attraction assigns goals
+to. Compiled: it runs once per planner per step, on arrays read straight from the message.
 """
 from __future__ import annotations
 
@@ -31,6 +32,7 @@ class FleetView(NamedTuple):
     peers_m: np.ndarray         # (k - 1, 2) the other used rows' positions at t_k [m]
     previous_peers_m: np.ndarray    # (b, 2) steered peers' positions at t_(k-1) [m]
     positions_by_id: np.ndarray     # (fleet_count, 2) used positions by id, NaN elsewhere
+    steered_by_id: np.ndarray       # (fleet_count, 2) the same for the steered ones (and own)
 
 
 def split_fleet(ids: np.ndarray, xs: np.ndarray, ys: np.ndarray, active: np.ndarray,
@@ -43,12 +45,12 @@ def split_fleet(ids: np.ndarray, xs: np.ndarray, ys: np.ndarray, active: np.ndar
     positions in previous_by_id (the last step's positions_by_id; None at the first step,
     where the peers' positions now stand in).
     """
-    refusals, refused, rows, own, peers, before, by_id = _split_fleet(
+    refusals, refused, rows, own, peers, before, by_id, steered = _split_fleet(
         np.asarray(ids, dtype=np.int64), np.asarray(xs, dtype=np.float64),
         np.asarray(ys, dtype=np.float64), np.asarray(active, dtype=np.bool_),
         np.asarray(stale, dtype=np.bool_), own_id, fleet_count,
         np.empty((0, 2)) if previous_by_id is None else previous_by_id)
-    return FleetView(refusals, refused, rows, own, peers, before, by_id)
+    return FleetView(refusals, refused, rows, own, peers, before, by_id, steered)
 
 
 @njit(cache=True)
@@ -79,6 +81,7 @@ def _split_fleet(ids, xs, ys, active, stale, own_id, fleet_count, previous_by_id
             refused += 1
     rows = rows[:used]
     by_id = np.full((fleet_count, 2), np.nan)
+    steered = np.full((fleet_count, 2), np.nan)
     peers = np.empty((used, 2))
     before = np.empty((used, 2))
     first_step = len(previous_by_id) == 0
@@ -89,6 +92,9 @@ def _split_fleet(ids, xs, ys, active, stale, own_id, fleet_count, previous_by_id
         auv = ids[row]
         by_id[auv, 0] = xs[row]
         by_id[auv, 1] = ys[row]
+        if index == own or not stale[row]:
+            steered[auv, 0] = xs[row]
+            steered[auv, 1] = ys[row]
         if index == own:
             continue
         peers[peer_count, 0] = xs[row]
@@ -104,4 +110,5 @@ def _split_fleet(ids, xs, ys, active, stale, own_id, fleet_count, previous_by_id
             before[before_count, 0] = previous_by_id[auv, 0]
             before[before_count, 1] = previous_by_id[auv, 1]
             before_count += 1
-    return refusals, refused, rows, own, peers[:peer_count], before[:before_count], by_id
+    return (refusals, refused, rows, own, peers[:peer_count], before[:before_count], by_id,
+            steered)

@@ -31,8 +31,10 @@ import numpy as np
 from pdf_planner.core.potential import PotentialField
 from pdf_planner.core.scenario import ScenarioError, as_float, as_int
 
-FILL_MARGIN = 1e-3
-"""A flooded cell must be this much (nondimensional U) below the trap's floor to end the fill."""
+FILL_MARGIN = 1e-2
+"""A flooded cell must lie below the trap's floor by this fraction of what the trap's attraction
+changes U by over one cell, so the margin is in the attraction's own units: eq. 15 alone is
+~1e-7 per cell far from the modes, a far field ~0.2."""
 
 
 @dataclass(frozen=True)
@@ -70,16 +72,18 @@ class EscapeParams:
         return cls(**values)
 
 
-def flood_exit(values: np.ndarray, start: tuple[int, int]) -> list[tuple[int, int]] | None:
+def flood_exit(values: np.ndarray, start: tuple[int, int], *,
+               margin: float) -> list[tuple[int, int]] | None:
     """Fill the basin of `start` best-first and return the cell path out of it, or None.
 
     Args:
         values: (ny, nx) potential on a grid.
         start: (row, column) cell to start from.
+        margin: how far below the floor a cell must be to end the fill (U units).
 
     Returns:
         Cells from start down to the basin floor, then over the lowest saddle to the first cell
-        below the floor by FILL_MARGIN; None if the basin fills the whole grid.
+        below the floor by margin; None if the basin fills the whole grid.
     """
     rows, columns = values.shape
     neighbours = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
@@ -99,7 +103,7 @@ def flood_exit(values: np.ndarray, start: tuple[int, int]) -> list[tuple[int, in
     heap = [(floor, floor_cell)]
     while heap:
         value, cell = heapq.heappop(heap)
-        if value < floor - FILL_MARGIN:
+        if value < floor - margin:
             route = []
             while cell is not None:
                 route.append(cell)
@@ -230,13 +234,7 @@ class LocalMinimumEscape:
         pull = float(attraction @ attraction)
         if pull == 0.0 or float(obstacle @ attraction) > -self.params.opposition_ratio * pull:
             return False
-        density, gradient = field.mixture.density_and_gradient(centre)
-        density = float(density)
-        if density > 0.0:
-            slope = float(np.linalg.norm(gradient)) / density
-            if slope * self.fov_radius_m < self.params.station_tolerance:
-                return False
-        return True
+        return not field.on_station(centre, self.params.station_tolerance)
 
     def _escape(self, point: np.ndarray, time_s: float, field: PotentialField) -> None:
         """Flood the trap's basin and follow the path out, or kick if there is none."""
@@ -258,7 +256,8 @@ class LocalMinimumEscape:
         grid = np.stack(np.meshgrid(xs, ys), axis=-1)
         values = field.static_values(grid.reshape(-1, 2)).reshape(grid.shape[:2])
         start = (int(np.argmin(np.abs(ys - point[1]))), int(np.argmin(np.abs(xs - point[0]))))
-        route = flood_exit(values, start)
+        margin = FILL_MARGIN * float(np.linalg.norm(attraction)) * cell
+        route = flood_exit(values, start, margin=margin)
         if route is None:
             self._start_kick(away)
             return

@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
 from pdf_planner.core import potential
 from pdf_planner.core.current_cache import CurrentCacheSettings, CurrentWindow
 from pdf_planner.core.fleet_view import split_fleet
+from pdf_planner.core.goals import GoalAssignment
 from pdf_planner.core.local_minima import EscapeParams, LocalMinimumEscape
 from pdf_planner.core.potential import PeerIndex, PlannerParams, PotentialField, PotentialTerms
 from pdf_planner.core.scenario import Roi, Scenario
@@ -32,6 +34,9 @@ class AuvPlanner:
         self.current = current or CurrentCacheSettings()
         self.auv_id = auv_id
         self.field = PotentialField(params, roi)
+        self.goals = (GoalAssignment(params.goals, roi) if params.attraction == 'goals'
+                      else None)
+        self._goal: np.ndarray | None = None      # the goal the field heads for
         self.escape = LocalMinimumEscape(escape, fov_radius_m=params.fov_radius_m,
                                          speed_mps=params.speed_mps, seed=seed, auv_id=auv_id)
         self.last_heading_rad = 0.0
@@ -47,8 +52,15 @@ class AuvPlanner:
         return cls(params, escape, scenario.roi, seed=scenario.seed, auv_id=auv_id,
                    current=CurrentCacheSettings.from_scenario(scenario))
 
+    def set_obstacles(self, polygons: Sequence[np.ndarray]) -> None:
+        """Use these known obstacles (convex CCW polygons [m]) from now on."""
+        self.field.set_obstacles(polygons)
+        if self.goals is not None:
+            self.goals.set_obstacles(polygons, grown_by_m=self.params.auv_radius_m)
+
     def step(self, position_m: np.ndarray, time_s: float, *, peers: PeerIndex,
-             previous_peers: PeerIndex, current_mps: np.ndarray) -> HeadingDecision:
+             previous_peers: PeerIndex, current_mps: np.ndarray,
+             steered_by_id: np.ndarray | None = None) -> HeadingDecision:
         """Heading for this step (eq. 22), updating the escape state.
 
         Args:
@@ -57,8 +69,18 @@ class AuvPlanner:
             peers: the other AUVs at t_k.
             previous_peers: the other AUVs at t_(k-1).
             current_mps: (2,) current v(x_j, t_k) [m/s].
+            steered_by_id: (fleet_count, 2) positions at t_k [m] of the AUVs being steered,
+                this one included, NaN for the others: whom the goals attraction assigns
+                goals to (None: keep the goals it has).
         """
         position_m = np.asarray(position_m, dtype=float)
+        if (self.goals is not None and self.field.mixture is not None
+                and steered_by_id is not None):
+            self.goals.update(self.field.mixture, steered_by_id)
+            goal = self.goals.goal_of(self.auv_id)
+            if goal is not self._goal:
+                self._goal = goal
+                self.field.set_goal(goal)
         terms = self.field.evaluate(position_m, peers=peers, previous_peers=previous_peers,
                                     current_mps=current_mps)
         gradient = terms.gradient

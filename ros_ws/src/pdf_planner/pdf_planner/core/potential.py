@@ -46,7 +46,9 @@ import numpy as np
 from numba import njit
 
 from pdf_planner.core.geometry import ConvexPolygons, polygon_distances_within
-from pdf_planner.core.mixture import GaussianMixture, density_and_gradient_at
+from pdf_planner.core.goals import GoalSettings
+from pdf_planner.core.mixture import (FAR_FIELD_MIN_WEIGHT, GaussianMixture,
+                                      density_and_gradient_at)
 from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, require
 
 LENGTH_SCALE_M = 1000.0
@@ -59,6 +61,12 @@ BRUTE_FORCE_PEERS = 64
 """PeerIndex scans up to this many peers directly and builds a k-d tree beyond."""
 
 CUTOUT_MODES = ('hard', 'smooth')
+
+ATTRACTION_MODES = ('paper', 'log_density', 'goals')
+"""planner.attraction: eq. 15 alone, or with a far field (log-density pull, pull to a goal)."""
+
+PAPER, LOG_DENSITY, GOALS = range(3)
+"""ATTRACTION_MODES as the compiled terms take them."""
 
 
 class _MixtureArrays(NamedTuple):
@@ -88,6 +96,9 @@ class PlannerParams:
     speed_mps: float               # V, scale of the current in the flow term
     cutout: str = 'smooth'         # 'hard' (paper eq. 14) or 'smooth'
     cutout_smoothing_m: float = 5000.0  # width of the smooth cut-out ramp beyond r
+    attraction: str = 'paper'      # ATTRACTION_MODES
+    far_field_pull: float = 0.2    # c: the far field's pull, nondimensional U per km
+    goals: GoalSettings = GoalSettings()   # the goals attraction's picking and arrival
 
     def __post_init__(self) -> None:
         """Refuse values no potential can be built from."""
@@ -96,12 +107,15 @@ class PlannerParams:
             if not math.isfinite(value) or value < 0.0:
                 raise ValueError(f'{name}: must be finite and >= 0, got {value!r}')
         for name in ('auv_influence_m', 'obstacle_influence_m', 'fov_radius_m', 'speed_mps',
-                     'cutout_smoothing_m'):
+                     'cutout_smoothing_m', 'far_field_pull'):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f'{name}: must be finite and > 0, got {value!r}')
         if self.cutout not in CUTOUT_MODES:
             raise ValueError(f'cutout: expected one of {CUTOUT_MODES}, got {self.cutout!r}')
+        if self.attraction not in ATTRACTION_MODES:
+            raise ValueError(f'attraction: expected one of {ATTRACTION_MODES}, '
+                             f'got {self.attraction!r}')
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, *, attraction_weight: float | None = None,
@@ -126,6 +140,10 @@ class PlannerParams:
         cutout = section.get('cutout', 'smooth')
         if cutout not in CUTOUT_MODES:
             raise ScenarioError(f'planner.cutout: expected one of {CUTOUT_MODES}, got {cutout!r}')
+        attraction = section.get('attraction', 'paper')
+        if attraction not in ATTRACTION_MODES:
+            raise ScenarioError(f'planner.attraction: expected one of {ATTRACTION_MODES}, '
+                                f'got {attraction!r}')
         return cls(
             attraction_weight=(number('attraction_weight') if attraction_weight is None
                                else as_float(attraction_weight, 'attraction_weight', minimum=0.0)),
@@ -141,7 +159,11 @@ class PlannerParams:
                                strictly_positive=True),
             cutout=cutout,
             cutout_smoothing_m=as_float(section.get('cutout_smoothing_m', 5000.0),
-                                        'planner.cutout_smoothing_m', strictly_positive=True))
+                                        'planner.cutout_smoothing_m', strictly_positive=True),
+            attraction=attraction,
+            far_field_pull=as_float(section.get('far_field_pull', 0.2), 'planner.far_field_pull',
+                                    strictly_positive=True),
+            goals=GoalSettings.from_section(section.get('goals')))
 
 
 @njit(cache=True)
@@ -196,25 +218,90 @@ def _likelihood_at(x: float, y: float, previous: np.ndarray, fov_radius_m: float
 
 
 @njit(cache=True)
+def _log_density_slope(x: float, y: float, means: np.ndarray, precisions: np.ndarray,
+                       scales: np.ndarray, weights: np.ndarray, length_x_m: float,
+                       length_y_m: float) -> tuple[float, float, float]:
+    """grad log f* at (x, y) [1/m] by log-sum-exp over the components of weight at least
+    FAR_FIELD_MIN_WEIGHT: finite however far the point is from every mode (where f* itself
+    underflows). Returns (1, gradient) inside W, (0, 0, 0) outside it."""
+    if not (0.0 <= x <= length_x_m and 0.0 <= y <= length_y_m):
+        return 0.0, 0.0, 0.0
+    largest = -math.inf
+    for i in range(len(weights)):
+        if weights[i] < FAR_FIELD_MIN_WEIGHT:
+            continue
+        dx, dy = x - means[i, 0], y - means[i, 1]
+        exponent = math.log(weights[i] * scales[i]) - 0.5 * (
+            dx * (precisions[i, 0, 0] * dx + precisions[i, 0, 1] * dy)
+            + dy * (precisions[i, 1, 0] * dx + precisions[i, 1, 1] * dy))
+        largest = max(largest, exponent)
+    total = gradient_x = gradient_y = 0.0
+    for i in range(len(weights)):
+        if weights[i] < FAR_FIELD_MIN_WEIGHT:
+            continue
+        dx, dy = x - means[i, 0], y - means[i, 1]
+        slope_x = precisions[i, 0, 0] * dx + precisions[i, 0, 1] * dy
+        slope_y = precisions[i, 1, 0] * dx + precisions[i, 1, 1] * dy
+        share = math.exp(math.log(weights[i] * scales[i]) - 0.5 * (dx * slope_x + dy * slope_y)
+                         - largest)
+        total += share
+        gradient_x -= share * slope_x
+        gradient_y -= share * slope_y
+    return 1.0, gradient_x / total, gradient_y / total
+
+
+@njit(cache=True)
 def _attraction_at(x: float, y: float, previous: np.ndarray, weight: float, area_m2: float,
                    means: np.ndarray, precisions: np.ndarray, scales: np.ndarray,
                    weights: np.ndarray, length_x_m: float, length_y_m: float,
-                   fov_radius_m: float, smoothing_m: float,
-                   hard: bool) -> tuple[float, float, float]:
-    """Eqs. 13-15 weighted at (x, y): -w_f A f*(x) L(x) and its gradient [1/m]
-    (grad pi = L grad f* + f* grad L); 0 without components or weight."""
+                   fov_radius_m: float, smoothing_m: float, hard: bool, mode: int,
+                   pull: float, goal_x: float, goal_y: float,
+                   arrival_m: float) -> tuple[float, float, float]:
+    """The weighted attraction at (x, y) and its gradient [1/m]; 0 without components or weight.
+
+    Eqs. 13-15: -w_f A f*(x) L(x), gradient -w_f A (L grad f* + f* grad L). Then the far field
+    of the mode, w_f times a pull of `pull` per km:
+    * LOG_DENSITY: along grad log pi = grad log f* + grad log L, blended in as eq. 15 weakens
+      (all of it where |grad eq. 15| = 0, none where it reaches the pull), none inside a
+      cut-out (pi = 0);
+    * GOALS (goal_x finite): towards the goal, the conic potential w_f pull d / 1 km (quadratic
+      inside arrival_m), whatever L.
+    """
     if weight == 0.0 or len(weights) == 0:
         return 0.0, 0.0, 0.0
     likelihood, likelihood_x, likelihood_y = _likelihood_at(x, y, previous, fov_radius_m,
                                                             smoothing_m, hard)
-    if likelihood == 0.0:
-        return 0.0, 0.0, 0.0
-    density, density_x, density_y = density_and_gradient_at(
-        x, y, means, precisions, scales, weights, length_x_m, length_y_m)
-    scale = -weight * area_m2
-    return (scale * density * likelihood,
-            scale * (likelihood * density_x + density * likelihood_x),
-            scale * (likelihood * density_y + density * likelihood_y))
+    value = gradient_x = gradient_y = 0.0
+    if likelihood > 0.0:
+        density, density_x, density_y = density_and_gradient_at(
+            x, y, means, precisions, scales, weights, length_x_m, length_y_m)
+        scale = -weight * area_m2
+        value = scale * density * likelihood
+        gradient_x = scale * (likelihood * density_x + density * likelihood_x)
+        gradient_y = scale * (likelihood * density_y + density * likelihood_y)
+    strength = weight * pull / LENGTH_SCALE_M
+    if mode == LOG_DENSITY and likelihood > 0.0:
+        share = 1.0 - math.hypot(gradient_x, gradient_y) / strength
+        inside, slope_x, slope_y = _log_density_slope(x, y, means, precisions, scales, weights,
+                                                      length_x_m, length_y_m)
+        slope_x += likelihood_x / likelihood
+        slope_y += likelihood_y / likelihood
+        norm = math.hypot(slope_x, slope_y)
+        if share > 0.0 and inside > 0.0 and norm > 0.0:
+            gradient_x -= share * strength * slope_x / norm
+            gradient_y -= share * strength * slope_y / norm
+    elif mode == GOALS and math.isfinite(goal_x):
+        offset_x, offset_y = x - goal_x, y - goal_y
+        distance = math.hypot(offset_x, offset_y)
+        if distance >= arrival_m:
+            value += strength * distance
+            gradient_x += strength * offset_x / distance
+            gradient_y += strength * offset_y / distance
+        else:
+            value += strength * 0.5 * (distance * distance / arrival_m + arrival_m)
+            gradient_x += strength * offset_x / arrival_m
+            gradient_y += strength * offset_y / arrival_m
+    return value, gradient_x, gradient_y
 
 
 @njit(cache=True)
@@ -326,7 +413,9 @@ class PotentialField:
         self.obstacles = ConvexPolygons([])
         self._cutout_reach_m = params.fov_radius_m + (
             params.cutout_smoothing_m if params.cutout == 'smooth' else 0.0)
-        self._terms_inputs: tuple = (None, None, ())   # mixture, obstacles, _terms_at's inputs
+        self._mode = ATTRACTION_MODES.index(params.attraction)
+        self.goal = (math.nan, math.nan)   # GOALS: the AUV's goal [m], NaN for none yet
+        self._terms_inputs: tuple = (None, None, None, ())  # mixture, obstacles, goal, inputs
 
     def set_mixture(self, mixture: GaussianMixture | None) -> None:
         """Use this snapshot f*(., t_k) from now on."""
@@ -335,6 +424,11 @@ class PotentialField:
     def set_obstacles(self, polygons: Sequence[np.ndarray]) -> None:
         """Use these obstacles B(t_k) (convex CCW polygons [m]); ValueError if one is bad."""
         self.obstacles = ConvexPolygons(polygons)
+
+    def set_goal(self, goal_m: np.ndarray | None) -> None:
+        """GOALS: head for this point [m] (None: no goal, eq. 15 alone)."""
+        self.goal = ((math.nan, math.nan) if goal_m is None
+                     else (float(goal_m[0]), float(goal_m[1])))
 
     def _mixture_arrays(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """w_f and the snapshot's means, precisions, scales and weights (none: no attraction)."""
@@ -346,6 +440,12 @@ class PotentialField:
         """r, the smooth ramp width and whether the cut-out is the paper's hard one."""
         params = self.params
         return params.fov_radius_m, params.cutout_smoothing_m, params.cutout == 'hard'
+
+    def _far_field(self) -> tuple[int, float, float, float, float]:
+        """The attraction mode, its pull, the goal and the arrival distance _attraction_at
+        takes."""
+        return (self._mode, self.params.far_field_pull, self.goal[0], self.goal[1],
+                self.params.goals.arrival_m)
 
     def _obstacle_arrays(self) -> tuple:
         """The stacked C-obstacle edges and the wall geometry _obstacle_at takes."""
@@ -364,12 +464,13 @@ class PotentialField:
 
     def attraction(self, point: np.ndarray,
                    previous_peers: PeerIndex) -> tuple[float, np.ndarray]:
-        """Eqs. 13-15 weighted: w_f U_att = -w_f A f*(x) L(x) and its gradient [1/m]."""
+        """Eqs. 13-15 weighted, w_f U_att = -w_f A f*(x) L(x), with the mode's far field, and
+        the gradient [1/m] (the log-density far field has no closed-form value: eq. 15's)."""
         weight, means, precisions, scales, weights = self._mixture_arrays()
         value, gradient_x, gradient_y = _attraction_at(
             float(point[0]), float(point[1]), previous_peers.around(point, self._cutout_reach_m),
             weight, self.area_m2, means, precisions, scales, weights, self.roi.length_x_m,
-            self.roi.length_y_m, *self._cutout())
+            self.roi.length_y_m, *self._cutout(), *self._far_field())
         return value, np.array([gradient_x, gradient_y])
 
     def obstacle(self, point: np.ndarray) -> tuple[float, np.ndarray]:
@@ -392,16 +493,44 @@ class PotentialField:
                 * np.asarray(current_mps, dtype=float))
 
     def static_values(self, points: np.ndarray) -> np.ndarray:
-        """w_f A (-f*) + U_obs at many points (P, 2) [m]: eq. 21 without the moving terms.
+        """w_f U_att + U_obs at many points (P, 2) [m]: eq. 21 without the moving terms.
 
         The peers (cut-outs, eq. 18) and the current are left out; this is the landscape the
-        local-minimum filling floods (pdf_planner.core.local_minima).
+        local-minimum filling floods (pdf_planner.core.local_minima). U_att is -A f* (eq. 15),
+        plus the far field: for GOALS its conic pull to the goal; for LOG_DENSITY the pull
+        times -log f* (per km), which has the basins and saddles of -f* (a monotone map of it)
+        without its underflow far from the modes.
         """
         points = np.asarray(points, dtype=float).reshape(-1, 2)
         values = np.array([self.obstacle(point)[0] for point in points])
-        if self.mixture is not None and self.params.attraction_weight > 0.0:
-            values -= self.params.attraction_weight * self.area_m2 * self.mixture.density(points)
+        weight = self.params.attraction_weight
+        if self.mixture is None or weight == 0.0:
+            return values
+        density = self.mixture.density(points)
+        values -= weight * self.area_m2 * density
+        pull = weight * self.params.far_field_pull
+        if self._mode == LOG_DENSITY:
+            floor = np.finfo(float).tiny
+            values -= pull * np.log(np.maximum(density, floor) / max(density.max(), floor))
+        elif self._mode == GOALS and math.isfinite(self.goal[0]):
+            distance = np.hypot(points[:, 0] - self.goal[0], points[:, 1] - self.goal[1])
+            arrival = self.params.goals.arrival_m
+            values += pull / LENGTH_SCALE_M * np.where(
+                distance >= arrival, distance, 0.5 * (distance * distance / arrival + arrival))
         return values
+
+    def on_station(self, point: np.ndarray, tolerance: float) -> bool:
+        """Whether an AUV at point is where the attraction wants it, so that an equilibrium
+        there is not a trap: near a mode of f* (|grad log f*| r < tolerance), or for GOALS
+        within tolerance r of its goal."""
+        radius = self.params.fov_radius_m
+        if self._mode == GOALS and math.isfinite(self.goal[0]):
+            return math.dist(point, self.goal) < tolerance * radius
+        if self.mixture is None:
+            return False
+        density, gradient = self.mixture.density_and_gradient(np.asarray(point, dtype=float))
+        density = float(density)
+        return density > 0.0 and float(np.linalg.norm(gradient)) / density * radius < tolerance
 
     def evaluate(self, point: np.ndarray, *, peers: PeerIndex, previous_peers: PeerIndex,
                  current_mps: np.ndarray) -> PotentialTerms:
@@ -414,14 +543,14 @@ class PotentialField:
             current_mps: (2,) current velocity v(x_j, t_k) [m/s] (eq. 20).
         """
         point = np.asarray(point, dtype=float)
-        mixture, obstacles, _ = self._terms_inputs
-        if mixture is not self.mixture or obstacles is not self.obstacles:
-            self._terms_inputs = (self.mixture, self.obstacles, (
-                *self._mixture_arrays(), self.area_m2, *self._cutout(), *self._obstacle_arrays(),
-                self.params.auv_influence_m))
+        mixture, obstacles, goal, _ = self._terms_inputs
+        if mixture is not self.mixture or obstacles is not self.obstacles or goal != self.goal:
+            self._terms_inputs = (self.mixture, self.obstacles, self.goal, (
+                *self._mixture_arrays(), self.area_m2, *self._cutout(), *self._far_field(),
+                *self._obstacle_arrays(), self.params.auv_influence_m))
         terms = _terms_at(
             point[0], point[1], previous_peers.around(point, self._cutout_reach_m),
-            peers.around(point, self.params.auv_influence_m), *self._terms_inputs[2])
+            peers.around(point, self.params.auv_influence_m), *self._terms_inputs[3])
         return PotentialTerms(
             attraction=terms[0], obstacle=terms[1], repulsion=terms[2],
             attraction_gradient=np.array(terms[3:5]), obstacle_gradient=np.array(terms[5:7]),
@@ -432,7 +561,8 @@ class PotentialField:
 def _terms_at(x: float, y: float, previous: np.ndarray, peers: np.ndarray, weight: float,
               means: np.ndarray, precisions: np.ndarray, scales: np.ndarray,
               weights: np.ndarray, area_m2: float, fov_radius_m: float, smoothing_m: float,
-              hard: bool, starts: np.ndarray, edges: np.ndarray, lengths2: np.ndarray,
+              hard: bool, mode: int, pull: float, goal_x: float, goal_y: float,
+              arrival_m: float, starts: np.ndarray, edges: np.ndarray, lengths2: np.ndarray,
               normals: np.ndarray, bounds: np.ndarray, centres: np.ndarray, radii: np.ndarray,
               length_x_m: float, length_y_m: float, gain: float, obstacle_influence_m: float,
               auv_radius_m: float, auv_influence_m: float) -> tuple:
@@ -440,7 +570,7 @@ def _terms_at(x: float, y: float, previous: np.ndarray, peers: np.ndarray, weigh
     gradients (x, y each), in one compiled call."""
     attraction, attraction_x, attraction_y = _attraction_at(
         x, y, previous, weight, area_m2, means, precisions, scales, weights, length_x_m,
-        length_y_m, fov_radius_m, smoothing_m, hard)
+        length_y_m, fov_radius_m, smoothing_m, hard, mode, pull, goal_x, goal_y, arrival_m)
     obstacle, obstacle_x, obstacle_y = _obstacle_at(
         x, y, starts, edges, lengths2, normals, bounds, centres, radii, length_x_m, length_y_m,
         gain, obstacle_influence_m, auv_radius_m)

@@ -394,7 +394,7 @@ class PlannerNode(Node):
             field.set_mixture(mixture)
         key = (self.obstacle_version, len(obstacles))
         if key != self.obstacle_key:
-            field.set_obstacles(obstacles)
+            self.planner.set_obstacles(obstacles)
             if self.lloyd is not None:
                 self.lloyd.set_obstacles(obstacles)
             self.obstacle_key = key
@@ -403,7 +403,8 @@ class PlannerNode(Node):
             return
         decision = self.planner.step(
             view.positions_by_id[self.auv_id], time_s, peers=PeerIndex(view.peers_m),
-            previous_peers=PeerIndex(view.previous_peers_m), current_mps=current)
+            previous_peers=PeerIndex(view.previous_peers_m), current_mps=current,
+            steered_by_id=view.steered_by_id)
         terms = decision.terms
         gradient = terms.gradient
         self.publisher.publish(heading_command_cdr(
