@@ -17,8 +17,7 @@ def test_an_earlier_run_of_a_spec_is_moved_aside_not_overwritten(tmp_path):
         patch.setattr(subprocess, 'call', lambda command: commands.append(command) or 0)
         code = compare.run_mission(compare.RunSpec('pdf', 'PDF planner'), out=tmp_path,
                                    scenario=tmp_path / 'scenario.yaml', hours=0.5,
-                                   step_deadline_s=2.0, planners_per_process=1, common=[],
-                                   extra=[])
+                                   step_deadline_s=2.0, planners_per_process=1, common=[])
     assert code == 0 and not earlier.exists()
     assert commands[0][commands[0].index('--out') + 1] == str(earlier)
     kept = list((tmp_path / 'previous').iterdir())

@@ -6,14 +6,19 @@ import math
 
 import numpy as np
 import pytest
+from builtin_interfaces.msg import Time
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from mission_fixtures import small_scenario
-from pdf_planner.core.scenario import ScenarioError
+from pdf_planner.core.deployment import Deployment
+from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.scenario import ScenarioError, load_scenario
 from pdf_planner.nodes import topics
+from pdf_planner.nodes.mixture_messages import mixture_to_msg
 from pdf_planner.nodes.simulator import SimulatorNode
-from pdf_planner_msgs.msg import CollisionEvent, FleetState, HeadingCommand, ObstacleMap
+from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState,
+                                  GaussianMixture, HeadingCommand, ObstacleMap)
 from ros_helpers import ros_context, spin_until, spinning
 
 
@@ -161,3 +166,29 @@ def test_obstacle_is_sensed_once_and_latched(tmp_path):
     assert detected[0].detected_by_auv_id == 0
     assert len(detected[0].vertices_x) == 4
     assert planners.states[-1].obstacles_known == 1
+
+
+def test_a_sampled_fleet_is_placed_from_the_first_goal_pdf_snapshot(tmp_path):
+    """fleet.initial_positions: sampled (paper Sec. V): the fleet starts where n draws of
+    f*(x, t_0) put it, and the mission waits for the snapshot to know where that is."""
+    scenario = small_scenario(tmp_path, auv_count=3, end_s=10.0,
+                              fleet={'initial_positions': 'sampled'})
+    loaded = load_scenario(scenario)
+    mixture = MixtureSchedule.from_scenario(loaded).at(0.0)
+    with ros_context() as context:
+        planners = FakePlanners(context=context, courses=[0.0, 0.0, 0.0])
+        sim = simulator(context, scenario, tmp_path / 'summary.json', wait_for_inputs=True)
+        inputs = Node('inputs', context=context)
+        pdf = inputs.create_publisher(GaussianMixture, topics.GOAL_PDF, topics.LATCHED)
+        model = inputs.create_publisher(CurrentModelInfo, topics.CURRENT_MODEL, topics.LATCHED)
+        with spinning(context, planners, sim, inputs) as executor:
+            assert not spin_until(executor, lambda: bool(planners.states), timeout_s=1.0)
+            assert sim.setup is None                     # waiting for f*(x, t_0)
+            model.publish(CurrentModelInfo())
+            pdf.publish(mixture_to_msg(mixture, time_s=0.0, valid_until_s=60.0,
+                                       stamp=Time(sec=0)))
+            assert spin_until(executor, lambda: sim.finished, timeout_s=30.0)
+    first = planners.states[0]
+    expected = Deployment.from_scenario(loaded).positions(mixture)
+    np.testing.assert_array_equal(np.column_stack([first.x, first.y]), expected)
+    assert not np.array_equal(expected, loaded.section('fleet')['initial_positions_m'])

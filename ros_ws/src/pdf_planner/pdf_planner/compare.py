@@ -2,25 +2,17 @@
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import yaml
 
-from pdf_planner.bag import bag_metadata, read_bag
-from pdf_planner.core.baselines import sample_initial_positions
-from pdf_planner.core.scenario import (ScenarioError, apply_overrides, as_float, as_int,
-                                       default_scenario_path, scenario_from_mapping)
+from pdf_planner.core.scenario import (ScenarioError, apply_overrides, default_scenario_path,
+                                       scenario_from_mapping)
 from pdf_planner.mission_runner import claim_domain
-from pdf_planner.nodes.mixture_messages import mixture_from_msg
-
-SAMPLED_CLEARANCE_M = 1000.0
-"""Positions sampled from f*(x, 0) keep this far from the obstacles."""
 
 
 @dataclass(frozen=True)
@@ -30,21 +22,28 @@ class RunSpec:
     name: str
     label: str
     assignments: list[str] = field(default_factory=list)
-    sampled_start: bool = False       # initial positions drawn from the pdf run's f*(x, 0)
 
 
 def run_specs(energy_weights: list[float]) -> list[RunSpec]:
-    """The PDF planner, the baselines and the w_E sweep (w_f = 1), in running order."""
+    """The PDF planner with each attraction, the baselines and the w_E sweep (w_f = 1), in
+    running order."""
     specs = [
-        RunSpec('pdf', 'PDF planner (w_f = 1, w_E = 1)', ['planner.mode=pdf']),
+        RunSpec('pdf', 'PDF planner, the scenario\'s attraction (w_f = 1, w_E = 1)',
+                ['planner.mode=pdf']),
+        RunSpec('paper', 'PDF planner, eq. 15 alone',
+                ['planner.mode=pdf', 'planner.attraction=paper']),
+        RunSpec('log_density', 'PDF planner, log-density far field',
+                ['planner.mode=pdf', 'planner.attraction=log_density']),
         RunSpec('lloyd', 'Lloyd / CVT coverage', ['planner.mode=lloyd']),
         RunSpec('static', 'static, initial positions', ['planner.mode=static']),
-        RunSpec('static_sampled', 'static, sampled from f*(x, 0)', ['planner.mode=static'],
-                sampled_start=True),
+        RunSpec('static_sampled', 'static, sampled from f*(x, 0)',
+                ['planner.mode=static', 'fleet.initial_positions=sampled']),
         RunSpec('wf0', 'PDF planner, w_f = 0', ['planner.mode=pdf',
                                                 'planner.attraction_weight=0']),
         RunSpec('pdf_equal_weights', 'PDF planner on equal weights (the paper\'s Sec. V)',
                 ['planner.mode=pdf', 'optimizer.enabled=false']),
+        RunSpec('paper_equal_weights', 'PDF planner, eq. 15 alone, on equal weights',
+                ['planner.mode=pdf', 'planner.attraction=paper', 'optimizer.enabled=false']),
         RunSpec('wf0_equal_weights', 'PDF planner, w_f = 0, on equal weights',
                 ['planner.mode=pdf', 'planner.attraction_weight=0', 'optimizer.enabled=false']),
     ]
@@ -54,23 +53,8 @@ def run_specs(energy_weights: list[float]) -> list[RunSpec]:
     return specs
 
 
-def first_snapshot_positions(pdf_run: Path, raw: dict, *, count: int, seed: int) -> np.ndarray:
-    """count positions sampled from the first /goal_pdf snapshot (f*(x, t_0)) of pdf_run's bag."""
-    bag = pdf_run / 'bag'
-    for message in read_bag(bag, ['/goal_pdf']):
-        mixture = mixture_from_msg(message.message)
-        polygons = bag_metadata(bag).obstacles_m
-        separation = 2.0 * as_float(raw['obstacles'].get('collision_distance_m', 100.0),
-                                    'obstacles.collision_distance_m', minimum=0.0)
-        return sample_initial_positions(mixture, count=count, seed=seed, polygons=polygons,
-                                        clearance_m=SAMPLED_CLEARANCE_M,
-                                        separation_m=separation)
-    raise ScenarioError(f'{bag}: no /goal_pdf snapshot to sample f*(x, 0) from')
-
-
 def run_mission(spec: RunSpec, *, out: Path, scenario: Path, hours: float,
-                step_deadline_s: float, planners_per_process: int, common: list[str],
-                extra: list[str]) -> int:
+                step_deadline_s: float, planners_per_process: int, common: list[str]) -> int:
     """Run one mission through pdf_planner.mission_runner into out/spec.name. An earlier run
     there (the runner refuses a used directory) is moved to out/previous/, out of the report's
     sight but not lost."""
@@ -84,7 +68,7 @@ def run_mission(spec: RunSpec, *, out: Path, scenario: Path, hours: float,
                '--hours', f'{hours:g}', '--out', str(out / spec.name),
                '--step-deadline', f'{step_deadline_s:g}',
                '--planners-per-process', str(planners_per_process)]
-    for assignment in common + spec.assignments + extra:
+    for assignment in common + spec.assignments:
         command += ['--set', assignment]
     print(f'[compare] {spec.name}: {spec.label}', flush=True)
     started = time.monotonic()
@@ -104,9 +88,10 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
                         help='simulated hours of every run (default 2; tracks last Delta T)')
     parser.add_argument('--out', type=Path, default=None,
                         help='output directory (default runs/compare-<UTC time>)')
-    parser.add_argument('--energy-weights', default='0,4',
+    parser.add_argument('--energy-weights', default='0,4,16,64',
                         help='w_E of the energy sweep besides the pdf run\'s w_E = 1 '
-                        '(comma-separated, default 0,4)')
+                        '(comma-separated, default 0,4,16,64: the far field\'s pull is as '
+                        'strong as the current\'s term at w_E ~ 70)')
     parser.add_argument('--only', default='',
                         help='comma-separated run names to (re)run, e.g. pdf,lloyd')
     parser.add_argument('--step-deadline', type=float, default=120.0,
@@ -150,23 +135,17 @@ def main(argv: list[str] | None = None) -> int:
     try:
         raw = apply_overrides(yaml.safe_load(arguments.scenario.read_text(encoding='utf-8')),
                               arguments.assignments)
-        scenario = scenario_from_mapping(raw, source_path=arguments.scenario)
-        count = as_int(scenario.section('fleet').get('count'), 'fleet.count', minimum=1)
+        scenario_from_mapping(raw, source_path=arguments.scenario)
         for spec in run_specs(weights):
             if only and spec.name not in only:
                 continue
             if arguments.skip_existing and (out / spec.name / 'summary.json').exists():
                 print(f'[compare] {spec.name}: kept', flush=True)
                 continue
-            extra = []
-            if spec.sampled_start:
-                positions = first_snapshot_positions(out / 'pdf', raw, count=count,
-                                                     seed=scenario.seed)
-                extra = [f'fleet.initial_positions_m={json.dumps(positions.round(1).tolist())}']
             run_mission(spec, out=out, scenario=arguments.scenario, hours=arguments.hours,
                         step_deadline_s=arguments.step_deadline,
                         planners_per_process=arguments.planners_per_process,
-                        common=arguments.assignments, extra=extra)
+                        common=arguments.assignments)
     except (ScenarioError, ValueError, OSError) as error:
         print(f'[compare] ERROR: {error}', file=sys.stderr, flush=True)
         return 2

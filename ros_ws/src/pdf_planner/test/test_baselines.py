@@ -1,4 +1,4 @@
-"""Baselines: station keeping, density-weighted Lloyd coverage, sampled initial positions."""
+"""Baselines: station keeping and density-weighted Lloyd coverage."""
 from __future__ import annotations
 
 import math
@@ -8,8 +8,7 @@ import pytest
 from scipy.stats import truncnorm
 
 from pdf_planner.core.baselines import (BaselineSettings, LloydCoverage, approach,
-                                        lloyd_steering, sample_initial_positions)
-from pdf_planner.core.geometry import polygon_distances
+                                        lloyd_steering)
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi, ScenarioError, load_scenario, scenario_from_mapping
 
@@ -81,23 +80,6 @@ def test_lloyd_steering_turns_away_from_a_close_obstacle():
     assert pull == pytest.approx([1e-3, 0.0])
     steered = lloyd_steering(np.zeros(2), np.array([10000.0, 0.0]), np.array([5e-3, 0.0]))
     assert steered[0] < 0.0
-
-
-def test_sampled_initial_positions_are_deterministic_and_clear():
-    mixture = GaussianMixture(means=[[20000.0, 20000.0], [40000.0, 20000.0]],
-                              covariances=[np.eye(2) * 4e7] * 2, weights=[0.5, 0.5], roi=ROI)
-    square = np.array([[18000.0, 18000.0], [22000.0, 18000.0], [22000.0, 22000.0],
-                       [18000.0, 22000.0]])
-    first = sample_initial_positions(mixture, count=12, seed=7, polygons=[square],
-                                     clearance_m=500.0, separation_m=200.0)
-    again = sample_initial_positions(mixture, count=12, seed=7, polygons=[square],
-                                     clearance_m=500.0, separation_m=200.0)
-    assert first.shape == (12, 2) and np.array_equal(first, again)
-    assert np.all(polygon_distances(first, square) > 500.0)
-    assert np.all(ROI.contains(first))
-    other = sample_initial_positions(mixture, count=12, seed=8, polygons=[square],
-                                     clearance_m=500.0, separation_m=200.0)
-    assert not np.array_equal(first, other)
 
 
 def test_mode_is_read_from_the_planner_section_and_validated():

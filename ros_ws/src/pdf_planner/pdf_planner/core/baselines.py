@@ -117,28 +117,3 @@ def lloyd_steering(position_m: np.ndarray, centroid_m: np.ndarray,
     distance = float(np.hypot(offset[0], offset[1]))
     pull = offset / (distance * LENGTH_SCALE_M) if distance > 0.0 else np.zeros(2)
     return pull - np.asarray(obstacle_gradient, dtype=float)
-
-
-def sample_initial_positions(mixture: GaussianMixture, *, count: int, seed: int,
-                             polygons: Sequence[np.ndarray], clearance_m: float,
-                             separation_m: float) -> np.ndarray:
-    """count positions drawn from f*(x, 0), deterministic from seed (the paper's alternative).
-
-    Draws closer than clearance_m to an obstacle, or than separation_m to an earlier draw,
-    are redrawn.
-
-    Raises:
-        ValueError: if 1000 rounds of redrawing do not place every AUV.
-    """
-    rng = np.random.default_rng(seed)
-    placed: list[np.ndarray] = []
-    for _ in range(1000):
-        for point in mixture.sample(count, rng):
-            clear = all(polygon_distances(point, polygon) > clearance_m for polygon in polygons)
-            apart = all(np.hypot(*(point - other)) > separation_m for other in placed)
-            if clear and apart:
-                placed.append(point)
-            if len(placed) == count:
-                return np.array(placed)
-    raise ValueError(f'sample_initial_positions: could not place {count} AUVs clear of the '
-                     'obstacles and of each other')

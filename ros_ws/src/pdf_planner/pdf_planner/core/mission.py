@@ -6,8 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pdf_planner.core.deployment import Deployment
+from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.ocean import OceanField, ocean_from_scenario
-from pdf_planner.core.scenario import Scenario, as_float, as_int, as_points, require
+from pdf_planner.core.scenario import Scenario, as_float, require
 from pdf_planner.core.sensing import (BOUNDARY, OBSTACLE, CollisionEvent, CollisionMonitor,
                                       ObstacleSensor, scenario_polygons)
 from pdf_planner.core.vehicle import FleetDynamics, VehicleParameters
@@ -39,16 +41,16 @@ class MissionSetup:
         self.active = np.ones(self.auv_count, dtype=bool)
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario) -> MissionSetup:
-        """Build from the fleet, vehicle, obstacles and current sections (errors name fields)."""
+    def from_scenario(cls, scenario: Scenario, *,
+                      goal_pdf: GaussianMixture | None = None) -> MissionSetup:
+        """Build from the fleet, vehicle, obstacles and current sections (errors name fields).
+
+        Args:
+            scenario: the mission.
+            goal_pdf: f*(x, t_0), which a sampled deployment (core.deployment) draws from.
+        """
         fleet = scenario.section('fleet')
-        count = as_int(require(fleet, 'count', 'fleet'), 'fleet.count', minimum=1)
-        positions = as_points(require(fleet, 'initial_positions_m', 'fleet'),
-                              'fleet.initial_positions_m', count=count)
-        outside = ~scenario.roi.contains(positions)
-        if outside.any():
-            raise ValueError(f'fleet.initial_positions_m[{int(np.flatnonzero(outside)[0])}]: '
-                             'outside the ROI W')
+        positions = Deployment.from_scenario(scenario).positions(goal_pdf)
         speed = as_float(require(fleet, 'speed_mps', 'fleet'), 'fleet.speed_mps',
                          strictly_positive=True)
         centre = np.array([scenario.roi.length_x_m, scenario.roi.length_y_m]) / 2.0

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pdf_planner.core.coverage import parse_track_detection
 from pdf_planner.core.current_model import CurrentSettings
+from pdf_planner.core.deployment import Deployment
 from pdf_planner.core.mission import MissionSetup
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.optimizer import OptimizerSettings
@@ -21,14 +22,18 @@ def validate_mission(scenario: Scenario) -> None:
     Each section is checked by the module that uses it (one place for each rule), with the
     cheap parse where building the object is expensive (track_detection: the FFT kernels are
     not built); errors that a module raises as plain ValueError are re-raised as ScenarioError.
+    A sampled deployment is tried on the scenario's own mixture at t_0 (the optimized weights
+    are not known yet), so a fleet that cannot be placed clear of the obstacles is refused.
     """
     try:
         for name in SECTIONS:
             scenario.section(name)
-        MissionSetup.from_scenario(scenario)
+        schedule = MixtureSchedule.from_scenario(scenario)
+        goal_pdf = (schedule.at(scenario.time.start_s)
+                    if Deployment.from_scenario(scenario).needs_goal_pdf else None)
+        MissionSetup.from_scenario(scenario, goal_pdf=goal_pdf)
         VehicleParameters.from_scenario(scenario)
         parse_track_detection(scenario)
-        MixtureSchedule.from_scenario(scenario)
         OptimizerSettings.from_scenario(scenario)
         CurrentSettings.from_scenario(scenario)
         AuvPlanner.from_scenario(scenario, auv_id=0)

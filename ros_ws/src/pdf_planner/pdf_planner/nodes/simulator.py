@@ -13,6 +13,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 
+from pdf_planner.core.deployment import Deployment
 from pdf_planner.core.lockstep import LockstepBarrier, StepPacer
 from pdf_planner.core.mission import MissionSetup, MissionStatistics
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
@@ -21,6 +22,7 @@ from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
 from pdf_planner.nodes.fleet_messages import fleet_state_cdr
 from pdf_planner.nodes.heading_messages import command_of
+from pdf_planner.nodes.mixture_messages import mixture_from_msg
 from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
                                   HeadingCommand, ObstacleDetection, ObstacleMap)
 
@@ -62,7 +64,13 @@ class SimulatorNode(Node):
             description='write summary.json here when the mission ends (empty: do not)'))
 
         scenario = load_scenario(self.get_parameter('scenario').value)
-        self.setup = MissionSetup.from_scenario(scenario)
+        self.scenario = scenario
+        self.deployment = Deployment.from_scenario(scenario)
+        self.auv_count = self.deployment.count
+        wait_for_inputs = self.get_parameter('wait_for_inputs').value
+        if self.deployment.needs_goal_pdf and not wait_for_inputs:
+            raise ScenarioError('fleet.initial_positions: sampled needs the goal PDF, but '
+                                'wait_for_inputs is false')
         end_time_s = self.get_parameter('end_time_s').value
         self.end_time_s = scenario.time.end_s if end_time_s < 0.0 else min(
             end_time_s, scenario.time.end_s)
@@ -85,11 +93,11 @@ class SimulatorNode(Node):
         self.collision_count = 0
         self.out_of_step_commands = 0
 
-        fleet = self.setup.dynamics
-        self.barrier = LockstepBarrier(auv_count=self.setup.auv_count,
-                                       initial_course_rad=fleet.headings_rad,
-                                       speed_mps=self.setup.speed_mps)
-        self.statistics = MissionStatistics(auv_count=self.setup.auv_count)
+        self.setup: MissionSetup | None = None
+        self.barrier: LockstepBarrier | None = None
+        if not self.deployment.needs_goal_pdf:
+            self.place(MissionSetup.from_scenario(scenario))
+        self.statistics = MissionStatistics(auv_count=self.auv_count)
         self.known_obstacles: list[ObstacleDetection] = []
 
         self.clock_publisher = self.create_publisher(
@@ -104,11 +112,10 @@ class SimulatorNode(Node):
             self.create_subscription(
                 HeadingCommand, f'{topics.auv_namespace(auv_id)}/{topics.HEADING_COMMAND}',
                 self.on_heading, topics.STEPPED, raw=True)
-            for auv_id in range(self.setup.auv_count)]
+            for auv_id in range(self.auv_count)]
         self.inputs_seen: set[str] = set()
-        if self.get_parameter('wait_for_inputs').value:
-            self.create_subscription(GaussianMixture, topics.GOAL_PDF,
-                                     lambda _: self.inputs_seen.add(topics.GOAL_PDF),
+        if wait_for_inputs:
+            self.create_subscription(GaussianMixture, topics.GOAL_PDF, self.on_goal_pdf,
                                      topics.LATCHED)
             self.create_subscription(CurrentModelInfo, topics.CURRENT_MODEL,
                                      lambda _: self.inputs_seen.add(topics.CURRENT_MODEL),
@@ -123,9 +130,40 @@ class SimulatorNode(Node):
         self.clock_publisher.publish(Clock(clock=stamp_of(self.time_s)))
         self.watchdog = self.create_timer(0.01, self.on_watchdog)
         self.get_logger().info(
-            f'scenario {scenario.name}: {self.setup.auv_count} AUVs, '
-            f'{len(self.setup.obstacle_polygons)} obstacles, until t = {self.end_time_s:g} s; '
-            'waiting for the planners')
+            f'scenario {scenario.name}: {self.auv_count} AUVs ({self.deployment.rule} '
+            f'deployment), {len(self.deployment.polygons)} obstacles, until '
+            f't = {self.end_time_s:g} s; waiting for the planners')
+
+    def place(self, setup: MissionSetup) -> None:
+        """Take the fleet as deployed (its lockstep starts from the initial headings)."""
+        self.setup = setup
+        self.barrier = LockstepBarrier(auv_count=setup.auv_count,
+                                       initial_course_rad=setup.dynamics.headings_rad,
+                                       speed_mps=setup.speed_mps)
+
+    def on_goal_pdf(self, msg: GaussianMixture) -> None:
+        """Note the goal PDF as published; a sampled deployment draws the fleet from the
+        first valid snapshot (f*(x, t_0)) before the mission starts.
+
+        Raises:
+            ScenarioError: if the fleet cannot be placed from it (the node exits).
+        """
+        self.inputs_seen.add(topics.GOAL_PDF)
+        if self.setup is not None or self.started:
+            return
+        try:
+            mixture = mixture_from_msg(msg)
+        except ValueError as error:
+            self.get_logger().warning(f'dropped a goal PDF snapshot: {error}')
+            return
+        try:
+            self.place(MissionSetup.from_scenario(self.scenario, goal_pdf=mixture))
+        except ValueError as error:
+            raise ScenarioError(f'fleet.initial_positions: sampled: {error}') from None
+        positions = ', '.join(f'({x / 1000.0:.1f}, {y / 1000.0:.1f})'
+                              for x, y in self.setup.dynamics.positions_m)
+        self.get_logger().info(f'fleet sampled from the goal PDF at t = {msg.time_s:g} s: '
+                               f'{positions} km')
 
     def planners_present(self) -> int:
         """Number of AUVs whose heading publisher is matched with our subscription.
@@ -142,13 +180,15 @@ class SimulatorNode(Node):
         if self.finished:
             return
         if not self.started:
+            if self.setup is None:
+                return      # a sampled deployment waits for the goal PDF, however long
             present = self.planners_present()
-            ready = (present == self.setup.auv_count and self.inputs_needed <= self.inputs_seen
+            ready = (present == self.auv_count and self.inputs_needed <= self.inputs_seen
                      and self.fleet_publisher.get_subscription_count() >= self.min_subscribers)
             if ready or now_s - self.wall_start_s > self.startup_timeout_s:
                 missing = sorted(self.inputs_needed - self.inputs_seen)
                 self.get_logger().info(
-                    f'starting with {present}/{self.setup.auv_count} planners'
+                    f'starting with {present}/{self.auv_count} planners'
                     + (f', still missing {missing}' if missing else ''))
                 self.started = True
                 self.run_wall_start_s = now_s
@@ -283,7 +323,12 @@ class SimulatorNode(Node):
             f'{self.collision_count} collisions')
 
     def write_summary(self, *, completed: bool) -> dict[str, object]:
-        """Write summary.json (if asked for) for the run so far; return the summary."""
+        """Write summary.json (if asked for) for the run so far; return the summary.
+
+        Before the fleet is placed (stopped while a sampled deployment waited) there is none.
+        """
+        if self.setup is None or self.barrier is None:
+            return {'completed': False}
         wall_s = time.monotonic() - self.run_wall_start_s if self.started else 0.0
         summary = self.statistics.summary(setup=self.setup, simulated_s=self.time_s,
                                           wall_s=wall_s, stale=self.barrier.stale)
