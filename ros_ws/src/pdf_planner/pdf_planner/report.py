@@ -18,8 +18,8 @@ from pdf_planner.bag import bag_metadata, read_bag
 from pdf_planner.core.coverage import parse_track_detection
 from pdf_planner.core.current_model import CurrentModel
 from pdf_planner.core.metrics import (detection_counts, detection_probability_by_time,
-                                      min_obstacle_distance, min_pairwise_distance,
-                                      overlap_fraction, sample_tracks, union_mass)
+                                      following, min_obstacle_distance, min_pairwise_distance,
+                                      overlap_fraction, sample_tracks)
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.ocean import ocean_from_scenario
 from pdf_planner.core.scenario import Scenario, ScenarioError, scenario_from_mapping
@@ -39,6 +39,14 @@ SAMPLE_PERIOD_S = 600.0
 
 DENSITY_CELL_M = 1000.0
 """Grid of the goal-PDF mass inside the FOVs."""
+
+SAMPLED_FLEETS = 16
+"""Random fleets drawn from f* at each sample time for the sampled level of the FOV mass and
+of the energy distance."""
+
+FINAL_WINDOW_S = 7200.0
+"""The figures "on station" are averaged over the run's last 2 h (the whole of a shorter run):
+crossing the paper's ROI at 2 m/s takes most of the 9 h."""
 
 KM = 1000.0
 
@@ -144,73 +152,113 @@ def track_detection(run: RunData, *, tracks_per_time: int,
                                          required=settings['required_detections'])
 
 
-def coverage_series(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sample times [s], goal-PDF mass inside the union of FOVs, FOV overlap fraction."""
+def coverage_series(run: RunData, *, seed: int) -> dict[str, np.ndarray]:
+    """Every SAMPLE_PERIOD_S: the goal-PDF mass inside the union of the FOVs, the energy
+    distance to f* and each for n samples of f* (core.metrics.following), and the FOV overlap
+    fraction; n is the number of active AUVs."""
     radius = parse_track_detection(run.scenario)[1]['radius_m']
-    roi = run.scenario.roi
-    nx = max(2, int(round(roi.length_x_m / DENSITY_CELL_M)))
-    ny = max(2, int(round(roi.length_y_m / DENSITY_CELL_M)))
-    cell_area = roi.length_x_m / nx * roi.length_y_m / ny
+    rng = np.random.default_rng(seed)
     indices = sample_indices(run)
-    masses, overlaps = [], []
-    cache: dict[int, np.ndarray] = {}
-    points = None
+    names = ('fov_mass', 'energy_distance_m', 'sampled_fov_mass', 'sampled_energy_distance_m',
+             'fov_overlap')
+    series: dict[str, list[float]] = {name: [] for name in names}
     for index in indices:
-        mixture = run.snapshot_at(run.times_s[index])
-        if id(mixture) not in cache:
-            xs, ys, cache[id(mixture)] = mixture.grid(nx, ny)
-            points = np.stack(np.meshgrid(xs, ys), axis=-1)
         alive = run.positions_m[index][run.active[index]]
-        masses.append(union_mass(cache[id(mixture)], points, cell_area, alive, radius))
-        overlaps.append(overlap_fraction(alive, radius))
-    return run.times_s[indices], np.array(masses), np.array(overlaps)
+        if not len(alive):
+            for name in names:
+                series[name].append(math.nan)
+            continue
+        sample = following(run.snapshot_at(run.times_s[index]), alive, radius_m=radius,
+                           cell_m=DENSITY_CELL_M, draws=SAMPLED_FLEETS, rng=rng)
+        for name in names[:-1]:
+            series[name].append(getattr(sample, name))
+        series['fov_overlap'].append(overlap_fraction(alive, radius))
+    return {'sample_s': run.times_s[indices],
+            **{name: np.array(values) for name, values in series.items()}}
+
+
+def time_to_half_sampled(times_s: np.ndarray, masses: np.ndarray,
+                         sampled: np.ndarray) -> float | None:
+    """First sample time [s] at which the f* mass in the FOVs reaches half the sampled level,
+    None if it never does."""
+    reached = np.flatnonzero(masses >= 0.5 * sampled)
+    return float(times_s[reached[0]]) if len(reached) else None
+
+
+def _mean(values: np.ndarray) -> float | None:
+    """Mean of the finite values, None if there are none."""
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    return float(finite.mean()) if len(finite) else None
 
 
 def run_metrics(run: RunData, *, tracks_per_time: int, seed: int) -> dict[str, Any]:
     """Every metric of one run (JSON-ready), with the series the figures need."""
     starts, probabilities, errors = track_detection(run, tracks_per_time=tracks_per_time,
                                                     seed=seed)
-    sample_times, masses, overlaps = coverage_series(run)
+    coverage = coverage_series(run, seed=seed)
+    sample_s = coverage['sample_s']
+    final = sample_s >= sample_s[-1] - FINAL_WINDOW_S
+    half_s = time_to_half_sampled(sample_s, coverage['fov_mass'], coverage['sampled_fov_mass'])
+    on_station = starts >= (math.inf if half_s is None else half_s)
     final_energy = run.energy[-1] - run.energy[0]
     optimizer_pt = [entry[3] for entry in run.snapshots if math.isfinite(entry[3])]
     planner = run.scenario.section('planner')
     return {
         'run': run.name,
         'mode': planner.get('mode', 'pdf'),
+        'attraction': planner.get('attraction', 'paper'),
         'attraction_weight': planner.get('attraction_weight'),
         'energy_weight': planner.get('energy_weight'),
         'simulated_h': float((run.times_s[-1] - run.times_s[0]) / 3600.0),
         'track_detection_mean': float(np.mean(probabilities)) if len(probabilities) else None,
         'track_detection_stderr': (float(np.sqrt(np.sum(errors ** 2)) / len(errors))
                                    if len(errors) else None),
+        'track_detection_transit': _mean(probabilities[~on_station]),
+        'track_detection_on_station': _mean(probabilities[on_station]),
+        'time_to_half_sampled_h': None if half_s is None else (half_s - run.times_s[0]) / 3600.0,
         'optimizer_pt_mean': float(np.mean(optimizer_pt)) if optimizer_pt else None,
-        'fov_pdf_mass_mean': float(masses.mean()),
-        'fov_overlap_mean': float(overlaps.mean()),
+        'fov_pdf_mass_mean': _mean(coverage['fov_mass']),
+        'fov_pdf_mass_final': _mean(coverage['fov_mass'][final]),
+        'sampled_fov_pdf_mass_final': _mean(coverage['sampled_fov_mass'][final]),
+        'energy_distance_final_m': _mean(coverage['energy_distance_m'][final]),
+        'sampled_energy_distance_final_m': _mean(coverage['sampled_energy_distance_m'][final]),
+        'fov_overlap_mean': _mean(coverage['fov_overlap']),
         'min_auv_separation_m': float(min_pairwise_distance(run.positions_m).min()),
         'min_obstacle_distance_m': float(min_obstacle_distance(run.positions_m,
                                                                run.obstacles_m).min()),
         'collisions': int(run.summary.get('collision_count', 0)),
+        'inactive_at_end': int(np.count_nonzero(~run.active[-1])),
         'energy_per_auv': [float(value) for value in final_energy],
         'energy_total': float(final_energy.sum()),
         'real_time_factor': run.summary.get('real_time_factor'),
         'series': {
             'track_start_s': starts.tolist(), 'track_detection': probabilities.tolist(),
-            'track_detection_stderr': errors.tolist(), 'sample_s': sample_times.tolist(),
-            'fov_pdf_mass': masses.tolist(), 'fov_overlap': overlaps.tolist()},
+            'track_detection_stderr': errors.tolist(),
+            **{name: values.tolist() for name, values in coverage.items()}},
     }
 
 
 TABLE_COLUMNS = (
     ('run', 'run', '{}'),
     ('mode', 'mode', '{}'),
+    ('attraction', 'attraction', '{}'),
     ('track_detection_mean', 'mean P(track detected)', '{:.3f}'),
     ('track_detection_stderr', '± s.e.', '{:.3f}'),
+    ('track_detection_transit', 'P, tracks in transit', '{:.3f}'),
+    ('track_detection_on_station', 'P, tracks on station', '{:.3f}'),
+    ('time_to_half_sampled_h', 'to half the sampled f* mass [h]', '{:.2f}'),
     ('optimizer_pt_mean', 'P_t of f* (optimizer)', '{:.3f}'),
     ('fov_pdf_mass_mean', 'f* mass in FOVs', '{:.3f}'),
+    ('fov_pdf_mass_final', 'f* mass in FOVs, last 2 h', '{:.3f}'),
+    ('sampled_fov_pdf_mass_final', 'same, n samples of f*', '{:.3f}'),
+    ('energy_distance_final_m', 'energy distance to f*, last 2 h [km]', 'km'),
+    ('sampled_energy_distance_final_m', 'same, n samples of f* [km]', 'km'),
     ('fov_overlap_mean', 'FOV overlap', '{:.3f}'),
     ('min_auv_separation_m', 'min AUV-AUV [km]', 'km'),
     ('min_obstacle_distance_m', 'min AUV-obstacle [km]', 'km'),
     ('collisions', 'collisions', '{}'),
+    ('inactive_at_end', 'AUVs lost', '{}'),
     ('energy_total', 'energy, all AUVs [km^2/s]', 'energy'),
     ('real_time_factor', 'real-time factor', '{:.1f}'),
 )
@@ -418,6 +466,33 @@ def figure_detection(metrics: list[dict[str, Any]], out: Path) -> Path:
     return _save(figure, out / 'fig_track_detection.png')
 
 
+def figure_following(metrics: list[dict[str, Any]], out: Path) -> Path:
+    """Does the fleet follow f*? Its f* mass in the FOVs and energy distance to f* over time
+    (solid), each beside the level of as many sensors sampled from f* (dashed)."""
+    figure, (left, right) = plt.subplots(1, 2, figsize=(13, 4.8))
+    for row in metrics:
+        series = row['series']
+        hours = np.asarray(series['sample_s']) / 3600.0
+        line, = left.plot(hours, series['fov_mass'], label=row['run'])
+        left.plot(hours, series['sampled_fov_mass'], linestyle='--', color=line.get_color(),
+                  linewidth=0.8)
+        right.plot(hours, np.asarray(series['energy_distance_m']) / KM, color=line.get_color(),
+                   label=row['run'])
+        right.plot(hours, np.asarray(series['sampled_energy_distance_m']) / KM,
+                   linestyle='--', color=line.get_color(), linewidth=0.8)
+    left.set_ylabel('f* mass inside the union of the FOVs')
+    left.set_ylim(0.0, 1.0)
+    right.set_ylabel('energy distance from the fleet to f* [km]')
+    right.set_yscale('log')
+    for axis in (left, right):
+        axis.set_xlabel('time [h]')
+        axis.grid(alpha=0.3)
+    left.legend(fontsize=8)
+    figure.suptitle('Following the goal PDF: each run (solid) beside n sensors sampled from f* '
+                    '(dashed, 16 draws)')
+    return _save(figure, out / 'fig_following.png')
+
+
 def _save(figure: Any, path: Path) -> Path:
     """Write a PNG and close the figure."""
     figure.savefig(path, dpi=110, bbox_inches='tight')
@@ -457,14 +532,18 @@ def report(directory: Path, *, tracks_per_time: int, seed: int | None) -> Path:
     if not pairs:
         figures.append(('Trajectories', figure_trajectories([main_run], out,
                                                             'fig_trajectories.png')))
-    sweep = [run for run in runs.values() if run.scenario.section('planner').get(
-        'mode', 'pdf') == 'pdf' and float(run.scenario.section('planner')[
-            'attraction_weight']) == 1.0
-        and run.scenario.section('optimizer').get('enabled', True)]
+    attraction = main_run.scenario.section('planner').get('attraction', 'paper')
+    sweep = [run for run in runs.values()
+             if run.scenario.section('planner').get('mode', 'pdf') == 'pdf'
+             and run.scenario.section('planner').get('attraction', 'paper') == attraction
+             and float(run.scenario.section('planner')['attraction_weight']) == 1.0
+             and run.scenario.section('optimizer').get('enabled', True)]
     if len(sweep) > 1:
         figures.append(('Fig. 7: energy for a sweep of w_E', figure_energy(sweep, out)))
     figures.append(('Track-detection probability over time',
                     figure_detection(metrics, out)))
+    figures.append(('Following the goal PDF: f* mass in the FOVs and energy distance to f*',
+                    figure_following(metrics, out)))
     lines = [f'# Mission report: {directory.name}', '',
              f'Runs: {", ".join(runs)}; {metrics[0]["simulated_h"]:.2f} simulated hours each; '
              f'{tracks_per_time} Monte Carlo tracks per start time.', '', table, '']

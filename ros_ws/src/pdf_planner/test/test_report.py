@@ -17,7 +17,7 @@ from pdf_planner.core.scenario import default_scenario_path, scenario_from_mappi
 from pdf_planner.nodes.current_messages import model_info
 from pdf_planner.nodes.fleet_messages import fleet_state_cdr
 from pdf_planner.nodes.mixture_messages import mixture_to_msg
-from pdf_planner.report import fig5_times, load_run, main
+from pdf_planner.report import fig5_times, load_run, main, time_to_half_sampled
 
 END_S = 4200.0
 STEP_S = 60.0
@@ -81,7 +81,7 @@ def test_a_comparison_directory_gives_every_figure_and_the_table(tmp_path):
     out = tmp_path / 'report'
     for name in ('fig3_current.png', 'fig4_pdf.png', 'fig5_positions.png',
                  'fig6_trajectories_wf0.png', 'fig6_trajectories_wf0_equal_weights.png',
-                 'fig7_energy.png', 'fig_track_detection.png'):
+                 'fig7_energy.png', 'fig_track_detection.png', 'fig_following.png'):
         assert (out / name).stat().st_size > 10000, name
         assert f'({name})' in (out / 'report.md').read_text(encoding='utf-8')
     rows = list(csv.DictReader((out / 'metrics.csv').open(encoding='utf-8')))
@@ -94,6 +94,24 @@ def test_a_comparison_directory_gives_every_figure_and_the_table(tmp_path):
     assert metrics['series']['track_start_s'] == [0.0, 600.0]
     assert 0.0 <= metrics['track_detection_mean'] <= 1.0
     assert metrics['real_time_factor'] == 42.0
+    assert metrics['attraction'] == 'goals' and metrics['inactive_at_end'] == 0
+    series = metrics['series']
+    assert len(series['fov_mass']) == len(series['sample_s']) == len(series['fov_overlap'])
+    for key in ('fov_pdf_mass_final', 'sampled_fov_pdf_mass_final', 'energy_distance_final_m',
+                'sampled_energy_distance_final_m'):
+        assert metrics[key] > 0.0, key
+    assert 0.0 < metrics['sampled_fov_pdf_mass_final'] < 1.0
+    assert metrics['energy_distance_final_m'] > metrics['sampled_energy_distance_final_m']
+    header = (out / 'metrics.md').read_text(encoding='utf-8').splitlines()[0]
+    assert 'P, tracks on station' in header and 'energy distance to f*' in header
+
+
+def test_transit_ends_when_the_fov_mass_first_reaches_half_the_sampled_level():
+    times = np.array([0.0, 600.0, 1200.0, 1800.0])
+    sampled = np.full(4, 0.7)
+    assert time_to_half_sampled(times, np.array([0.0, 0.2, 0.36, 0.9]), sampled) == 1200.0
+    assert time_to_half_sampled(times, np.array([0.4, 0.0, 0.0, 0.0]), sampled) == 0.0
+    assert time_to_half_sampled(times, np.zeros(4), sampled) is None
 
 
 def test_a_run_carries_the_served_network_and_its_fleet_sorted_by_id(tmp_path):
