@@ -107,6 +107,28 @@ def test_snapshots_follow_the_clock_and_reach_late_joiners(tmp_path):
             late.destroy_node()
 
 
+def test_a_clock_from_elsewhere_costs_one_snapshot_and_does_not_silence_the_node(tmp_path):
+    """A /clock outside the mission is ignored; one at another time of it is answered with that
+    period's snapshot, and the simulator's next /clock gets its own period's again."""
+    path = write(tmp_path, small_raw())
+    with ros_context() as context:
+        optimizer = make_node(context, path)
+        probe = rclpy.create_node('goal_pdf_probe', context=context)
+        received: list[GaussianMixtureMsg] = []
+        probe.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, received.append,
+                                  topics.LATCHED)
+        clock = probe.create_publisher(Clock, topics.CLOCK, 10)
+        with spinning(context, optimizer, probe) as executor:
+            assert spin_until(executor, lambda: len(received) == 1, timeout_s=60.0)
+            for seconds, expected in [(1e9, 1), (30000.0, 2), (650.0, 3), (700.0, 3),
+                                      (1250.0, 4)]:
+                clock.publish(clock_at(seconds))
+                assert spin_until(executor, lambda: len(received) == expected, timeout_s=10.0)
+                assert not spin_until(executor, lambda: len(received) > expected,
+                                      timeout_s=0.3), seconds
+    assert [msg.time_s for msg in received] == [0.0, 30000.0, 600.0, 1200.0]
+
+
 def solved(context, path, cache_dir: str) -> tuple[MixtureOptimizerNode, GaussianMixtureMsg]:
     """A node on path with cache_dir, once it has published its first snapshot (then destroyed)."""
     optimizer = make_node(context, path, cache_dir)

@@ -90,18 +90,19 @@ def test_a_heading_per_step_with_every_term_and_bad_input_dropped():
         harness.pdf.publish(bad_pdf)
         harness.obstacles.publish(obstacle_map([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]))
         harness.publish_step(5, obstacles_known=1, extra=[(99, 9000.0, 8000.0)])
+        harness.publish_step(6, obstacles_known=1)
         assert spin_until(executor, lambda: len(harness.headings) == 5
                           and planner.dropped >= dropped + 4, 20.0)
         answer = harness.headings[-1]
-        assert answer.step == 5                       # step 4 (NaN own state) dropped
+        assert answer.step == 6       # step 4 (NaN own state), 5 (an unknown AUV) refused
         assert answer.obstacle_gradient_x > 0.0       # the degenerate map kept the block
         assert answer.attraction_gradient_x != 0.0    # the last good PDF is still used
 
-        # step 6 needs two obstacles: it is answered only with the fuller map
-        harness.publish_step(6, obstacles_known=2)
-        harness.obstacles.publish(obstacle_map(EAST_BLOCK, NORTH_BLOCK, stamp_s=6))
+        # step 7 needs two obstacles: it is answered only with the fuller map
+        harness.publish_step(7, obstacles_known=2)
+        harness.obstacles.publish(obstacle_map(EAST_BLOCK, NORTH_BLOCK, stamp_s=7))
         assert spin_until(executor, lambda: len(harness.headings) == 6, 20.0)
-        assert harness.headings[-1].step == 6
+        assert harness.headings[-1].step == 7
         assert harness.headings[-1].obstacle_gradient_y > 0.0   # the north block counts
 
 
@@ -208,3 +209,40 @@ def test_the_planners_of_a_fleet_agree_on_the_goals_and_a_stale_auv_gets_none():
     assert 2 not in second[0] and len(second[0]) == len(POSITIONS) - 1
     assert 2 in second[2]
     assert len({tuple(goal) for goal in first[0].values()}) == len(POSITIONS)
+
+
+def test_one_hostile_fleet_state_cannot_stop_a_planner():
+    """A state with a NaN row and a step far ahead (anyone on the domain can send it) is
+    refused as a whole, so the real steps after it are still answered; nor is a step stamped
+    at another time, or one beyond the mission's last, taken."""
+    with pdf_only_planner() as (_, harness, executor):
+        harness.obstacles.publish(obstacle_map())
+        harness.publish_step(0, obstacles_known=0)
+        assert spin_until(executor, lambda: len(harness.headings) == 1, 20.0)
+        hostile = fleet_state(1_000_000_005, [(0, 8000.0, 8000.0), (1, math.nan, 0.0)])
+        harness.fleet.publish(hostile)
+        beyond = fleet_state(32401, [(auv, x, y) for auv, (x, y) in enumerate(POSITIONS)])
+        harness.fleet.publish(beyond)
+        mistimed = fleet_state(2, [(auv, x, y) for auv, (x, y) in enumerate(POSITIONS)])
+        mistimed.stamp.sec = 5000
+        harness.fleet.publish(mistimed)
+        for step in (1, 2, 3):
+            harness.publish_step(step, obstacles_known=0)
+        assert spin_until(executor, lambda: len(harness.headings) == 4, 20.0)
+    assert [heading.step for heading in harness.headings] == [0, 1, 2, 3]
+
+
+def test_a_restarted_simulator_is_followed_from_its_step_0():
+    with pdf_only_planner() as (_, harness, executor):
+        harness.obstacles.publish(obstacle_map(EAST_BLOCK))
+        for step in range(3):
+            harness.publish_step(step, obstacles_known=1)
+        assert spin_until(executor, lambda: len(harness.headings) == 3, 20.0)
+        harness.obstacles.publish(obstacle_map())       # the new simulator knows none yet
+        harness.publish_step(1, obstacles_known=0)      # out of order: refused
+        harness.publish_step(0, obstacles_known=0)      # step 0 again: a new mission
+        harness.publish_step(1, obstacles_known=0)
+        assert spin_until(executor, lambda: len(harness.headings) == 5, 20.0)
+    assert [heading.step for heading in harness.headings] == [0, 1, 2, 0, 1]
+    assert harness.headings[0].obstacle_gradient_x > 0.0
+    assert harness.headings[3].obstacle_gradient_x == 0.0   # the old mission's block forgotten

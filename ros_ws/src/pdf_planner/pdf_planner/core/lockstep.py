@@ -1,10 +1,12 @@
-"""Lockstep bookkeeping of the simulator: which planners answered a step, which went stale."""
+"""Lockstep bookkeeping: the simulator's barrier and pacing, and the steps a planner accepts."""
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from pdf_planner.core.scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -107,3 +109,33 @@ class StepPacer:
         """The wall time at which the next step may be published (now_s or earlier: at once)."""
         self.due_s = max(self.due_s + self.interval_s, now_s - self.interval_s)
         return self.due_s
+
+
+STAMP_TOLERANCE = 1e-3
+"""How far (in steps) a fleet state's stamp may be from t_0 + step t_s: the simulator sums its
+steps in floating point."""
+
+
+@dataclass(frozen=True)
+class StepTiming:
+    """The steps of a mission, as a planner checks a fleet state's step and stamp against them."""
+
+    start_s: float
+    step_s: float
+    step_count: int
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> StepTiming:
+        """The scenario's t_0, t_s and number of steps."""
+        return cls(start_s=scenario.time.start_s, step_s=scenario.time.step_s,
+                   step_count=scenario.time.step_count)
+
+    def refusal(self, step: int, time_s: float) -> str:
+        """Why (step, time_s) cannot be a step of this mission ('' if it can): a step beyond
+        the last, or a stamp other than t_0 + step t_s."""
+        if not 0 <= step <= self.step_count:
+            return f'step {step} is not a step of this mission (0 to {self.step_count})'
+        expected_s = self.start_s + step * self.step_s
+        if not abs(time_s - expected_s) <= STAMP_TOLERANCE * self.step_s:
+            return f'step {step} stamped {time_s:g} s, not at its time {expected_s:g} s'
+        return ''

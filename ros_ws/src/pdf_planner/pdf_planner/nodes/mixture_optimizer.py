@@ -69,7 +69,7 @@ class MixtureOptimizerNode(Node):
         self._lock = threading.Lock()
         self._stopping = threading.Event()
         self._latest_clock_s: float | None = None
-        self._next_snapshot_s = math.inf
+        self._published_s = math.nan          # start of the period last published
         self.publisher = self.create_publisher(GaussianMixtureMsg, topics.GOAL_PDF,
                                                topics.LATCHED)
         self.create_subscription(Clock, topics.CLOCK, self._on_clock,
@@ -138,12 +138,24 @@ class MixtureOptimizerNode(Node):
             self._publish(start_s)
 
     def _on_clock(self, msg: Clock) -> None:
-        """Publish a snapshot whenever simulated time reaches the next multiple of the period."""
+        """Publish a snapshot whenever simulated time enters another period.
+
+        A time outside the mission [t_0, t_f] is ignored, and a period is told by its start,
+        not by a time to wait for: a /clock from elsewhere at another time costs one snapshot,
+        and the simulator's next one publishes the snapshot of its own period again.
+        """
         now_s = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        span = self.scenario.time
+        if not span.start_s <= now_s <= span.end_s:
+            self.get_logger().warning(f'ignored a /clock at {now_s:g} s, outside the mission '
+                                      f'[{span.start_s:g}, {span.end_s:g}] s',
+                                      throttle_duration_sec=5.0)
+            return
         with self._lock:
             self._latest_clock_s = now_s
-            if self.result is not None and now_s >= self._next_snapshot_s:
-                self._publish(math.floor(now_s / self.period_s) * self.period_s)
+            start_s = math.floor(now_s / self.period_s) * self.period_s
+            if self.result is not None and start_s != self._published_s:
+                self._publish(start_s)
 
     def _publish(self, time_s: float) -> None:
         """Publish the snapshot at time_s (lock held)."""
@@ -160,7 +172,7 @@ class MixtureOptimizerNode(Node):
             schedule.at(time_s), time_s=time_s, valid_until_s=valid_until_s, stamp=stamp,
             collocation_index=index, track_detection_probability=optimized,
             uniform_track_detection_probability=uniform))
-        self._next_snapshot_s = valid_until_s
+        self._published_s = math.floor(time_s / self.period_s) * self.period_s
 
     @property
     def optimizing(self) -> bool:

@@ -17,6 +17,7 @@ from pdf_planner.core.baselines import (BaselineSettings, LloydCoverage, approac
 from pdf_planner.core.current_cache import (CurrentWindow, WindowRequest, plan_window,
                                             window_index)
 from pdf_planner.core.fleet_view import REFUSALS, FleetView, split_fleet
+from pdf_planner.core.lockstep import StepTiming
 from pdf_planner.core.geometry import validate_convex_polygon
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.planner import AuvPlanner
@@ -80,9 +81,11 @@ class PlannerNode(Node):
             raise ScenarioError(f'auv_id: {auv_id} is not an AUV of fleet.count = {fleet_count}')
         self.auv_id = int(auv_id)
         self.fleet_count = fleet_count
-        self.planner = AuvPlanner.from_scenario(
-            self.scenario, auv_id=self.auv_id,
-            **{name: (value if value >= 0.0 else None) for name, value in weights.items()})
+        self.weight_overrides = {name: (value if value >= 0.0 else None)
+                                 for name, value in weights.items()}
+        self.planner = AuvPlanner.from_scenario(self.scenario, auv_id=self.auv_id,
+                                                **self.weight_overrides)
+        self.timing = StepTiming.from_scenario(self.scenario)
         self.baseline = BaselineSettings.from_scenario(self.scenario)
         self.lloyd = (LloydCoverage(self.scenario.roi, cell_m=self.baseline.lloyd_cell_m)
                       if self.baseline.mode == 'lloyd' else None)
@@ -173,36 +176,70 @@ class PlannerNode(Node):
 
     def on_fleet(self, data: bytes) -> None:
         """Queue a valid step (its CDR payload, read without rclpy's message object); it is
-        answered once its obstacles, PDF and current are at hand."""
+        answered once its obstacles, PDF and current are at hand.
+
+        The message is checked as a whole before it changes anything: a step of the mission
+        (0 to the last, stamped at its time), later than the last one taken, every row valid.
+        Step 0 again, after later ones, is a restarted simulator: the planner starts over.
+        """
         try:
             msg = fleet_state_of(data)
         except ValueError as error:
             self.reject(f'a FleetState: {error}')
             return
         time_s = seconds_of(msg.stamp)
-        view = self.parse_fleet(msg)
-        if view is not None and msg.step <= self.last_step:
+        problem = self.timing.refusal(msg.step, time_s)
+        if problem:
+            self.reject(f'a FleetState: {problem}')
+            return
+        restart = msg.step == 0 and self.last_step > 0
+        if msg.step <= self.last_step and not restart:
             self.reject(f'step {msg.step}: repeated or out of order (last step {self.last_step})')
-        elif view is not None:
-            self.last_step = msg.step
-            self.previous_positions = view.positions_by_id
-            self.pending.append((msg, time_s, view))
-            self.process()
+            return
+        view = self.parse_fleet(msg, None if restart else self.previous_positions)
+        if view is None:
+            return
+        if restart:
+            self.start_over()
+        self.last_step = msg.step
+        self.previous_positions = view.positions_by_id
+        self.pending.append((msg, time_s, view))
+        self.process()
 
-    def parse_fleet(self, msg: FleetPayload) -> FleetView | None:
-        """The vehicles of a step as this planner uses them (refused rows logged); None
-        (logged) without a valid state of our own AUV."""
+    def start_over(self) -> None:
+        """Forget the mission so far (a restarted simulator's step 0 arrived): the steps not yet
+        answered, the obstacles sensed, the escape and goal state; the PDF snapshots and current
+        windows stay (the same scenario's)."""
+        self.get_logger().warning(f'step 0 after step {self.last_step}: the simulator started '
+                                  'over, and so does this planner')
+        self.pending.clear()
+        self.planner = AuvPlanner.from_scenario(self.scenario, auv_id=self.auv_id,
+                                                **self.weight_overrides)
+        self.obstacle_polygons.clear()
+        self.obstacle_entries = 0
+        self.obstacle_key = None
+        self.home_m = None
+        self.out_of_mission = False
+        self.input_wait = None
+
+    def parse_fleet(self, msg: FleetPayload,
+                    previous_by_id: np.ndarray | None) -> FleetView | None:
+        """The vehicles of a step as this planner uses them; None (logged) if any row is
+        refused (an unknown or repeated id, a position that is not finite: no simulator sends
+        one) or our own AUV has no row."""
         try:
             check_lengths(msg)
         except ValueError as error:
             self.reject(f'step {msg.step}: {error}, no answer')
             return None
         view = split_fleet(msg.auv_id, msg.x, msg.y, msg.active, msg.stale, own_id=self.auv_id,
-                           fleet_count=self.fleet_count, previous_by_id=self.previous_positions)
+                           fleet_count=self.fleet_count, previous_by_id=previous_by_id)
         if view.refused:
-            for row in np.flatnonzero(view.refusals).tolist():
-                self.reject(f'step {msg.step}: '
-                            + REFUSALS[int(view.refusals[row])].format(id=int(msg.auv_id[row])))
+            reasons = [REFUSALS[int(view.refusals[row])].format(id=int(msg.auv_id[row]))
+                       for row in np.flatnonzero(view.refusals).tolist()]
+            self.reject(f'step {msg.step}: {", ".join(reasons)}: the whole state refused, no '
+                        'answer')
+            return None
         if view.own < 0:
             self.reject(f'step {msg.step}: no valid state of AUV {self.auv_id}, no answer')
             return None
