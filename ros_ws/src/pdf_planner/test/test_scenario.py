@@ -27,7 +27,10 @@ def test_paper_mission_loads_with_the_papers_numbers():
     (('time', 'end_s'), -1.0, r'time\.end_s: must be > time\.start_s'),
     (('time', 'step_s'), 0.0, r'time\.step_s: must be > 0'),
     (('seed',), -3, r'seed: must be >= 0'),
-    (('name',), '', r'name: expected a non-empty string'),
+    (('name',), '', r"name: '' is not a plain name"),
+    (('name',), '../../escaped', r"name: '\.\./\.\./escaped' is not a plain name"),
+    (('name',), '.hidden', r'is not a plain name'),
+    (('name',), 3, r'name: 3 is not a plain name'),
 ])
 def test_bad_shared_fields_are_refused_by_name(path, value, message):
     raw = paper_raw()

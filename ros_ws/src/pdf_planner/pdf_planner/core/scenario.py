@@ -1,10 +1,12 @@
 """Scenario files: load the mission YAML, validate the shared sections, refuse bad input early."""
 from __future__ import annotations
 
+import difflib
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 import yaml
@@ -12,6 +14,13 @@ import yaml
 
 class ScenarioError(ValueError):
     """A scenario file that cannot be used; the message names the offending field."""
+
+
+MAX_SCENARIO_BYTES = 1 << 20
+"""A scenario file may have at most this many bytes (the paper's has about 12,000)."""
+
+NAME_PATTERN = re.compile(r'[A-Za-z0-9_-][A-Za-z0-9_.-]{0,99}')
+"""A scenario's name: a plain file name, since it names the run's directory under runs/."""
 
 
 def require(section: Mapping[str, Any], key: str, where: str) -> Any:
@@ -136,8 +145,10 @@ def scenario_from_mapping(raw: Mapping[str, Any], source_path: Path | None = Non
         raise ScenarioError(
             f'scenario: expected a mapping at the top level, got {type(raw).__name__}')
     name = require(raw, 'name', 'scenario')
-    if not isinstance(name, str) or not name:
-        raise ScenarioError(f'name: expected a non-empty string, got {name!r}')
+    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
+        raise ScenarioError(f'name: {name!r} is not a plain name (up to 100 letters, digits, '
+                            "'_', '-' and '.', not starting with '.'): it names the run's "
+                            'directory under runs/')
     return Scenario(
         name=name,
         seed=as_int(require(raw, 'seed', 'scenario'), 'seed', minimum=0),
@@ -148,12 +159,20 @@ def scenario_from_mapping(raw: Mapping[str, Any], source_path: Path | None = Non
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario YAML file."""
+    """Read and validate a scenario YAML file (a text file of at most MAX_SCENARIO_BYTES)."""
     path = Path(path)
     try:
+        size = path.stat().st_size
+        if size > MAX_SCENARIO_BYTES:
+            raise ScenarioError(f'{path}: {size} bytes, more than a scenario may have '
+                                f'({MAX_SCENARIO_BYTES}); data such as HF-radar currents go in '
+                                'files of their own, which the scenario names')
         text = path.read_text(encoding='utf-8')
     except OSError as error:
         raise ScenarioError(f'{path}: cannot read ({error.strerror})') from None
+    except UnicodeDecodeError as error:
+        raise ScenarioError(f'{path}: not a UTF-8 text file ({error.reason} at byte '
+                            f'{error.start})') from None
     try:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as error:
@@ -175,9 +194,42 @@ def apply_overrides(raw: Mapping[str, Any], assignments: Sequence[str]) -> dict[
                 raise ScenarioError(f'--set {key}: no section {part!r}')
             node = node[part]
         if not isinstance(node, dict) or leaf not in node:
-            raise ScenarioError(f'--set {key}: no field {leaf!r}')
-        node[leaf] = yaml.safe_load(text)
+            raise ScenarioError(f'--set {key}: no field {leaf!r}'
+                                + (suggestion(leaf, node) if isinstance(node, dict) else ''))
+        try:
+            node[leaf] = yaml.safe_load(text)
+        except yaml.YAMLError as error:
+            raise ScenarioError(f'--set {key}: the value is not YAML ({error})') from None
     return result
+
+
+def suggestion(key: str, known: Iterable[str]) -> str:
+    """'; did you mean X?' for the known name closest to key ('' if none is close)."""
+    close = difflib.get_close_matches(key, [str(name) for name in known], n=1, cutoff=0.6)
+    return f'; did you mean {close[0]!r}?' if close else ''
+
+
+def unknown_fields(raw: Any, reference: Any, *, where: str = '',
+                   optional: frozenset[str] = frozenset()) -> list[str]:
+    """The fields of raw that reference (the packaged scenario, which has every field) lacks,
+    each as 'dotted.name: unknown field; did you mean ...?'; dotted names in optional are
+    known too. Lists of mappings are checked item by item against the reference's items."""
+    problems = []
+    if isinstance(raw, Mapping) and isinstance(reference, Mapping):
+        for key, value in raw.items():
+            path = f'{where}.{key}' if where else str(key)
+            if key in reference:
+                problems += unknown_fields(value, reference[key], where=path, optional=optional)
+            elif path not in optional:
+                problems.append(f'{path}: unknown field{suggestion(str(key), reference)}')
+    elif isinstance(raw, list) and isinstance(reference, list):
+        items = [item for item in reference if isinstance(item, Mapping)]
+        if items:
+            merged = {key: value for item in items for key, value in item.items()}
+            for index, value in enumerate(raw):
+                problems += unknown_fields(value, merged, where=f'{where}[{index}]',
+                                           optional=optional)
+    return problems
 
 
 def default_scenario_path() -> Path:

@@ -8,12 +8,16 @@ from pdf_planner.core.mission import MissionSetup
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.optimizer import OptimizerSettings
 from pdf_planner.core.planner import AuvPlanner
-from pdf_planner.core.scenario import Scenario, ScenarioError
+from pdf_planner.core.scenario import (Scenario, ScenarioError, default_scenario_path,
+                                       load_scenario, unknown_fields)
 from pdf_planner.core.vehicle import VehicleParameters
 
 SECTIONS = ('roi', 'time', 'fleet', 'obstacles', 'track_detection', 'mixture', 'optimizer',
             'current', 'planner', 'vehicle')
 """Top-level sections every node set needs (roi and time are parsed with the Scenario)."""
+
+OPTIONAL_FIELDS = frozenset({'mixture.weights'})
+"""Fields a scenario may have that the packaged one (the reference of every other) does not."""
 
 
 def validate_mission(scenario: Scenario) -> None:
@@ -22,9 +26,16 @@ def validate_mission(scenario: Scenario) -> None:
     Each section is checked by the module that uses it (one place for each rule), with the
     cheap parse where building the object is expensive (track_detection: the FFT kernels are
     not built); errors that a module raises as plain ValueError are re-raised as ScenarioError.
-    A sampled deployment is tried on the scenario's own mixture at t_0 (the optimized weights
-    are not known yet), so a fleet that cannot be placed clear of the obstacles is refused.
+    A field the packaged scenario does not have is refused with the closest that it has (a
+    misspelt field would otherwise be ignored for its default). A sampled deployment is tried on
+    the scenario's own mixture at t_0 (the optimized weights are not known yet), so a fleet that
+    cannot be placed clear of the obstacles is refused.
     """
+    reference = load_scenario(default_scenario_path()).raw
+    problems = unknown_fields(scenario.raw, reference, optional=OPTIONAL_FIELDS)
+    if problems:
+        raise ScenarioError('; '.join(problems[:5]) + (
+            f' (and {len(problems) - 5} more)' if len(problems) > 5 else ''))
     try:
         for name in SECTIONS:
             scenario.section(name)
