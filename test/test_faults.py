@@ -136,12 +136,14 @@ def test_planner_current_field_and_recorder_killed_mission_goes_on(tmp_path, env
     assert any('current service silent' in log for log in planner_logs), marks
     assert any('current service back' in log for log in planner_logs), marks
 
-    bag = out / 'bag'
-    assert not (bag / 'metadata.yaml').exists()
+    bag = out / 'bag'                # the recorder was killed: the runner mended its bag
+    mended = [line for line in lines if f'bag {bag} mended: ' in line]
+    assert mended, ''.join(lines)
     report = recover_bag(bag)
-    assert not report.was_finalized and report.message_count > 0
+    assert report.was_finalized and report.message_count > 0
     with Reader(bag) as reader:
         assert reader.message_count == report.message_count
+    assert f'{report.message_count} messages kept' in mended[0]
     states = [state for _, _, _, state in read_bag(bag, topics=['/fleet_state'])]
     steps = [state.step for state in states]
     assert steps == list(range(len(steps)))
@@ -273,11 +275,12 @@ def test_a_recorder_that_fails_at_start_up_stops_the_mission_with_its_reason(tmp
     started: list[mission_runner.NodeProcess] = []
 
     def stand_in(name: str, executable: str, parameters: dict, *, log_dir: Path,
-                 namespace: str = '') -> mission_runner.NodeProcess:
+                 keep_fds: tuple[int, ...], namespace: str = '') -> mission_runner.NodeProcess:
         command = [sys.executable, '-c', failing if name == 'recorder' else waiting]
         log_path = log_dir / f'{name}.log'
         started.append(mission_runner.NodeProcess(
-            name=name, process=mission_runner.launch(command, log_path, mode='w'),
+            name=name, process=mission_runner.launch(command, log_path, mode='w',
+                                                     keep_fds=keep_fds),
             log_path=log_path, command=command))
         return started[-1]
 
@@ -301,18 +304,20 @@ def test_a_node_that_does_not_stop_writes_its_stacks_before_it_is_killed(tmp_pat
              'from pdf_planner.stack_dumps import enable_stack_dumps\n'
              'enable_stack_dumps()\n'
              'signal.signal(signal.SIGINT, signal.SIG_IGN)\n'
+             'signal.signal(signal.SIGTERM, signal.SIG_IGN)\n'
              'def stuck_in_shutdown():\n'
              '    time.sleep(120)\n'
              'print("up", flush=True)\n'
              'stuck_in_shutdown()\n')
     log_path = tmp_path / 'stuck.log'
     command = [sys.executable, '-c', stuck]
+    process = mission_runner.launch(command, log_path, mode='w', keep_fds=())
     node = mission_runner.NodeProcess(name='stuck', log_path=log_path, command=command,
-                                      process=mission_runner.launch(command, log_path, mode='w'))
+                                      process=process)
     deadline = time.monotonic() + 30.0
     while 'up' not in log_path.read_text(encoding='utf-8') and time.monotonic() < deadline:
         time.sleep(0.05)
     mission_runner.stop_nodes([node], grace_s=1.0)
     assert node.process.returncode == -signal.SIGKILL
-    assert 'stuck did not stop within 1 s: killed' in capsys.readouterr().out
+    assert 'stuck did not stop in time: killed' in capsys.readouterr().out
     assert 'in stuck_in_shutdown' in log_path.read_text(encoding='utf-8')

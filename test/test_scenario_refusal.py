@@ -168,3 +168,87 @@ def test_an_empty_output_directory_is_used(tmp_path):
         code = mission_runner.main(['--out', str(out), '--hours', '0.1', '--no-record'])
     assert code == 2 and 'current_field: not started in this test' in errors.getvalue()
     assert (out / 'scenario.yaml').exists()
+
+
+def test_unknown_fields_are_refused_with_the_nearest_known_name(tmp_path):
+    raw = paper_raw()
+    raw['planner']['enrgy_weight'] = 4                  # ran with w_E = 1 before
+    raw['planer'] = {'energy_weight': 4}                # a misspelt section
+    raw['mixture']['components'][2]['key_frames'][1]['meen_m'] = [1.0, 2.0]
+    stderr = refused(tmp_path, raw)
+    assert "planner.enrgy_weight: unknown field; did you mean 'energy_weight'?" in stderr
+    assert "planer: unknown field; did you mean 'planner'?" in stderr
+    assert "mixture.components[2].key_frames[1].meen_m: unknown field; did you mean " \
+        "'mean_m'?" in stderr
+    raw = paper_raw()
+    raw['mixture']['weights'] = [1.0 / 12] * 12         # optional, known though not in the file
+    case = tmp_path / 'weights'
+    case.mkdir()
+    assert 'mixture.weights' not in refused(case, raw, '--set', 'fleet.count=0')
+
+
+@pytest.mark.parametrize('assignment, message', [
+    ('time.start_s=abc', "time.start_s: expected a number, got 'abc'"),
+    ('time=5', 'time: expected a mapping, got int'),
+    ('planner.enrgy_weight=4', "no field 'enrgy_weight'; did you mean 'energy_weight'?"),
+    ('name=../../escaped', "name: '../../escaped' is not a plain name"),
+    ('fleet.initial_positions_m=[[24000, 30000]]', 'fleet.initial_positions_m'),
+])
+def test_bad_overrides_are_refused_with_a_reason_not_a_traceback(
+        tmp_path, assignment, message):
+    stderr = refused(tmp_path, paper_raw(), '--set', assignment, '--hours', '0.01')
+    assert message in stderr and 'Traceback' not in stderr
+
+
+def test_a_start_inside_an_obstacle_or_on_another_auv_is_refused(tmp_path):
+    raw = paper_raw()
+    raw['fleet']['initial_positions_m'][4] = [24000.0, 30000.0]       # in obstacle 0
+    assert 'initial_positions_m[4]' in refused(tmp_path, raw)
+    raw = paper_raw()
+    raw['fleet']['initial_positions_m'][1] = [8000.0, 8010.0]         # 10 m from AUV 0
+    case = tmp_path / 'close'
+    case.mkdir()
+    assert 'initial_positions_m[1]: 10 m from AUV 0' in refused(case, raw)
+
+
+def test_a_binary_or_oversized_scenario_is_refused_naming_the_file(tmp_path):
+    binary = tmp_path / 'binary.yaml'
+    binary.write_bytes(b'\x00\x01\xff\xfe\x00')
+    huge = tmp_path / 'huge.yaml'
+    raw = paper_raw()
+    raw['notes'] = 'x' * (2 << 20)
+    huge.write_text(yaml.safe_dump(raw), encoding='utf-8')
+    for path, message in ((binary, 'not a UTF-8 text file'), (huge, 'more than a scenario may')):
+        errors = io.StringIO()
+        with pytest.MonkeyPatch.context() as patch:
+            patch.setattr(sys, 'stderr', errors)
+            code = mission_runner.main(['--scenario', str(path), '--out', str(tmp_path / 'r')])
+        assert code == 2 and str(path) in errors.getvalue() and message in errors.getvalue()
+
+
+def test_a_keystore_without_the_run_s_enclaves_is_refused_with_the_commands(tmp_path):
+    stderr = refused(tmp_path, paper_raw(), '--keystore', str(tmp_path / 'keys'))
+    assert f'ros2 security create_keystore {tmp_path / "keys"}' in stderr
+    assert 'create_enclave' in stderr and '(16 in all)' in stderr   # no recorder: --no-record
+
+
+def test_with_a_keystore_every_node_starts_in_its_enclave(tmp_path, monkeypatch):
+    keystore = tmp_path / 'keys'
+    (keystore / 'public').mkdir(parents=True)
+    names = ['recorder', 'simulator', 'planners_0-5', 'planners_6-11', 'current_field',
+             'mixture_optimizer']
+    for name in names:
+        (keystore / 'enclaves' / 'pdf_planner' / name.replace('-', '_')).mkdir(parents=True)
+    arguments = mission_runner.parse_arguments(['--planners-per-process', '6'])
+    assert sorted(mission_runner.node_names(arguments, 12)) == sorted(names)
+    for variable in ('ROS_SECURITY_KEYSTORE', 'ROS_SECURITY_ENABLE', 'ROS_SECURITY_STRATEGY'):
+        monkeypatch.setenv(variable, '')             # so that teardown takes them away again
+    mission_runner.use_keystore(keystore, names)
+    assert os.environ['ROS_SECURITY_ENABLE'] == 'true'
+    assert os.environ['ROS_SECURITY_STRATEGY'] == 'Enforce'
+    commands = []
+    monkeypatch.setattr(mission_runner, 'launch', lambda command, *_, **__: commands.append(
+        command))
+    mission_runner.start_node('planners_0-5', 'planner_group', {}, log_dir=tmp_path,
+                              keep_fds=())
+    assert commands[0][-2:] == ['--enclave', '/pdf_planner/planners_0_5']

@@ -28,6 +28,7 @@ from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 
 from pdf_planner.core.scenario import as_points, load_scenario, require, Scenario, ScenarioError
+from pdf_planner.files import write_text_atomically
 
 METADATA_FILE = 'metadata.yaml'
 ROSBAG2_VERSION = 9                      # what rosbag2 on Jazzy writes
@@ -309,6 +310,8 @@ class BagWriter:
         self._open_chunk_bytes = 0
         self._start_ns: int | None = None
         self._end_ns = 0
+        self.durable_end_ns: int | None = None
+        """log_time of the last message handed to the OS (a later failure keeps it)."""
         self.custom_data: dict[str, str] = {}
         """Written to metadata.yaml custom_data on close (string values)."""
         self._closed = False
@@ -424,7 +427,10 @@ class BagWriter:
         """Close the open chunk, if it holds messages, and hand everything to the OS."""
         self._check_open()
         self._mcap.flush()
+        self._stream.flush()
         self._open_chunk_bytes = 0
+        if self._start_ns is not None:
+            self.durable_end_ns = self._end_ns
 
     def close(self) -> None:
         """Write the last chunk, the MCAP summary and footer, then metadata.yaml. Idempotent."""
@@ -436,10 +442,8 @@ class BagWriter:
             'serialized_metadata': yaml.safe_dump(metadata, sort_keys=False)})
         self._mcap.finish()
         self._stream.close()
-        text = yaml.safe_dump({'rosbag2_bagfile_information': metadata}, sort_keys=False)
-        temporary = self.path / f'.{METADATA_FILE}.tmp'
-        temporary.write_text(text, encoding='utf-8')
-        os.replace(temporary, self.path / METADATA_FILE)
+        write_text_atomically(self.path / METADATA_FILE, yaml.safe_dump(
+            {'rosbag2_bagfile_information': metadata}, sort_keys=False))
 
     def __enter__(self) -> BagWriter:
         return self

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
 import math
 import os
@@ -16,11 +17,12 @@ from pathlib import Path
 
 import yaml
 
-from pdf_planner.core.scenario import (ScenarioError, apply_overrides, default_scenario_path,
-                                       load_scenario, package_config_path,
-                                       scenario_from_mapping)
+from pdf_planner.core.scenario import (Scenario, ScenarioError, apply_overrides,
+                                       default_scenario_path, load_scenario,
+                                       package_config_path, scenario_from_mapping)
 from pdf_planner.core.validation import validate_mission
-from pdf_planner.domains import DomainClaim, claim, refusal
+from pdf_planner.domains import RUNNER_PID, DomainClaim, claim, refusal
+from pdf_planner.files import DISK_FULL_EXIT, write_json_atomically
 from pdf_planner.stack_dumps import STACK_DUMP_SIGNAL
 
 PROGRESS_PATTERN = re.compile(r'progress (t_sim=.*)$')
@@ -36,8 +38,38 @@ DDS_PROFILES_FILE = 'fastdds_lockstep.xml'
 POLL_PERIOD_S = 0.1
 """How often the runner looks at its nodes (progress, exits) [s]."""
 
+PR_SET_PDEATHSIG = 1
+"""prctl option: the signal a process gets when its parent dies (linux/prctl.h)."""
+
+BAG_BYTES_PER_AUV_STEP = 320
+"""What the bag grows by per AUV and simulated step: its FleetState row, HeadingCommand and
+their share of /clock and the indexes (101 MB for the paper's 12 AUVs over 32,400 steps)."""
+
+FREE_SPACE_MARGIN = 1.5
+"""A run starts only with this many times its expected bag size free (plus RESERVE_BYTES)."""
+
+RESERVE_FILE = '.space_reserve'
+RESERVE_BYTES = 1 << 20
+"""Space the runner keeps in the run's directory while it runs and gives up when the nodes have
+stopped, so that a full disk still leaves room for summary.json and for mending the bag."""
+
 MAX_RESTARTS = 5
 """--restart-planners starts one planner at most this many times again (a crash loop stops)."""
+
+
+@dataclass
+class Stopping:
+    """Whether the runner is stopping its nodes, and whether it was told again to hurry."""
+
+    begun: bool = False
+    hurry: bool = False
+
+
+STOPPING = Stopping()
+"""The runner's stop state, which the signal handler and stop_nodes share."""
+
+ESCALATED_GRACE_S = 3.0
+"""After a second Ctrl-C, nodes get at most this long more before SIGKILL [s]."""
 
 
 @dataclass
@@ -48,12 +80,13 @@ class NodeProcess:
     process: subprocess.Popen
     log_path: Path
     command: list[str]
+    keep_fds: tuple[int, ...] = ()     # descriptors it holds (the domain claim's lock)
     restarts: int = 0
     abandoned: bool = False        # died once more after MAX_RESTARTS: left stopped
 
     def restart(self) -> None:
         """Start the node again with the same command line, appending to its log."""
-        self.process = launch(self.command, self.log_path, mode='a')
+        self.process = launch(self.command, self.log_path, mode='a', keep_fds=self.keep_fds)
         self.restarts += 1
 
 
@@ -87,6 +120,10 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument('--external-planners', action='store_true',
                         help='start no planner: they run elsewhere (e.g. on the AUVs) on the '
                         'same ROS_DOMAIN_ID; the simulator waits for them')
+    parser.add_argument('--keystore', type=Path, default=None, metavar='DIR',
+                        help='start every node in its SROS2 enclave /pdf_planner/<node> of this '
+                        'keystore (DDS-Security; `ros2 security`, from a system ROS 2 install, '
+                        'makes it: the runner names the commands)')
     parser.add_argument('--domain-id', type=int, default=None, metavar='ID',
                         help='ROS_DOMAIN_ID of every node (default: the environment\'s); give '
                         'missions that run at the same time on one network their own')
@@ -109,6 +146,50 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     return arguments
 
 
+def enclave_of(name: str) -> str:
+    """The SROS2 enclave a node of the run uses: /pdf_planner/<node name>."""
+    return f'/pdf_planner/{name.replace("-", "_")}'
+
+
+def planner_processes(arguments: argparse.Namespace,
+                      auv_count: int) -> list[tuple[str, list[int]]]:
+    """The planner processes to start, each (name, AUV ids): one `planner` per AUV, or
+    planner_group processes of --planners-per-process AUVs; none with --external-planners."""
+    if arguments.external_planners:
+        return []
+    size = arguments.planners_per_process
+    if size == 1:
+        return [(f'planner_{auv_id}', [auv_id]) for auv_id in range(auv_count)]
+    groups = [list(range(first, min(first + size, auv_count)))
+              for first in range(0, auv_count, size)]
+    return [(f'planners_{ids[0]}-{ids[-1]}', ids) for ids in groups]
+
+
+def node_names(arguments: argparse.Namespace, auv_count: int) -> list[str]:
+    """The names (and log files) of the nodes the runner starts for this run."""
+    names = [] if arguments.no_record else ['recorder']
+    return names + ['current_field', 'mixture_optimizer', 'simulator'] + [
+        name for name, _ in planner_processes(arguments, auv_count)]
+
+
+def use_keystore(keystore: Path, names: list[str]) -> None:
+    """Start every node in its SROS2 enclave of keystore (DDS-Security: authenticated,
+    encrypted, access-controlled): set ROS_SECURITY_* for them, after checking that the
+    keystore holds each enclave; ValueError with the commands that make the missing ones."""
+    missing = [enclave_of(name) for name in names
+               if not (keystore / 'enclaves' / enclave_of(name).lstrip('/')).is_dir()]
+    if not (keystore / 'public').is_dir() or missing:
+        commands = [] if (keystore / 'public').is_dir() else [
+            f'ros2 security create_keystore {keystore}']
+        commands += [f'ros2 security create_enclave {keystore} {enclave}' for enclave in missing]
+        shown = '; '.join(commands[:4]) + (f'; ... ({len(commands)} in all)'
+                                           if len(commands) > 4 else '')
+        raise ValueError(f'--keystore {keystore}: not a keystore with this run\'s enclaves '
+                         f'(needs sros2, from a system ROS 2 install): {shown}')
+    os.environ.update(ROS_SECURITY_KEYSTORE=str(keystore.resolve()), ROS_SECURITY_ENABLE='true',
+                      ROS_SECURITY_STRATEGY='Enforce')
+
+
 def node_command(executable: str) -> list[str]:
     """How to start a pdf_planner node: `ros2 run` where it exists, else the installed program."""
     if shutil.which('ros2'):
@@ -122,59 +203,81 @@ def node_command(executable: str) -> list[str]:
 
 
 def start_node(name: str, executable: str, parameters: dict[str, object], *, log_dir: Path,
-               namespace: str = '') -> NodeProcess:
-    """Start one node process with its parameters, its output going to log_dir/name.log."""
+               keep_fds: tuple[int, ...], namespace: str = '') -> NodeProcess:
+    """Start one node process with its parameters, its output going to log_dir/name.log, the
+    descriptors keep_fds (the domain claim) open in it."""
     command = node_command(executable) + ['--ros-args']
     for key, value in parameters.items():
         command += ['-p', f'{key}:={value}']
     if namespace:
         command += ['-r', f'__ns:={namespace}']
+    if os.environ.get('ROS_SECURITY_ENABLE') == 'true':
+        command += ['--enclave', enclave_of(name)]
     log_path = log_dir / f'{name}.log'
-    return NodeProcess(name=name, process=launch(command, log_path, mode='w'),
-                       log_path=log_path, command=command)
+    return NodeProcess(name=name, process=launch(command, log_path, mode='w', keep_fds=keep_fds),
+                       log_path=log_path, command=command, keep_fds=keep_fds)
 
 
-def launch(command: list[str], log_path: Path, *, mode: str) -> subprocess.Popen:
-    """Start command in its own session, its output written (mode 'w') or appended to log_path."""
+def launch(command: list[str], log_path: Path, *, mode: str,
+           keep_fds: tuple[int, ...]) -> subprocess.Popen:
+    """Start command in its own session, its output written (mode 'w') or appended to log_path.
+
+    The node cannot outlive the runner: the kernel sends it SIGTERM when the runner dies, however
+    (PR_SET_PDEATHSIG), and RUNNER_PID lets it (and a `ros2 run` child of it) see that the runner
+    is gone (pdf_planner.nodes.executors). keep_fds stay open in it, so that it holds the domain
+    claim until it exits.
+    """
     with log_path.open(mode, encoding='utf-8') as log_file:
         return subprocess.Popen(command, stdout=log_file, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, start_new_session=True)
+                                stdin=subprocess.DEVNULL, start_new_session=True,
+                                pass_fds=keep_fds, preexec_fn=die_with_parent,
+                                env={**os.environ, RUNNER_PID: str(os.getpid())})
+
+
+def die_with_parent() -> None:
+    """In the child before exec: ask for SIGTERM when the parent (the runner) dies."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
 
 
 def stop_nodes(nodes: list[NodeProcess], *, grace_s: float = 15.0) -> None:
-    """SIGINT every node still running, then SIGKILL whatever is left after grace_s, once it
-    has written its threads' stacks to its log (pdf_planner.stack_dumps) for a diagnosis."""
+    """SIGTERM every node still running, then SIGKILL whatever is left after grace_s, once it
+    has written its threads' stacks to its log (pdf_planner.stack_dumps) for a diagnosis.
+
+    A running node stops on SIGTERM as on SIGINT (finishing its work: the recorder its bag),
+    and one still starting (importing, training) ends at once, without the traceback a
+    KeyboardInterrupt would leave in its log. Ctrl-C (or SIGTERM) again while they stop cuts
+    the grace to ESCALATED_GRACE_S (see STOPPING).
+    """
     for node in nodes:
         if node.process.poll() is None:
-            node.process.send_signal(signal.SIGINT)
+            node.process.terminate()
     deadline = time.monotonic() + grace_s
+    while any(node.process.poll() is None for node in nodes):
+        if STOPPING.hurry:
+            deadline = min(deadline, time.monotonic() + ESCALATED_GRACE_S)
+        if time.monotonic() >= deadline:
+            break
+        time.sleep(POLL_PERIOD_S)
     for node in nodes:
-        remaining = max(0.0, deadline - time.monotonic())
-        try:
-            node.process.wait(timeout=remaining)
-        except subprocess.TimeoutExpired:
+        if node.process.poll() is None:
             node.process.send_signal(STACK_DUMP_SIGNAL)
             time.sleep(STACK_DUMP_WAIT_S)
             node.process.kill()
             node.process.wait()
-            print(f'[mission] {node.name} did not stop within {grace_s:g} s: killed; the stacks '
-                  f'of its threads then are at the end of {node.log_path}', flush=True)
+            print(f'[mission] {node.name} did not stop in time: killed; the stacks of its '
+                  f'threads then are at the end of {node.log_path}', flush=True)
 
 
 def start_planners(arguments: argparse.Namespace, *, auv_count: int, common: dict[str, object],
-                   log_dir: Path) -> list[NodeProcess]:
-    """The planner processes: one per AUV, or planner_group processes of N AUVs each."""
-    if arguments.external_planners:
-        return []
-    size = arguments.planners_per_process
-    if size == 1:
-        return [start_node(f'planner_{auv_id}', 'planner', {
-            **common, 'auv_id': auv_id}, log_dir=log_dir,
-            namespace=f'/auv_{auv_id}') for auv_id in range(auv_count)]
-    groups = [list(range(first, min(first + size, auv_count)))
-              for first in range(0, auv_count, size)]
-    return [start_node(f'planners_{ids[0]}-{ids[-1]}', 'planner_group', {
-        **common, 'auv_ids': ids}, log_dir=log_dir) for ids in groups]
+                   log_dir: Path, keep_fds: tuple[int, ...]) -> list[NodeProcess]:
+    """The planner processes of planner_processes, started."""
+    if arguments.planners_per_process == 1:
+        return [start_node(name, 'planner', {**common, 'auv_id': ids[0]}, log_dir=log_dir,
+                           keep_fds=keep_fds, namespace=f'/auv_{ids[0]}')
+                for name, ids in planner_processes(arguments, auv_count)]
+    return [start_node(name, 'planner_group', {**common, 'auv_ids': ids}, log_dir=log_dir,
+                       keep_fds=keep_fds) for name, ids in planner_processes(arguments, auv_count)]
 
 
 def restart_dead(planners: list[NodeProcess], *, running: bool) -> None:
@@ -251,6 +354,61 @@ def report_missing_summary(simulator: NodeProcess | None) -> None:
         print(f'[mission]   {line}', flush=True)
 
 
+def expected_bag_bytes(scenario: Scenario) -> int:
+    """About how large the run's bag grows: BAG_BYTES_PER_AUV_STEP per AUV and step."""
+    count = int(scenario.section('fleet')['count'])
+    return BAG_BYTES_PER_AUV_STEP * count * (scenario.time.step_count + 1)
+
+
+def check_free_space(out: Path, *, bag_bytes: int) -> None:
+    """ValueError unless the file system of out has room for the bag (with FREE_SPACE_MARGIN)
+    and the run's other files: a run that fills the disk stops with its bag cut short."""
+    existing = next(parent for parent in [out, *out.parents] if parent.exists())
+    free = shutil.disk_usage(existing).free
+    needed = int(bag_bytes * FREE_SPACE_MARGIN) + RESERVE_BYTES
+    if free < needed:
+        raise ValueError(f'--out {out}: {free / 1e6:.1f} MB free on its file system, the run '
+                         f'needs about {needed / 1e6:.1f} MB (its bag {bag_bytes / 1e6:.1f} MB); '
+                         'free space, choose another --out, shorten --hours or use --no-record')
+
+
+def disk_full(nodes: list[NodeProcess]) -> str:
+    """'disk full: ...' with the recorder's last words if it stopped because the bag could not
+    grow (pdf_planner.files.DISK_FULL_EXIT), else ''."""
+    for node in nodes:
+        if node.name == 'recorder' and node.process.poll() == DISK_FULL_EXIT:
+            lines = node.log_path.read_text(encoding='utf-8', errors='replace').splitlines()
+            said = next((line.split(']: ', 1)[-1] for line in reversed(lines)
+                         if 'bag kept' in line), 'the recorder could not write')
+            return f'{said} (the mission is stopped: it would go on unrecorded)'
+    return ''
+
+
+def mend_bag(bag: Path) -> None:
+    """Make a bag the recorder could not finalize readable (pdf_planner.bag.recover_bag), or
+    say how to once there is room."""
+    if not bag.is_dir() or (bag / 'metadata.yaml').is_file():
+        return
+    from pdf_planner.bag import recover_bag     # here: rclpy's serialization, only if needed
+    try:
+        report = recover_bag(bag)
+    except OSError as error:
+        command = f"from pdf_planner.bag import recover_bag; recover_bag('{bag}')"
+        print(f'[mission] the bag {bag} is not finalized and could not be mended ({error}); '
+              f'once there is room: python -c "{command}"', file=sys.stderr, flush=True)
+        return
+    print(f'[mission] bag {bag} mended: {report.message_count} messages kept', flush=True)
+
+
+def read_summary(path: Path) -> dict | None:
+    """summary.json as written by the simulator, None if it is missing or not whole."""
+    try:
+        summary = json.loads(path.read_text(encoding='utf-8'))
+    except (OSError, ValueError):
+        return None
+    return summary if isinstance(summary, dict) else None
+
+
 def refuse_used_output(out: Path) -> None:
     """ValueError unless out is new or an empty directory: a run there would overwrite an
     earlier run's logs and summary, and the recorder refuses an existing bag (the mission would
@@ -280,21 +438,28 @@ def claim_domain(domain_id: int | None) -> DomainClaim:
 def run(arguments: argparse.Namespace) -> int:
     """Run one mission; return the process exit code."""
     raw = apply_overrides(load_scenario(arguments.scenario).raw, arguments.assignments)
-    if arguments.hours is not None:
-        raw['time']['end_s'] = raw['time']['start_s'] + arguments.hours * 3600.0
     scenario = scenario_from_mapping(raw, source_path=arguments.scenario)
+    if arguments.hours is not None:
+        raw['time'] = {**raw['time'], 'end_s': scenario.time.start_s + arguments.hours * 3600.0}
+        scenario = scenario_from_mapping(raw, source_path=arguments.scenario)
     validate_mission(scenario)
+    auv_count = int(scenario.section('fleet')['count'])
+    if arguments.keystore is not None:
+        use_keystore(arguments.keystore, node_names(arguments, auv_count))
     started = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
     out = arguments.out or Path('runs') / f'{scenario.name}-{started}'
     refuse_used_output(out)
+    if not arguments.no_record:
+        check_free_space(out, bag_bytes=expected_bag_bytes(scenario))
     domain = claim_domain(arguments.domain_id)
     out.mkdir(parents=True, exist_ok=True)
+    reserve = out / RESERVE_FILE
+    reserve.write_bytes(bytes(RESERVE_BYTES))
     log_dir = out / 'logs'
     log_dir.mkdir(exist_ok=True)
     scenario_path = (out / 'scenario.yaml').resolve()
     scenario_path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding='utf-8')
     summary_path = (out / 'summary.json').resolve()
-    auv_count = int(scenario.section('fleet')['count'])
     os.environ.setdefault(DDS_PROFILES_VARIABLE, str(package_config_path(DDS_PROFILES_FILE)))
     print(f'[mission] {scenario.name}: {auv_count} AUVs, t_f = {scenario.time.end_s:g} s, '
           f'ROS_DOMAIN_ID {domain.domain_id}, output in {out}', flush=True)
@@ -308,22 +473,24 @@ def run(arguments: argparse.Namespace) -> int:
     wall_start = time.monotonic()
     try:
         common = {'scenario': scenario_path}
+        keep_fds = domain.descriptors()
         if not arguments.no_record:
             nodes.append(start_node('recorder', 'recorder', {
                 **common, 'output_dir': (out / 'bag').resolve(), 'use_sim_time': True},
-                log_dir=log_dir))
-        nodes.append(start_node('current_field', 'current_field', common, log_dir=log_dir))
+                log_dir=log_dir, keep_fds=keep_fds))
+        nodes.append(start_node('current_field', 'current_field', common, log_dir=log_dir,
+                                keep_fds=keep_fds))
         nodes.append(start_node('mixture_optimizer', 'mixture_optimizer', common,
-                                log_dir=log_dir))
+                                log_dir=log_dir, keep_fds=keep_fds))
         planners.extend(start_planners(arguments, auv_count=auv_count, common=common,
-                                       log_dir=log_dir))
+                                       log_dir=log_dir, keep_fds=keep_fds))
         nodes.extend(planners)
         simulator = start_node('simulator', 'simulator', {
             **common, 'summary_path': summary_path, 'step_deadline_s': arguments.step_deadline,
             'progress_period_s': arguments.progress_period,
             'max_real_time_factor': arguments.max_real_time_factor,
             'min_fleet_subscribers': auv_count + (0 if arguments.no_record else 1)},
-            log_dir=log_dir)
+            log_dir=log_dir, keep_fds=keep_fds)
         nodes.append(simulator)
         position = 0
         stepping = False
@@ -332,7 +499,7 @@ def run(arguments: argparse.Namespace) -> int:
             time.sleep(POLL_PERIOD_S)
             position, started_now = follow_progress(simulator.log_path, position)
             stepping = stepping or started_now
-            failure = '' if stepping else startup_failure(nodes)
+            failure = disk_full(nodes) or ('' if stepping else startup_failure(nodes))
             if failure:
                 break
             report_exits(nodes, reported)
@@ -343,6 +510,8 @@ def run(arguments: argparse.Namespace) -> int:
         interrupted = True
         print('[mission] interrupted: stopping every node', flush=True)
     finally:
+        STOPPING.begun = True
+        reserve.unlink(missing_ok=True)     # room for the summary and a bag to mend
         recorders = [node for node in nodes if node.name == 'recorder']
         stop_nodes([node for node in nodes if node.name != 'recorder'])
         stop_nodes(recorders)          # last, so that it records the others' final messages
@@ -350,16 +519,23 @@ def run(arguments: argparse.Namespace) -> int:
     wall_s = time.monotonic() - wall_start
     if failure:
         print(f'[mission] ERROR: {failure}; every node stopped', file=sys.stderr, flush=True)
-        return 1
-    if not summary_path.exists():
+        if not stepping:
+            return 1
+    if not arguments.no_record:
+        mend_bag(out / 'bag')
+    summary = read_summary(summary_path)
+    if summary is None:
         report_missing_summary(simulator)
         return 130 if interrupted else 1
-    summary = json.loads(summary_path.read_text(encoding='utf-8'))
     summary['total_wall_s'] = wall_s
     summary['planner_restarts'] = {node.name: node.restarts for node in planners
                                    if node.restarts}
     summary['bag'] = None if arguments.no_record else str((out / 'bag').resolve())
-    summary_path.write_text(json.dumps(summary, indent=2), encoding='utf-8')
+    if failure:
+        summary['stopped_because'] = failure
+    write_json_atomically(summary_path, summary)
+    if failure:
+        return 1
     outcome = 'done' if summary.get('completed') else 'stopped early'
     print(f'[mission] {outcome} in {wall_s:.1f} s wall: real-time factor '
           f'{summary["real_time_factor"]:.0f}, {summary["collision_count"]} collisions, '
@@ -368,8 +544,15 @@ def run(arguments: argparse.Namespace) -> int:
 
 
 def interrupt(signum: int, frame: object) -> None:
-    """SIGINT and SIGTERM stop the mission like Ctrl-C."""
-    raise KeyboardInterrupt
+    """SIGINT and SIGTERM stop the mission like Ctrl-C; once the nodes are being stopped, a
+    second one hurries them (SIGKILL within ESCALATED_GRACE_S) instead of interrupting the
+    stopping."""
+    if not STOPPING.begun:
+        raise KeyboardInterrupt
+    if not STOPPING.hurry:
+        STOPPING.hurry = True
+        print(f'[mission] interrupted again: nodes still running are killed in '
+              f'{ESCALATED_GRACE_S:g} s', flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:

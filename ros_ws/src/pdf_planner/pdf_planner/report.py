@@ -23,6 +23,7 @@ from pdf_planner.core.metrics import (detection_counts, detection_probability_by
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.ocean import ocean_from_scenario
 from pdf_planner.core.scenario import Scenario, ScenarioError, scenario_from_mapping
+from pdf_planner.files import write_json_atomically
 from pdf_planner.nodes.current_messages import model_from_info
 from pdf_planner.nodes.fleet_messages import fleet_from_msg
 from pdf_planner.nodes.mixture_messages import mixture_from_msg
@@ -515,7 +516,7 @@ def report(directory: Path, *, tracks_per_time: int, seed: int | None) -> Path:
     for run in runs.values():
         row = run_metrics(run, tracks_per_time=tracks_per_time,
                           seed=run.scenario.seed if seed is None else seed)
-        (run.path / 'metrics.json').write_text(json.dumps(row, indent=2), encoding='utf-8')
+        write_json_atomically(run.path / 'metrics.json', row)
         metrics.append(row)
     table = write_table(metrics, out)
     main_run = runs.get('pdf', next(iter(runs.values())))

@@ -50,3 +50,33 @@ def test_the_runner_refuses_a_held_domain_before_it_writes_anything(held_elsewhe
     assert result.returncode == 2
     assert f'ROS_DOMAIN_ID {domain_id} is in use' in result.stderr
     assert not out.exists()
+
+
+def test_the_claim_does_not_depend_on_tmpdir(held_elsewhere, tmp_path):
+    """Another TMPDIR is no other machine: the claim lives in one place for all."""
+    domain_id, _ = held_elsewhere
+    result = subprocess.run(
+        [sys.executable, '-c', 'import sys; from pdf_planner.domains import claim; '
+         'print(claim(int(sys.argv[1])) is None)', str(domain_id)],
+        capture_output=True, text=True, timeout=60,
+        env={**os.environ, 'TMPDIR': str(tmp_path), CLAIMED: ''})
+    assert result.stdout.strip() == 'True', result.stdout + result.stderr
+
+
+def test_a_claim_is_held_by_the_processes_given_its_lock_until_the_last_exits(monkeypatch):
+    monkeypatch.setenv(CLAIMED, os.environ.get(CLAIMED, ''))   # the session's, put back after
+    mine = claim_free(60)
+    domain_id = mine.domain_id
+    child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'],
+                             pass_fds=mine.descriptors())
+    try:
+        mine.release()
+        assert claim(domain_id) is None                  # the child still holds it
+        child.kill()
+        child.wait()
+        again = claim(domain_id)
+        assert again is not None
+        again.release()
+    finally:
+        if child.poll() is None:
+            child.kill()

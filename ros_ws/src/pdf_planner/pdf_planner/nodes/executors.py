@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import gc
+import os
 import signal
 import sys
 import threading
@@ -17,26 +18,65 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from pdf_planner.core.scenario import ScenarioError
+from pdf_planner.domains import RUNNER_PID
 from pdf_planner.stack_dumps import enable_stack_dumps
 
 POLL_PERIOD_S = 0.1
 """Longest wait inside the executor, so that Python sees signals and `until` at this rate."""
 
 
+RUNNER_CHECK_PERIOD_S = 0.5
+"""How often a node started by the mission runner looks whether the runner is still there [s]."""
+
+
+def runner_gone(pid: int) -> bool:
+    """Whether process pid (the mission runner) has exited."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    return False
+
+
+def watch_runner(stopped: threading.Event) -> None:
+    """Set stopped once the mission runner named by RUNNER_PID is gone (a thread of its own):
+    a node it started must not outlive it, even behind a `ros2 run` that PR_SET_PDEATHSIG does
+    not reach."""
+    text = os.environ.get(RUNNER_PID, '')
+    if not text.isdigit():
+        return
+    pid = int(text)
+
+    def watch() -> None:
+        while not stopped.wait(RUNNER_CHECK_PERIOD_S):
+            if runner_gone(pid):
+                print(f'mission runner (pid {pid}) gone: stopping', file=sys.stderr, flush=True)
+                stopped.set()
+
+    threading.Thread(target=watch, name='runner_watch', daemon=True).start()
+
+
 @contextmanager
 def stop_signals() -> Iterator[threading.Event]:
     """An event that SIGINT and SIGTERM set while the block runs (the handlers before are put
-    back after it); on a thread other than the main one, where Python takes no signal, an event
-    nothing sets."""
+    back after it), and the end of the mission runner that started the node (watch_runner); on
+    a thread other than the main one, where Python takes no signal, only the latter sets it."""
     stopped = threading.Event()
+    watch_runner(stopped)
     if threading.current_thread() is not threading.main_thread():
-        yield stopped
+        try:
+            yield stopped
+        finally:
+            stopped.set()
         return
     previous = {signum: signal.signal(signum, lambda *_: stopped.set())
                 for signum in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield stopped
     finally:
+        stopped.set()               # ends the watch
         for signum, handler in previous.items():
             signal.signal(signum, handler)
 

@@ -1,6 +1,7 @@
 """recorder node: records every topic of a run, serialized, into a self-contained MCAP bag."""
 from __future__ import annotations
 
+import errno
 import sys
 import time
 from functools import partial
@@ -19,6 +20,7 @@ from rclpy.signals import SignalHandlerOptions
 from pdf_planner.bag import BagError, BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE_BYTES, \
     message_class
 from pdf_planner.core.scenario import default_scenario_path
+from pdf_planner.files import DISK_FULL_EXIT
 from pdf_planner.nodes.executors import freeze_startup_objects, spin_in_bursts, stop_signals
 from pdf_planner.stack_dumps import enable_stack_dumps
 
@@ -95,6 +97,7 @@ class Recorder(Node):
             compression=self.get_parameter('compression').value)
         self._ignored: set[str] = set()
         self._bag_closed = False
+        self.failure: OSError | None = None
         self._last_record_s = time.monotonic()
         self._logged_count = 0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -152,11 +155,29 @@ class Recorder(Node):
     def _record(self, topic: str, data: bytes) -> None:
         self._last_record_s = time.monotonic()
         if not self._bag_closed:
-            self.writer.write(topic, data, log_time_ns=self.get_clock().now().nanoseconds)
+            try:
+                self.writer.write(topic, data, log_time_ns=self.get_clock().now().nanoseconds)
+            except OSError as error:
+                self._write_failed(error)
 
     def _flush(self) -> None:
         if not self._bag_closed:
-            self.writer.flush()
+            try:
+                self.writer.flush()
+            except OSError as error:
+                self._write_failed(error)
+
+    def _write_failed(self, error: OSError) -> None:
+        """The bag cannot grow (a full disk, most often): stop recording, say up to when the bag
+        holds the run, and let main() exit with DISK_FULL_EXIT for the runner to stop at once.
+        What reached the disk stays readable (pdf_planner.bag.recover_bag)."""
+        self._bag_closed = True
+        self.failure = error
+        kept_ns = self.writer.durable_end_ns
+        kept = 'nothing' if kept_ns is None else f'up to t = {kept_ns * 1e-9:.0f} s'
+        reason = 'disk full' if error.errno == errno.ENOSPC else f'cannot write ({error})'
+        self.get_logger().error(f'{reason}: bag kept {kept} in {self.writer.path}; recording '
+                                'stopped')
 
     def _log_progress(self) -> None:
         count = self.message_count
@@ -166,11 +187,17 @@ class Recorder(Node):
         self._logged_count = count
 
     def close(self) -> None:
-        """Finalize the bag (summary, footer, metadata.yaml); later messages are dropped."""
-        if self._bag_closed:
+        """Finalize the bag (summary, footer, metadata.yaml); later messages are dropped. After a
+        failed write only what fits is tried: the bag is then for recover_bag to mend."""
+        if self._bag_closed and self.failure is None:
             return
         self._bag_closed = True
-        self.writer.close()
+        try:
+            self.writer.close()
+        except OSError as error:
+            self.get_logger().error(f'bag not finalized ({error}): recover it with '
+                                    'pdf_planner.bag.recover_bag (scripts/replay.sh --recover)')
+            return
         self.get_logger().info(f'bag finalized: {self.message_count} messages in '
                                f'{self.writer.path}')
 
@@ -198,6 +225,8 @@ def main(args: list[str] | None = None) -> int:
         def drained() -> bool:
             """Once stopped, whether the subscriptions' queues are empty (or DRAIN_LIMIT_S
             passed)."""
+            if recorder.failure is not None:
+                return True
             if not stop.is_set():
                 return False
             if not stopped_at_s:
@@ -212,7 +241,7 @@ def main(args: list[str] | None = None) -> int:
         finally:
             recorder.destroy_node()
             rclpy.try_shutdown()
-    return 0
+    return DISK_FULL_EXIT if recorder.failure is not None else 0
 
 
 if __name__ == '__main__':

@@ -1,7 +1,6 @@
 """simulator node: owns simulated time, steps every AUV in lockstep with its planner (eqs. 1-3)."""
 from __future__ import annotations
 
-import json
 import math
 import time
 from pathlib import Path
@@ -18,6 +17,7 @@ from pdf_planner.core.lockstep import LockstepBarrier, StepPacer
 from pdf_planner.core.mission import MissionSetup, MissionStatistics
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.core.sensing import AUV, BOUNDARY, OBSTACLE
+from pdf_planner.files import write_json_atomically
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
 from pdf_planner.nodes.fleet_messages import fleet_state_cdr
@@ -334,7 +334,7 @@ class SimulatorNode(Node):
                                           wall_s=wall_s, stale=self.barrier.stale)
         summary['completed'] = completed
         if self.summary_path:
-            Path(self.summary_path).write_text(json.dumps(summary, indent=2), encoding='utf-8')
+            write_json_atomically(Path(self.summary_path), summary)
         return summary
 
 
