@@ -106,3 +106,27 @@ def test_a_second_ctrl_c_hurries_the_stop_instead_of_breaking_it(tmp_path):
     assert node_processes(out) == {}, output
     for log in (out / 'logs').glob('*.log'):
         assert 'KeyboardInterrupt' not in log.read_text(encoding='utf-8', errors='replace'), log
+
+
+def test_ctrl_c_while_the_nodes_start_leaves_no_traceback_and_no_node(tmp_path):
+    scenario = small_scenario(tmp_path, auv_count=3, end_s=32400.0,
+                              track_detection={'grid_cells': [32, 32]})
+    out = tmp_path / 'run'
+    runner = runner_on_own_domain(scenario, out, free_domain(), tmp_path / 'cache')
+    try:
+        assert runner.stdout is not None
+        lines = [runner.stdout.readline()]                  # '[mission] ...: 3 AUVs, ...'
+        assert wait_until(lambda: len(node_processes(out)) == 7, 30.0), lines
+        runner.send_signal(signal.SIGINT)                   # the nodes are still importing
+        code = runner.wait(timeout=30)
+        lines.extend(runner.stdout)
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+    output = ''.join(lines)
+    assert code in (1, 130), output
+    assert 'Traceback' not in output, output
+    assert wait_until(lambda: node_processes(out) == {}, 10.0), output
+    for log in (out / 'logs').glob('*.log'):
+        text = log.read_text(encoding='utf-8', errors='replace')
+        assert 'Traceback' not in text and 'KeyboardInterrupt' not in text, (log, text)
