@@ -42,8 +42,9 @@ PR_SET_PDEATHSIG = 1
 """prctl option: the signal a process gets when its parent dies (linux/prctl.h)."""
 
 BAG_BYTES_PER_AUV_STEP = 320
-"""What the bag grows by per AUV and simulated step: its FleetState row, HeadingCommand and
-their share of /clock and the indexes (101 MB for the paper's 12 AUVs over 32,400 steps)."""
+"""What the bag grows by per AUV and simulated step, with room to spare: its FleetState row,
+HeadingCommand and their share of /clock and the indexes (the paper's 12 AUVs over 32,400 steps
+make 106 MB, 272 B per AUV and step)."""
 
 FREE_SPACE_MARGIN = 1.5
 """A run starts only with this many times its expected bag size free (plus RESERVE_BYTES)."""
