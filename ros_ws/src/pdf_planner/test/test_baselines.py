@@ -93,3 +93,26 @@ def test_mode_is_read_from_the_planner_section_and_validated():
     raw['planner'] = {**raw['planner'], 'mode': 'lloyd', 'baseline_time_constant_s': 0.0}
     with pytest.raises(ScenarioError, match='baseline_time_constant_s'):
         BaselineSettings.from_scenario(scenario_from_mapping(raw))
+
+
+def test_the_baselines_answer_through_one_interface():
+    from pdf_planner.core.baselines import StationKeeping, baseline_of
+    from pdf_planner.core.potential import PlannerParams, PotentialField
+    field = PotentialField(PlannerParams(
+        attraction_weight=1.0, energy_weight=1.0, repulsion_gain=200.0, auv_influence_m=1e4,
+        obstacle_influence_m=5e3, auv_radius_m=50.0, fov_radius_m=5e3, speed_mps=2.0), ROI)
+    settings = BaselineSettings(mode='static', time_constant_s=100.0)
+    station = baseline_of(settings, ROI, speed_max_mps=2.0)
+    assert isinstance(station, StationKeeping)
+    fleet = np.array([[10000.0, 10000.0], [30000.0, 20000.0]])
+    assert station.command(0, fleet, gaussian([50000.0, 20000.0]), field, 0.0).speed_mps == 0.0
+    moved = station.command(0, fleet + [100.0, 0.0], gaussian([50000.0, 20000.0]), field, 0.0)
+    assert moved.heading_rad == pytest.approx(math.pi) and moved.speed_mps == pytest.approx(1.0)
+    lloyd = baseline_of(BaselineSettings(mode='lloyd'), ROI, speed_max_mps=2.0)
+    mixture = gaussian([50000.0, 20000.0])
+    alone = lloyd.command(0, np.array([[10000.0, 10000.0], [np.nan, np.nan]]), mixture, field,
+                          0.0)                          # AUV 1 unsteered: W is AUV 0's cell
+    assert alone.heading_rad == pytest.approx(math.atan2(10000.0, 40000.0), abs=0.02)
+    assert alone.speed_mps == 2.0
+    assert lloyd.coverage.centroid(0, fleet, mixture)[0] < 25000.0   # shared: its west part
+    assert baseline_of(BaselineSettings(mode='pdf'), ROI, speed_max_mps=2.0) is None

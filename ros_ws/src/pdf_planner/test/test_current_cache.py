@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pdf_planner.core.current_cache import (
-    REACH_MARGIN, CurrentCacheSettings, plan_window, window_index)
+    REACH_MARGIN, CurrentCacheSettings, CurrentWindowClient, plan_window, window_index)
 from pdf_planner.core.scenario import (
     Roi, ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
 
@@ -58,3 +58,75 @@ def test_window_index_and_settings():
     raw['planner'] = dict(raw['planner'], current_grid_points=1)
     with pytest.raises(ScenarioError, match='planner.current_grid_points'):
         CurrentCacheSettings.from_scenario(scenario_from_mapping(raw))
+
+
+class FakeService:
+    """The current service as the client sees it: up or not, and the requests sent."""
+
+    def __init__(self) -> None:
+        self.up = True
+        self.sent: list = []
+
+    def send(self, plan) -> bool:
+        if self.up:
+            self.sent.append(plan)
+        return self.up
+
+
+def client(service: FakeService, clock: list[float]) -> CurrentWindowClient:
+    return CurrentWindowClient(SETTINGS, start_s=0.0, end_s=3600.0, speed_mps=2.0, roi=ROI,
+                               send=service.send, current_timeout_s=5.0, request_timeout_s=2.0,
+                               clock=lambda: clock[0])
+
+
+def answer(windows: CurrentWindowClient, plan) -> str | None:
+    return windows.answered(plan, *linear_field(*plan.query_points()))
+
+
+def test_a_window_is_asked_for_once_and_serves_its_steps_then_the_next_is_prefetched():
+    service, clock = FakeService(), [0.0]
+    windows = client(service, clock)
+    point = np.array([30000.0, 40000.0])
+    assert windows.current_at(point, 10.0) is None
+    assert windows.current_at(point, 11.0) is None and len(service.sent) == 1
+    assert answer(windows, service.sent[0]) is None
+    np.testing.assert_allclose(windows.current_at(point, 12.0), linear_field(*point, 12.0))
+    assert len(service.sent) == 1                       # no new request in the first half
+    windows.current_at(point, 301.0)                    # half-way: window 1 asked for ahead
+    assert [plan.index for plan in service.sent] == [0, 1]
+
+
+def test_an_unanswered_or_refused_request_is_sent_again_after_its_timeout():
+    service, clock = FakeService(), [0.0]
+    windows = client(service, clock)
+    service.up = False
+    assert windows.current_at(np.array([1000.0, 1000.0]), 0.0) is None
+    assert service.sent == []
+    service.up = True
+    windows.retry()                                     # never sent: sent now
+    assert len(service.sent) == 1
+    windows.retry()                                     # in flight: not yet again
+    clock[0] = 2.5
+    windows.retry()                                     # unanswered for 2.5 s: again
+    assert len(service.sent) == 2
+    windows.refused(service.sent[-1])
+    windows.retry()
+    assert len(service.sent) == 3
+    with pytest.raises(ValueError, match='expected 32 values'):
+        windows.answered(service.sent[-1], [0.0], [0.0])
+
+
+def test_a_silent_service_is_replaced_by_the_last_window_after_the_timeout_then_taken_back():
+    service, clock = FakeService(), [0.0]
+    windows = client(service, clock)
+    point = np.array([30000.0, 40000.0])
+    windows.current_at(point, 10.0)
+    answer(windows, service.sent[0])
+    assert windows.current_at(point, 700.0) is None     # window 1: asked for, not answered
+    assert windows.fallback(point, 700.0) == (None, None)
+    clock[0] = 5.5
+    current, message = windows.fallback(point, 700.0)
+    np.testing.assert_allclose(current, linear_field(*point, 600.0))    # clamped to window 0
+    assert 'current service silent for 5.5 s: planning on the cached window 0' in message
+    assert windows.fallback(point, 701.0)[1] is None    # the outage is said once
+    assert 'current service back: window 1' in answer(windows, service.sent[-1])

@@ -1,4 +1,5 @@
-"""Baselines beside the PDF planner: station keeping and density-weighted Lloyd coverage."""
+"""Baselines beside the PDF planner: station keeping and density-weighted Lloyd coverage, each
+behind the one interface the planner node calls (command, set_obstacles)."""
 from __future__ import annotations
 
 import math
@@ -9,7 +10,7 @@ import numpy as np
 
 from pdf_planner.core.geometry import polygon_distances
 from pdf_planner.core.mixture import GaussianMixture
-from pdf_planner.core.potential import LENGTH_SCALE_M
+from pdf_planner.core.potential import LENGTH_SCALE_M, PotentialField
 from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float
 
 MODES = ('pdf', 'static', 'lloyd')
@@ -117,3 +118,78 @@ def lloyd_steering(position_m: np.ndarray, centroid_m: np.ndarray,
     distance = float(np.hypot(offset[0], offset[1]))
     pull = offset / (distance * LENGTH_SCALE_M) if distance > 0.0 else np.zeros(2)
     return pull - np.asarray(obstacle_gradient, dtype=float)
+
+
+@dataclass(frozen=True)
+class BaselineCommand:
+    """A baseline's answer at one step."""
+
+    heading_rad: float             # course, ENU (0 = +x)
+    speed_mps: float               # speed over ground
+    steering: np.ndarray           # direction of travel it follows (its -grad U) [1/m]
+    obstacle_gradient: np.ndarray  # grad U_obs (eqs. 16-17) in it [1/m]
+
+
+class StationKeeping:
+    """The static baseline: each AUV holds the point where it was first seen."""
+
+    def __init__(self, settings: BaselineSettings, *, speed_max_mps: float) -> None:
+        """No station yet: the first position commanded is it."""
+        self.settings = settings
+        self.speed_max_mps = speed_max_mps
+        self.home_m: np.ndarray | None = None
+
+    def set_obstacles(self, polygons: Sequence[np.ndarray]) -> None:
+        """Station keeping does not look at obstacles."""
+
+    def command(self, auv_id: int, steered_by_id: np.ndarray, mixture: GaussianMixture,
+                field: PotentialField, last_heading_rad: float) -> BaselineCommand:
+        """Back to the station at most at full speed (approach)."""
+        own = steered_by_id[auv_id]
+        if self.home_m is None:
+            self.home_m = own.copy()
+        heading, speed = approach(own, self.home_m, speed_max_mps=self.speed_max_mps,
+                                  time_constant_s=self.settings.time_constant_s)
+        return BaselineCommand(heading_rad=heading, speed_mps=speed, steering=np.zeros(2),
+                               obstacle_gradient=np.zeros(2))
+
+
+class LloydBaseline:
+    """The Lloyd baseline: each AUV heads for the f*-weighted centroid of its Voronoi cell among
+    the steered AUVs (an unsteered one's cell goes to the others), off obstacles by eq. 16."""
+
+    def __init__(self, settings: BaselineSettings, roi: Roi, *, speed_max_mps: float) -> None:
+        """The Voronoi grid over W."""
+        self.settings = settings
+        self.speed_max_mps = speed_max_mps
+        self.coverage = LloydCoverage(roi, cell_m=settings.lloyd_cell_m)
+
+    def set_obstacles(self, polygons: Sequence[np.ndarray]) -> None:
+        """Leave the known obstacles out of every cell."""
+        self.coverage.set_obstacles(polygons)
+
+    def command(self, auv_id: int, steered_by_id: np.ndarray, mixture: GaussianMixture,
+                field: PotentialField, last_heading_rad: float) -> BaselineCommand:
+        """Towards the centroid, slowing within time_constant_s of it (approach)."""
+        own = steered_by_id[auv_id]
+        ids = np.flatnonzero(np.isfinite(steered_by_id[:, 0]))
+        centroid = self.coverage.centroid(int(np.flatnonzero(ids == auv_id)[0]),
+                                          steered_by_id[ids], mixture)
+        obstacle_gradient = field.obstacle(own)[1]
+        steering = lloyd_steering(own, centroid, obstacle_gradient)
+        _, speed = approach(own, centroid, speed_max_mps=self.speed_max_mps,
+                            time_constant_s=self.settings.time_constant_s)
+        heading = (math.atan2(steering[1], steering[0]) if np.any(steering)
+                   else last_heading_rad)
+        return BaselineCommand(heading_rad=heading, speed_mps=speed, steering=steering,
+                               obstacle_gradient=obstacle_gradient)
+
+
+def baseline_of(settings: BaselineSettings, roi: Roi, *,
+                speed_max_mps: float) -> StationKeeping | LloydBaseline | None:
+    """The baseline planner.mode names, None for the PDF planner itself."""
+    if settings.mode == 'static':
+        return StationKeeping(settings, speed_max_mps=speed_max_mps)
+    if settings.mode == 'lloyd':
+        return LloydBaseline(settings, roi, speed_max_mps=speed_max_mps)
+    return None

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable, Sequence
 
 import numpy as np
 from numba import njit
@@ -146,3 +147,123 @@ def plan_window(index: int, point: np.ndarray, time_s: float, *, start_s: float,
     xs = np.linspace(max(x - reach, 0.0), min(x + reach, roi.length_x_m), settings.grid_points)
     ys = np.linspace(max(y - reach, 0.0), min(y + reach, roi.length_y_m), settings.grid_points)
     return WindowRequest(index=index, xs=xs, ys=ys, ts=np.array([begin, end]))
+
+
+class CurrentWindowClient:
+    """A planner's side of the current service: which window to ask for and when, what to plan
+    on meanwhile; the transport (a ROS service call) is the caller's `send`.
+
+    Window i is asked for when a step falls in it and it is not held (or has not been asked for
+    already), and window i + 1 once the AUV is half-way through window i (prefetch). A request
+    the service could not take (send returns False) or left unanswered for request_timeout_s is
+    sent again by retry(); windows two older than the newest asked for are dropped. A step that
+    has waited current_timeout_s is planned on the last window held, clamped (or zero current),
+    until the service answers again (fallback). Times are wall seconds from `clock`.
+    """
+
+    def __init__(self, settings: CurrentCacheSettings, *, start_s: float, end_s: float,
+                 speed_mps: float, roi: Roi, send: Callable[[WindowRequest], bool],
+                 current_timeout_s: float, request_timeout_s: float,
+                 clock: Callable[[], float]) -> None:
+        """No window held or asked for yet."""
+        self.settings = settings
+        self.start_s = start_s
+        self.end_s = end_s
+        self.speed_mps = speed_mps
+        self.roi = roi
+        self.send = send
+        self.current_timeout_s = current_timeout_s
+        self.request_timeout_s = request_timeout_s
+        self.clock = clock
+        self.windows: dict[int, CurrentWindow] = {}
+        self.requested: dict[int, WindowRequest] = {}
+        self.in_flight: dict[int, float] = {}
+        self.wait_since_s: float | None = None
+        self.outage = False
+
+    def _plan(self, index: int, point: np.ndarray, time_s: float) -> WindowRequest:
+        return plan_window(index, point, time_s, start_s=self.start_s, settings=self.settings,
+                           speed_mps=self.speed_mps, roi=self.roi)
+
+    def current_at(self, point: np.ndarray, time_s: float) -> np.ndarray | None:
+        """v(point, time_s) [m/s] from the windows held, None (the window asked for) to wait."""
+        index = window_index(time_s, start_s=self.start_s, horizon_s=self.settings.horizon_s)
+        window = self.windows.get(index)
+        if window is not None and window.covers(point, time_s):
+            if time_s >= self.start_s + (index + 0.5) * self.settings.horizon_s:
+                self.prefetch(index + 1, point, time_s)
+            return window.at(point, time_s)
+        if index in self.requested and (window is None or index in self.in_flight):
+            return None
+        self.windows.pop(index, None)
+        self.request(self._plan(index, point, time_s))
+        return None
+
+    def prefetch(self, index: int, point: np.ndarray, time_s: float) -> None:
+        """Ask for window index ahead of time, around the AUV's position now."""
+        if index in self.requested or time_s >= self.end_s:
+            return
+        self.request(self._plan(index, point, time_s))
+
+    def request(self, plan: WindowRequest) -> None:
+        """Ask for one window (sent again by retry if the service cannot take it now)."""
+        self.requested[plan.index] = plan
+        for old in [index for index in self.requested if index < plan.index - 1]:
+            self.requested.pop(old)
+            self.windows.pop(old, None)
+        self._send(plan)
+
+    def _send(self, plan: WindowRequest) -> None:
+        if self.send(plan):
+            self.in_flight[plan.index] = self.clock()
+
+    def retry(self) -> None:
+        """Send again every window asked for that is neither held nor recently sent."""
+        for index, plan in list(self.requested.items()):
+            sent_s = self.in_flight.get(index)
+            if index not in self.windows and (
+                    sent_s is None or self.clock() - sent_s > self.request_timeout_s):
+                self._send(plan)
+
+    def answered(self, plan: WindowRequest, u: Sequence[float],
+                 v: Sequence[float]) -> str | None:
+        """Keep an answered window; the message to log if this ends an outage.
+
+        Raises:
+            ValueError: if the answer does not fit the window (it is asked for again).
+        """
+        self.in_flight.pop(plan.index, None)
+        if self.requested.get(plan.index) is not plan:
+            return None
+        self.windows[plan.index] = plan.window(u, v)
+        self.wait_since_s = None
+        if self.outage:
+            self.outage = False
+            return f'current service back: window {plan.index} received'
+        return None
+
+    def refused(self, plan: WindowRequest) -> None:
+        """The service answered plan with a refusal: ask again at the next retry."""
+        self.in_flight.pop(plan.index, None)
+
+    def served(self) -> None:
+        """A step got its current from a window: it no longer waits."""
+        self.wait_since_s = None
+
+    def fallback(self, point: np.ndarray, time_s: float) -> tuple[np.ndarray | None, str | None]:
+        """The current to plan a step on once it has waited current_timeout_s (the last window's,
+        clamped, or zero), None before; and the message to log when the outage begins."""
+        now_s = self.clock()
+        if self.wait_since_s is None:
+            self.wait_since_s = now_s
+        if not self.outage and now_s - self.wait_since_s < self.current_timeout_s:
+            return None, None
+        latest = max(self.windows, default=None)
+        message = None
+        if not self.outage:
+            self.outage = True
+            source = 'zero current' if latest is None else f'cached window {latest}'
+            message = (f'current service silent for {now_s - self.wait_since_s:.1f} s: '
+                       f'planning on the {source} until it answers')
+        return (np.zeros(2) if latest is None else self.windows[latest].at(point, time_s),
+                message)
