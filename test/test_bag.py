@@ -23,12 +23,12 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from rosgraph_msgs.msg import Clock
 
-from pdf_planner.bag import (bag_metadata, BagError, BagWriter, DEFINITION_DELIMITER,
-                             MESSAGE_RECORD_OVERHEAD_BYTES, message_definition, read_bag,
+from pdf_planner.bag import (bag_metadata, BagError, BagWriter, message_definition, read_bag,
                              recover_bag)
+from pdf_planner.bag.definitions import DEFINITION_DELIMITER, MESSAGE_RECORD_OVERHEAD_BYTES
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 
-PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+PACKAGE_ROOT = Path(__file__).resolve().parents[1] / 'ros_ws' / 'src' / 'pdf_planner'
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STEPPED_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)

@@ -8,7 +8,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from pdf_planner.core.geometry import ConvexPolygons, validate_convex_polygon
-from pdf_planner.core.scenario import Roi, Scenario, as_float, as_points, require
+from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, as_points, require
 
 OBSTACLE = 'obstacle'
 """Event kind: an AUV inside an obstacle grown by the AUV radius (a C-obstacle, eq. 17)."""
@@ -55,6 +55,17 @@ def scenario_polygons(scenario: Scenario) -> list[np.ndarray]:
         raise ValueError(f'obstacles.polygons_m: expected a list of polygons, got {raw!r}')
     polygons = [as_points(p, f'obstacles.polygons_m[{i}]') for i, p in enumerate(raw)]
     return checked_polygons(polygons, scenario.roi, 'obstacles.polygons_m')
+
+
+def scenario_obstacles_m(scenario: Scenario) -> list[np.ndarray]:
+    """The ground-truth obstacle polygons [m] of a scenario (obstacles.polygons_m), [] if none."""
+    if 'obstacles' not in scenario.raw:
+        return []
+    polygons = require(scenario.section('obstacles'), 'polygons_m', 'obstacles')
+    if not isinstance(polygons, list):
+        raise ScenarioError(f'obstacles.polygons_m: expected a list, got {polygons!r}')
+    return [as_points(polygon, f'obstacles.polygons_m[{index}]')
+            for index, polygon in enumerate(polygons)]
 
 
 class _Obstacles:
