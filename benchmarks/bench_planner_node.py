@@ -20,11 +20,11 @@ from pdf_planner.core.current_cache import CurrentWindow
 from pdf_planner.core.mission import MissionSetup
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
-from pdf_planner.nodes.fleet_messages import fleet_state_cdr
-from pdf_planner.nodes.heading_messages import command_of
-from pdf_planner.nodes.mixture_messages import mixture_to_msg
+from pdf_planner.msgs.fleet import encode_fleet_state
+from pdf_planner.msgs.heading import decode_heading_command
+from pdf_planner.msgs.mixture import encode_mixture
+from pdf_planner.msgs.time import stamp_of
 from pdf_planner.nodes.planner import PlannerNode
-from pdf_planner.nodes.simulator import stamp_of
 from pdf_planner_msgs.msg import ObstacleMap
 
 GRID_POINTS = 5
@@ -59,22 +59,22 @@ def main() -> None:
     nodes = [PlannerNode(parameter_overrides=[Parameter('auv_id', value=auv)])
              for auv in range(count)]
     sent: list[bytes] = []
-    snapshot = mixture_to_msg(MixtureSchedule.from_scenario(scenario).at(0.0), time_s=0.0,
+    snapshot = encode_mixture(MixtureSchedule.from_scenario(scenario).at(0.0), time_s=0.0,
                               valid_until_s=1e9, stamp=stamp_of(0.0))
     for node in nodes:
         node.publisher.publish = sent.append
-        node.requested = EveryIndex()
+        node.current.requested = EveryIndex()
         node.on_pdf(snapshot)
         node.on_obstacles(ObstacleMap(stamp=stamp_of(0.0)))
         horizon_s = node.planner.current.horizon_s
         for index in range(int(scenario.time.end_s // horizon_s) + 1):
-            node.windows[index] = whole_roi_window(index, scenario.roi, horizon_s)
+            node.current.windows[index] = whole_roi_window(index, scenario.roi, horizon_s)
     courses, speeds = np.zeros(count), np.full(count, setup.speed_mps)
     per_step = []
     time_s = setup.start_s
     for step in range(arguments.steps):
         fleet = setup.dynamics
-        data = fleet_state_cdr(
+        data = encode_fleet_state(
             stamp=stamp_of(time_s), step=step, obstacles_known=0, auv_ids=np.arange(count),
             positions_m=fleet.positions_m, ground_velocity_mps=fleet.ground_velocity_mps,
             body_velocity_mps=fleet.body_velocity_mps, headings_rad=fleet.headings_rad,
@@ -88,7 +88,7 @@ def main() -> None:
         if len(sent) != count:
             raise SystemExit(f'step {step}: {len(sent)} of {count} planners answered')
         for payload in sent:
-            auv, _, course, speed = command_of(payload)
+            auv, _, course, speed = decode_heading_command(payload)
             courses[auv], speeds[auv] = course, speed
         setup.integrate(course_cmd_rad=courses, speed_cmd_mps=speeds, time_s=time_s,
                         dt_s=scenario.time.step_s)

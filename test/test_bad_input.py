@@ -28,6 +28,9 @@ from ros_helpers import ros_context
 AUV_COUNT = 3
 END_S = 900.0
 NAN = math.nan
+REAL_TIME_FACTOR = 100
+"""Both runs are paced (9 s of wall time): unpaced, 900 steps of 3 AUVs can end before the
+injector's endpoints are matched. The lockstep makes the results independent of the pace."""
 INJECT_EVERY_STEPS = 10
 """A batch of malformed inputs every this many simulated steps (a flood would only starve
 the planners of CPU, which is a different test)."""
@@ -99,7 +102,8 @@ def run_mission(scenario: Path, out: Path, environment: dict[str, str]) -> subpr
     log = (out.parent / f'{out.name}.runner.log').open('w', encoding='utf-8')
     return subprocess.Popen(
         [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
-         '--out', str(out), '--no-record', '--step-deadline', '30'],
+         '--out', str(out), '--no-record', '--step-deadline', '30',
+         '--max-real-time-factor', str(REAL_TIME_FACTOR)],
         stdout=log, stderr=subprocess.STDOUT, env=environment)
 
 

@@ -6,7 +6,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
 from pdf_planner.core.current_model import CurrentModel
-from pdf_planner.nodes.current_messages import model_from_info, model_info
+from pdf_planner.msgs.current import decode_current_model, encode_current_model
 from pdf_planner_msgs.msg import CurrentModelInfo
 
 HIDDEN = 5
@@ -23,24 +23,24 @@ def network() -> CurrentModel:
 
 def test_the_recorded_message_predicts_exactly_what_the_served_model_does():
     model = network()
-    sent = model_info(model, version=3)
+    sent = encode_current_model(model, version=3)
     received = deserialize_message(serialize_message(sent), CurrentModelInfo)
     assert (received.model_id, received.version, received.hidden_units) == (
         model.model_id, 3, HIDDEN)
     assert received.effective_parameters == 12.5
     points = np.random.default_rng(1).uniform([0.0, 0.0], [9e4, 8e4], size=(50, 2))
-    np.testing.assert_array_equal(model_from_info(received).predict(points, 5000.0),
+    np.testing.assert_array_equal(decode_current_model(received).predict(points, 5000.0),
                                   model.predict(points, 5000.0))
 
 
 def test_missing_or_mismatched_weights_are_refused_by_name():
-    msg = model_info(network(), version=1)
+    msg = encode_current_model(network(), version=1)
     msg.w2 = msg.w2[:-1]
     with pytest.raises(ValueError, match='CurrentModelInfo.w2: 9 values, expected 10'):
-        model_from_info(msg)
+        decode_current_model(msg)
     with pytest.raises(ValueError, match='CurrentModelInfo.w1: 0 values'):
-        model_from_info(CurrentModelInfo(hidden_units=HIDDEN))
-    msg = model_info(network(), version=1)
+        decode_current_model(CurrentModelInfo(hidden_units=HIDDEN))
+    msg = encode_current_model(network(), version=1)
     msg.model_id = 'not-its-hash'
     with pytest.raises(ValueError, match='model_id'):
-        model_from_info(msg)
+        decode_current_model(msg)

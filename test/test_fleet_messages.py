@@ -6,8 +6,8 @@ import pytest
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
 
-from pdf_planner.nodes.fleet_messages import (FLOAT_FIELDS, LAYOUT, fleet_from_msg,
-                                              fleet_state_cdr, fleet_state_of)
+from pdf_planner.msgs.fleet import (FLOAT_FIELDS, LAYOUT, decode_fleet_arrays,
+                                    encode_fleet_state, decode_fleet_state)
 from pdf_planner_msgs.msg import FleetState
 
 COUNT = 4
@@ -15,7 +15,7 @@ COUNT = 4
 
 def message() -> FleetState:
     rng = np.random.default_rng(3)
-    return deserialize_message(fleet_state_cdr(
+    return deserialize_message(encode_fleet_state(
         stamp=Time(sec=9, nanosec=5), step=9, obstacles_known=2, auv_ids=np.arange(COUNT),
         positions_m=rng.uniform(0.0, 9e4, (COUNT, 2)),
         ground_velocity_mps=rng.normal(size=(COUNT, 2)),
@@ -28,7 +28,7 @@ def message() -> FleetState:
 def test_arrays_survive_serialization_exactly():
     sent = message()
     received = deserialize_message(serialize_message(sent), FleetState)
-    fleet = fleet_from_msg(received)
+    fleet = decode_fleet_arrays(received)
     assert fleet.auv_ids.tolist() == list(range(COUNT))
     np.testing.assert_array_equal(fleet.positions_m, np.column_stack([sent.x, sent.y]))
     np.testing.assert_array_equal(fleet.energy, sent.energy)
@@ -43,20 +43,20 @@ def test_an_array_of_another_length_is_refused_by_name(field):
     msg = message()
     setattr(msg, field, getattr(msg, field)[:-1])
     with pytest.raises(ValueError, match=f'FleetState.{field}: 3 entries for 4 auv_id'):
-        fleet_from_msg(msg)
+        decode_fleet_arrays(msg)
 
 
 def test_an_empty_fleet_gives_empty_arrays():
-    fleet = fleet_from_msg(FleetState())
+    fleet = decode_fleet_arrays(FleetState())
     assert fleet.positions_m.shape == (0, 2) and fleet.active.shape == (0,)
 
 
 def test_a_payload_read_without_rclpy_gives_the_same_arrays():
     sent = message()
-    received = fleet_state_of(serialize_message(sent))
+    received = decode_fleet_state(serialize_message(sent))
     assert (received.stamp.sec, received.stamp.nanosec, received.step,
             received.obstacles_known) == (9, 5, 9, 2)
-    direct, via_rclpy = fleet_from_msg(received), fleet_from_msg(sent)
+    direct, via_rclpy = decode_fleet_arrays(received), decode_fleet_arrays(sent)
     for field in ('auv_ids', 'positions_m', 'energy', 'active', 'stale'):
         np.testing.assert_array_equal(getattr(direct, field), getattr(via_rclpy, field))
     for name in FLOAT_FIELDS:
@@ -84,7 +84,7 @@ def test_the_layout_writes_what_rclpy_reads_for_any_fleet_size():
 def test_a_truncated_payload_is_refused(cut):
     data = serialize_message(message())
     with pytest.raises(ValueError, match='FleetState: '):
-        fleet_state_of(data[:cut] if cut < 40 else data[:-cut])
+        decode_fleet_state(data[:cut] if cut < 40 else data[:-cut])
 
 
 def test_payloads_of_one_size_with_other_sequence_lengths_are_read_right():
@@ -99,7 +99,7 @@ def test_payloads_of_one_size_with_other_sequence_lengths_are_read_right():
     assert len(first) == len(second)
     for _ in range(2):
         for data, xs, ys in ((first, [1.0, 2.0, 3.0], [4.0]), (second, [5.0], [6.0, 7.0, 8.0])):
-            received = fleet_state_of(data)
+            received = decode_fleet_state(data)
             assert received.x.tolist() == xs and received.y.tolist() == ys
             assert received.x.tolist() == deserialize_message(data, FleetState).x.tolist()
 
@@ -111,7 +111,7 @@ def test_the_simulators_payload_carries_every_array_it_is_given():
               'body_velocity_mps': rng.normal(size=(COUNT, 2)),
               'headings_rad': rng.normal(size=COUNT), 'yaw_rate_radps': rng.normal(size=COUNT),
               'energy': rng.uniform(0.0, 1e5, COUNT)}
-    received = deserialize_message(fleet_state_cdr(
+    received = deserialize_message(encode_fleet_state(
         stamp=Time(sec=3, nanosec=7), step=3, obstacles_known=1, auv_ids=np.arange(COUNT)[::-1],
         active=np.array([True, True, False, True]), stale=np.array([False, True, False, False]),
         **arrays), FleetState)

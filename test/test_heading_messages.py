@@ -8,8 +8,8 @@ import pytest
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
 
-from pdf_planner.nodes.cdr import MessageLayout
-from pdf_planner.nodes.heading_messages import LAYOUT, command_of, heading_command_cdr
+from pdf_planner.msgs.cdr import MessageLayout
+from pdf_planner.msgs.heading import LAYOUT, decode_heading_command, encode_heading_command
 from pdf_planner_msgs.msg import HeadingCommand, ObstacleMap
 
 
@@ -48,16 +48,17 @@ def test_a_big_endian_payload_is_read_too():
 
 
 def test_the_planner_payload_carries_its_command_and_gradients():
-    data = heading_command_cdr(stamp=Time(sec=12, nanosec=3), auv_id=4, step=12,
-                               heading_rad=0.5, speed_mps=2.0, gradient=np.array([1e-4, -2e-4]),
-                               obstacle_gradient=(3e-5, 0.0), escaping=True)
+    data = encode_heading_command(stamp=Time(sec=12, nanosec=3), auv_id=4, step=12,
+                                  heading_rad=0.5, speed_mps=2.0,
+                                  gradient=np.array([1e-4, -2e-4]),
+                                  obstacle_gradient=(3e-5, 0.0), escaping=True)
     message = deserialize_message(data, HeadingCommand)
     assert (message.auv_id, message.step) == (4, 12)
     assert (message.stamp.sec, message.stamp.nanosec) == (12, 3)
     assert (message.gradient_x, message.gradient_y, message.obstacle_gradient_x) == (
         1e-4, -2e-4, 3e-5)
     assert message.escaping and message.flow_gradient_x == 0.0
-    assert command_of(data) == (4, 12, 0.5, 2.0)
+    assert decode_heading_command(data) == (4, 12, 0.5, 2.0)
 
 
 @pytest.mark.parametrize('payload', [b'', b'\x00\x01\x00\x00' + bytes(120),
@@ -65,7 +66,7 @@ def test_the_planner_payload_carries_its_command_and_gradients():
 def test_a_malformed_payload_is_refused_with_its_size(payload):
     with pytest.raises(ValueError,
                        match=r'HeadingCommand: not a CDR payload of at least 125 bytes'):
-        command_of(payload)
+        decode_heading_command(payload)
 
 
 def test_a_message_with_a_sequence_of_messages_has_no_layout():

@@ -9,7 +9,7 @@ from builtin_interfaces.msg import Time
 
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi
-from pdf_planner.nodes.mixture_messages import mixture_from_msg, mixture_to_msg
+from pdf_planner.msgs.mixture import decode_mixture, encode_mixture
 
 ROI = Roi(length_x_m=90000.0, length_y_m=82510.0)
 
@@ -22,7 +22,7 @@ def snapshot() -> GaussianMixture:
 
 
 def message():
-    return mixture_to_msg(snapshot(), time_s=120.0, valid_until_s=180.0,
+    return encode_mixture(snapshot(), time_s=120.0, valid_until_s=180.0,
                           stamp=Time(sec=120), collocation_index=-1,
                           track_detection_probability=0.04,
                           uniform_track_detection_probability=0.01)
@@ -32,7 +32,7 @@ def test_round_trip_keeps_the_mixture():
     msg = message()
     assert (msg.time_s, msg.valid_until_s, msg.stamp.sec) == (120.0, 180.0, 120)
     assert (msg.roi_x_max, msg.roi_y_max) == (90000.0, 82510.0)
-    back = mixture_from_msg(msg)
+    back = decode_mixture(msg)
     original = snapshot()
     np.testing.assert_array_equal(back.means, original.means)
     np.testing.assert_array_equal(back.covariances, original.covariances)
@@ -58,4 +58,4 @@ def test_received_message_is_validated(field, value, error):
     msg = message()
     setattr(msg, field, value)
     with pytest.raises(ValueError, match=error):
-        mixture_from_msg(msg)
+        decode_mixture(msg)

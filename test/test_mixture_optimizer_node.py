@@ -13,7 +13,7 @@ from rosgraph_msgs.msg import Clock
 
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path
 from pdf_planner.nodes import topics
-from pdf_planner.nodes.mixture_messages import mixture_from_msg
+from pdf_planner.msgs.mixture import decode_mixture
 from pdf_planner.nodes.mixture_optimizer import MixtureOptimizerNode, main
 from pdf_planner_msgs.msg import GaussianMixture as GaussianMixtureMsg
 from ros_helpers import ros_context, spin_until, spinning
@@ -48,7 +48,7 @@ def make_node(context, path, cache_dir: str = '') -> MixtureOptimizerNode:
 
 def check_distribution(msg: GaussianMixtureMsg) -> None:
     """A received snapshot is a valid mixture whose density integrates to 1 over W."""
-    mixture = mixture_from_msg(msg)
+    mixture = decode_mixture(msg)
     assert mixture.component_count == 3
     assert np.all(mixture.weights >= 0.0)
     assert mixture.weights.sum() == pytest.approx(1.0, abs=1e-12)

@@ -13,7 +13,7 @@ from pdf_planner.core.baselines import LloydCoverage
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.nodes import topics
-from pdf_planner.nodes.mixture_messages import mixture_to_msg
+from pdf_planner.msgs.mixture import encode_mixture
 from pdf_planner.nodes.planner import PlannerNode
 from pdf_planner_msgs.msg import HeadingCommand, ObstacleMap
 from planner_harness import POSITIONS, SCENARIO, Harness
@@ -36,7 +36,7 @@ def commands(tmp_path, mode: str, steps: list[tuple[float, float]]) -> list[Head
         assert not planner.needs_current
         with spinning(context, harness, planner) as executor:
             assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0, 10.0)
-            harness.pdf.publish(mixture_to_msg(MIXTURE, time_s=0.0, valid_until_s=600.0,
+            harness.pdf.publish(encode_mixture(MIXTURE, time_s=0.0, valid_until_s=600.0,
                                                stamp=Time(sec=0)))
             harness.obstacles.publish(ObstacleMap())
             for step, own in enumerate(steps):

@@ -13,7 +13,7 @@ from rclpy.parameter import Parameter
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.scenario import ScenarioError
 from pdf_planner.nodes import topics
-from pdf_planner.nodes.mixture_messages import mixture_to_msg
+from pdf_planner.msgs.mixture import encode_mixture
 from pdf_planner.nodes.planner import PlannerNode
 from pdf_planner_msgs.msg import (GaussianMixture as GaussianMixtureMsg, ObstacleDetection,
                                   ObstacleMap)
@@ -36,7 +36,7 @@ def obstacle_map(*blocks, stamp_s: int = 0) -> ObstacleMap:
 
 def pdf_msg() -> GaussianMixtureMsg:
     mixture = MixtureSchedule.from_scenario(SCENARIO).at(0.0)
-    return mixture_to_msg(mixture, time_s=0.0, valid_until_s=600.0, stamp=Time(sec=0))
+    return encode_mixture(mixture, time_s=0.0, valid_until_s=600.0, stamp=Time(sec=0))
 
 
 def make_planner(context, **overrides) -> PlannerNode:

@@ -14,9 +14,9 @@ from pdf_planner.bag import BagWriter
 from pdf_planner.core.current_model import CurrentModel
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.scenario import default_scenario_path, scenario_from_mapping
-from pdf_planner.nodes.current_messages import model_info
-from pdf_planner.nodes.fleet_messages import fleet_state_cdr
-from pdf_planner.nodes.mixture_messages import mixture_to_msg
+from pdf_planner.msgs.current import encode_current_model
+from pdf_planner.msgs.fleet import encode_fleet_state
+from pdf_planner.msgs.mixture import encode_mixture
 from pdf_planner.report import fig5_times, load_run, main, time_to_half_sampled
 
 END_S = 4200.0
@@ -50,8 +50,9 @@ def write_run(directory: Path, **planner: object) -> None:
         writer.add_topic('/goal_pdf', 'pdf_planner_msgs/msg/GaussianMixture')
         writer.add_topic('/fleet_state', 'pdf_planner_msgs/msg/FleetState')
         writer.add_topic('/current_model', 'pdf_planner_msgs/msg/CurrentModelInfo')
-        writer.write_message('/current_model', model_info(network(), version=1), log_time_ns=0)
-        writer.write_message('/goal_pdf', mixture_to_msg(
+        writer.write_message('/current_model', encode_current_model(network(), version=1),
+                             log_time_ns=0)
+        writer.write_message('/goal_pdf', encode_mixture(
             mixture, time_s=0.0, valid_until_s=END_S + 60.0, stamp=Time(),
             track_detection_probability=0.05), log_time_ns=0)
         for step, time_s in enumerate(np.arange(0.0, END_S + 1.0, STEP_S)):
@@ -59,7 +60,7 @@ def write_run(directory: Path, **planner: object) -> None:
             auvs = np.arange(AUV_COUNT)
             positions = np.column_stack([np.full(AUV_COUNT, 10000.0 + 2.0 * time_s),
                                          20000.0 * (auvs + 1)])
-            writer.write('/fleet_state', fleet_state_cdr(
+            writer.write('/fleet_state', encode_fleet_state(
                 stamp=stamp, step=step, obstacles_known=0, auv_ids=auvs[::-1],
                 positions_m=positions[::-1], ground_velocity_mps=np.zeros((AUV_COUNT, 2)),
                 body_velocity_mps=np.zeros((AUV_COUNT, 2)), headings_rad=np.zeros(AUV_COUNT),

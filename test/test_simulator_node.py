@@ -15,7 +15,7 @@ from pdf_planner.core.deployment import Deployment
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.scenario import ScenarioError, load_scenario
 from pdf_planner.nodes import topics
-from pdf_planner.nodes.mixture_messages import mixture_to_msg
+from pdf_planner.msgs.mixture import encode_mixture
 from pdf_planner.nodes.simulator import SimulatorNode
 from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState,
                                   GaussianMixture, HeadingCommand, ObstacleMap)
@@ -185,7 +185,7 @@ def test_a_sampled_fleet_is_placed_from_the_first_goal_pdf_snapshot(tmp_path):
             assert not spin_until(executor, lambda: bool(planners.states), timeout_s=1.0)
             assert sim.setup is None                     # waiting for f*(x, t_0)
             model.publish(CurrentModelInfo())
-            pdf.publish(mixture_to_msg(mixture, time_s=0.0, valid_until_s=60.0,
+            pdf.publish(encode_mixture(mixture, time_s=0.0, valid_until_s=60.0,
                                        stamp=Time(sec=0)))
             assert spin_until(executor, lambda: sim.finished, timeout_s=30.0)
     first = planners.states[0]

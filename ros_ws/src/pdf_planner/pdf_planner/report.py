@@ -24,9 +24,10 @@ from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.ocean import ocean_from_scenario
 from pdf_planner.core.scenario import Scenario, ScenarioError, scenario_from_mapping
 from pdf_planner.files import write_json_atomically
-from pdf_planner.nodes.current_messages import model_from_info
-from pdf_planner.nodes.fleet_messages import fleet_from_msg
-from pdf_planner.nodes.mixture_messages import mixture_from_msg
+from pdf_planner.msgs.current import decode_current_model
+from pdf_planner.msgs.fleet import decode_fleet_arrays
+from pdf_planner.msgs.mixture import decode_mixture
+from pdf_planner.msgs.time import seconds_of
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (after selecting the Agg backend)
@@ -93,21 +94,21 @@ def load_run(path: Path) -> RunData:
         msg = message.message
         if message.topic == '/current_model':
             try:
-                current_model = model_from_info(msg)
+                current_model = decode_current_model(msg)
             except ValueError as error:
                 print(f'[report] {bag}: /current_model without a usable network ({error}); '
                       'Fig. 3 shows the ground truth only', file=sys.stderr)
             continue
         if message.topic == '/goal_pdf':
-            snapshots.append((msg.time_s, msg.valid_until_s, mixture_from_msg(msg),
+            snapshots.append((msg.time_s, msg.valid_until_s, decode_mixture(msg),
                               msg.track_detection_probability))
             continue
         try:
-            fleet = fleet_from_msg(msg)
+            fleet = decode_fleet_arrays(msg)
         except ValueError as error:
             raise ScenarioError(f'{bag}: /fleet_state step {msg.step}: {error}') from error
         by_id = np.argsort(fleet.auv_ids, kind='stable')
-        times.append(msg.stamp.sec + 1e-9 * msg.stamp.nanosec)
+        times.append(seconds_of(msg.stamp))
         positions.append(fleet.positions_m[by_id])
         active.append(fleet.active[by_id])
         energy.append(fleet.energy[by_id])

@@ -1,4 +1,5 @@
-"""The core stays middleware-free, and every node module is reachable through an entry point."""
+"""The rooms of the package: the core stays middleware-free, the package's tests need no ROS, every
+node module is reachable through an entry point."""
 from __future__ import annotations
 
 import ast
@@ -8,6 +9,12 @@ from pathlib import Path
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 CORE_DIR = PACKAGE_DIR / 'pdf_planner' / 'core'
 NODES_DIR = PACKAGE_DIR / 'pdf_planner' / 'nodes'
+TESTS_DIR = PACKAGE_DIR / 'test'
+ROS_MODULES = {'rclpy', 'pdf_planner_msgs', 'builtin_interfaces', 'rosgraph_msgs', 'std_msgs',
+               'rcl_interfaces', 'rosbags'}
+"""What needs ROS 2 (or reads its bags): tests using them go in the repository's test/."""
+ROS_ROOMS = ('pdf_planner.nodes', 'pdf_planner.msgs', 'pdf_planner.bag', 'pdf_planner.report',
+             'pdf_planner.compare')
 
 
 def imported_modules(path: Path) -> set[str]:
@@ -26,6 +33,28 @@ def test_core_never_imports_rclpy():
     assert core_files
     for path in core_files:
         assert not imported_modules(path) & {'rclpy', 'pdf_planner_msgs'}, path.name
+
+
+def first_party_modules(path: Path) -> set[str]:
+    """The pdf_planner modules imported by the Python file at path."""
+    tree = ast.parse(path.read_text(encoding='utf-8'))
+    names = {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import)
+             for alias in node.names}
+    names |= {node.module for node in ast.walk(tree)
+              if isinstance(node, ast.ImportFrom) and node.module}
+    return {name for name in names if name.startswith('pdf_planner')}
+
+
+def test_the_package_tests_need_no_ros():
+    """The rule of the two test rooms: ros_ws/src/pdf_planner/test holds the tests of what runs
+    without ROS 2 (the core, the runner's and scenario's checks); test/ holds every test that
+    needs it (message classes, rclpy, node processes, bags)."""
+    test_files = sorted(TESTS_DIR.glob('*.py'))
+    assert test_files
+    for path in test_files:
+        assert not imported_modules(path) & ROS_MODULES, path.name
+        assert not any(module.startswith(ROS_ROOMS) for module in first_party_modules(path)), \
+            path.name
 
 
 def test_every_node_with_a_main_has_an_entry_point():

@@ -347,7 +347,7 @@ class CoverageModel:
         """P_t and its analytic gradient dP_t / dw_i (m,) (phi is linear in w).
 
         Sums by einsum rather than BLAS, whose threads stall when other processes share the
-        two cores (measured 3 to 8 times slower under load).
+        cores (the optimizer runs beside the mission's other nodes).
         """
         table = component_phi.reshape(len(weights), -1)
         phi = np.einsum('i,ij->j', np.asarray(weights, dtype=float), table)

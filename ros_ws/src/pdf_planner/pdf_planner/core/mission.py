@@ -94,7 +94,7 @@ class MissionStatistics:
 
         Squared distances by broadcasting, the square root of each row's minimum only: the
         same values as scipy's pdist (dx^2 + dy^2, then sqrt) without its per-call overhead,
-        which dominated for a fleet of 12 at every step (simulator step 335 -> 278 us).
+        which dominates for a small fleet (this runs on the simulator's every step).
         """
         if setup.auv_count > 1:
             positions = setup.dynamics.positions_m

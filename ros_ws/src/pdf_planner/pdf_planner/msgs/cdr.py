@@ -1,8 +1,8 @@
 """CDR payloads of simple messages packed and unpacked without a Python message object.
 
-rclpy builds a Python message object per publish and per reception (about 11 us to build and
-serialize a HeadingCommand, 12 us to deserialize one); the lockstep moves 12 of them per
-step through the simulator, and every planner receives a FleetState per step. A MessageLayout
+rclpy builds a Python message object per publish and per reception, which costs more than the
+planner's math for the lockstep's small messages (a HeadingCommand per AUV through the simulator
+and a FleetState into every planner, each step; figures in docs/performance.md). A MessageLayout
 derives the layout of a message of primitives and sequences of primitives from the message
 class itself (rosidl's SLOT_TYPES), so the .msg file stays the one definition of the layout.
 Encoding: CDR (XCDR1) as rmw_fastrtps_cpp writes it, a 4-byte encapsulation header, every

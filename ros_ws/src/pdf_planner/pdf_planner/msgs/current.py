@@ -7,7 +7,7 @@ from pdf_planner.core.current_model import ARRAYS, CurrentModel
 from pdf_planner_msgs.msg import CurrentModelInfo
 
 
-def model_info(model: CurrentModel, *, version: int) -> CurrentModelInfo:
+def encode_current_model(model: CurrentModel, *, version: int) -> CurrentModelInfo:
     """The latched identity of a served model, with its weights."""
     training = model.metadata.get('training', {})
     low, high = model.time_span_s
@@ -23,7 +23,7 @@ def model_info(model: CurrentModel, *, version: int) -> CurrentModelInfo:
     return msg
 
 
-def model_from_info(msg: CurrentModelInfo) -> CurrentModel:
+def decode_current_model(msg: CurrentModelInfo) -> CurrentModel:
     """The network of a CurrentModelInfo; ValueError (naming the field) if it carries none."""
     hidden = int(msg.hidden_units)
     shapes = {'w1': (hidden, 3), 'b1': (hidden,), 'w2': (2, hidden), 'b2': (2,)}

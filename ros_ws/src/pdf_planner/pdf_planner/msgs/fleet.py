@@ -8,7 +8,7 @@ from typing import NamedTuple
 import numpy as np
 from builtin_interfaces.msg import Time
 
-from pdf_planner.nodes.cdr import MessageLayout
+from pdf_planner.msgs.cdr import MessageLayout
 from pdf_planner_msgs.msg import FleetState
 
 FLOAT_FIELDS = ('x', 'y', 'ground_velocity_x', 'ground_velocity_y', 'surge_velocity',
@@ -29,13 +29,14 @@ class FleetArrays:
     stale: np.ndarray                # (N,) bool: its planner missed a deadline
 
 
-def fleet_state_cdr(*, stamp: Time | Stamp, step: int, obstacles_known: int,
-                    auv_ids: np.ndarray, positions_m: np.ndarray, ground_velocity_mps: np.ndarray,
-                    body_velocity_mps: np.ndarray, headings_rad: np.ndarray,
-                    yaw_rate_radps: np.ndarray, energy: np.ndarray, active: np.ndarray,
-                    stale: np.ndarray) -> bytes:
+def encode_fleet_state(*, stamp: Time | Stamp, step: int, obstacles_known: int,
+                       auv_ids: np.ndarray, positions_m: np.ndarray,
+                       ground_velocity_mps: np.ndarray, body_velocity_mps: np.ndarray,
+                       headings_rad: np.ndarray,
+                       yaw_rate_radps: np.ndarray, energy: np.ndarray, active: np.ndarray,
+                       stale: np.ndarray) -> bytes:
     """The CDR payload of a FleetState from (N,) and (N, 2) arrays of the fleet's state, for
-    Publisher.publish (43 us through rclpy's message object, against 16 us here)."""
+    Publisher.publish (on the simulator's critical path: no rclpy message object)."""
     values = {'stamp.sec': stamp.sec, 'stamp.nanosec': stamp.nanosec, 'step': int(step),
               'obstacles_known': int(obstacles_known), 'auv_id': auv_ids,
               'x': positions_m[:, 0], 'y': positions_m[:, 1],
@@ -58,8 +59,8 @@ def check_lengths(msg: FleetState | FleetPayload) -> int:
     return count
 
 
-def fleet_from_msg(msg: FleetState | FleetPayload) -> FleetArrays:
-    """The arrays of a FleetState (or of fleet_state_of's object); ValueError naming the field
+def decode_fleet_arrays(msg: FleetState | FleetPayload) -> FleetArrays:
+    """The arrays of a FleetState (or of decode_fleet_state's object); ValueError naming the field
     if the arrays' lengths differ."""
     count = check_lengths(msg)
     positions_m = np.empty((count, 2))
@@ -89,9 +90,9 @@ class FleetPayload(namedtuple('FleetPayload', [name.replace('.', '_') for name i
         return Stamp(self.stamp_sec, self.stamp_nanosec)
 
 
-def fleet_state_of(data: bytes) -> FleetPayload:
-    """A FleetState's CDR payload read without rclpy's message object (21 us to deserialize,
-    against 6 us here).
+def decode_fleet_state(data: bytes) -> FleetPayload:
+    """A FleetState's CDR payload read without rclpy's message object (every planner, every
+    step).
 
     Raises:
         ValueError: if data is not a FleetState's payload.

@@ -5,7 +5,7 @@ from operator import itemgetter
 
 from builtin_interfaces.msg import Time
 
-from pdf_planner.nodes.cdr import MessageLayout
+from pdf_planner.msgs.cdr import MessageLayout
 from pdf_planner_msgs.msg import HeadingCommand
 
 LAYOUT = MessageLayout(HeadingCommand)
@@ -18,16 +18,16 @@ _ARGUMENTS = ('stamp.sec', 'stamp.nanosec', 'auv_id', 'step', 'heading_rad', 'sp
               'obstacle_gradient_x', 'obstacle_gradient_y', 'repulsion_gradient_x',
               'repulsion_gradient_y', 'flow_gradient_x', 'flow_gradient_y', 'escaping')
 _IN_LAYOUT_ORDER = itemgetter(*(_ARGUMENTS.index(name) for name in LAYOUT.names))
-"""Reorders heading_command_cdr's values (in _ARGUMENTS order) into the message's order."""
+"""Reorders encode_heading_command's values (in _ARGUMENTS order) into the message's order."""
 
 
-def heading_command_cdr(*, stamp: Time, auv_id: int, step: int, heading_rad: float,
-                        speed_mps: float, gradient: tuple[float, float],
-                        attraction_gradient: tuple[float, float] = (0.0, 0.0),
-                        obstacle_gradient: tuple[float, float] = (0.0, 0.0),
-                        repulsion_gradient: tuple[float, float] = (0.0, 0.0),
-                        flow_gradient: tuple[float, float] = (0.0, 0.0),
-                        escaping: bool = False) -> bytes:
+def encode_heading_command(*, stamp: Time, auv_id: int, step: int, heading_rad: float,
+                           speed_mps: float, gradient: tuple[float, float],
+                           attraction_gradient: tuple[float, float] = (0.0, 0.0),
+                           obstacle_gradient: tuple[float, float] = (0.0, 0.0),
+                           repulsion_gradient: tuple[float, float] = (0.0, 0.0),
+                           flow_gradient: tuple[float, float] = (0.0, 0.0),
+                           escaping: bool = False) -> bytes:
     """The CDR payload of a HeadingCommand, for Publisher.publish (gradients as (x, y); stamp
     anything with sec and nanosec)."""
     return LAYOUT.encode(_IN_LAYOUT_ORDER((
@@ -39,7 +39,7 @@ def heading_command_cdr(*, stamp: Time, auv_id: int, step: int, heading_rad: flo
         float(flow_gradient[0]), float(flow_gradient[1]), escaping)))
 
 
-def command_of(data: bytes) -> tuple[int, int, float, float]:
+def decode_heading_command(data: bytes) -> tuple[int, int, float, float]:
     """auv_id, step, heading_rad and speed_mps of a HeadingCommand payload.
 
     Raises:

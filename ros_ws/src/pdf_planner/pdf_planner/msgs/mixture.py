@@ -11,7 +11,7 @@ from pdf_planner.core.scenario import Roi
 from pdf_planner_msgs.msg import GaussianMixture as GaussianMixtureMsg
 
 
-def mixture_to_msg(mixture: GaussianMixture, *, time_s: float, valid_until_s: float,
+def encode_mixture(mixture: GaussianMixture, *, time_s: float, valid_until_s: float,
                    stamp: Time, collocation_index: int = -1,
                    track_detection_probability: float = math.nan,
                    uniform_track_detection_probability: float = math.nan) -> GaussianMixtureMsg:
@@ -34,7 +34,7 @@ def mixture_to_msg(mixture: GaussianMixture, *, time_s: float, valid_until_s: fl
     return msg
 
 
-def mixture_from_msg(msg: GaussianMixtureMsg) -> GaussianMixture:
+def decode_mixture(msg: GaussianMixtureMsg) -> GaussianMixture:
     """The core snapshot of a received message.
 
     Raises:

@@ -14,8 +14,8 @@ from pdf_planner.core.current_model import (CurrentModel, CurrentSettings, Train
                                             training_cache_key, training_set)
 from pdf_planner.core.ocean import ocean_from_scenario
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
+from pdf_planner.msgs.current import encode_current_model
 from pdf_planner.nodes import topics
-from pdf_planner.nodes.current_messages import model_info
 from pdf_planner.nodes.executors import run_nodes
 from pdf_planner_msgs.msg import CurrentModelInfo
 from pdf_planner_msgs.srv import CurrentVelocity
@@ -35,7 +35,7 @@ class CurrentFieldNode(Node):
         super().__init__('current_field', **kwargs)
         scenario_path = self.declare_parameter(
             'scenario', str(default_scenario_path()),
-            ParameterDescriptor(description='path to the scenario YAML')).value
+            ParameterDescriptor(description='path of the scenario YAML')).value
         cache_dir = self.declare_parameter(
             'cache_dir', str(cache_directory('current_models')),
             ParameterDescriptor(description='directory of trained models keyed by the hash of '
@@ -49,7 +49,7 @@ class CurrentFieldNode(Node):
             CurrentModelInfo, topics.CURRENT_MODEL, topics.LATCHED)
         self._service = self.create_service(
             CurrentVelocity, topics.CURRENT_VELOCITY, self._on_query, qos_profile=topics.SERVICE)
-        self._info_publisher.publish(self.model_info())
+        self._info_publisher.publish(self.model_message())
         self.get_logger().info(
             f'serving current model {self.model_id} v{self.version} on '
             f'{topics.CURRENT_VELOCITY}')
@@ -94,9 +94,9 @@ class CurrentFieldNode(Node):
                 f'epoch {epoch}: RMSE {report.training_rmse_mps:.4f} m/s, gamma '
                 f'{report.gamma:.1f}, mu {report.mu:.3g}')
 
-    def model_info(self) -> CurrentModelInfo:
+    def model_message(self) -> CurrentModelInfo:
         """The latched identity of the model being served, with its weights."""
-        return model_info(self.model, version=self.version)
+        return encode_current_model(self.model, version=self.version)
 
     def _on_query(self, request: CurrentVelocity.Request,
                   response: CurrentVelocity.Response) -> CurrentVelocity.Response:

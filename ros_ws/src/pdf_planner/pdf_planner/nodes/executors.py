@@ -85,9 +85,9 @@ def freeze_startup_objects() -> None:
     """Leave every object alive now (the modules, the nodes) out of the garbage collector's
     passes.
 
-    A node process holds about 150,000 objects once started (numpy, scipy, numba, rclpy), and
-    each full pass of the cyclic collector visits them all (30 ms measured, in a process of
-    twelve planners); frozen, the passes visit only what the steps allocate.
+    A node process holds a great many objects once started (numpy, scipy, numba, rclpy), and
+    each full pass of the cyclic collector would visit them all, in the middle of a step;
+    frozen, the passes visit only what the steps allocate.
     """
     gc.freeze()
 
@@ -95,10 +95,9 @@ def freeze_startup_objects() -> None:
 def fast_executor() -> Executor:
     """An EventsExecutor: callbacks dispatched from C++ without rebuilding a Python wait set.
 
-    Measured here: a pub/sub round trip between two nodes in one process takes about 135 us
-    with it against 610 us with the SingleThreadedExecutor, and the mission's lockstep is a
-    chain of such round trips (benchmarks/bench_lockstep.py: 3x more steps per second). It
-    holds the GIL while it waits, so a node with a busy Python worker thread (the mixture
+    The mission's lockstep is a chain of pub/sub round trips, each several times faster with
+    it than with the SingleThreadedExecutor (benchmarks/bench_lockstep.py). It holds the GIL
+    while it waits, so a node with a busy Python worker thread (the mixture
     optimizer while it optimizes) spins on the stock executor until the thread is done.
     Experimental in Jazzy; the node tests spin the nodes on the stock executors, so both paths
     are exercised.
@@ -158,31 +157,42 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence[Node]], *,
               args: list[str] | None = None,
               stock_while: Callable[[], bool] = lambda: False,
               until: Callable[[], bool] = lambda: False,
-              on_interrupt: Callable[[], None] = lambda: None) -> None:
-    """The main() of a node program: init, build the nodes, spin, always clean up.
+              on_interrupt: Callable[[], None] = lambda: None,
+              run: Callable[[Sequence[Node], threading.Event], None] | None = None,
+              exit_code: Callable[[], int] = lambda: 0) -> None:
+    """The main() of every node program: init, build the nodes, run them, always clean up.
 
-    Once the nodes are built, SIGINT and SIGTERM only set a flag the spin loop polls: rclpy's own
+    Once the nodes are built, SIGINT and SIGTERM only set a flag the loop polls: rclpy's own
     handler shuts the context down from another thread and raises KeyboardInterrupt wherever
     the main thread is, also inside a callback that C++ called (a suspect in a planner process
     that never stopped after Ctrl-C). So the nodes stop, are destroyed and the context shuts
     down in order, on this thread.
-    A ScenarioError while building (a bad scenario or parameter) exits 1 with its reason;
-    a stop signal or an external shutdown before until() holds calls on_interrupt(), then exits
-    normally. So does an error raised after the context went down (a callback's next rclpy
-    call fails once someone else shut the context down). stock_while is spin_fast's.
+    By default the nodes spin (spin_fast, stock_while is its) until until() holds or a stop
+    signal; run(nodes, stopped) replaces that (the recorder drains its queues after the signal,
+    the replay plays its bag). A ValueError while building the nodes (a bad scenario, parameter
+    or bag) and a ScenarioError later exit 1 with the reason; a stop signal or an external
+    shutdown before until() holds calls on_interrupt(), then exits with exit_code(). So does an
+    error raised after the context went down (a callback's next rclpy call fails once someone
+    else shut the context down).
     """
     enable_stack_dumps()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[Node] = []
     failure = ''
     try:
-        nodes = list(make_nodes())      # Ctrl-C here (e.g. while training) interrupts at once
+        try:
+            nodes = list(make_nodes())  # Ctrl-C here (e.g. while training) interrupts at once
+        except ValueError as error:
+            raise ScenarioError(str(error)) from None
         freeze_startup_objects()
         with stop_signals() as stopped:
-            spin_fast(*nodes, until=lambda: until() or stopped.is_set(),
-                      stock_while=stock_while)
-            if not until():
-                on_interrupt()      # stopped by a signal, or the context was shut down
+            if run is not None:
+                run(nodes, stopped)
+            else:
+                spin_fast(*nodes, until=lambda: until() or stopped.is_set(),
+                          stock_while=stock_while)
+                if not until():
+                    on_interrupt()      # stopped by a signal, or the context was shut down
     except ScenarioError as error:
         failure = f'{program}: bad input: {error}'
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -198,3 +208,6 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence[Node]], *,
     if failure:
         print(failure, file=sys.stderr)
         sys.exit(1)
+    code = exit_code()
+    if code:
+        sys.exit(code)

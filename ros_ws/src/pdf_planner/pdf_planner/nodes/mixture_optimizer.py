@@ -6,7 +6,6 @@ import threading
 from pathlib import Path
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -18,9 +17,10 @@ from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.optimizer import (OptimizationResult, OptimizerSettings, cache_key,
                                         load_result, optimize_schedule, save_result)
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
+from pdf_planner.msgs.mixture import encode_mixture
+from pdf_planner.msgs.time import seconds_of, stamp_of
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
-from pdf_planner.nodes.mixture_messages import mixture_to_msg
 from pdf_planner_msgs.msg import GaussianMixture as GaussianMixtureMsg
 
 COLLOCATION_MATCH_S = 1e-6
@@ -50,10 +50,10 @@ class MixtureOptimizerNode(Node):
         super().__init__('mixture_optimizer', **kwargs)
         scenario_path = self.declare_parameter(
             'scenario', str(default_scenario_path()),
-            ParameterDescriptor(description='Path of the scenario YAML file')).value
+            ParameterDescriptor(description='path of the scenario YAML')).value
         self.period_s = float(self.declare_parameter(
             'snapshot_period_s', 60.0,
-            ParameterDescriptor(description='Simulated seconds between goal-PDF snapshots',
+            ParameterDescriptor(description='[s] simulated time between goal-PDF snapshots',
                                 floating_point_range=[FloatingPointRange(
                                     from_value=1e-3, to_value=1e6)])).value)
         cache_dir = self.declare_parameter(
@@ -144,7 +144,7 @@ class MixtureOptimizerNode(Node):
         not by a time to wait for: a /clock from elsewhere at another time costs one snapshot,
         and the simulator's next one publishes the snapshot of its own period again.
         """
-        now_s = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        now_s = seconds_of(msg.clock)
         span = self.scenario.time
         if not span.start_s <= now_s <= span.end_s:
             self.get_logger().warning(f'ignored a /clock at {now_s:g} s, outside the mission '
@@ -166,10 +166,9 @@ class MixtureOptimizerNode(Node):
         index = int(matches[0]) if len(matches) else -1
         optimized = float(self.result.optimized_probability[index]) if index >= 0 else math.nan
         uniform = float(self.result.uniform_probability[index]) if index >= 0 else math.nan
-        seconds = math.floor(time_s)
-        stamp = Time(sec=int(seconds), nanosec=int(round((time_s - seconds) * 1e9)) % 10**9)
-        self.publisher.publish(mixture_to_msg(
-            schedule.at(time_s), time_s=time_s, valid_until_s=valid_until_s, stamp=stamp,
+        self.publisher.publish(encode_mixture(
+            schedule.at(time_s), time_s=time_s, valid_until_s=valid_until_s,
+            stamp=stamp_of(time_s),
             collocation_index=index, track_detection_probability=optimized,
             uniform_track_detection_probability=uniform))
         self._published_s = math.floor(time_s / self.period_s) * self.period_s

@@ -1,33 +1,31 @@
 """planner node, one per AUV: answers every FleetState step with the eq.-22 HeadingCommand."""
 from __future__ import annotations
 
-import math
 import time
 from collections import deque
 from typing import Any
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from pdf_planner.core.baselines import (BaselineSettings, LloydCoverage, approach,
-                                        lloyd_steering)
-from pdf_planner.core.current_cache import (CurrentWindow, WindowRequest, plan_window,
-                                            window_index)
+from pdf_planner.core.baselines import BaselineSettings, baseline_of
+from pdf_planner.core.current_cache import CurrentWindowClient, WindowRequest
 from pdf_planner.core.fleet_view import REFUSALS, FleetView, split_fleet
-from pdf_planner.core.lockstep import StepTiming
 from pdf_planner.core.geometry import validate_convex_polygon
+from pdf_planner.core.inputs import ObstacleMemory, SnapshotHistory
+from pdf_planner.core.lockstep import StepTiming
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.planner import AuvPlanner
 from pdf_planner.core.potential import PeerIndex
 from pdf_planner.core.scenario import ScenarioError, as_int, default_scenario_path, load_scenario
+from pdf_planner.msgs.fleet import FleetPayload, check_lengths, decode_fleet_state
+from pdf_planner.msgs.heading import encode_heading_command
+from pdf_planner.msgs.mixture import decode_mixture
+from pdf_planner.msgs.time import seconds_of
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
-from pdf_planner.nodes.fleet_messages import FleetPayload, check_lengths, fleet_state_of
-from pdf_planner.nodes.heading_messages import heading_command_cdr
-from pdf_planner.nodes.mixture_messages import mixture_from_msg
 from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureMsg
 from pdf_planner_msgs.msg import HeadingCommand, ObstacleMap
 from pdf_planner_msgs.srv import CurrentVelocity
@@ -49,11 +47,6 @@ INPUT_WAIT_WARNING_S = 2.0
 (every 5 s): a step normally waits milliseconds, for the snapshot published at its own time."""
 
 
-def seconds_of(stamp: Time) -> float:
-    """A builtin_interfaces/Time as seconds."""
-    return stamp.sec + 1e-9 * stamp.nanosec
-
-
 class PlannerNode(Node):
     """AUV auv_id's planner: eqs. 13-22 on the fleet's states, the PDF, obstacles and current."""
 
@@ -61,7 +54,7 @@ class PlannerNode(Node):
         super().__init__('planner', **kwargs)
         scenario_path = self.declare_parameter(
             'scenario', str(default_scenario_path()),
-            ParameterDescriptor(description='path to the scenario YAML')).value
+            ParameterDescriptor(description='path of the scenario YAML')).value
         auv_id = self.declare_parameter(
             'auv_id', 0,
             ParameterDescriptor(description='id of the AUV this planner steers')).value
@@ -87,22 +80,19 @@ class PlannerNode(Node):
                                                 **self.weight_overrides)
         self.timing = StepTiming.from_scenario(self.scenario)
         self.baseline = BaselineSettings.from_scenario(self.scenario)
-        self.lloyd = (LloydCoverage(self.scenario.roi, cell_m=self.baseline.lloyd_cell_m)
-                      if self.baseline.mode == 'lloyd' else None)
-        self.home_m: np.ndarray | None = None
-        self.needs_current = (self.baseline.mode == 'pdf'
+        self.steering = baseline_of(self.baseline, self.scenario.roi,
+                                    speed_max_mps=self.planner.params.speed_mps)
+        self.needs_current = (self.steering is None
                               and self.planner.params.energy_weight > 0.0)
         self.pending: deque[tuple[FleetPayload, float, FleetView]] = deque()
-        self.snapshots: list[tuple[float, float, GaussianMixture]] = []
-        self.obstacle_polygons: dict[int, tuple[float, np.ndarray]] = {}
-        self.obstacle_entries = 0
-        self.obstacle_version = 0
+        self.snapshots = SnapshotHistory(self.scenario.roi, keep=SNAPSHOT_HISTORY)
+        self.obstacles = ObstacleMemory()
         self.obstacle_key: tuple[int, int] | None = None
-        self.windows: dict[int, CurrentWindow] = {}
-        self.requested: dict[int, WindowRequest] = {}
-        self.in_flight: dict[int, float] = {}
-        self.current_wait_since_s: float | None = None
-        self.current_outage = False
+        self.current = CurrentWindowClient(
+            self.planner.current, start_s=self.scenario.time.start_s,
+            end_s=self.scenario.time.end_s, speed_mps=self.planner.params.speed_mps,
+            roi=self.scenario.roi, send=self.send, current_timeout_s=self.current_timeout_s,
+            request_timeout_s=REQUEST_TIMEOUT_S, clock=time.monotonic)
         self.out_of_mission = False
         self.input_wait: tuple[int, float] | None = None    # (step, wall time it began waiting)
         self.previous_positions: np.ndarray | None = None    # last queued step, by id
@@ -135,21 +125,11 @@ class PlannerNode(Node):
     def on_pdf(self, msg: GaussianMixtureMsg) -> None:
         """Keep a validated snapshot f*(., t) with its validity [time_s, valid_until_s)."""
         try:
-            mixture = mixture_from_msg(msg)
-            if math.isnan(msg.valid_until_s) or msg.valid_until_s <= msg.time_s:
-                raise ValueError(f'GaussianMixture.valid_until_s: {msg.valid_until_s} is not '
-                                 f'after time_s {msg.time_s}')
-            roi = self.scenario.roi
-            if (mixture.roi.length_x_m, mixture.roi.length_y_m) != (roi.length_x_m,
-                                                                    roi.length_y_m):
-                raise ValueError('GaussianMixture: ROI differs from the scenario')
+            self.snapshots.add(decode_mixture(msg), time_s=msg.time_s,
+                               valid_until_s=msg.valid_until_s)
         except ValueError as error:
             self.reject(f'a goal PDF snapshot: {error}')
             return
-        self.snapshots = sorted(
-            [entry for entry in self.snapshots if entry[0] != msg.time_s]
-            + [(msg.time_s, msg.valid_until_s, mixture)], key=lambda entry: entry[0])
-        self.snapshots = self.snapshots[-SNAPSHOT_HISTORY:]
         self.process()
 
     def on_obstacles(self, msg: ObstacleMap) -> None:
@@ -167,11 +147,10 @@ class PlannerNode(Node):
             except ValueError as error:
                 self.reject(f'an obstacle: {error}')
                 continue
-            self.obstacle_polygons[detection.obstacle_id] = (
-                seconds_of(detection.stamp), vertices)
-            self.obstacle_version += 1
+            self.obstacles.add(detection.obstacle_id, sensed_s=seconds_of(detection.stamp),
+                               vertices=vertices)
             valid += 1
-        self.obstacle_entries = max(self.obstacle_entries, valid)
+        self.obstacles.map_held(valid)
         self.process()
 
     def on_fleet(self, data: bytes) -> None:
@@ -183,7 +162,7 @@ class PlannerNode(Node):
         Step 0 again, after later ones, is a restarted simulator: the planner starts over.
         """
         try:
-            msg = fleet_state_of(data)
+            msg = decode_fleet_state(data)
         except ValueError as error:
             self.reject(f'a FleetState: {error}')
             return
@@ -193,11 +172,11 @@ class PlannerNode(Node):
             self.reject(f'a FleetState: {problem}')
             return
         restart = msg.step == 0 and self.last_step > 0
-        if msg.step <= self.last_step and not restart:
-            self.reject(f'step {msg.step}: repeated or out of order (last step {self.last_step})')
-            return
         view = self.parse_fleet(msg, None if restart else self.previous_positions)
         if view is None:
+            return
+        if msg.step <= self.last_step and not restart:
+            self.reject(f'step {msg.step}: repeated or out of order (last step {self.last_step})')
             return
         if restart:
             self.start_over()
@@ -215,10 +194,10 @@ class PlannerNode(Node):
         self.pending.clear()
         self.planner = AuvPlanner.from_scenario(self.scenario, auv_id=self.auv_id,
                                                 **self.weight_overrides)
-        self.obstacle_polygons.clear()
-        self.obstacle_entries = 0
+        self.obstacles = ObstacleMemory()
         self.obstacle_key = None
-        self.home_m = None
+        self.steering = baseline_of(self.baseline, self.scenario.roi,
+                                    speed_max_mps=self.planner.params.speed_mps)
         self.out_of_mission = False
         self.input_wait = None
 
@@ -245,116 +224,46 @@ class PlannerNode(Node):
             return None
         return view
 
-    def snapshot_at(self, time_s: float) -> GaussianMixture | None:
-        """The snapshot valid at time_s (the earliest one before any), None to wait."""
-        for start_s, until_s, mixture in reversed(self.snapshots):
-            if start_s <= time_s < until_s:
-                return mixture
-        if self.snapshots and time_s < self.snapshots[0][0]:
-            return self.snapshots[0][2]
-        return None
-
-    def obstacles_at(self, msg: FleetPayload, time_s: float) -> list[np.ndarray] | None:
-        """The obstacles sensed by time_s, None to wait for a fuller ObstacleMap."""
-        if self.obstacle_entries < msg.obstacles_known:
-            return None
-        return [vertices for _, (stamp_s, vertices) in sorted(self.obstacle_polygons.items())
-                if stamp_s <= time_s + 1e-9]
-
     def current_at(self, point: np.ndarray, time_s: float) -> np.ndarray | None:
-        """v(point, time_s) from the cached windows, None (request sent) to wait."""
+        """v(point, time_s) from the current windows, None (asked for) to wait; zero if the
+        planner does not use the current."""
         if not self.needs_current:
             return np.zeros(2)
-        settings = self.planner.current
-        start_s = self.scenario.time.start_s
-        index = window_index(time_s, start_s=start_s, horizon_s=settings.horizon_s)
-        window = self.windows.get(index)
-        if window is not None and window.covers(point, time_s):
-            if time_s >= start_s + (index + 0.5) * settings.horizon_s:
-                self.prefetch(index + 1, point, time_s)
-            return window.at(point, time_s)
-        if index in self.requested and (window is None or index in self.in_flight):
-            return None
-        self.windows.pop(index, None)
-        self.request(plan_window(index, point, time_s, start_s=start_s, settings=settings,
-                                 speed_mps=self.planner.params.speed_mps,
-                                 roi=self.scenario.roi))
-        return None
+        return self.current.current_at(point, time_s)
 
-    def prefetch(self, index: int, point: np.ndarray, time_s: float) -> None:
-        """Ask for window index ahead of time, around the AUV's position now."""
-        if index in self.requested or time_s >= self.scenario.time.end_s:
-            return
-        self.request(plan_window(index, point, time_s, start_s=self.scenario.time.start_s,
-                                 settings=self.planner.current,
-                                 speed_mps=self.planner.params.speed_mps, roi=self.scenario.roi))
-
-    def request(self, plan: WindowRequest) -> None:
-        """Send a CurrentVelocity query for one window (retried by a timer if refused)."""
-        self.requested[plan.index] = plan
-        for old in [index for index in self.requested if index < plan.index - 1]:
-            self.requested.pop(old)
-            self.windows.pop(old, None)
-        self.send(plan)
-
-    def send(self, plan: WindowRequest) -> None:
-        """Call the service for plan now, or leave it to retry_requests if it is not up."""
+    def send(self, plan: WindowRequest) -> bool:
+        """Call the service for one window now; False (retried) if it is not up."""
         if not self.client.service_is_ready():
             self.get_logger().warning(
                 f'current service {topics.CURRENT_VELOCITY} not ready; retrying',
                 throttle_duration_sec=10.0)
-            return
+            return False
         x, y, t = plan.query_points()
         request = CurrentVelocity.Request(x=x.tolist(), y=y.tolist(), t=t.tolist())
-        self.in_flight[plan.index] = time.monotonic()
         self.client.call_async(request).add_done_callback(
             lambda future, plan=plan: self.on_current(plan, future))
+        return True
 
     def retry_requests(self) -> None:
-        """Resend requested windows that never got an answer."""
-        for index, plan in list(self.requested.items()):
-            sent_s = self.in_flight.get(index)
-            if index not in self.windows and (
-                    sent_s is None or time.monotonic() - sent_s > REQUEST_TIMEOUT_S):
-                self.send(plan)
+        """Resend the windows that never got an answer; go on with the steps."""
+        self.current.retry()
         self.process()
 
-    def fallback_current(self, point: np.ndarray, time_s: float) -> np.ndarray | None:
-        """The last cached window's current (clamped), or zero, once the service is overdue.
-
-        None while the wait is shorter than current_timeout_s; the outage is logged once.
-        """
-        now_s = time.monotonic()
-        if self.current_wait_since_s is None:
-            self.current_wait_since_s = now_s
-        if not self.current_outage and now_s - self.current_wait_since_s < self.current_timeout_s:
-            return None
-        latest = max(self.windows, default=None)
-        if not self.current_outage:
-            self.current_outage = True
-            source = 'zero current' if latest is None else f'cached window {latest}'
-            self.get_logger().error(
-                f'current service silent for {now_s - self.current_wait_since_s:.1f} s: '
-                f'planning on the {source} until it answers')
-        return np.zeros(2) if latest is None else self.windows[latest].at(point, time_s)
-
     def on_current(self, plan: WindowRequest, future: Any) -> None:
-        """Store an answered window; a refusal or malformed answer is retried."""
-        self.in_flight.pop(plan.index, None)
-        if self.requested.get(plan.index) is not plan:
-            return
+        """Keep an answered window; a refusal or malformed answer is asked for again."""
         response = future.result()
+        if response is None or not response.success:
+            self.current.refused(plan)
+            self.reject(f'a current answer for window {plan.index}: '
+                        + (response.message if response is not None else 'no response'))
+            return
         try:
-            if response is None or not response.success:
-                raise ValueError(response.message if response is not None else 'no response')
-            self.windows[plan.index] = plan.window(response.u, response.v)
+            back = self.current.answered(plan, response.u, response.v)
         except ValueError as error:
             self.reject(f'a current answer for window {plan.index}: {error}')
             return
-        self.current_wait_since_s = None
-        if self.current_outage:
-            self.current_outage = False
-            self.get_logger().info(f'current service back: window {plan.index} received')
+        if back:
+            self.get_logger().info(back)
         self.process()
 
     def process(self) -> None:
@@ -366,18 +275,20 @@ class PlannerNode(Node):
                 self.answer_inactive(msg)
                 continue
             own = view.positions_by_id[self.auv_id]
-            mixture = self.snapshot_at(time_s)
-            obstacles = self.obstacles_at(msg, time_s)
+            mixture = self.snapshots.at(time_s)
+            obstacles = self.obstacles.at(msg.obstacles_known, time_s)
             current = self.current_at(own, time_s)
             if mixture is None or obstacles is None:
                 self.report_input_wait(msg, mixture is None, obstacles is None)
                 return
             if current is None:
-                current = self.fallback_current(own, time_s)
+                current, outage = self.current.fallback(own, time_s)
+                if outage:
+                    self.get_logger().error(outage)
                 if current is None:
                     return
             else:
-                self.current_wait_since_s = None
+                self.current.served()
             self.pending.popleft()
             self.answer(msg, time_s, view, mixture, obstacles, current)
 
@@ -397,7 +308,7 @@ class PlannerNode(Node):
             missing.append(f'{topics.GOAL_PDF} (snapshots held: {len(self.snapshots)}, '
                            f'publishers: {self.pdf_subscription.get_publisher_count()})')
         if obstacles_missing:
-            missing.append(f'{topics.OBSTACLES} ({self.obstacle_entries} of '
+            missing.append(f'{topics.OBSTACLES} ({self.obstacles.entries} of '
                            f'{msg.obstacles_known} obstacles, publishers: '
                            f'{self.obstacle_subscription.get_publisher_count()})')
         self.get_logger().warning(f'step {msg.step} has waited {waited_s:.1f} s for '
@@ -412,7 +323,7 @@ class PlannerNode(Node):
             self.out_of_mission = True
             self.get_logger().info(f'step {msg.step}: AUV {self.auv_id} is inactive, out of '
                                    'the mission: answering with speed 0, nothing planned')
-        self.publisher.publish(heading_command_cdr(
+        self.publisher.publish(encode_heading_command(
             stamp=msg.stamp, auv_id=self.auv_id, step=msg.step,
             heading_rad=float(self.planner.last_heading_rad), speed_mps=0.0,
             gradient=(0.0, 0.0)))
@@ -429,13 +340,13 @@ class PlannerNode(Node):
         field = self.planner.field
         if field.mixture is not mixture:
             field.set_mixture(mixture)
-        key = (self.obstacle_version, len(obstacles))
+        key = (self.obstacles.version, len(obstacles))
         if key != self.obstacle_key:
             self.planner.set_obstacles(obstacles)
-            if self.lloyd is not None:
-                self.lloyd.set_obstacles(obstacles)
+            if self.steering is not None:
+                self.steering.set_obstacles(obstacles)
             self.obstacle_key = key
-        if self.baseline.mode != 'pdf':
+        if self.steering is not None:
             self.answer_baseline(msg, view, mixture)
             return
         decision = self.planner.step(
@@ -444,7 +355,7 @@ class PlannerNode(Node):
             steered_by_id=view.steered_by_id)
         terms = decision.terms
         gradient = terms.gradient
-        self.publisher.publish(heading_command_cdr(
+        self.publisher.publish(encode_heading_command(
             stamp=msg.stamp, auv_id=self.auv_id, step=msg.step,
             heading_rad=float(decision.heading_rad),
             speed_mps=float(self.planner.params.speed_mps), gradient=gradient,
@@ -456,39 +367,16 @@ class PlannerNode(Node):
 
     def answer_baseline(self, msg: FleetPayload, view: FleetView,
                         mixture: GaussianMixture) -> None:
-        """Publish a baseline's command (pdf_planner.core.baselines): station or Lloyd.
-
-        Lloyd partitions among the steered AUVs: an unsteered one's cell goes to the others.
-        """
-        own = view.positions_by_id[self.auv_id]
-        if self.home_m is None:
-            self.home_m = own.copy()
-        settings, speed_max = self.baseline, self.planner.params.speed_mps
-        steering = np.zeros(2)
-        obstacle_gradient = np.zeros(2)
-        if self.lloyd is not None:
-            ids = msg.auv_id[view.rows]
-            steered = ~msg.stale[view.rows]
-            steered[view.own] = True
-            order = np.flatnonzero(steered)[np.argsort(ids[steered], kind='stable')]
-            centroid = self.lloyd.centroid(
-                int(np.flatnonzero(order == view.own)[0]),
-                np.column_stack([msg.x[view.rows], msg.y[view.rows]])[order], mixture)
-            obstacle_gradient = self.planner.field.obstacle(own)[1]
-            steering = lloyd_steering(own, centroid, obstacle_gradient)
-            _, speed = approach(own, centroid, speed_max_mps=speed_max,
-                                time_constant_s=settings.time_constant_s)
-            heading = (math.atan2(steering[1], steering[0]) if np.any(steering)
-                       else self.planner.last_heading_rad)
-        else:
-            heading, speed = approach(own, self.home_m, speed_max_mps=speed_max,
-                                      time_constant_s=settings.time_constant_s)
-        self.planner.last_heading_rad = heading
-        self.publisher.publish(heading_command_cdr(
-            stamp=msg.stamp, auv_id=self.auv_id, step=msg.step, heading_rad=float(heading),
-            speed_mps=float(speed), gradient=-steering,
-            attraction_gradient=-steering - obstacle_gradient,
-            obstacle_gradient=obstacle_gradient))
+        """Publish a baseline's command (pdf_planner.core.baselines): station or Lloyd."""
+        command = self.steering.command(self.auv_id, view.steered_by_id, mixture,
+                                        self.planner.field, self.planner.last_heading_rad)
+        self.planner.last_heading_rad = command.heading_rad
+        self.publisher.publish(encode_heading_command(
+            stamp=msg.stamp, auv_id=self.auv_id, step=msg.step,
+            heading_rad=float(command.heading_rad), speed_mps=float(command.speed_mps),
+            gradient=-command.steering,
+            attraction_gradient=-command.steering - command.obstacle_gradient,
+            obstacle_gradient=command.obstacle_gradient))
         self.answered += 1
 
 

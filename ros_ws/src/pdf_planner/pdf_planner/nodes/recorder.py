@@ -2,27 +2,23 @@
 from __future__ import annotations
 
 import errno
-import sys
+import threading
 import time
 from functools import partial
 from pathlib import Path
 from typing import Sequence
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from pdf_planner.bag import BagError, BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE_BYTES, \
     message_class
 from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.files import DISK_FULL_EXIT
-from pdf_planner.nodes.executors import freeze_startup_objects, spin_in_bursts, stop_signals
-from pdf_planner.stack_dumps import enable_stack_dumps
+from pdf_planner.nodes.executors import run_nodes, spin_in_bursts
 
 DEFAULT_EXCLUDED = ['/rosout', '/parameter_events']
 
@@ -62,7 +58,7 @@ class Recorder(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('recorder', **kwargs)
         self.declare_parameter('scenario', str(default_scenario_path()), ParameterDescriptor(
-            description='scenario YAML, embedded in the bag with its ground-truth obstacles'))
+            description='path of the scenario YAML, embedded in the bag with its obstacles'))
         self.declare_parameter('output_dir', '', ParameterDescriptor(
             description="bag directory to create; '' for rosbag2_<date>-<time> here"))
         topics = self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
@@ -195,8 +191,8 @@ class Recorder(Node):
         try:
             self.writer.close()
         except OSError as error:
-            self.get_logger().error(f'bag not finalized ({error}): recover it with '
-                                    'pdf_planner.bag.recover_bag (scripts/replay.sh --recover)')
+            self.get_logger().error(f'bag not finalized ({error}): the mission runner mends it '
+                                    '(pdf_planner.bag.recover_bag)')
             return
         self.get_logger().info(f'bag finalized: {self.message_count} messages in '
                                f'{self.writer.path}')
@@ -207,42 +203,38 @@ class Recorder(Node):
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> int:
+def record_until_drained(recorder: Recorder, stopped: threading.Event) -> None:
+    """Take messages in bursts until a stop signal and what is still queued then: until none
+    arrived for DRAIN_QUIET_S, at most DRAIN_LIMIT_S after the signal (a recorder that fell
+    behind its publishers catches up); at once if the bag cannot be written."""
+    stopped_at_s: list[float] = []
+
+    def drained() -> bool:
+        if recorder.failure is not None:
+            return True
+        if not stopped.is_set():
+            return False
+        if not stopped_at_s:
+            stopped_at_s.append(time.monotonic())
+        return (recorder.quiet_for(DRAIN_QUIET_S)
+                or time.monotonic() - stopped_at_s[0] > DRAIN_LIMIT_S)
+
+    spin_in_bursts(recorder, until=drained, period_s=BURST_PERIOD_S)
+
+
+def main(args: list[str] | None = None) -> None:
     """Record until SIGINT or SIGTERM and what is still queued then, then finalize the bag
-    (also on any other exit)."""
-    enable_stack_dumps()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    with stop_signals() as stop:
-        try:
-            recorder = Recorder()
-        except ValueError as error:                 # BagError, ScenarioError, bad parameters
-            print(f'recorder: {error}', file=sys.stderr)
-            rclpy.try_shutdown()
-            return 1
-        freeze_startup_objects()
-        stopped_at_s: list[float] = []
+    (also on any other exit); exit DISK_FULL_EXIT if the bag could not be written."""
+    nodes: list[Recorder] = []
 
-        def drained() -> bool:
-            """Once stopped, whether the subscriptions' queues are empty (or DRAIN_LIMIT_S
-            passed)."""
-            if recorder.failure is not None:
-                return True
-            if not stop.is_set():
-                return False
-            if not stopped_at_s:
-                stopped_at_s.append(time.monotonic())
-            return (recorder.quiet_for(DRAIN_QUIET_S)
-                    or time.monotonic() - stopped_at_s[0] > DRAIN_LIMIT_S)
+    def make_nodes() -> list[Recorder]:
+        nodes.append(Recorder())
+        return nodes
 
-        try:
-            spin_in_bursts(recorder, until=drained, period_s=BURST_PERIOD_S)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            recorder.destroy_node()
-            rclpy.try_shutdown()
-    return DISK_FULL_EXIT if recorder.failure is not None else 0
+    run_nodes('recorder', make_nodes, args=args,
+              run=lambda built, stopped: record_until_drained(built[0], stopped),
+              exit_code=lambda: DISK_FULL_EXIT if nodes and nodes[0].failure else 0)
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    main()

@@ -2,27 +2,24 @@
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import threading
 import time
 from typing import Iterator
 
-import rclpy
-from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
-from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
 from pdf_planner.bag import bag_metadata, BagError, iter_raw_messages, message_class, \
     RawBagMessage, TopicInfo
+from pdf_planner.msgs.time import stamp_of_ns
+from pdf_planner.nodes.executors import run_nodes
 from pdf_planner.nodes.topics import CLOCK, CURRENT_MODEL, GOAL_PDF, LATCHED, OBSTACLES, STEPPED
 
 LATCHED_TOPICS = frozenset({GOAL_PDF, OBSTACLES, CURRENT_MODEL})
@@ -53,8 +50,7 @@ def with_clock(messages: Iterator[RawBagMessage], *, has_clock: bool
     last_ns = None
     for message in messages:
         if not has_clock and message.log_time_ns != last_ns:
-            seconds, nanoseconds = divmod(message.log_time_ns, 1_000_000_000)
-            data = serialize_message(Clock(clock=Time(sec=seconds, nanosec=nanoseconds)))
+            data = serialize_message(Clock(clock=stamp_of_ns(message.log_time_ns)))
             yield RawBagMessage(CLOCK, CLOCK_TYPE, message.log_time_ns, message.log_time_ns,
                                 data)
             last_ns = message.log_time_ns
@@ -154,28 +150,17 @@ def parse_arguments(argv: list[str]) -> list[Parameter]:
     return [Parameter(name, value=value) for name, value in overrides if value is not None]
 
 
-def main(args: list[str] | None = None) -> int:
+def main(args: list[str] | None = None) -> None:
     """Replay the bag once and exit (early on SIGINT / SIGTERM)."""
     argv = sys.argv if args is None else args
     overrides = parse_arguments(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    try:
-        replay = Replay(parameter_overrides=overrides)
-    except ValueError as error:                 # BagError, bad parameters
-        print(f'replay: {error}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 1
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: replay.stop.set())
-    try:
-        replay.play()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        replay.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+
+    def play(nodes: list[Replay], stopped: threading.Event) -> None:
+        nodes[0].stop = stopped
+        nodes[0].play()
+
+    run_nodes('replay', lambda: [Replay(parameter_overrides=overrides)], args=argv, run=play)
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    main()

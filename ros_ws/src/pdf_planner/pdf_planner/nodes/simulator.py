@@ -6,7 +6,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -18,23 +17,18 @@ from pdf_planner.core.mission import MissionSetup, MissionStatistics
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.core.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.files import write_json_atomically
+from pdf_planner.msgs.fleet import encode_fleet_state
+from pdf_planner.msgs.heading import decode_heading_command
+from pdf_planner.msgs.mixture import decode_mixture
+from pdf_planner.msgs.time import Stamped, stamp_of
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
-from pdf_planner.nodes.fleet_messages import fleet_state_cdr
-from pdf_planner.nodes.heading_messages import command_of
-from pdf_planner.nodes.mixture_messages import mixture_from_msg
 from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
                                   HeadingCommand, ObstacleDetection, ObstacleMap)
 
 
 COLLISION_KINDS = {OBSTACLE: CollisionEvent.KIND_OBSTACLE, AUV: CollisionEvent.KIND_VEHICLE,
                    BOUNDARY: CollisionEvent.KIND_BOUNDARY}
-
-
-def stamp_of(time_s: float) -> Time:
-    """builtin_interfaces/Time of a simulated time in seconds."""
-    seconds = math.floor(time_s)
-    return Time(sec=int(seconds), nanosec=int(round((time_s - seconds) * 1e9)))
 
 
 class SimulatorNode(Node):
@@ -152,7 +146,7 @@ class SimulatorNode(Node):
         if self.setup is not None or self.started:
             return
         try:
-            mixture = mixture_from_msg(msg)
+            mixture = decode_mixture(msg)
         except ValueError as error:
             self.get_logger().warning(f'dropped a goal PDF snapshot: {error}')
             return
@@ -223,7 +217,7 @@ class SimulatorNode(Node):
         if not self.started or self.finished:
             return
         try:
-            auv_id, step, course_rad, speed_mps = command_of(data)
+            auv_id, step, course_rad, speed_mps = decode_heading_command(data)
         except ValueError as error:
             self.get_logger().warning(f'dropped a HeadingCommand: {error}')
             return
@@ -298,10 +292,10 @@ class SimulatorNode(Node):
         allowed_s = self.step_deadline_s if deadline_s is None else deadline_s
         self.barrier.begin_step(self.step_index, deadline_s=time.monotonic() + allowed_s)
 
-    def fleet_message(self, stamp: Time) -> bytes:
+    def fleet_message(self, stamp: Stamped) -> bytes:
         """The FleetState payload of the current step."""
         fleet = self.setup.dynamics
-        return fleet_state_cdr(
+        return encode_fleet_state(
             stamp=stamp, step=self.step_index, obstacles_known=len(self.known_obstacles),
             auv_ids=np.arange(self.setup.auv_count), positions_m=fleet.positions_m,
             ground_velocity_mps=fleet.ground_velocity_mps,

@@ -1,0 +1,37 @@
+"""Simulated time as builtin_interfaces/Time and back: the one conversion every node uses."""
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+from builtin_interfaces.msg import Time
+
+NANOSECONDS = 1_000_000_000
+
+
+class Stamped(Protocol):
+    """Anything with sec and nanosec (a Time, a decoded payload's stamp)."""
+
+    sec: int
+    nanosec: int
+
+
+def stamp_of(time_s: float) -> Time:
+    """The Time of time_s [s]: whole seconds, and the rest rounded to the nanosecond (carried
+    into the seconds when it rounds to a whole one)."""
+    seconds = math.floor(time_s)
+    nanoseconds = int(round((time_s - seconds) * NANOSECONDS))
+    if nanoseconds == NANOSECONDS:
+        seconds, nanoseconds = seconds + 1, 0
+    return Time(sec=int(seconds), nanosec=nanoseconds)
+
+
+def stamp_of_ns(nanoseconds: int) -> Time:
+    """The Time of an integer number of nanoseconds."""
+    seconds, rest = divmod(int(nanoseconds), NANOSECONDS)
+    return Time(sec=seconds, nanosec=rest)
+
+
+def seconds_of(stamp: Stamped) -> float:
+    """A Time (or anything stamped like one) in seconds."""
+    return stamp.sec + 1e-9 * stamp.nanosec

@@ -1,0 +1,23 @@
+"""Simulated time <-> builtin_interfaces/Time: one conversion, rounding carried into seconds."""
+from __future__ import annotations
+
+import pytest
+
+from pdf_planner.msgs.time import seconds_of, stamp_of, stamp_of_ns
+
+
+@pytest.mark.parametrize('time_s, sec, nanosec', [
+    (0.0, 0, 0), (32400.0, 32400, 0), (12.25, 12, 250_000_000),
+    (1.9999999996, 2, 0),                  # rounds to a whole second: carried
+    (0.0000000004, 0, 0), (7.0000000006, 7, 1),
+])
+def test_stamps_round_to_the_nanosecond_and_carry(time_s, sec, nanosec):
+    stamp = stamp_of(time_s)
+    assert (stamp.sec, stamp.nanosec) == (sec, nanosec)
+    assert seconds_of(stamp) == pytest.approx(time_s, abs=1e-9)
+
+
+def test_nanoseconds_and_seconds_agree():
+    stamp = stamp_of_ns(32_400_000_000_123)
+    assert (stamp.sec, stamp.nanosec) == (32400, 123)
+    assert stamp_of_ns(0) == stamp_of(0.0)
