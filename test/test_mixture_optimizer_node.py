@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -62,7 +63,10 @@ def clock_at(seconds: float) -> Clock:
     return Clock(clock=Time(sec=int(seconds), nanosec=0))
 
 
-def test_snapshots_follow_the_clock_and_reach_late_joiners(tmp_path):
+@contextmanager
+def optimizer_with_probe(tmp_path):
+    """The optimizer on the small scenario and a probe node that publishes /clock and keeps the
+    snapshots received, spinning, the first snapshot in."""
     path = write(tmp_path, small_raw())
     with ros_context() as context:
         optimizer = make_node(context, path)
@@ -73,59 +77,55 @@ def test_snapshots_follow_the_clock_and_reach_late_joiners(tmp_path):
         clock = probe.create_publisher(Clock, topics.CLOCK, 10)
         with spinning(context, optimizer, probe) as executor:
             assert spin_until(executor, lambda: len(received) == 1, timeout_s=60.0)
-            first = received[0]
-            assert (first.time_s, first.collocation_index) == (0.0, -1)
-            assert math.isnan(first.track_detection_probability)
-            check_distribution(first)
+            yield context, optimizer, received, clock, executor
 
-            for seconds, expected in [(650.0, 2), (10800.0, 3), (10850.0, 3), (11450.0, 4)]:
-                clock.publish(clock_at(seconds))
-                assert spin_until(executor, lambda: optimizer._latest_clock_s == seconds
-                                  and len(received) == expected, timeout_s=10.0), seconds
-            assert [msg.time_s for msg in received] == [0.0, 600.0, 10800.0, 11400.0]
-            for msg in received:
-                check_distribution(msg)
-            at_t1 = received[2]
-            assert at_t1.collocation_index == 0
-            assert at_t1.stamp.sec == 10800
-            result = optimizer.result
-            np.testing.assert_allclose(at_t1.weights, result.schedule.weights[0])
-            assert at_t1.track_detection_probability == pytest.approx(
-                result.optimized_probability[0])
-            assert (at_t1.track_detection_probability
-                    >= at_t1.uniform_track_detection_probability > 0.0)
-            assert received[3].collocation_index == -1
 
-            late = rclpy.create_node('late_joiner', context=context)
-            latched: list[GaussianMixtureMsg] = []
-            late.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, latched.append,
-                                     topics.LATCHED)
-            executor.add_node(late)
-            assert spin_until(executor, lambda: bool(latched), timeout_s=10.0)
-            assert [msg.time_s for msg in latched] == [11400.0]
-            executor.remove_node(late)
-            late.destroy_node()
+def test_snapshots_follow_the_clock_and_reach_late_joiners(tmp_path):
+    with optimizer_with_probe(tmp_path) as (context, optimizer, received, clock, executor):
+        first = received[0]
+        assert (first.time_s, first.collocation_index) == (0.0, -1)
+        assert math.isnan(first.track_detection_probability)
+        check_distribution(first)
+
+        for seconds, expected in [(650.0, 2), (10800.0, 3), (10850.0, 3), (11450.0, 4)]:
+            clock.publish(clock_at(seconds))
+            assert spin_until(executor, lambda: optimizer._latest_clock_s == seconds
+                              and len(received) == expected, timeout_s=10.0), seconds
+        assert [msg.time_s for msg in received] == [0.0, 600.0, 10800.0, 11400.0]
+        for msg in received:
+            check_distribution(msg)
+        at_t1 = received[2]
+        assert at_t1.collocation_index == 0
+        assert at_t1.stamp.sec == 10800
+        result = optimizer.result
+        np.testing.assert_allclose(at_t1.weights, result.schedule.weights[0])
+        assert at_t1.track_detection_probability == pytest.approx(
+            result.optimized_probability[0])
+        assert (at_t1.track_detection_probability
+                >= at_t1.uniform_track_detection_probability > 0.0)
+        assert received[3].collocation_index == -1
+
+        late = rclpy.create_node('late_joiner', context=context)
+        latched: list[GaussianMixtureMsg] = []
+        late.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, latched.append,
+                                 topics.LATCHED)
+        executor.add_node(late)
+        assert spin_until(executor, lambda: bool(latched), timeout_s=10.0)
+        assert [msg.time_s for msg in latched] == [11400.0]
+        executor.remove_node(late)
+        late.destroy_node()
 
 
 def test_a_clock_from_elsewhere_costs_one_snapshot_and_does_not_silence_the_node(tmp_path):
     """A /clock outside the mission is ignored; one at another time of it is answered with that
     period's snapshot, and the simulator's next /clock gets its own period's again."""
-    path = write(tmp_path, small_raw())
-    with ros_context() as context:
-        optimizer = make_node(context, path)
-        probe = rclpy.create_node('goal_pdf_probe', context=context)
-        received: list[GaussianMixtureMsg] = []
-        probe.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, received.append,
-                                  topics.LATCHED)
-        clock = probe.create_publisher(Clock, topics.CLOCK, 10)
-        with spinning(context, optimizer, probe) as executor:
-            assert spin_until(executor, lambda: len(received) == 1, timeout_s=60.0)
-            for seconds, expected in [(1e9, 1), (30000.0, 2), (650.0, 3), (700.0, 3),
-                                      (1250.0, 4)]:
-                clock.publish(clock_at(seconds))
-                assert spin_until(executor, lambda: len(received) == expected, timeout_s=10.0)
-                assert not spin_until(executor, lambda: len(received) > expected,
-                                      timeout_s=0.3), seconds
+    with optimizer_with_probe(tmp_path) as (_, _, received, clock, executor):
+        for seconds, expected in [(1e9, 1), (30000.0, 2), (650.0, 3), (700.0, 3),
+                                  (1250.0, 4)]:
+            clock.publish(clock_at(seconds))
+            assert spin_until(executor, lambda: len(received) == expected, timeout_s=10.0)
+            assert not spin_until(executor, lambda: len(received) > expected,
+                                  timeout_s=0.3), seconds
     assert [msg.time_s for msg in received] == [0.0, 30000.0, 600.0, 1200.0]
 
 

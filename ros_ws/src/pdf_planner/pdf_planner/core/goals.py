@@ -30,7 +30,7 @@ from numba import njit
 
 from pdf_planner.core.geometry import polygon_distances
 from pdf_planner.core.mixture import FAR_FIELD_MIN_WEIGHT, GaussianMixture
-from pdf_planner.core.scenario import Roi, ScenarioError, as_float
+from pdf_planner.core.scenario import Roi, fields_from_section
 
 
 @dataclass(frozen=True)
@@ -58,16 +58,10 @@ class GoalSettings:
         Raises:
             ScenarioError: naming the offending field.
         """
-        section = section or {}
-        if not isinstance(section, Mapping):
-            raise ScenarioError(f'planner.goals: expected a mapping, got {section!r}')
-        defaults = cls()
-        values = {}
-        for key in ('cell_m', 'exclusion_m', 'clearance_m', 'arrival_m'):
-            values[key] = as_float(section.get(key, getattr(defaults, key)),
-                                   f'planner.goals.{key}', minimum=0.0,
-                                   strictly_positive=key != 'clearance_m')
-        return cls(**values)
+        return cls(**fields_from_section(
+            section, 'planner.goals', cls(),
+            floats=('cell_m', 'exclusion_m', 'clearance_m', 'arrival_m'),
+            nonnegative=('clearance_m',)))
 
 
 @njit(cache=True)

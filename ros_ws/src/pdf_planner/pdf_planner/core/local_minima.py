@@ -29,7 +29,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from pdf_planner.core.potential import PotentialField
-from pdf_planner.core.scenario import ScenarioError, as_float, as_int
+from pdf_planner.core.scenario import fields_from_section
 
 FILL_MARGIN = 1e-2
 """A flooded cell must lie below the trap's floor by this fraction of what the trap's attraction
@@ -57,19 +57,10 @@ class EscapeParams:
         Raises:
             ScenarioError: naming the offending field.
         """
-        section = section or {}
-        if not isinstance(section, Mapping):
-            raise ScenarioError(f'planner.escape: expected a mapping, got {section!r}')
-        defaults = cls()
-        values: dict[str, Any] = {}
-        for key in ('window_steps', 'kick_steps'):
-            values[key] = as_int(section.get(key, getattr(defaults, key)),
-                                 f'planner.escape.{key}', minimum=1)
-        for key in ('progress_ratio', 'opposition_ratio', 'station_tolerance', 'fill_cell_m',
-                    'fill_radius_m', 'escape_gain'):
-            values[key] = as_float(section.get(key, getattr(defaults, key)),
-                                   f'planner.escape.{key}', strictly_positive=True)
-        return cls(**values)
+        return cls(**fields_from_section(
+            section, 'planner.escape', cls(), integers=('window_steps', 'kick_steps'),
+            floats=('progress_ratio', 'opposition_ratio', 'station_tolerance', 'fill_cell_m',
+                    'fill_radius_m', 'escape_gain')))
 
 
 def flood_exit(values: np.ndarray, start: tuple[int, int], *,

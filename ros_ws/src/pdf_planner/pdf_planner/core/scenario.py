@@ -49,6 +49,28 @@ def as_float(value: Any, field: str, *, minimum: float | None = None,
     return number
 
 
+def fields_from_section(section: Any, where: str, defaults: Any, *,
+                        integers: Sequence[str] = (), floats: Sequence[str] = (),
+                        nonnegative: Sequence[str] = ()) -> dict[str, Any]:
+    """The fields of an optional section (None: all defaults), each validated: integers >= 1,
+    floats > 0 (>= 0 for those in nonnegative); a missing one takes defaults' value.
+
+    Raises:
+        ScenarioError: naming the section or the field (where.key).
+    """
+    section = section or {}
+    if not isinstance(section, Mapping):
+        raise ScenarioError(f'{where}: expected a mapping, got {section!r}')
+    values: dict[str, Any] = {}
+    for key in integers:
+        values[key] = as_int(section.get(key, getattr(defaults, key)), f'{where}.{key}',
+                             minimum=1)
+    for key in floats:
+        values[key] = as_float(section.get(key, getattr(defaults, key)), f'{where}.{key}',
+                               minimum=0.0, strictly_positive=key not in nonnegative)
+    return values
+
+
 def as_int(value: Any, field: str, *, minimum: int | None = None) -> int:
     """Convert a YAML scalar to an int no smaller than minimum, or raise ScenarioError."""
     if isinstance(value, bool) or not isinstance(value, int):
