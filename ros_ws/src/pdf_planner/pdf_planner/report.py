@@ -209,7 +209,8 @@ def run_metrics(run: RunData, *, tracks_per_time: int, seed: int) -> dict[str, A
     return {
         'run': run.name,
         'mode': planner.get('mode', 'pdf'),
-        'attraction': planner.get('attraction', 'paper'),
+        'attraction': (planner.get('attraction', 'paper') if planner.get('mode', 'pdf') == 'pdf'
+                       else None),
         'attraction_weight': planner.get('attraction_weight'),
         'energy_weight': planner.get('energy_weight'),
         'simulated_h': float((run.times_s[-1] - run.times_s[0]) / 3600.0),
@@ -470,18 +471,23 @@ def figure_detection(metrics: list[dict[str, Any]], out: Path) -> Path:
 
 def figure_following(metrics: list[dict[str, Any]], out: Path) -> Path:
     """Does the fleet follow f*? Its f* mass in the FOVs and energy distance to f* over time
-    (solid), each beside the level of as many sensors sampled from f* (dashed)."""
-    figure, (left, right) = plt.subplots(1, 2, figsize=(13, 4.8))
-    for row in metrics:
+    (solid), beside the level of as many sensors sampled from f* (dashed, once per goal PDF:
+    runs on the same f* share it)."""
+    figure, (left, right) = plt.subplots(1, 2, figsize=(13, 5.2))
+    colors = plt.get_cmap('tab20')(np.linspace(0.0, 1.0, max(len(metrics), 2)))
+    sampled_drawn: set[float] = set()
+    for row, color in zip(metrics, colors):
         series = row['series']
         hours = np.asarray(series['sample_s']) / 3600.0
-        line, = left.plot(hours, series['fov_mass'], label=row['run'])
-        left.plot(hours, series['sampled_fov_mass'], linestyle='--', color=line.get_color(),
-                  linewidth=0.8)
-        right.plot(hours, np.asarray(series['energy_distance_m']) / KM, color=line.get_color(),
-                   label=row['run'])
-        right.plot(hours, np.asarray(series['sampled_energy_distance_m']) / KM,
-                   linestyle='--', color=line.get_color(), linewidth=0.8)
+        left.plot(hours, series['fov_mass'], color=color, label=row['run'])
+        right.plot(hours, np.asarray(series['energy_distance_m']) / KM, color=color)
+        key = round(float(np.nanmean(series['sampled_energy_distance_m'])), -2)
+        if key not in sampled_drawn:
+            sampled_drawn.add(key)
+            style = dict(linestyle='--', color='black', linewidth=0.9,
+                         label='n samples of f*' if len(sampled_drawn) == 1 else None)
+            left.plot(hours, series['sampled_fov_mass'], **style)
+            right.plot(hours, np.asarray(series['sampled_energy_distance_m']) / KM, **style)
     left.set_ylabel('f* mass inside the union of the FOVs')
     left.set_ylim(0.0, 1.0)
     right.set_ylabel('energy distance from the fleet to f* [km]')
@@ -489,9 +495,9 @@ def figure_following(metrics: list[dict[str, Any]], out: Path) -> Path:
     for axis in (left, right):
         axis.set_xlabel('time [h]')
         axis.grid(alpha=0.3)
-    left.legend(fontsize=8)
-    figure.suptitle('Following the goal PDF: each run (solid) beside n sensors sampled from f* '
-                    '(dashed, 16 draws)')
+    left.legend(fontsize=7, ncol=2)
+    figure.suptitle('Following the goal PDF: each run (solid) beside n sensors sampled from its '
+                    'f* (dashed, 16 draws)')
     return _save(figure, out / 'fig_following.png')
 
 
