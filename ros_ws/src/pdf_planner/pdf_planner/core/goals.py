@@ -1,8 +1,8 @@
 """Goals on the goal PDF for the `goals` attraction: n points picked from f*, one per AUV.
 
-The attraction of eq. 15 vanishes a few sigma from the modes of f* (about 1e-10 per m at the
-deployment line of the paper's mission, against 1e-5 for the current's term), so a fleet far
-from f* never feels it. The `goals` attraction gives every AUV a point of f* to head for:
+The attraction of eq. 15 vanishes a few sigma from the modes of f*, orders of magnitude below the
+current's term, so a fleet far from f* never feels it. The `goals` attraction gives every AUV a
+point of f* to head for:
 
 * picking (the likelihood update of eqs. 13-14 with the goals as the sensors): the maximum of f*
   on a grid over the free part of W is the first goal; a disk of radius `exclusion_m` around it

@@ -9,8 +9,9 @@ import numpy as np
 from pdf_planner.core import potential
 from pdf_planner.core.current_cache import CurrentCacheSettings, CurrentWindow
 from pdf_planner.core.fleet_view import split_fleet
-from pdf_planner.core.goals import GoalAssignment
+from pdf_planner.core.goals import GoalAssignment, GoalSettings
 from pdf_planner.core.local_minima import EscapeParams, LocalMinimumEscape
+from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.potential import PeerIndex, PlannerParams, PotentialField, PotentialTerms
 from pdf_planner.core.scenario import Roi, Scenario
 
@@ -104,6 +105,10 @@ def compile_kernels() -> None:
     the sources), so that the planners of a first mission do not each compile them while it
     starts; scripts/setup.sh calls this."""
     potential.compile_kernels()
+    roi = Roi(length_x_m=10000.0, length_y_m=10000.0)
+    mixture = GaussianMixture(means=[[5000.0, 5000.0]], covariances=[np.eye(2) * 1e6],
+                              weights=[1.0], roi=roi)
+    GoalAssignment(GoalSettings(cell_m=2000.0, clearance_m=0.0), roi).pick(mixture, 2)
     payload = bytes(16)       # read-only arrays, as a node reads a fleet state's payload
     split_fleet(np.arange(2), np.frombuffer(payload), np.frombuffer(payload),
                 np.frombuffer(payload, bool, 2), np.frombuffer(payload, bool, 2), own_id=0,
