@@ -1,4 +1,5 @@
-"""Where the fleet starts: listed positions checked, sampled ones drawn from f*(x, t_0)."""
+"""Where the fleet starts: listed positions checked, a grid for any size, sampled positions drawn
+from f*(x, t_0)."""
 from __future__ import annotations
 
 import copy
@@ -6,7 +7,8 @@ import copy
 import numpy as np
 import pytest
 
-from pdf_planner.core.deployment import Deployment, sample_positions, wall_distance
+from pdf_planner.core.deployment import (Deployment, deploy_counted_fleet, sample_positions,
+                                         wall_distance)
 from pdf_planner.core.geometry import polygon_distances
 from pdf_planner.core.mission import MissionSetup
 from pdf_planner.core.mixture import GaussianMixture, MixtureSchedule
@@ -108,3 +110,46 @@ def test_validation_refuses_a_sampled_fleet_that_the_scenario_cannot_place():
     raw = with_fleet(initial_positions='sampled', clearance_m=30000.0)
     with pytest.raises(ScenarioError, match='could not place 12 AUVs'):
         validate_mission(scenario_from_mapping(raw))
+
+
+@pytest.mark.parametrize('count', [1, 13, 50, 200])
+def test_a_grid_fleet_of_any_size_lies_in_w_clear_of_the_obstacles_and_apart(count):
+    scenario = scenario_from_mapping(with_fleet(count=count, initial_positions='grid'))
+    deployment = Deployment.from_scenario(scenario)
+    positions = deployment.positions()
+    assert positions.shape == (count, 2)
+    np.testing.assert_array_equal(positions, Deployment.from_scenario(scenario).positions())
+    assert all(scenario.roi.contains(point) for point in positions)
+    for polygon in deployment.polygons:
+        assert np.all(polygon_distances(positions, polygon) > deployment.clearance_m)
+    if count > 1:
+        gaps = np.hypot(*(positions[:, None] - positions[None]).transpose(2, 0, 1))
+        assert gaps[np.triu_indices(count, 1)].min() > 2000.0     # cells of kilometres
+    validate_mission(scenario)
+
+
+def test_a_grid_too_fine_for_the_collision_distance_is_refused():
+    raw = with_fleet(count=500, initial_positions='grid')
+    raw['obstacles']['collision_distance_m'] = 4000.0
+    with pytest.raises(ScenarioError, match='grid cannot place 500 AUVs more than 4000 m apart'):
+        Deployment.from_scenario(scenario_from_mapping(raw))
+
+
+def test_a_listed_fleet_of_another_size_is_refused_with_the_rules_that_fit():
+    with pytest.raises(ScenarioError, match=r'12 positions listed for fleet.count = 13; list '
+                       r'13, or deploy by a rule: fleet.initial_positions: grid or sampled'):
+        Deployment.from_scenario(scenario_from_mapping(with_fleet(count=13)))
+
+
+def test_a_fleet_resized_on_the_command_line_alone_is_deployed_on_the_grid():
+    raw = with_fleet(count=200)
+    assert 'deploying on the grid' in deploy_counted_fleet(raw, ['fleet.count=200'])
+    assert raw['fleet']['initial_positions'] == 'grid'
+    assert Deployment.from_scenario(scenario_from_mapping(raw)).positions().shape == (200, 2)
+    for assignments in (['fleet.count=200', 'fleet.initial_positions=sampled'],
+                        ['fleet.speed_mps=1.5']):
+        untouched = with_fleet(count=200)
+        assert deploy_counted_fleet(untouched, assignments) == ''
+        assert untouched['fleet']['initial_positions'] == 'listed'
+    same_size = paper_raw()
+    assert deploy_counted_fleet(same_size, ['fleet.count=12']) == ''

@@ -2,6 +2,8 @@
 
 * `listed` (the default): `fleet.initial_positions_m`, one point per AUV, as in the paper's
   Fig. 5a ("deployed at arbitrary locations");
+* `grid`: n points of a lattice of cells over W, the cells' centres that lie clear of the
+  obstacles, spread evenly over them (deterministic): a fleet of any size without a list;
 * `sampled`: n points drawn from the goal PDF at t_0, f*(x, t_0), seeded by the scenario seed,
   "the other possibility" of Sec. V ("first place the sensors at a set of n initial positions
   sampled from f(x, 0)"). The simulator draws them once the mixture_optimizer has published
@@ -14,6 +16,7 @@ distance, so that no AUV is lost at t_0; sampled positions keep the clearance fr
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from typing import Sequence
 
 import numpy as np
@@ -24,7 +27,7 @@ from pdf_planner.core.scenario import (Roi, Scenario, ScenarioError, as_float, a
                                        require)
 from pdf_planner.core.sensing import scenario_polygons
 
-RULES = ('listed', 'sampled')
+RULES = ('listed', 'grid', 'sampled')
 """fleet.initial_positions."""
 
 SAMPLING_ROUNDS = 1000
@@ -58,6 +61,36 @@ def sample_positions(mixture: GaussianMixture, *, count: int, seed: int,
                      f'of the obstacles and walls and {separation_m:g} m apart')
 
 
+def grid_positions(roi: Roi, *, count: int, polygons: Sequence[np.ndarray],
+                   clearance_m: float, separation_m: float) -> np.ndarray:
+    """count positions (count, 2) [m] at centres of a lattice of near-square cells over W.
+
+    The lattice is refined until count centres lie farther than clearance_m from every
+    obstacle; count of them, evenly spaced in row-major order, are taken.
+
+    Raises:
+        ValueError: if the cells would have to be no larger than separation_m.
+    """
+    columns = max(1, math.ceil(math.sqrt(count * roi.length_x_m / roi.length_y_m)))
+    while True:
+        rows = max(1, math.ceil(columns * roi.length_y_m / roi.length_x_m))
+        cell_m = min(roi.length_x_m / columns, roi.length_y_m / rows)
+        if cell_m <= separation_m:
+            raise ValueError(f'fleet.initial_positions: grid cannot place {count} AUVs more than '
+                             f'{separation_m:g} m apart and {clearance_m:g} m clear of the '
+                             'obstacles')
+        xs = (np.arange(columns) + 0.5) * roi.length_x_m / columns
+        ys = (np.arange(rows) + 0.5) * roi.length_y_m / rows
+        centres = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+        clear = np.ones(len(centres), dtype=bool)
+        for polygon in polygons:
+            clear &= polygon_distances(centres, polygon) > clearance_m
+        free = centres[clear]
+        if len(free) >= count:
+            return free[np.linspace(0, len(free) - 1, count).round().astype(int)]
+        columns += 1
+
+
 def wall_distance(point: np.ndarray, roi: Roi) -> float:
     """Distance [m] from a point inside W to the nearest ROI wall (negative outside)."""
     return float(min(point[0], roi.length_x_m - point[0], point[1], roi.length_y_m - point[1]))
@@ -73,7 +106,7 @@ class Deployment:
     clearance_m: float            # from obstacles (sampled: and the walls), >= the AUV radius
     separation_m: float           # AUVs start farther apart than this (collision distance)
     polygons: tuple[np.ndarray, ...]
-    listed_m: np.ndarray | None   # (count, 2) for the listed rule
+    listed_m: np.ndarray | None   # (count, 2) for the listed and grid rules
 
     @property
     def needs_goal_pdf(self) -> bool:
@@ -106,10 +139,21 @@ class Deployment:
         listed = None
         if rule == 'listed':
             listed = as_points(require(fleet, 'initial_positions_m', 'fleet'),
-                               'fleet.initial_positions_m', count=count)
+                               'fleet.initial_positions_m')
+            if len(listed) != count:
+                raise ScenarioError(
+                    f'fleet.initial_positions_m: {len(listed)} positions listed for '
+                    f'fleet.count = {count}; list {count}, or deploy by a rule: '
+                    'fleet.initial_positions: grid or sampled')
             check_positions(listed, roi=scenario.roi, polygons=polygons,
                             clearance_m=clearance, separation_m=separation,
                             field='fleet.initial_positions_m')
+        elif rule == 'grid':
+            try:
+                listed = grid_positions(scenario.roi, count=count, polygons=polygons,
+                                        clearance_m=clearance, separation_m=separation)
+            except ValueError as error:
+                raise ScenarioError(str(error)) from None
         return cls(rule=rule, count=count, seed=scenario.seed, clearance_m=clearance,
                    separation_m=separation, polygons=polygons, listed_m=listed)
 
@@ -126,6 +170,23 @@ class Deployment:
         return sample_positions(goal_pdf, count=self.count, seed=self.seed,
                                 polygons=self.polygons, clearance_m=self.clearance_m,
                                 separation_m=self.separation_m)
+
+
+def deploy_counted_fleet(raw: dict, assignments: Sequence[str]) -> str:
+    """Deploy on the grid when `--set fleet.count=N` resized a listed fleet and the command
+    line set no positions: so that a fleet of any size runs from the paper's scenario
+    directly. Changes raw in place; returns the line that says so ('' if nothing changed)."""
+    keys = {assignment.partition('=')[0] for assignment in assignments}
+    fleet = raw.get('fleet')
+    positions_set = keys & {'fleet.initial_positions', 'fleet.initial_positions_m'}
+    if ('fleet.count' not in keys or positions_set or not isinstance(fleet, dict)
+            or fleet.get('initial_positions', 'listed') != 'listed'
+            or not isinstance(fleet.get('initial_positions_m'), list)
+            or len(fleet['initial_positions_m']) == fleet.get('count')):
+        return ''
+    fleet['initial_positions'] = 'grid'
+    return (f"fleet.count = {fleet.get('count')} but {len(fleet['initial_positions_m'])} "
+            'positions listed: deploying on the grid (fleet.initial_positions: grid)')
 
 
 def check_positions(positions_m: np.ndarray, *, roi: Roi, polygons: Sequence[np.ndarray],
