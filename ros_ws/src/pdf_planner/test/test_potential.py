@@ -221,26 +221,14 @@ def test_two_auvs_approaching_turn_apart():
     assert np.linalg.norm(a - b) < 100.0
 
 
-def test_peer_index_tree_and_scan_agree():
-    rng = np.random.default_rng(3)
-    positions = rng.uniform(0.0, 90000.0, size=(1000, 2))
-    tree = PeerIndex(positions)
-    point = np.array([45000.0, 45000.0])
-    distances = np.hypot(*(point - tree.around(point, 10000.0)).T)
-    expected = np.hypot(*(point - positions).T)
-    assert sorted(distances[distances <= 10000.0]) == pytest.approx(
-        sorted(expected[expected <= 10000.0]))
-    assert len(PeerIndex(positions[:50]).around(point, 20000.0)) == 50   # a scan takes all
-
-
-def test_peers_indexed_by_a_tree_give_the_terms_of_scanned_ones():
+def test_the_terms_over_a_large_fleet_add_up_over_its_parts():
     rng = np.random.default_rng(4)
     angles = rng.uniform(0.0, 2.0 * math.pi, size=200)
     radii = rng.uniform(6000.0, 20000.0, size=200)
     point = np.array([45000.0, 45000.0])
     peers = point + radii[:, None] * np.stack([np.cos(angles), np.sin(angles)], axis=1)
     field = PotentialField(params(), ROI)
-    chunks = [PeerIndex(part) for part in np.array_split(peers, 4)]    # 50 each: scanned
+    chunks = [PeerIndex(part) for part in np.array_split(peers, 4)]
     value, gradient = field.repulsion(point, PeerIndex(peers))
     assert value > 0.0 and np.any(gradient)
     assert value == pytest.approx(sum(field.repulsion(point, c)[0] for c in chunks), rel=1e-12)

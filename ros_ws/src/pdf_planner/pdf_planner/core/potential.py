@@ -57,9 +57,6 @@ LENGTH_SCALE_M = 1000.0
 RHO_FLOOR_M = 1.0
 """Distances below this (and inside a C-obstacle) are clamped here so U stays finite."""
 
-BRUTE_FORCE_PEERS = 64
-"""PeerIndex scans up to this many peers directly and builds a k-d tree beyond."""
-
 CUTOUT_MODES = ('hard', 'smooth')
 
 ATTRACTION_MODES = ('paper', 'log_density', 'goals')
@@ -352,26 +349,21 @@ def _repulsion_at(x: float, y: float, peers: np.ndarray, gain: float,
 
 
 class PeerIndex:
-    """Positions of the other AUVs at one step, indexed for radius queries.
+    """Positions of the other AUVs at one step, for radius queries.
 
-    Up to BRUTE_FORCE_PEERS peers the compiled terms scan all of them, faster than any
-    pre-selection; beyond, a k-d tree (scipy cKDTree) keeps each query O(log N + k).
+    The compiled terms scan every peer and skip those out of reach: a few nanoseconds per
+    peer, where a k-d tree that each planner would build for its own query of each step costs
+    70-180 us for 200-1000 peers (benchmarks/bench_scale.py measures the fleet).
     """
 
     def __init__(self, positions_m: np.ndarray) -> None:
-        """Index (N, 2) peer positions [m] (the AUV itself excluded)."""
+        """Hold (N, 2) peer positions [m] (the AUV itself excluded)."""
         self.positions_m = np.ascontiguousarray(positions_m, dtype=float).reshape(-1, 2)
-        self._tree = None
-        if len(self.positions_m) > BRUTE_FORCE_PEERS:
-            from scipy.spatial import cKDTree   # here: only large fleets pay its import
-            self._tree = cKDTree(self.positions_m)
 
     def around(self, point: np.ndarray, radius_m: float) -> np.ndarray:
         """Positions (k, 2) [m] of a superset of the peers within radius_m of point: all of
-        them for a small fleet, the k-d tree's ball for a large one."""
-        if self._tree is None:
-            return self.positions_m
-        return self.positions_m[self._tree.query_ball_point(point, radius_m)]
+        them (the terms skip those farther)."""
+        return self.positions_m
 
 
 @dataclass(frozen=True)
