@@ -103,7 +103,9 @@ def main() -> None:
     trained_s = time.perf_counter() - began
 
     setup = MissionSetup.from_scenario(scenario)
-    planners = [AuvPlanner.from_scenario(scenario, auv_id=auv) for auv in range(setup.auv_count)]
+    first = AuvPlanner.from_scenario(scenario, auv_id=0)     # its goals serve every planner
+    planners = [first] + [AuvPlanner.from_scenario(scenario, auv_id=auv, goals=first.goals)
+                          for auv in range(1, setup.auv_count)]
     steps = scenario.time.step_count
     profiler = cProfile.Profile() if arguments.profile else None
     began = time.perf_counter()

@@ -64,8 +64,8 @@ def main() -> None:
     for node in nodes:
         node.publisher.publish = sent.append
         node.current.requested = EveryIndex()
-        node.on_pdf(snapshot)
-        node.on_obstacles(ObstacleMap(stamp=stamp_of(0.0)))
+        node.inputs.on_pdf(snapshot)
+        node.inputs.on_obstacles(ObstacleMap(stamp=stamp_of(0.0)))
         horizon_s = node.planner.current.horizon_s
         for index in range(int(scenario.time.end_s // horizon_s) + 1):
             node.current.windows[index] = whole_roi_window(index, scenario.roi, horizon_s)
@@ -83,7 +83,7 @@ def main() -> None:
         sent.clear()
         began = time.perf_counter()
         for node in nodes:
-            node.on_fleet(data)
+            node.inputs.on_fleet(data)
         per_step.append((time.perf_counter() - began) / count)
         if len(sent) != count:
             raise SystemExit(f'step {step}: {len(sent)} of {count} planners answered')

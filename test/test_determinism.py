@@ -1,4 +1,5 @@
-"""Same scenario and seed, different scheduling: the same trajectories, bit for bit."""
+"""Same scenario and seed, different scheduling or planner processes: the same trajectories,
+bit for bit."""
 from __future__ import annotations
 
 import numpy as np
@@ -11,6 +12,7 @@ from pdf_planner.nodes import topics
 from pdf_planner.nodes.current_field import CurrentFieldNode
 from pdf_planner.nodes.mixture_optimizer import MixtureOptimizerNode
 from pdf_planner.nodes.planner import PlannerNode
+from pdf_planner.nodes.planner_group import create_group
 from pdf_planner.nodes.simulator import SimulatorNode
 from pdf_planner_msgs.msg import FleetState
 from ros_helpers import ros_context, spin_until
@@ -18,8 +20,9 @@ from ros_helpers import ros_context, spin_until
 AUV_COUNT = 3
 
 
-def run_loop(scenario, cache_dir, executor_class) -> np.ndarray:
-    """Run the closed loop in one process on executor_class; return (steps, AUVs, 2) positions."""
+def run_loop(scenario, cache_dir, executor_class, *, grouped: bool = False) -> np.ndarray:
+    """Run the closed loop in one process on executor_class, the planners as one planner_group
+    if grouped; return (steps, AUVs, 2) positions."""
     states: list[FleetState] = []
     with ros_context() as context:
         common = [Parameter('scenario', value=str(scenario))]
@@ -27,9 +30,11 @@ def run_loop(scenario, cache_dir, executor_class) -> np.ndarray:
             CurrentFieldNode(context=context, parameter_overrides=common + [
                 Parameter('cache_dir', value=str(cache_dir))]),
             MixtureOptimizerNode(context=context, parameter_overrides=common),
-            *[PlannerNode(context=context, namespace=topics.auv_namespace(auv),
-                          parameter_overrides=common + [Parameter('auv_id', value=auv)])
-              for auv in range(AUV_COUNT)]]
+            *(create_group(context, common + [
+                Parameter('auv_ids', value=list(range(AUV_COUNT)))]) if grouped else
+              [PlannerNode(context=context, namespace=topics.auv_namespace(auv),
+                           parameter_overrides=common + [Parameter('auv_id', value=auv)])
+               for auv in range(AUV_COUNT)])]
         simulator = SimulatorNode(context=context, parameter_overrides=common + [
             Parameter('step_deadline_s', value=30.0)])
         listener = rclpy.create_node('trajectory_listener', context=context)
@@ -39,6 +44,9 @@ def run_loop(scenario, cache_dir, executor_class) -> np.ndarray:
         for node in [*nodes, simulator, listener]:
             executor.add_node(node)
         try:
+            # one reader of the fleet state per planner process (and the listener)
+            assert spin_until(executor, lambda: simulator.fleet_publisher.get_subscription_count()
+                              == (1 if grouped else AUV_COUNT) + 1, timeout_s=10.0)
             assert spin_until(executor, lambda: simulator.finished, timeout_s=120.0)
             assert spin_until(executor, lambda: len(states) == simulator.step_index + 1,
                               timeout_s=10.0)
@@ -55,6 +63,8 @@ def test_trajectories_do_not_depend_on_the_executor(tmp_path):
                               track_detection={'grid_cells': [32, 32]})
     single = run_loop(scenario, tmp_path / 'cache', SingleThreadedExecutor)
     multi = run_loop(scenario, tmp_path / 'cache', MultiThreadedExecutor)
+    grouped = run_loop(scenario, tmp_path / 'cache', SingleThreadedExecutor, grouped=True)
     assert single.shape == (241, AUV_COUNT, 2)
     assert np.all(np.hypot(*(single[-1] - single[0]).T) > 200.0)
     np.testing.assert_array_equal(single, multi)
+    np.testing.assert_array_equal(single, grouped)

@@ -116,6 +116,10 @@ def test_bad_override_and_flags_are_refused(tmp_path):
         capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and '--planners-per-process' in result.stderr
     result = subprocess.run(
+        [sys.executable, '-m', 'pdf_planner.mission_runner', '--planners-per-process', 'many'],
+        capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and "an integer >= 1 or 'auto', got 'many'" in result.stderr
+    result = subprocess.run(
         [sys.executable, '-m', 'pdf_planner.mission_runner', '--domain-id', '500'],
         capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and '--domain-id: must be in 0..101' in result.stderr
@@ -252,3 +256,17 @@ def test_with_a_keystore_every_node_starts_in_its_enclave(tmp_path, monkeypatch)
     mission_runner.start_node('planners_0-5', 'planner_group', {}, log_dir=tmp_path,
                               keep_fds=())
     assert commands[0][-2:] == ['--enclave', '/pdf_planner/planners_0_5']
+
+
+def test_planners_share_processes_automatically_only_beyond_the_papers_fleet(monkeypatch):
+    assert mission_runner.parse_arguments([]).planners_per_process == 'auto'
+    assert mission_runner.group_size('auto', 12, cores=2) == 1
+    assert mission_runner.group_size('auto', 16, cores=2) == 1
+    assert mission_runner.group_size('auto', 200, cores=2) == 50
+    assert mission_runner.group_size('auto', 17, cores=None) == 9
+    assert mission_runner.group_size(3, 200, cores=2) == 3
+    monkeypatch.setattr(mission_runner.os, 'cpu_count', lambda: 2)
+    processes = mission_runner.planner_processes(mission_runner.parse_arguments([]), 202)
+    assert [name for name, _ in processes] == ['planners_0-50', 'planners_51-101',
+                                               'planners_102-152', 'planners_153-201']
+    assert sorted(auv for _, ids in processes for auv in ids) == list(range(202))

@@ -12,7 +12,7 @@ import yaml
 
 from pdf_planner.core.scenario import (ScenarioError, apply_overrides, default_scenario_path,
                                        scenario_from_mapping)
-from pdf_planner.mission_runner import claim_domain
+from pdf_planner.mission_runner import claim_domain, group_size_argument
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,7 @@ def run_specs(energy_weights: list[float]) -> list[RunSpec]:
 
 
 def run_mission(spec: RunSpec, *, out: Path, scenario: Path, hours: float,
-                step_deadline_s: float, planners_per_process: int, common: list[str]) -> int:
+                step_deadline_s: float, planners_per_process: int | str, common: list[str]) -> int:
     """Run one mission through pdf_planner.mission_runner into out/spec.name. An earlier run
     there (the runner refuses a used directory) is moved to out/previous/, out of the report's
     sight but not lost."""
@@ -97,7 +97,8 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument('--step-deadline', type=float, default=120.0,
                         help='wall seconds the simulator waits for a planner (large: strict '
                         'lockstep even on a loaded machine)')
-    parser.add_argument('--planners-per-process', type=int, default=1, metavar='N',
+    parser.add_argument('--planners-per-process', type=group_size_argument, default='auto',
+                        metavar='N|auto',
                         help='planner nodes sharing one process (the runner\'s option; the '
                         'trajectories do not depend on it)')
     parser.add_argument('--set', dest='assignments', action='append', default=[],
@@ -108,9 +109,6 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     arguments = parser.parse_args(argv)
     if not arguments.hours > 0.0:
         parser.error(f'--hours: must be > 0, got {arguments.hours}')
-    if arguments.planners_per_process < 1:
-        parser.error(f'--planners-per-process: must be >= 1, got '
-                     f'{arguments.planners_per_process}')
     return arguments
 
 

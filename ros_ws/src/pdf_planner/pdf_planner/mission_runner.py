@@ -17,6 +17,7 @@ from pathlib import Path
 
 import yaml
 
+from pdf_planner.core.deployment import deploy_counted_fleet
 from pdf_planner.core.scenario import (Scenario, ScenarioError, apply_overrides,
                                        default_scenario_path, load_scenario,
                                        package_config_path, scenario_from_mapping)
@@ -56,6 +57,13 @@ stopped, so that a full disk still leaves room for summary.json and for mending 
 
 MAX_RESTARTS = 5
 """--restart-planners starts one planner at most this many times again (a crash loop stops)."""
+
+AUTO_SINGLE_MAX = 16
+"""--planners-per-process auto: fleets up to this size get one planner process per AUV."""
+
+AUTO_PROCESSES_PER_CORE = 2
+"""--planners-per-process auto, larger fleets: planner processes per core (each holds numpy,
+scipy, numba and rclpy, ~150 MB, and wakes once per step)."""
 
 
 @dataclass
@@ -112,9 +120,13 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
                         help='step at most X times faster than real time, e.g. 1 to follow '
                         'the mission live (default: 0, as fast as the planners answer)')
     parser.add_argument('--no-record', action='store_true', help='do not record a bag')
-    parser.add_argument('--planners-per-process', type=int, default=1, metavar='N',
-                        help='planners sharing one process (planner_group) and executor; '
-                        '1 (default): one `planner` process per AUV')
+    parser.add_argument('--planners-per-process', type=group_size_argument, default='auto',
+                        metavar='N|auto',
+                        help='planners sharing one process (planner_group), which reads each '
+                        'fleet state, goal PDF and obstacle map once for them; 1: one '
+                        '`planner` process per AUV; auto (default): 1 up to '
+                        f'{AUTO_SINGLE_MAX} AUVs, beyond that {AUTO_PROCESSES_PER_CORE} '
+                        'processes per core')
     parser.add_argument('--restart-planners', action='store_true',
                         help='start a planner process again when it dies before the mission '
                         'ends (it rejoins from the latched topics and the queued steps)')
@@ -131,9 +143,6 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     arguments = parser.parse_args(argv)
     if arguments.domain_id is not None and not 0 <= arguments.domain_id <= 101:
         parser.error(f'--domain-id: must be in 0..101, got {arguments.domain_id}')
-    if arguments.planners_per_process < 1:
-        parser.error(f'--planners-per-process: must be >= 1, got '
-                     f'{arguments.planners_per_process}')
     if arguments.hours is not None and not arguments.hours > 0.0:
         parser.error(f'--hours: must be > 0, got {arguments.hours}')
     if not arguments.step_deadline > 0.0:
@@ -152,18 +161,49 @@ def enclave_of(name: str) -> str:
     return f'/pdf_planner/{name.replace("-", "_")}'
 
 
+def group_size_argument(text: str) -> int | str:
+    """--planners-per-process: 'auto' or an integer >= 1."""
+    if text == 'auto':
+        return text
+    try:
+        size = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1 or 'auto', got {text!r}")
+    if size < 1:
+        raise argparse.ArgumentTypeError(f'must be >= 1, got {size}')
+    return size
+
+
+def group_size(requested: int | str, auv_count: int, cores: int | None) -> int:
+    """Planners per process: requested, or for 'auto' one each up to AUTO_SINGLE_MAX AUVs and
+    otherwise as many as spread the fleet over AUTO_PROCESSES_PER_CORE processes per core."""
+    if requested != 'auto':
+        return int(requested)
+    if auv_count <= AUTO_SINGLE_MAX:
+        return 1
+    return math.ceil(auv_count / (AUTO_PROCESSES_PER_CORE * max(1, cores or 1)))
+
+
 def planner_processes(arguments: argparse.Namespace,
                       auv_count: int) -> list[tuple[str, list[int]]]:
     """The planner processes to start, each (name, AUV ids): one `planner` per AUV, or
     planner_group processes of --planners-per-process AUVs; none with --external-planners."""
     if arguments.external_planners:
         return []
-    size = arguments.planners_per_process
+    size = group_size(arguments.planners_per_process, auv_count, os.cpu_count())
     if size == 1:
         return [(f'planner_{auv_id}', [auv_id]) for auv_id in range(auv_count)]
     groups = [list(range(first, min(first + size, auv_count)))
               for first in range(0, auv_count, size)]
     return [(f'planners_{ids[0]}-{ids[-1]}', ids) for ids in groups]
+
+
+def fleet_readers(arguments: argparse.Namespace, auv_count: int) -> int:
+    """Subscribers of /fleet_state the simulator waits for before step 0: one per planner
+    process (external planners: one per AUV) and the recorder."""
+    planners = (auv_count if arguments.external_planners
+                else len(planner_processes(arguments, auv_count)))
+    return planners + (0 if arguments.no_record else 1)
 
 
 def node_names(arguments: argparse.Namespace, auv_count: int) -> list[str]:
@@ -272,13 +312,13 @@ def stop_nodes(nodes: list[NodeProcess], *, grace_s: float = 15.0) -> None:
 
 def start_planners(arguments: argparse.Namespace, *, auv_count: int, common: dict[str, object],
                    log_dir: Path, keep_fds: tuple[int, ...]) -> list[NodeProcess]:
-    """The planner processes of planner_processes, started."""
-    if arguments.planners_per_process == 1:
-        return [start_node(name, 'planner', {**common, 'auv_id': ids[0]}, log_dir=log_dir,
-                           keep_fds=keep_fds, namespace=f'/auv_{ids[0]}')
-                for name, ids in planner_processes(arguments, auv_count)]
-    return [start_node(name, 'planner_group', {**common, 'auv_ids': ids}, log_dir=log_dir,
-                       keep_fds=keep_fds) for name, ids in planner_processes(arguments, auv_count)]
+    """The planner processes of planner_processes, started: a `planner` for a single AUV, a
+    planner_group for several."""
+    return [start_node(name, 'planner', {**common, 'auv_id': ids[0]}, log_dir=log_dir,
+                       keep_fds=keep_fds, namespace=f'/auv_{ids[0]}') if len(ids) == 1 else
+            start_node(name, 'planner_group', {**common, 'auv_ids': ids}, log_dir=log_dir,
+                       keep_fds=keep_fds)
+            for name, ids in planner_processes(arguments, auv_count)]
 
 
 def restart_dead(planners: list[NodeProcess], *, running: bool) -> None:
@@ -439,6 +479,9 @@ def claim_domain(domain_id: int | None) -> DomainClaim:
 def run(arguments: argparse.Namespace) -> int:
     """Run one mission; return the process exit code."""
     raw = apply_overrides(load_scenario(arguments.scenario).raw, arguments.assignments)
+    redeployed = deploy_counted_fleet(raw, arguments.assignments)
+    if redeployed:
+        print(f'[mission] {redeployed}', flush=True)
     scenario = scenario_from_mapping(raw, source_path=arguments.scenario)
     if arguments.hours is not None:
         raw['time'] = {**raw['time'], 'end_s': scenario.time.start_s + arguments.hours * 3600.0}
@@ -490,7 +533,7 @@ def run(arguments: argparse.Namespace) -> int:
             **common, 'summary_path': summary_path, 'step_deadline_s': arguments.step_deadline,
             'progress_period_s': arguments.progress_period,
             'max_real_time_factor': arguments.max_real_time_factor,
-            'min_fleet_subscribers': auv_count + (0 if arguments.no_record else 1)},
+            'min_fleet_subscribers': fleet_readers(arguments, auv_count)},
             log_dir=log_dir, keep_fds=keep_fds)
         nodes.append(simulator)
         position = 0
@@ -499,6 +542,9 @@ def run(arguments: argparse.Namespace) -> int:
         while simulator.process.poll() is None:
             time.sleep(POLL_PERIOD_S)
             position, started_now = follow_progress(simulator.log_path, position)
+            if started_now and not stepping:
+                print(f'[mission] stepping after {time.monotonic() - wall_start:.1f} s of '
+                      'start-up', flush=True)
             stepping = stepping or started_now
             failure = disk_full(nodes) or ('' if stepping else startup_failure(nodes))
             if failure:

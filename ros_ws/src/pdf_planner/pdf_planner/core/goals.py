@@ -178,6 +178,10 @@ class GoalAssignment:
         self.goal_by_id = {int(ids[row]): self.goals[column].copy()
                            for row, column in zip(rows, columns)}
 
+    def forget(self) -> None:
+        """Assign the goals again at the next update, whatever it is for."""
+        self._mixture = None
+
     def goal_of(self, auv_id: int) -> np.ndarray | None:
         """The goal [m] assigned to auv_id, None if it has none."""
         return self.goal_by_id.get(auv_id)

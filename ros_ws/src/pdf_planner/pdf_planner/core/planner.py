@@ -29,14 +29,17 @@ class AuvPlanner:
     """Eqs. 21-22 for AUV auv_id, with the state it keeps between steps (escape, last heading)."""
 
     def __init__(self, params: PlannerParams, escape: EscapeParams, roi: Roi, *, seed: int,
-                 auv_id: int, current: CurrentCacheSettings | None = None) -> None:
-        """A planner with no PDF snapshot and no obstacle yet."""
+                 auv_id: int, current: CurrentCacheSettings | None = None,
+                 goals: GoalAssignment | None = None) -> None:
+        """A planner with no PDF snapshot and no obstacle yet; goals: the goal assignment of the
+        `goals` attraction if shared with other planners (they compute the same goals)."""
         self.params = params
         self.current = current or CurrentCacheSettings()
         self.auv_id = auv_id
         self.field = PotentialField(params, roi)
-        self.goals = (GoalAssignment(params.goals, roi) if params.attraction == 'goals'
-                      else None)
+        self.goals = None
+        if params.attraction == 'goals':
+            self.goals = goals or GoalAssignment(params.goals, roi)
         self._goal: np.ndarray | None = None      # the goal the field heads for
         self.escape = LocalMinimumEscape(escape, fov_radius_m=params.fov_radius_m,
                                          speed_mps=params.speed_mps, seed=seed, auv_id=auv_id)
@@ -45,13 +48,14 @@ class AuvPlanner:
     @classmethod
     def from_scenario(cls, scenario: Scenario, *, auv_id: int,
                       attraction_weight: float | None = None,
-                      energy_weight: float | None = None) -> AuvPlanner:
+                      energy_weight: float | None = None,
+                      goals: GoalAssignment | None = None) -> AuvPlanner:
         """Build from the `planner` and `fleet` sections; ScenarioError names a bad field."""
         params = PlannerParams.from_scenario(scenario, attraction_weight=attraction_weight,
                                              energy_weight=energy_weight)
         escape = EscapeParams.from_section(scenario.section('planner').get('escape'))
         return cls(params, escape, scenario.roi, seed=scenario.seed, auv_id=auv_id,
-                   current=CurrentCacheSettings.from_scenario(scenario))
+                   current=CurrentCacheSettings.from_scenario(scenario), goals=goals)
 
     def set_obstacles(self, polygons: Sequence[np.ndarray]) -> None:
         """Use these known obstacles (convex CCW polygons [m]) from now on."""

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from typing import Any
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
@@ -14,12 +14,14 @@ from pdf_planner.core.baselines import BaselineSettings, baseline_of
 from pdf_planner.core.current_cache import CurrentWindowClient, WindowRequest
 from pdf_planner.core.fleet_view import REFUSALS, FleetView, split_fleet
 from pdf_planner.core.geometry import validate_convex_polygon
+from pdf_planner.core.goals import GoalAssignment
 from pdf_planner.core.inputs import ObstacleMemory, SnapshotHistory
 from pdf_planner.core.lockstep import StepTiming
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.planner import AuvPlanner
-from pdf_planner.core.potential import PeerIndex
-from pdf_planner.core.scenario import ScenarioError, as_int, default_scenario_path, load_scenario
+from pdf_planner.core.potential import PeerIndex, PlannerParams
+from pdf_planner.core.scenario import (Scenario, ScenarioError, as_int, default_scenario_path,
+                                       load_scenario)
 from pdf_planner.msgs.fleet import FleetPayload, check_lengths, decode_fleet_state
 from pdf_planner.msgs.heading import encode_heading_command
 from pdf_planner.msgs.mixture import decode_mixture
@@ -47,10 +49,103 @@ INPUT_WAIT_WARNING_S = 2.0
 (every 5 s): a step normally waits milliseconds, for the snapshot published at its own time."""
 
 
+class PlannerInputs:
+    """What the planners of one process take from /fleet_state, /goal_pdf and /obstacles: each
+    message decoded and checked once for all of them, and the goals they all assign (the
+    same for all: one computation per snapshot, not one per planner).
+
+    A planner process holds one for its own planner; a planner_group one for all its planners,
+    whose own nodes then subscribe to none of these topics.
+    """
+
+    def __init__(self, node: Node, scenario: Scenario, *,
+                 planners: Callable[[], Sequence[PlannerNode]],
+                 reject: Callable[[str], None]) -> None:
+        """Subscribe node to the three topics; each message goes to every planner of planners()
+        (in that order), a refused one to reject(what) instead."""
+        self.timing = StepTiming.from_scenario(scenario)
+        self.snapshots = SnapshotHistory(scenario.roi, keep=SNAPSHOT_HISTORY)
+        self.obstacles = ObstacleMemory()
+        params = PlannerParams.from_scenario(scenario)
+        self.goals = (GoalAssignment(params.goals, scenario.roi)
+                      if params.attraction == 'goals' else None)
+        self.planners = planners
+        self.reject = reject
+        node.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet, topics.STEPPED,
+                                 raw=True)
+        self.pdf_subscription = node.create_subscription(
+            GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf, topics.LATCHED_INPUT)
+        self.obstacle_subscription = node.create_subscription(
+            ObstacleMap, topics.OBSTACLES, self.on_obstacles, topics.LATCHED_INPUT)
+
+    def on_fleet(self, data: bytes) -> None:
+        """A step (its CDR payload, read without rclpy's message object) for every planner.
+
+        The message is checked as a whole before it changes anything: a step of the mission
+        (0 to the last, stamped at its time); each planner checks its rows for itself.
+        """
+        try:
+            msg = decode_fleet_state(data)
+        except ValueError as error:
+            self.reject(f'a FleetState: {error}')
+            return
+        time_s = seconds_of(msg.stamp)
+        problem = self.timing.refusal(msg.step, time_s)
+        if problem:
+            self.reject(f'a FleetState: {problem}')
+            return
+        for planner in self.planners():
+            planner.take_fleet(msg, time_s)
+
+    def on_pdf(self, msg: GaussianMixtureMsg) -> None:
+        """Keep a validated snapshot f*(., t) with its validity [time_s, valid_until_s)."""
+        try:
+            self.snapshots.add(decode_mixture(msg), time_s=msg.time_s,
+                               valid_until_s=msg.valid_until_s)
+        except ValueError as error:
+            self.reject(f'a goal PDF snapshot: {error}')
+            return
+        for planner in self.planners():
+            planner.process()
+
+    def on_obstacles(self, msg: ObstacleMap) -> None:
+        """Keep every valid obstacle (with its detection time); a bad one keeps its last good.
+
+        Only valid entries count towards the map size a FleetState's obstacles_known waits for.
+        """
+        valid = 0
+        for detection in msg.obstacles:
+            try:
+                vertices = validate_convex_polygon(
+                    np.column_stack([np.asarray(detection.vertices_x, dtype=float),
+                                     np.asarray(detection.vertices_y, dtype=float)]),
+                    f'obstacle {detection.obstacle_id}')
+            except ValueError as error:
+                self.reject(f'an obstacle: {error}')
+                continue
+            self.obstacles.add(detection.obstacle_id, sensed_s=seconds_of(detection.stamp),
+                               vertices=vertices)
+            valid += 1
+        self.obstacles.map_held(valid)
+        for planner in self.planners():
+            planner.process()
+
+    def start_over(self) -> None:
+        """Forget the obstacles sensed and the goals (a restarted simulator's step 0): the
+        same for every planner of the process, so that calls for the same step after the
+        first change nothing more."""
+        if self.obstacles.version or self.obstacles.entries:
+            self.obstacles = ObstacleMemory()
+        if self.goals is not None:
+            self.goals.forget()
+
+
 class PlannerNode(Node):
     """AUV auv_id's planner: eqs. 13-22 on the fleet's states, the PDF, obstacles and current."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, *, inputs: PlannerInputs | None = None, **kwargs: Any) -> None:
+        """A planner node; inputs: those it shares with the other planners of its process
+        (None: it subscribes to them itself)."""
         super().__init__('planner', **kwargs)
         scenario_path = self.declare_parameter(
             'scenario', str(default_scenario_path()),
@@ -76,18 +171,17 @@ class PlannerNode(Node):
         self.fleet_count = fleet_count
         self.weight_overrides = {name: (value if value >= 0.0 else None)
                                  for name, value in weights.items()}
+        self.inputs = inputs or PlannerInputs(self, self.scenario, planners=lambda: [self],
+                                              reject=self.reject)
         self.planner = AuvPlanner.from_scenario(self.scenario, auv_id=self.auv_id,
-                                                **self.weight_overrides)
-        self.timing = StepTiming.from_scenario(self.scenario)
+                                                goals=self.inputs.goals, **self.weight_overrides)
         self.baseline = BaselineSettings.from_scenario(self.scenario)
         self.steering = baseline_of(self.baseline, self.scenario.roi,
                                     speed_max_mps=self.planner.params.speed_mps)
         self.needs_current = (self.steering is None
                               and self.planner.params.energy_weight > 0.0)
         self.pending: deque[tuple[FleetPayload, float, FleetView]] = deque()
-        self.snapshots = SnapshotHistory(self.scenario.roi, keep=SNAPSHOT_HISTORY)
-        self.obstacles = ObstacleMemory()
-        self.obstacle_key: tuple[int, int] | None = None
+        self.obstacle_key: tuple[int, int, int] | None = None
         self.current = CurrentWindowClient(
             self.planner.current, start_s=self.scenario.time.start_s,
             end_s=self.scenario.time.end_s, speed_mps=self.planner.params.speed_mps,
@@ -103,12 +197,6 @@ class PlannerNode(Node):
                                                topics.STEPPED_PUBLISHER)
         self.client = self.create_client(CurrentVelocity, topics.CURRENT_VELOCITY,
                                          qos_profile=topics.SERVICE)
-        self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet, topics.STEPPED,
-                                 raw=True)
-        self.pdf_subscription = self.create_subscription(
-            GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf, topics.LATCHED_INPUT)
-        self.obstacle_subscription = self.create_subscription(
-            ObstacleMap, topics.OBSTACLES, self.on_obstacles, topics.LATCHED_INPUT)
         self.create_timer(RETRY_PERIOD_S, self.retry_requests,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         params = self.planner.params
@@ -122,55 +210,14 @@ class PlannerNode(Node):
         self.dropped += 1
         self.get_logger().warning(f'dropped {what}')
 
-    def on_pdf(self, msg: GaussianMixtureMsg) -> None:
-        """Keep a validated snapshot f*(., t) with its validity [time_s, valid_until_s)."""
-        try:
-            self.snapshots.add(decode_mixture(msg), time_s=msg.time_s,
-                               valid_until_s=msg.valid_until_s)
-        except ValueError as error:
-            self.reject(f'a goal PDF snapshot: {error}')
-            return
-        self.process()
+    def take_fleet(self, msg: FleetPayload, time_s: float) -> None:
+        """Queue a step that PlannerInputs took; it is answered once its obstacles, PDF and
+        current are at hand.
 
-    def on_obstacles(self, msg: ObstacleMap) -> None:
-        """Keep every valid obstacle (with its detection time); a bad one keeps its last good.
-
-        Only valid entries count towards the map size a FleetState's obstacles_known waits for.
+        Refused without changing anything: a row that is not valid, a step not later than the
+        last one taken. Step 0 again, after later ones, is a restarted simulator: the planner
+        starts over.
         """
-        valid = 0
-        for detection in msg.obstacles:
-            try:
-                vertices = validate_convex_polygon(
-                    np.column_stack([np.asarray(detection.vertices_x, dtype=float),
-                                     np.asarray(detection.vertices_y, dtype=float)]),
-                    f'obstacle {detection.obstacle_id}')
-            except ValueError as error:
-                self.reject(f'an obstacle: {error}')
-                continue
-            self.obstacles.add(detection.obstacle_id, sensed_s=seconds_of(detection.stamp),
-                               vertices=vertices)
-            valid += 1
-        self.obstacles.map_held(valid)
-        self.process()
-
-    def on_fleet(self, data: bytes) -> None:
-        """Queue a valid step (its CDR payload, read without rclpy's message object); it is
-        answered once its obstacles, PDF and current are at hand.
-
-        The message is checked as a whole before it changes anything: a step of the mission
-        (0 to the last, stamped at its time), later than the last one taken, every row valid.
-        Step 0 again, after later ones, is a restarted simulator: the planner starts over.
-        """
-        try:
-            msg = decode_fleet_state(data)
-        except ValueError as error:
-            self.reject(f'a FleetState: {error}')
-            return
-        time_s = seconds_of(msg.stamp)
-        problem = self.timing.refusal(msg.step, time_s)
-        if problem:
-            self.reject(f'a FleetState: {problem}')
-            return
         restart = msg.step == 0 and self.last_step > 0
         view = self.parse_fleet(msg, None if restart else self.previous_positions)
         if view is None:
@@ -192,9 +239,9 @@ class PlannerNode(Node):
         self.get_logger().warning(f'step 0 after step {self.last_step}: the simulator started '
                                   'over, and so does this planner')
         self.pending.clear()
+        self.inputs.start_over()
         self.planner = AuvPlanner.from_scenario(self.scenario, auv_id=self.auv_id,
-                                                **self.weight_overrides)
-        self.obstacles = ObstacleMemory()
+                                                goals=self.inputs.goals, **self.weight_overrides)
         self.obstacle_key = None
         self.steering = baseline_of(self.baseline, self.scenario.roi,
                                     speed_max_mps=self.planner.params.speed_mps)
@@ -275,8 +322,8 @@ class PlannerNode(Node):
                 self.answer_inactive(msg)
                 continue
             own = view.positions_by_id[self.auv_id]
-            mixture = self.snapshots.at(time_s)
-            obstacles = self.obstacles.at(msg.obstacles_known, time_s)
+            mixture = self.inputs.snapshots.at(time_s)
+            obstacles = self.inputs.obstacles.at(msg.obstacles_known, time_s)
             current = self.current_at(own, time_s)
             if mixture is None or obstacles is None:
                 self.report_input_wait(msg, mixture is None, obstacles is None)
@@ -304,13 +351,14 @@ class PlannerNode(Node):
         if waited_s < INPUT_WAIT_WARNING_S:
             return
         missing = []
+        inputs = self.inputs
         if pdf_missing:
-            missing.append(f'{topics.GOAL_PDF} (snapshots held: {len(self.snapshots)}, '
-                           f'publishers: {self.pdf_subscription.get_publisher_count()})')
+            missing.append(f'{topics.GOAL_PDF} (snapshots held: {len(inputs.snapshots)}, '
+                           f'publishers: {inputs.pdf_subscription.get_publisher_count()})')
         if obstacles_missing:
-            missing.append(f'{topics.OBSTACLES} ({self.obstacles.entries} of '
+            missing.append(f'{topics.OBSTACLES} ({inputs.obstacles.entries} of '
                            f'{msg.obstacles_known} obstacles, publishers: '
-                           f'{self.obstacle_subscription.get_publisher_count()})')
+                           f'{inputs.obstacle_subscription.get_publisher_count()})')
         self.get_logger().warning(f'step {msg.step} has waited {waited_s:.1f} s for '
                                   + ' and '.join(missing), throttle_duration_sec=5.0)
 
@@ -340,7 +388,7 @@ class PlannerNode(Node):
         field = self.planner.field
         if field.mixture is not mixture:
             field.set_mixture(mixture)
-        key = (self.obstacles.version, len(obstacles))
+        key = (id(self.inputs.obstacles), self.inputs.obstacles.version, len(obstacles))
         if key != self.obstacle_key:
             self.planner.set_obstacles(obstacles)
             if self.steering is not None:

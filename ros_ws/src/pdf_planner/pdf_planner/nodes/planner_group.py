@@ -1,15 +1,21 @@
-"""planner_group node set: the planners of several AUVs in one process, on one executor."""
+"""planner_group node set: the planners of several AUVs in one process, on one executor.
+
+Each planner is its own node in its AUV's namespace (its command topic, its current queries);
+the fleet state, the goal PDF and the obstacles come in once per process, on the group's own
+node (PlannerInputs), and go to every planner.
+"""
 from __future__ import annotations
 
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from pdf_planner.core.scenario import ScenarioError
+from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
-from pdf_planner.nodes.planner import PlannerNode
+from pdf_planner.nodes.planner import PlannerInputs, PlannerNode
 
 
 def group_ids(node: Node) -> list[int]:
@@ -24,17 +30,26 @@ def group_ids(node: Node) -> list[int]:
     return [int(auv_id) for auv_id in auv_ids]
 
 
-def create_planners(auv_ids: list[int]) -> list[PlannerNode]:
-    """One PlannerNode per id in its /auv_<id> namespace; other parameters are shared."""
-    return [PlannerNode(namespace=topics.auv_namespace(auv_id),
-                        parameter_overrides=[Parameter('auv_id', value=auv_id)])
-            for auv_id in auv_ids]
+def create_group(context: Context | None = None,
+                 parameter_overrides: list[Parameter] | None = None) -> list[Node]:
+    """The group's own node (it holds auv_ids and the inputs) followed by its planners, one
+    PlannerNode per id in its /auv_<id> namespace; the other parameters apply to all."""
+    common = list(parameter_overrides or [])
+    group = Node('planner_group', context=context, parameter_overrides=common)
+    scenario_path = group.declare_parameter(
+        'scenario', str(default_scenario_path()),
+        ParameterDescriptor(description='path of the scenario YAML')).value
+    planners: list[PlannerNode] = []
 
+    def reject(what: str) -> None:
+        group.get_logger().warning(f'dropped {what}')
 
-def create_group() -> list[Node]:
-    """The group's own node (it holds auv_ids) followed by its planners."""
-    group = Node('planner_group')
-    planners = create_planners(group_ids(group))
+    inputs = PlannerInputs(group, load_scenario(scenario_path), planners=lambda: planners,
+                           reject=reject)
+    planners.extend(
+        PlannerNode(context=context, namespace=topics.auv_namespace(auv_id), inputs=inputs,
+                    parameter_overrides=[*common, Parameter('auv_id', value=auv_id)])
+        for auv_id in group_ids(group))
     group.get_logger().info(f'{len(planners)} planners in this process')
     return [group, *planners]
 
