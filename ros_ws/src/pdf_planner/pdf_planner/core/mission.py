@@ -5,6 +5,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from pdf_planner.core.deployment import Deployment
 from pdf_planner.core.mixture import GaussianMixture
@@ -82,6 +83,25 @@ class MissionSetup:
         return StepResult(detections=detections, collisions=collisions)
 
 
+@njit(cache=True)
+def fold_nearest_separations(positions_m: np.ndarray, minima_m: np.ndarray) -> None:
+    """minima_m[i] = min(minima_m[i], distance from AUV i to its nearest other AUV) [m].
+
+    One compiled pass over the pairs, squared distances compared, one square root per AUV:
+    no (n, n, 2) temporaries for the simulator's every step."""
+    count = positions_m.shape[0]
+    for index in range(count):
+        nearest = math.inf
+        for other in range(count):
+            if other != index:
+                offset_x = positions_m[index, 0] - positions_m[other, 0]
+                offset_y = positions_m[index, 1] - positions_m[other, 1]
+                squared = offset_x * offset_x + offset_y * offset_y
+                if squared < nearest:
+                    nearest = squared
+        minima_m[index] = min(minima_m[index], math.sqrt(nearest))
+
+
 class MissionStatistics:
     """Running minima of separations and the collision log of a run, for summary.json."""
 
@@ -90,19 +110,10 @@ class MissionStatistics:
         self.collisions: list[dict[str, object]] = []
 
     def update(self, setup: MissionSetup) -> None:
-        """Fold the current positions into the AUV-AUV separation minima.
-
-        Squared distances by broadcasting, the square root of each row's minimum only: the
-        same values as scipy's pdist (dx^2 + dy^2, then sqrt) without its per-call overhead,
-        which dominates for a small fleet (this runs on the simulator's every step).
-        """
+        """Fold the current positions into the AUV-AUV separation minima."""
         if setup.auv_count > 1:
-            positions = setup.dynamics.positions_m
-            offsets = positions[:, np.newaxis, :] - positions[np.newaxis, :, :]
-            squared = offsets[..., 0] * offsets[..., 0] + offsets[..., 1] * offsets[..., 1]
-            np.fill_diagonal(squared, math.inf)
-            np.minimum(self.min_auv_separation_m, np.sqrt(squared.min(axis=1)),
-                       out=self.min_auv_separation_m)
+            fold_nearest_separations(np.ascontiguousarray(setup.dynamics.positions_m),
+                                     self.min_auv_separation_m)
 
     def record_collision(self, event: CollisionEvent, time_s: float) -> None:
         """Log one collision onset."""
