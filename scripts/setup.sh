@@ -112,8 +112,10 @@ kernels_stamp="${kernels_dir}/__pycache__/kernels.sha256"
 if [ "$(cat "${kernels_stamp}" 2>/dev/null)" != "${kernels_digest}" ]; then
   python -c 'import rclpy, pdf_planner_msgs.msg, pdf_planner' \
     || fail "the workspace built but its packages do not import"
-  python -c 'from pdf_planner.core.planner import compile_kernels; compile_kernels()' \
-    || fail "numba could not compile the planner's kernels (see above)"
+  python -c 'from pdf_planner.core import mission, planner
+planner.compile_kernels()
+mission.compile_kernels()' \
+    || fail "numba could not compile the planner's and the simulator's kernels (see above)"
   mkdir -p "$(dirname "${kernels_stamp}")" && printf '%s\n' "${kernels_digest}" > "${kernels_stamp}"
 fi
 stage "done: source scripts/env.sh to use it"

@@ -10,7 +10,8 @@ from numba import njit
 from pdf_planner.core.deployment import Deployment
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.ocean import OceanField, ocean_from_scenario
-from pdf_planner.core.scenario import Scenario, as_float, require
+from pdf_planner.core.scenario import (Scenario, as_float, default_scenario_path, load_scenario,
+                                       require)
 from pdf_planner.core.sensing import (BOUNDARY, OBSTACLE, CollisionEvent, CollisionMonitor,
                                       ObstacleSensor, scenario_polygons)
 from pdf_planner.core.vehicle import FleetDynamics, VehicleParameters
@@ -100,6 +101,17 @@ def fold_nearest_separations(positions_m: np.ndarray, minima_m: np.ndarray) -> N
                 if squared < nearest:
                     nearest = squared
         minima_m[index] = min(minima_m[index], math.sqrt(nearest))
+
+
+def compile_kernels() -> None:
+    """Compile the simulator's numba kernels (vehicles, sensing, separations) or load them from
+    numba's cache, by one step of the packaged scenario's fleet: scripts/setup.sh calls this,
+    and the simulator before its first step, so that no step of the lockstep waits for it."""
+    setup = MissionSetup.from_scenario(load_scenario(default_scenario_path()))
+    stopped = np.zeros(setup.auv_count)
+    setup.integrate(course_cmd_rad=stopped, speed_cmd_mps=stopped, time_s=setup.start_s,
+                    dt_s=1.0)
+    fold_nearest_separations(setup.dynamics.positions_m, np.full(setup.auv_count, math.inf))
 
 
 class MissionStatistics:

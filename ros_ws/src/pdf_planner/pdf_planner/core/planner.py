@@ -106,8 +106,9 @@ class AuvPlanner:
 
 def compile_kernels() -> None:
     """Compile every numba kernel of a planner's step, or load them from numba's cache (next to
-    the sources), so that the planners of a first mission do not each compile them while it
-    starts; scripts/setup.sh calls this."""
+    the sources): scripts/setup.sh calls this, so that the planners of a first mission do not
+    each compile them, and every planner process before its first step, so that no step of
+    the lockstep waits for the loading."""
     potential.compile_kernels()
     roi = Roi(length_x_m=10000.0, length_y_m=10000.0)
     mixture = GaussianMixture(means=[[5000.0, 5000.0]], covariances=[np.eye(2) * 1e6],

@@ -18,7 +18,7 @@ from pdf_planner.core.goals import GoalAssignment
 from pdf_planner.core.inputs import ObstacleMemory, SnapshotHistory
 from pdf_planner.core.lockstep import StepTiming
 from pdf_planner.core.mixture import GaussianMixture
-from pdf_planner.core.planner import AuvPlanner
+from pdf_planner.core.planner import AuvPlanner, compile_kernels
 from pdf_planner.core.potential import PeerIndex, PlannerParams
 from pdf_planner.core.scenario import (Scenario, ScenarioError, as_int, default_scenario_path,
                                        load_scenario)
@@ -428,6 +428,12 @@ class PlannerNode(Node):
         self.answered += 1
 
 
+def create_planner() -> list[Node]:
+    """The kernels loaded (compile_kernels), then the planner node."""
+    compile_kernels()
+    return [PlannerNode()]
+
+
 def main(args: list[str] | None = None) -> None:
     """Run one planner until shutdown; exit 1 with the reason for a bad scenario."""
-    run_nodes('planner', lambda: [PlannerNode()], args=args)
+    run_nodes('planner', create_planner, args=args)

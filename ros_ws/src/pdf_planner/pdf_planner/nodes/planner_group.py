@@ -12,6 +12,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from pdf_planner.core.planner import compile_kernels
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
@@ -54,6 +55,12 @@ def create_group(context: Context | None = None,
     return [group, *planners]
 
 
+def create_loaded_group() -> list[Node]:
+    """The kernels loaded (compile_kernels), then create_group()."""
+    compile_kernels()
+    return create_group()
+
+
 def main(args: list[str] | None = None) -> None:
     """Run the planners of auv_ids until shutdown; exit 1 with the reason for bad input.
 
@@ -61,7 +68,7 @@ def main(args: list[str] | None = None) -> None:
     each planner; `auv_ids` selects the AUVs, e.g. `planner_group --ros-args -p
     auv_ids:=[0,1,2] -p scenario:=FILE.yaml`.
     """
-    run_nodes('planner_group', create_group, args=args)
+    run_nodes('planner_group', create_loaded_group, args=args)
 
 
 if __name__ == '__main__':

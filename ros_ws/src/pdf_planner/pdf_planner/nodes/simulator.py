@@ -13,7 +13,7 @@ from rosgraph_msgs.msg import Clock
 
 from pdf_planner.core.deployment import Deployment
 from pdf_planner.core.lockstep import LockstepBarrier, StepPacer
-from pdf_planner.core.mission import MissionSetup, MissionStatistics
+from pdf_planner.core.mission import MissionSetup, MissionStatistics, compile_kernels
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.core.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.files import write_json_atomically
@@ -337,6 +337,7 @@ def main(args: list[str] | None = None) -> None:
     nodes: list[SimulatorNode] = []
 
     def make_nodes() -> list[SimulatorNode]:
+        compile_kernels()
         nodes.append(SimulatorNode())
         return nodes
 
