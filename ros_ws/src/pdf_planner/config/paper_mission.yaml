@@ -7,10 +7,10 @@ seed: 7
 roi:
   length_x_m: 90000.0          # L1
   length_y_m: 82510.0          # L2
-  lon_west_deg: -74.1
-  lon_east_deg: -72.7
+  lon_west_deg: -74.1          # the south-west corner on the Earth (core/geodesy.py)
   lat_south_deg: 38.6
-  lat_north_deg: 39.5
+  lon_east_deg: -73.0589       # implied by the corner and the size, checked (the paper's box,
+  lat_north_deg: 39.3420       # -74.1..-72.7 x 38.6..39.5, is 120.9 x 100.1 km: W is its SW part)
 
 time:
   start_s: 0.0                 # t_0

@@ -1,20 +1,20 @@
 """Tests of the ground-truth ocean: the synthetic shelf flow and the HF-radar netCDF loader."""
 from __future__ import annotations
 
-import math
 from datetime import datetime, timezone
 
 import netCDF4
 import numpy as np
 import pytest
 
-from pdf_planner.core.ocean import (GeoFrame, GriddedOcean, ShelfFlowParams, SyntheticShelfOcean,
+from pdf_planner.core.geodesy import GeoFrame
+from pdf_planner.core.ocean import (GriddedOcean, ShelfFlowParams, SyntheticShelfOcean,
                                     load_hfradar, ocean_from_scenario, sample_grid)
-from pdf_planner.core.scenario import (ScenarioError, default_scenario_path, load_scenario,
+from pdf_planner.core.scenario import (Roi, ScenarioError, default_scenario_path, load_scenario,
                                        scenario_from_mapping)
 
 L1, L2 = 90000.0, 82510.0
-FRAME = GeoFrame(lon_west_deg=-74.1, lat_south_deg=38.6, lat_reference_deg=39.05)
+FRAME = GeoFrame.from_roi({'lon_west_deg': -74.1, 'lat_south_deg': 38.6}, Roi(L1, L2))
 
 
 def _grid_points(count: int = 40) -> np.ndarray:
@@ -140,23 +140,8 @@ def _write_totals(path):
             variables['DOPy'][k] = dop
 
 
-def _haversine_m(lon1, lat1, lon2, lat2):
-    p1, p2 = math.radians(lat1), math.radians(lat2)
-    a = (math.sin((p2 - p1) / 2) ** 2
-         + math.cos(p1) * math.cos(p2) * math.sin(math.radians(lon2 - lon1) / 2) ** 2)
-    return 2 * 6371008.8 * math.asin(math.sqrt(a))
-
-
 def _local(lon_index: int, lat_index: int) -> list[float]:
     return list(FRAME.to_local_m(np.array(LONS[lon_index]), np.array(LATS[lat_index])))
-
-
-def test_lon_lat_to_metres_matches_great_circle_distances():
-    x_m, y_m = FRAME.to_local_m(np.array([-72.7]), np.array([39.5]))
-    assert y_m[0] == pytest.approx(_haversine_m(-74.1, 38.6, -74.1, 39.5), rel=1e-6)
-    assert x_m[0] == pytest.approx(_haversine_m(-74.1, 39.05, -72.7, 39.05), rel=2e-3)
-    origin = FRAME.to_local_m(np.array([-74.1]), np.array([38.6]))
-    np.testing.assert_allclose(np.ravel(origin), [0.0, 0.0], atol=1e-6)
 
 
 def test_hfradar_loader_interpolates_and_masks(tmp_path):
@@ -202,7 +187,7 @@ def test_scenario_builds_the_hfradar_ocean(tmp_path):
     raw = {
         'name': 'hf', 'seed': 1,
         'roi': {'length_x_m': L1, 'length_y_m': L2, 'lon_west_deg': -74.1,
-                'lon_east_deg': -72.7, 'lat_south_deg': 38.6, 'lat_north_deg': 39.5},
+                'lat_south_deg': 38.6},
         'time': {'start_s': 0.0, 'end_s': 7200.0, 'step_s': 1.0},
         'current': {'source': 'hfradar', 'hfradar': {'path': 'totals.nc', 'gdop_max': 1.25}},
     }

@@ -9,9 +9,9 @@ from typing import Any, Mapping, Protocol, Sequence
 
 import numpy as np
 
+from pdf_planner.core.geodesy import GeoFrame
 from pdf_planner.core.scenario import (Scenario, ScenarioError, as_float, as_int, require)
 
-EARTH_RADIUS_M = 6371008.8          # mean Earth radius (IUGG)
 M2_PERIOD_S = 12.4206012 * 3600.0   # principal lunar semi-diurnal tide
 
 
@@ -160,42 +160,6 @@ class SyntheticShelfOcean:
         result[:, 0] -= swirl[:, 1]
         result[:, 1] += swirl[:, 0]
         return result
-
-
-@dataclass(frozen=True)
-class GeoFrame:
-    """Local ROI frame: x east, y north [m] from the ROI's south-west corner (equirectangular).
-
-    Over the ROI (about 1.4 x 0.9 degrees) the projection about the mid latitude is accurate to
-    better than 0.1 %. The paper's lon/lat box is about 121 x 100 km, larger than its stated
-    90 x 82.51 km W, which is therefore the box's south-west part.
-    """
-
-    lon_west_deg: float
-    lat_south_deg: float
-    lat_reference_deg: float
-
-    @classmethod
-    def from_roi_section(cls, section: Mapping[str, Any]) -> GeoFrame:
-        """Read the scenario `roi` lon/lat bounds."""
-        west = as_float(require(section, 'lon_west_deg', 'roi'), 'roi.lon_west_deg',
-                        minimum=-180.0, maximum=180.0)
-        south = as_float(require(section, 'lat_south_deg', 'roi'), 'roi.lat_south_deg',
-                         minimum=-90.0, maximum=90.0)
-        north = as_float(require(section, 'lat_north_deg', 'roi'), 'roi.lat_north_deg',
-                         minimum=-90.0, maximum=90.0)
-        if north <= south:
-            raise ScenarioError(f'roi.lat_north_deg: must be > roi.lat_south_deg, got {north:g}')
-        return cls(lon_west_deg=west, lat_south_deg=south, lat_reference_deg=0.5 * (south + north))
-
-    def to_local_m(self, lon_deg: np.ndarray,
-                   lat_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Project longitudes and latitudes [deg] to local x, y [m]."""
-        metres_per_deg = EARTH_RADIUS_M * math.pi / 180.0
-        x_m = ((np.asarray(lon_deg, dtype=float) - self.lon_west_deg)
-               * metres_per_deg * math.cos(math.radians(self.lat_reference_deg)))
-        y_m = (np.asarray(lat_deg, dtype=float) - self.lat_south_deg) * metres_per_deg
-        return x_m, y_m
 
 
 class GriddedOcean:
@@ -362,7 +326,7 @@ def ocean_from_scenario(scenario: Scenario) -> OceanField:
                 f'current.hfradar.start_time: expected ISO 8601, got {start!r}') from None
         try:
             return load_hfradar(
-                path, frame=GeoFrame.from_roi_section(scenario.section('roi')),
+                path, frame=GeoFrame.from_roi(scenario.section('roi'), scenario.roi),
                 gdop_max=None if gdop is None else as_float(
                     gdop, 'current.hfradar.gdop_max', strictly_positive=True),
                 start_time=start_time)

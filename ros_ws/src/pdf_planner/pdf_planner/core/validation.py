@@ -4,6 +4,7 @@ from __future__ import annotations
 from pdf_planner.core.coverage import parse_track_detection
 from pdf_planner.core.current_model import CurrentSettings
 from pdf_planner.core.deployment import Deployment
+from pdf_planner.core.geodesy import GeoFrame
 from pdf_planner.core.mission import MissionSetup
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.optimizer import OptimizerSettings
@@ -39,6 +40,7 @@ def validate_mission(scenario: Scenario) -> None:
     try:
         for name in SECTIONS:
             scenario.section(name)
+        GeoFrame.from_roi(scenario.section('roi'), scenario.roi)
         schedule = MixtureSchedule.from_scenario(scenario)
         goal_pdf = (schedule.at(scenario.time.start_s)
                     if Deployment.from_scenario(scenario).needs_goal_pdf else None)

@@ -1,0 +1,82 @@
+"""Where W lies on the Earth: the ROI's local frame and longitudes / latitudes.
+
+One projection for every user (the HF-radar loader, the visualizer's NavSatFix): x east and
+y north [m] from the ROI's south-west corner, equirectangular about the ROI's mid latitude on
+a sphere of the Earth's mean radius. Over a ROI of about a degree its scale errs by less than
+0.1 %: a documented local tangent plane, without PROJ. The scenario gives the corner
+(`roi.lon_west_deg`, `roi.lat_south_deg`) and the size; the east and north bounds follow from
+them, and where a scenario also gives them they must agree.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from pdf_planner.core.scenario import Roi, ScenarioError, as_float, require
+
+EARTH_RADIUS_M = 6371008.8
+"""Mean Earth radius (IUGG) [m]."""
+
+METRES_PER_DEGREE = EARTH_RADIUS_M * math.pi / 180.0
+"""Length of a degree of latitude on that sphere [m]."""
+
+BOUNDS_TOLERANCE_M = 1000.0
+"""roi.lon_east_deg and roi.lat_north_deg, where given, lie within this of the bounds that the
+corner and the size imply [m]."""
+
+
+@dataclass(frozen=True)
+class GeoFrame:
+    """The ROI's local frame anchored on the Earth at its south-west corner."""
+
+    lon_west_deg: float
+    lat_south_deg: float
+    lat_reference_deg: float       # latitude whose parallel keeps its length
+
+    @classmethod
+    def from_roi(cls, section: Mapping[str, Any], roi: Roi) -> GeoFrame:
+        """The frame of the scenario's `roi` section over W; ScenarioError names a corner out of
+        range or an east / north bound that disagrees with the size."""
+        west = as_float(require(section, 'lon_west_deg', 'roi'), 'roi.lon_west_deg',
+                        minimum=-180.0, maximum=180.0)
+        south = as_float(require(section, 'lat_south_deg', 'roi'), 'roi.lat_south_deg',
+                         minimum=-89.0, maximum=89.0)
+        north = south + roi.length_y_m / METRES_PER_DEGREE
+        frame = cls(lon_west_deg=west, lat_south_deg=south,
+                    lat_reference_deg=0.5 * (south + north))
+        east, north = frame.to_geodetic_deg(np.array(roi.length_x_m), np.array(roi.length_y_m))
+        implied = {'lon_east_deg': (float(east), frame.metres_per_degree_east),
+                   'lat_north_deg': (float(north), METRES_PER_DEGREE)}
+        for name, (bound_deg, metres_per_degree) in implied.items():
+            if name not in section:
+                continue
+            given = as_float(section[name], f'roi.{name}')
+            off_m = abs(given - bound_deg) * metres_per_degree
+            if off_m > BOUNDS_TOLERANCE_M:
+                raise ScenarioError(
+                    f'roi.{name}: {given:g} is {off_m / 1000.0:.1f} km off the bound that the '
+                    f'corner ({west:g}, {south:g}) and the size {roi.length_x_m:g} x '
+                    f'{roi.length_y_m:g} m imply, {bound_deg:.4f}: give that, or leave it out')
+        return frame
+
+    @property
+    def metres_per_degree_east(self) -> float:
+        """Length of a degree of longitude along the reference parallel [m]."""
+        return METRES_PER_DEGREE * math.cos(math.radians(self.lat_reference_deg))
+
+    def to_local_m(self, lon_deg: np.ndarray,
+                   lat_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Longitudes and latitudes [deg] to local x, y [m]."""
+        x_m = (np.asarray(lon_deg, dtype=float) - self.lon_west_deg) * self.metres_per_degree_east
+        y_m = (np.asarray(lat_deg, dtype=float) - self.lat_south_deg) * METRES_PER_DEGREE
+        return x_m, y_m
+
+    def to_geodetic_deg(self, x_m: np.ndarray,
+                        y_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Local x, y [m] to longitudes and latitudes [deg] (the inverse of to_local_m)."""
+        lon = self.lon_west_deg + np.asarray(x_m, dtype=float) / self.metres_per_degree_east
+        lat = self.lat_south_deg + np.asarray(y_m, dtype=float) / METRES_PER_DEGREE
+        return lon, lat
