@@ -134,6 +134,34 @@ def test_short_mission_end_to_end_with_a_planner_killed(mission):
         assert math.isclose(float(np.sum(snapshot.weights)), 1.0, rel_tol=1e-9)
 
 
+def test_the_bag_holds_the_scene_in_standard_types_that_rosbags_reads(mission):
+    typestore = get_typestore(Stores.ROS2_JAZZY)     # common_interfaces, no definition needed
+    scenes: dict[str, list] = {}
+    with Reader(mission.out / 'bag') as reader:
+        types = {connection.topic: connection.msgtype for connection in reader.connections}
+        assert {topic: types.get(topic) for topic in (
+            '/viz/fleet', '/viz/markers', '/viz/map', '/viz/goal_pdf', '/auv_0/fix')} == {
+            '/viz/fleet': 'geometry_msgs/msg/PoseArray',
+            '/viz/markers': 'visualization_msgs/msg/MarkerArray',
+            '/viz/map': 'visualization_msgs/msg/MarkerArray',
+            '/viz/goal_pdf': 'nav_msgs/msg/OccupancyGrid',
+            '/auv_0/fix': 'sensor_msgs/msg/NavSatFix'}
+        for connection, _, raw in reader.messages():
+            if connection.topic.startswith('/viz/') or connection.topic.endswith('/fix'):
+                scenes.setdefault(connection.topic, []).append(
+                    typestore.deserialize_cdr(raw, connection.msgtype))
+    poses = scenes['/viz/fleet']
+    assert [pose_array.header.stamp.sec for pose_array in poses] == list(
+        range(0, int(END_S) + 1, 10))                 # every 10 simulated s, from step 0
+    assert all(pose_array.header.frame_id == 'map' and len(pose_array.poses) == AUV_COUNT
+               for pose_array in poses)
+    assert len(scenes['/viz/markers']) == len(poses) == len(scenes['/auv_0/fix'])
+    assert len(scenes['/viz/goal_pdf']) >= END_S / 60.0
+    assert scenes['/viz/map'][0].markers[0].ns == 'roi'
+    assert all(-74.1 < fix.longitude < -73.0 and 38.6 < fix.latitude < 39.4
+               for fix in scenes['/auv_0/fix'])
+
+
 def test_a_planner_fed_from_the_replayed_bag_reproduces_the_recorded_headings(mission):
     out = mission.out
     bag = out / 'bag'

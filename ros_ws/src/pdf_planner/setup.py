@@ -29,6 +29,7 @@ setup(
             'recorder = pdf_planner.nodes.recorder:main',
             'replay = pdf_planner.nodes.replay:main',
             'simulator = pdf_planner.nodes.simulator:main',
+            'visualizer = pdf_planner.nodes.visualizer:main',
         ],
     },
 )

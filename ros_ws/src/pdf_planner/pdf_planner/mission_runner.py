@@ -200,10 +200,10 @@ def planner_processes(arguments: argparse.Namespace,
 
 def fleet_readers(arguments: argparse.Namespace, auv_count: int) -> int:
     """Subscribers of /fleet_state the simulator waits for before step 0: one per planner
-    process (external planners: one per AUV) and the recorder."""
+    process (external planners: one per AUV), the recorder and the visualizer in its process."""
     planners = (auv_count if arguments.external_planners
                 else len(planner_processes(arguments, auv_count)))
-    return planners + (0 if arguments.no_record else 1)
+    return planners + (0 if arguments.no_record else 2)
 
 
 def node_names(arguments: argparse.Namespace, auv_count: int) -> list[str]:
@@ -520,7 +520,8 @@ def run(arguments: argparse.Namespace) -> int:
         keep_fds = domain.descriptors()
         if not arguments.no_record:
             nodes.append(start_node('recorder', 'recorder', {
-                **common, 'output_dir': (out / 'bag').resolve(), 'use_sim_time': True},
+                **common, 'output_dir': (out / 'bag').resolve(), 'use_sim_time': True,
+                'visualize': True},
                 log_dir=log_dir, keep_fds=keep_fds))
         nodes.append(start_node('current_field', 'current_field', common, log_dir=log_dir,
                                 keep_fds=keep_fds))

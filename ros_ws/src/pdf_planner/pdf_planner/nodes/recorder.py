@@ -19,6 +19,7 @@ from pdf_planner.bag import BagError, BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZ
 from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.files import DISK_FULL_EXIT
 from pdf_planner.nodes.executors import run_nodes, spin_in_bursts
+from pdf_planner.nodes.visualizer import VisualizerNode
 
 DEFAULT_EXCLUDED = ['/rosout', '/parameter_events']
 
@@ -77,6 +78,9 @@ class Recorder(Node):
             description='keep-last depth of every subscription'))
         self.declare_parameter('log_period_s', 10.0, ParameterDescriptor(
             description='[s] wall time between progress log lines'))
+        self.visualize = self.declare_parameter('visualize', False, ParameterDescriptor(
+            description='also run the visualizer node in this process (its standard-type scene '
+                        'topics are recorded; no other process reads every fleet state)')).value
         output = self.get_parameter('output_dir').value or time.strftime(
             'rosbag2_%Y_%m_%d-%H_%M_%S')
         self._wanted = set(topics.value or [])
@@ -203,10 +207,11 @@ class Recorder(Node):
         super().destroy_node()
 
 
-def record_until_drained(recorder: Recorder, stopped: threading.Event) -> None:
-    """Take messages in bursts until a stop signal and what is still queued then: until none
-    arrived for DRAIN_QUIET_S, at most DRAIN_LIMIT_S after the signal (a recorder that fell
-    behind its publishers catches up); at once if the bag cannot be written."""
+def record_until_drained(recorder: Recorder, stopped: threading.Event, *others: Node) -> None:
+    """Take messages in bursts (for the recorder and the other nodes of its process) until a
+    stop signal and what is still queued then: until none arrived for DRAIN_QUIET_S, at most
+    DRAIN_LIMIT_S after the signal (a recorder that fell behind its publishers catches up); at
+    once if the bag cannot be written."""
     stopped_at_s: list[float] = []
 
     def drained() -> bool:
@@ -219,20 +224,23 @@ def record_until_drained(recorder: Recorder, stopped: threading.Event) -> None:
         return (recorder.quiet_for(DRAIN_QUIET_S)
                 or time.monotonic() - stopped_at_s[0] > DRAIN_LIMIT_S)
 
-    spin_in_bursts(recorder, until=drained, period_s=BURST_PERIOD_S)
+    spin_in_bursts(recorder, *others, until=drained, period_s=BURST_PERIOD_S)
 
 
 def main(args: list[str] | None = None) -> None:
     """Record until SIGINT or SIGTERM and what is still queued then, then finalize the bag
     (also on any other exit); exit DISK_FULL_EXIT if the bag could not be written."""
-    nodes: list[Recorder] = []
+    nodes: list[Node] = []
 
-    def make_nodes() -> list[Recorder]:
-        nodes.append(Recorder())
+    def make_nodes() -> list[Node]:
+        recorder = Recorder()
+        nodes.append(recorder)
+        if recorder.visualize:
+            nodes.append(VisualizerNode())
         return nodes
 
     run_nodes('recorder', make_nodes, args=args,
-              run=lambda built, stopped: record_until_drained(built[0], stopped),
+              run=lambda built, stopped: record_until_drained(built[0], stopped, *built[1:]),
               exit_code=lambda: DISK_FULL_EXIT if nodes and nodes[0].failure else 0)
 
 

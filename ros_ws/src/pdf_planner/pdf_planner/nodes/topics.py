@@ -11,6 +11,11 @@ OBSTACLES = '/obstacles'                # ObstacleMap of every obstacle sensed s
 COLLISIONS = '/collisions'              # CollisionEvent
 CURRENT_MODEL = '/current_model'        # CurrentModelInfo, latched
 CURRENT_VELOCITY = '/current_velocity'  # CurrentVelocity service
+VIZ_FLEET = '/viz/fleet'                # geometry_msgs/PoseArray, the visualizer's
+VIZ_MARKERS = '/viz/markers'            # visualization_msgs/MarkerArray: FOVs, headings, tracks
+VIZ_MAP = '/viz/map'                    # visualization_msgs/MarkerArray: W, obstacles, latched
+VIZ_GOAL_PDF = '/viz/goal_pdf'          # nav_msgs/OccupancyGrid of f*, latched
+FIX = 'fix'                             # sensor_msgs/NavSatFix, relative: /auv_<id>/fix
 
 LATCHED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1,

@@ -1,0 +1,234 @@
+"""visualizer node: the mission as standard ROS 2 messages that Foxglove, RViz and any rosbag2
+reader draw, in the `map` frame (the ROI's local east-north frame, metres).
+
+Every `period_s` of simulated time (off the lockstep: it only listens) it publishes
+geometry_msgs/PoseArray of the fleet on /viz/fleet, visualization_msgs/MarkerArray on
+/viz/markers (the FOV disks coloured by status, the headings and, each time they gain a point,
+the recent tracks: one list marker each, whatever the fleet's size) and a sensor_msgs/NavSatFix
+per AUV on /auv_<id>/fix (core.geodesy: the fleet on the Earth, for a Map panel); on /viz/map,
+latched, the boundary of W and the obstacles, sensed or (dimmed) not yet, whenever that changes;
+each goal-PDF snapshot as nav_msgs/OccupancyGrid on /viz/goal_pdf. The recorder runs it in its
+own process (`visualize:=true`, as the mission runner starts it), so that the bag holds these
+topics and no other process reads every fleet state.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion, Vector3
+from nav_msgs.msg import MapMetaData, OccupancyGrid
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from sensor_msgs.msg import NavSatFix, NavSatStatus
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from pdf_planner.core.geodesy import GeoFrame
+from pdf_planner.core.scenario import as_float, as_int, default_scenario_path, load_scenario
+from pdf_planner.core.scene import (ACTIVE, INACTIVE, STALE, TrackHistory, auv_status, closed,
+                                    density_grid, outline_segments, roi_outline, segments)
+from pdf_planner.core.sensing import scenario_polygons
+from pdf_planner.msgs.fleet import check_lengths, decode_fleet_state
+from pdf_planner.msgs.mixture import decode_mixture
+from pdf_planner.msgs.time import seconds_of, stamp_of
+from pdf_planner.nodes import topics
+from pdf_planner.nodes.executors import run_nodes
+from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureMsg, ObstacleMap
+
+FRAME_ID = 'map'
+"""The ROI's local frame: x east, y north [m] from its south-west corner."""
+
+STATUS_COLOURS = {ACTIVE: (0.1, 0.7, 0.3, 0.25), STALE: (1.0, 0.6, 0.0, 0.35),
+                  INACTIVE: (0.5, 0.5, 0.5, 0.25)}
+"""FOV disk colour (r, g, b, alpha) by AUV status."""
+
+HEADING_ARROW_M = 3000.0
+"""Length of the heading arrows [m]."""
+
+
+def colour(r: float, g: float, b: float, a: float) -> ColorRGBA:
+    return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
+
+
+def yaw_quaternion(yaw_rad: float) -> Quaternion:
+    """The rotation by yaw_rad about +z."""
+    return Quaternion(z=math.sin(0.5 * yaw_rad), w=math.cos(0.5 * yaw_rad))
+
+
+def polyline(points_m: np.ndarray) -> list[Point]:
+    return [Point(x=float(x), y=float(y)) for x, y in points_m]
+
+
+class VisualizerNode(Node):
+    """Publishes the scene of the mission every period_s of simulated time."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('visualizer', **kwargs)
+        scenario_path = self.declare_parameter(
+            'scenario', str(default_scenario_path()),
+            ParameterDescriptor(description='path of the scenario YAML')).value
+        self.scenario = load_scenario(scenario_path)
+        self.period_s = as_float(self.declare_parameter(
+            'period_s', 10.0, ParameterDescriptor(
+                description='[s] simulated time between scenes')).value,
+            'period_s', strictly_positive=True)
+        track_s = as_float(self.declare_parameter(
+            'track_s', 1800.0, ParameterDescriptor(
+                description='[s] simulated time of track each AUV trails')).value,
+            'track_s', minimum=0.0)
+        track_sample_s = as_float(self.declare_parameter(
+            'track_sample_s', 60.0, ParameterDescriptor(
+                description='[s] simulated time between the points of a track')).value,
+            'track_sample_s', minimum=0.0)
+        self.cell_m = as_float(self.declare_parameter(
+            'grid_cell_m', 1000.0, ParameterDescriptor(
+                description='[m] cell of the goal-PDF occupancy grid')).value,
+            'grid_cell_m', strictly_positive=True)
+        self.roi = self.scenario.roi
+        self.frame = GeoFrame.from_roi(self.scenario.section('roi'), self.roi)
+        self.fov_radius_m = as_float(self.scenario.section('fleet').get('fov_radius_m'),
+                                     'fleet.fov_radius_m', strictly_positive=True)
+        self.obstacles = [closed(polygon) for polygon in scenario_polygons(self.scenario)]
+        self.sensed: set[int] = set()
+        self.tracks = TrackHistory(track_s, sample_s=track_sample_s)
+        self.scene_s = math.nan          # simulated time of the last scene, and of the next
+        self.next_scene_s = math.nan
+        self.scenes = 0
+        self.fleet_publisher = self.create_publisher(PoseArray, topics.VIZ_FLEET, 10)
+        self.marker_publisher = self.create_publisher(MarkerArray, topics.VIZ_MARKERS, 10)
+        self.map_publisher = self.create_publisher(MarkerArray, topics.VIZ_MAP, topics.LATCHED)
+        self.map_shown: set[int] | None = None      # the obstacles sensed when last drawn
+        self.grid_publisher = self.create_publisher(OccupancyGrid, topics.VIZ_GOAL_PDF,
+                                                    topics.LATCHED)
+        self.fix_publishers: dict[int, Any] = {}
+        for auv_id in range(as_int(self.scenario.section('fleet').get('count'), 'fleet.count',
+                                   minimum=1)):
+            self.fix_publisher(auv_id)      # now, so that a recorder finds them before step 0
+        self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet, topics.STEPPED,
+                                 raw=True)
+        self.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf,
+                                 topics.LATCHED_INPUT)
+        self.create_subscription(ObstacleMap, topics.OBSTACLES, self.on_obstacles,
+                                 topics.LATCHED_INPUT)
+
+    def header(self, time_s: float) -> Header:
+        return Header(stamp=stamp_of(time_s), frame_id=FRAME_ID)
+
+    def on_obstacles(self, msg: ObstacleMap) -> None:
+        """Note which of the scenario's obstacles are sensed (drawn solid from the next scene)."""
+        self.sensed.update(int(detection.obstacle_id) for detection in msg.obstacles
+                           if detection.obstacle_id < len(self.obstacles))
+
+    def on_pdf(self, msg: GaussianMixtureMsg) -> None:
+        """Publish a snapshot f*(., t) as an occupancy grid over W (a bad one is skipped)."""
+        try:
+            mixture = decode_mixture(msg)
+        except ValueError as error:
+            self.get_logger().warning(f'skipped a goal PDF snapshot: {error}')
+            return
+        values, cell_m = density_grid(mixture, self.roi, cell_m=self.cell_m)
+        rows, columns = values.shape
+        self.grid_publisher.publish(OccupancyGrid(
+            header=self.header(msg.time_s),
+            info=MapMetaData(map_load_time=stamp_of(msg.time_s),
+                             resolution=float(cell_m), width=columns, height=rows,
+                             origin=Pose(orientation=Quaternion(w=1.0))),
+            data=values.ravel().tolist()))
+
+    def on_fleet(self, data: bytes) -> None:
+        """Publish a scene when the step's time reaches the next period (a bad state skipped)."""
+        try:
+            msg = decode_fleet_state(data)
+            check_lengths(msg)
+        except ValueError as error:
+            self.get_logger().warning(f'skipped a FleetState: {error}')
+            return
+        time_s = seconds_of(msg.stamp)
+        if self.scene_s <= time_s < self.next_scene_s:
+            return                  # not due yet (a time before the last: a restart, drawn)
+        if not (np.all(np.isfinite(msg.x)) and np.all(np.isfinite(msg.y))):
+            self.get_logger().warning(f'skipped the FleetState of step {msg.step}: a position '
+                                      'is not finite')
+            return
+        self.scene_s = time_s
+        self.next_scene_s = (math.floor(time_s / self.period_s) + 1.0) * self.period_s
+        positions = np.column_stack([msg.x, msg.y])
+        header = self.header(time_s)
+        headings = np.asarray(msg.heading_rad, dtype=float)
+        status = auv_status(msg.active, msg.stale)
+        self.fleet_publisher.publish(PoseArray(header=header, poses=[
+            Pose(position=Point(x=float(x), y=float(y)), orientation=yaw_quaternion(heading))
+            for (x, y), heading in zip(positions, headings)]))
+        markers = self.fleet_markers(header, positions, headings, status)
+        if self.tracks.add(time_s, positions):
+            markers.append(self.line_list(header, 'track', segments(self.tracks.tracks()),
+                                          width_m=150.0, rgba=(0.1, 0.3, 0.6, 0.8)))
+        self.marker_publisher.publish(MarkerArray(markers=markers))
+        if self.map_shown != self.sensed:
+            self.map_publisher.publish(MarkerArray(markers=self.map_markers(header)))
+            self.map_shown = set(self.sensed)
+        self.publish_fixes(header, msg.auv_id, positions, status)
+        self.scenes += 1
+
+    def fleet_markers(self, header: Header, positions: np.ndarray, headings: np.ndarray,
+                      status: np.ndarray) -> list[Marker]:
+        """The FOV disks (one sphere list, flattened, coloured by status) and the headings (one
+        line list): two markers whatever the fleet's size."""
+        disks = Marker(header=header, ns='fov', id=0, type=Marker.SPHERE_LIST,
+                       action=Marker.ADD, pose=Pose(orientation=Quaternion(w=1.0)),
+                       scale=Vector3(x=2.0 * self.fov_radius_m, y=2.0 * self.fov_radius_m,
+                                     z=50.0),
+                       points=polyline(positions),
+                       colors=[colour(*STATUS_COLOURS[int(value)]) for value in status])
+        tips = positions + HEADING_ARROW_M * np.column_stack([np.cos(headings), np.sin(headings)])
+        arrows = self.line_list(header, 'heading', np.stack([positions, tips], axis=1),
+                                width_m=300.0, rgba=(0.1, 0.1, 0.1, 1.0))
+        return [disks, arrows]
+
+    def map_markers(self, header: Header) -> list[Marker]:
+        """The boundary of W, the obstacles sensed and, dimmed, those not sensed yet."""
+        sensed = [outline for index, outline in enumerate(self.obstacles) if index in self.sensed]
+        unsensed = [outline for index, outline in enumerate(self.obstacles)
+                    if index not in self.sensed]
+        return [self.line_list(header, 'roi', outline_segments([roi_outline(self.roi)]),
+                               width_m=300.0, rgba=(0.2, 0.4, 0.9, 1.0)),
+                self.line_list(header, 'obstacles_sensed', outline_segments(sensed),
+                               width_m=250.0, rgba=(0.9, 0.1, 0.1, 1.0)),
+                self.line_list(header, 'obstacles_unsensed', outline_segments(unsensed),
+                               width_m=250.0, rgba=(0.6, 0.6, 0.6, 0.4))]
+
+    @staticmethod
+    def line_list(header: Header, namespace: str, pairs_m: np.ndarray, *, width_m: float,
+                  rgba: tuple[float, float, float, float]) -> Marker:
+        """One LINE_LIST marker of the segments pairs_m (k, 2, 2) [m]."""
+        return Marker(header=header, ns=namespace, id=0, type=Marker.LINE_LIST,
+                      action=Marker.ADD, pose=Pose(orientation=Quaternion(w=1.0)),
+                      scale=Vector3(x=width_m), color=colour(*rgba),
+                      points=polyline(np.asarray(pairs_m, dtype=float).reshape(-1, 2)))
+
+    def fix_publisher(self, auv_id: int) -> Any:
+        """The NavSatFix publisher of auv_id, created on first use."""
+        if auv_id not in self.fix_publishers:
+            self.fix_publishers[auv_id] = self.create_publisher(
+                NavSatFix, f'{topics.auv_namespace(auv_id)}/{topics.FIX}', 10)
+        return self.fix_publishers[auv_id]
+
+    def publish_fixes(self, header: Header, auv_ids: np.ndarray, positions: np.ndarray,
+                      status: np.ndarray) -> None:
+        """One NavSatFix per AUV on /auv_<id>/fix, its frame auv_<id>/base_link."""
+        lons, lats = self.frame.to_geodetic_deg(positions[:, 0], positions[:, 1])
+        for row, auv_id in enumerate(np.asarray(auv_ids).tolist()):
+            self.fix_publisher(auv_id).publish(NavSatFix(
+                header=Header(stamp=header.stamp, frame_id=f'auv_{auv_id}/base_link'),
+                status=NavSatStatus(status=NavSatStatus.STATUS_NO_FIX
+                                    if status[row] == INACTIVE else NavSatStatus.STATUS_FIX,
+                                    service=NavSatStatus.SERVICE_GPS),
+                latitude=float(lats[row]), longitude=float(lons[row]), altitude=math.nan,
+                position_covariance_type=NavSatFix.COVARIANCE_TYPE_UNKNOWN))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the visualizer alone (e.g. beside a mission run elsewhere) until shutdown."""
+    run_nodes('visualizer', lambda: [VisualizerNode()], args=args)

@@ -1,0 +1,98 @@
+"""visualizer node on a real rclpy executor: standard-type scenes every period of simulated
+time, in the map frame, anchored on the Earth; a bad fleet state is skipped."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseArray
+from rclpy.parameter import Parameter
+from nav_msgs.msg import OccupancyGrid
+from sensor_msgs.msg import NavSatFix
+from visualization_msgs.msg import MarkerArray
+
+from interface_samples import fleet_state
+from pdf_planner.core.geodesy import GeoFrame
+from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.msgs.mixture import encode_mixture
+from pdf_planner.nodes import topics
+from pdf_planner.nodes.visualizer import VisualizerNode
+from pdf_planner_msgs.msg import ObstacleDetection, ObstacleMap
+from planner_harness import POSITIONS, SCENARIO, Harness
+from ros_helpers import ros_context, spin_until, spinning
+
+
+def markers_by_namespace(array: MarkerArray) -> dict[str, list]:
+    found: dict[str, list] = {}
+    for marker in array.markers:
+        found.setdefault(marker.ns, []).append(marker)
+    return found
+
+
+def test_scenes_come_every_period_with_the_fleet_its_fovs_obstacles_and_the_goal_pdf():
+    with ros_context() as context:
+        harness = Harness(context)
+        visualizer = VisualizerNode(context=context, parameter_overrides=[
+            Parameter('track_sample_s', value=10.0)])
+        listener = rclpy.create_node('scene_listener', context=context)
+        received: dict[str, list] = {'poses': [], 'markers': [], 'map': [], 'grid': [],
+                                     'fix': []}
+        listener.create_subscription(PoseArray, topics.VIZ_FLEET, received['poses'].append, 10)
+        listener.create_subscription(MarkerArray, topics.VIZ_MARKERS,
+                                     received['markers'].append, 10)
+        listener.create_subscription(MarkerArray, topics.VIZ_MAP, received['map'].append,
+                                     topics.LATCHED)
+        listener.create_subscription(OccupancyGrid, topics.VIZ_GOAL_PDF,
+                                     received['grid'].append, topics.LATCHED)
+        listener.create_subscription(NavSatFix, '/auv_0/fix', received['fix'].append, 10)
+        with spinning(context, harness, visualizer, listener) as executor:
+            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0
+                              and visualizer.count_subscribers(topics.VIZ_FLEET) > 0)
+            mixture = MixtureSchedule.from_scenario(SCENARIO).at(0.0)
+            harness.pdf.publish(encode_mixture(mixture, time_s=0.0, valid_until_s=60.0,
+                                               stamp=Time(sec=0)))
+            assert spin_until(executor, lambda: received['grid'])
+            for step in range(25):
+                harness.publish_step(step, obstacles_known=0)
+                executor.spin_once(timeout_sec=0.01)
+            assert spin_until(executor, lambda: len(received['poses']) == 3
+                              and len(received['markers']) == 3 and len(received['fix']) == 3)
+            harness.obstacles.publish(ObstacleMap(stamp=Time(sec=25), obstacles=[
+                ObstacleDetection(stamp=Time(sec=25), obstacle_id=0, detected_by_auv_id=3,
+                                  vertices_x=[0.0, 1.0, 1.0], vertices_y=[0.0, 0.0, 1.0])]))
+            assert spin_until(executor, lambda: 0 in visualizer.sensed)
+            bad = fleet_state(30, [(0, math.nan, 8000.0)])
+            harness.fleet.publish(bad)
+            harness.publish_step(31, obstacles_known=1)
+            assert spin_until(executor, lambda: len(received['poses']) == 4
+                              and len(received['markers']) == 4 and len(received['map']) == 2)
+    assert [pose_array.header.stamp.sec for pose_array in received['poses']] == [0, 10, 20, 31]
+    first = received['poses'][0]
+    assert first.header.frame_id == 'map' and len(first.poses) == len(POSITIONS)
+    np.testing.assert_allclose([[pose.position.x, pose.position.y] for pose in first.poses],
+                               POSITIONS)
+    scene = markers_by_namespace(received['markers'][0])       # one marker each, whatever n
+    (disks,), (arrows,) = scene['fov'], scene['heading']
+    assert len(disks.points) == len(disks.colors) == len(POSITIONS)
+    assert disks.scale.x == 2.0 * SCENARIO.section('fleet')['fov_radius_m']
+    assert len(arrows.points) == 2 * len(POSITIONS)
+    (track,) = markers_by_namespace(received['markers'][-1])['track']
+    assert len(track.points) == 2 * 3 * len(POSITIONS)    # points at 0, 10, 20, 31 s
+    polygons = SCENARIO.section('obstacles')['polygons_m']
+    before, after = (markers_by_namespace(array) for array in received['map'])
+    assert len(before['roi'][0].points) == 8 and not before['obstacles_sensed'][0].points
+    assert len(before['obstacles_unsensed'][0].points) == 2 * sum(map(len, polygons))
+    assert len(after['obstacles_sensed'][0].points) == 2 * len(polygons[0])
+    grid = received['grid'][0]
+    assert grid.header.frame_id == 'map' and grid.info.resolution == 1000.0
+    assert len(grid.data) == grid.info.width * grid.info.height == 90 * 83
+    assert max(grid.data) == 100 and min(grid.data) >= 0
+    frame = GeoFrame.from_roi(SCENARIO.section('roi'), SCENARIO.roi)
+    lon, lat = frame.to_geodetic_deg(8000.0 + 2.0 * 20, 8000.0)
+    fix = received['fix'][2]
+    assert fix.header.frame_id == 'auv_0/base_link' and fix.status.status == fix.status.STATUS_FIX
+    assert (fix.longitude, fix.latitude) == (float(lon), float(lat))
+    assert -74.1 < fix.longitude < -73.0 and 38.6 < fix.latitude < 39.4     # off New Jersey
+    assert visualizer.scenes == 4
