@@ -130,9 +130,10 @@ current:                       # ocean current, ground truth and the NN model of
     eddy_radius_m: 18000.0     # radius of peak swirl
     eddy_drift_mps: 0.05       # down-shelf drift
   hfradar:                     # used when source is hfradar
-    path: ''                   # IOOS HFRNet CF netCDF totals (time, lat, lon, u, v, DOPx, DOPy),
-                               # relative to this file; lon/lat mapped by the roi bounds
+    path: ''                   # HFRNet or ERDDAP CF netCDF totals (time, lat, lon, u, v in m/s or
+                               # cm/s, DOPx, DOPy): relative to this file, or an OPeNDAP URL
     gdop_max: 1.25             # cells with sqrt(DOPx^2 + DOPy^2) above this are masked
+    max_fill_m: 10000.0        # a time is used only if all of W is this close to a valid cell
     start_time: null           # ISO 8601 UTC of t_0, null for the file's first time
 
 planner:                       # potential of eq. 21

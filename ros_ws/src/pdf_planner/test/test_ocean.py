@@ -14,7 +14,8 @@ from pdf_planner.core.scenario import (Roi, ScenarioError, default_scenario_path
                                        scenario_from_mapping)
 
 L1, L2 = 90000.0, 82510.0
-FRAME = GeoFrame.from_roi({'lon_west_deg': -74.1, 'lat_south_deg': 38.6}, Roi(L1, L2))
+ROI = Roi(L1, L2)
+FRAME = GeoFrame.from_roi({'lon_west_deg': -74.1, 'lat_south_deg': 38.6}, ROI)
 
 
 def _grid_points(count: int = 40) -> np.ndarray:
@@ -105,37 +106,50 @@ def _expected_v(time_index: float) -> float:
     return 0.2 + 0.05 * time_index
 
 
-def _write_totals(path):
-    """A tiny HFRNet-style totals file: u grows with the lon index, v with the time index."""
+HFRNET_NAMES = {'lat': 'lat', 'lon': 'lon', 'u': 'u', 'v': 'v'}
+ERDDAP_NAMES = {'lat': 'latitude', 'lon': 'longitude', 'u': 'water_u', 'v': 'water_v'}
+
+
+def _write_totals(path, *, lons=LONS, lats=LATS, names=HFRNET_NAMES, units='m s-1',
+                  valid_fraction=1.0):
+    """A tiny HFRNet-style totals file: u grows with the lon index, v with the time index; u and
+    v in units (scaled to match: cm/s values are 100 times larger; None: no attribute); only
+    valid_fraction of the cells valid (the others _FillValue), by a seeded draw."""
+    speed_scale = 100.0 if units and units.startswith('c') else 1.0
     with netCDF4.Dataset(path, 'w') as nc:
         nc.createDimension('time', None)
-        nc.createDimension('lat', len(LATS))
-        nc.createDimension('lon', len(LONS))
+        nc.createDimension('lat', len(lats))
+        nc.createDimension('lon', len(lons))
         times = nc.createVariable('time', 'i4', ('time',))
         times.units = 'seconds since 1970-01-01'
         times.calendar = 'gregorian'
-        nc.createVariable('lat', 'f4', ('lat',))[:] = LATS
-        nc.createVariable('lon', 'f4', ('lon',))[:] = LONS
+        nc.createVariable(names['lat'], 'f4', ('lat',))[:] = lats
+        nc.createVariable(names['lon'], 'f4', ('lon',))[:] = lons
         variables = {}
-        for name, scale in (('u', 0.01), ('v', 0.01), ('DOPx', 0.01), ('DOPy', 0.01)):
-            var = nc.createVariable(name, 'i2', ('time', 'lat', 'lon'), fill_value=-32567)
+        for role, scale in (('u', 0.01 * speed_scale), ('v', 0.01 * speed_scale),
+                            ('DOPx', 0.01), ('DOPy', 0.01)):
+            var = nc.createVariable(names.get(role, role), 'i2', ('time', 'lat', 'lon'),
+                                    fill_value=-32567)
             var.scale_factor = scale
             var.add_offset = 0.0
-            variables[name] = var
+            if role in ('u', 'v') and units is not None:
+                var.units = units
+            variables[role] = var
+        dropped = np.random.default_rng(3).random((len(lats), len(lons))) > valid_fraction
         start = datetime(2012, 6, 1, tzinfo=timezone.utc).timestamp()
         times[:] = start + 3600.0 * np.arange(3)
         for k in range(3):
-            u = np.tile(_expected_u(np.arange(len(LONS))), (len(LATS), 1))
+            u = np.tile(_expected_u(np.arange(len(lons))), (len(lats), 1))
             v = np.full(u.shape, _expected_v(k))
             dop = np.full(u.shape, 0.6)
             u[NOISY_CELL] = v[NOISY_CELL] = 5.0
             dopx = dop.copy()
             dopx[NOISY_CELL] = 2.0
+            u = np.ma.masked_array(u * speed_scale, mask=dropped.copy())
             if k == 0:
-                u = np.ma.masked_array(u, mask=np.zeros(u.shape, bool))
                 u[FILL_CELL] = np.ma.masked
             variables['u'][k] = u
-            variables['v'][k] = v
+            variables['v'][k] = v * speed_scale
             variables['DOPx'][k] = dopx
             variables['DOPy'][k] = dop
 
@@ -147,7 +161,7 @@ def _local(lon_index: int, lat_index: int) -> list[float]:
 def test_hfradar_loader_interpolates_and_masks(tmp_path):
     path = tmp_path / 'totals.nc'
     _write_totals(path)
-    ocean = load_hfradar(path, frame=FRAME, gdop_max=1.25)
+    ocean = load_hfradar(path, frame=FRAME, roi=ROI, gdop_max=1.25)
     assert isinstance(ocean, GriddedOcean)
     assert ocean.time_span_s == (0.0, 7200.0)
     # Grid nodes of clean cells: exact values; between times: linear in time.
@@ -165,7 +179,7 @@ def test_hfradar_loader_interpolates_and_masks(tmp_path):
     # The high-GDOP cell is masked: no 5 m/s current anywhere.
     noisy = np.array([_local(NOISY_CELL[1], NOISY_CELL[0])])
     assert np.abs(ocean.velocity(noisy, 3600.0)).max() < 1.0
-    unmasked = load_hfradar(path, frame=FRAME, gdop_max=None)
+    unmasked = load_hfradar(path, frame=FRAME, roi=ROI, gdop_max=None)
     np.testing.assert_allclose(unmasked.velocity(noisy, 3600.0), [[5.0, 5.0]], atol=1e-3)
     assert 'gdop_max 1.25' in ocean.describe()
 
@@ -173,13 +187,74 @@ def test_hfradar_loader_interpolates_and_masks(tmp_path):
 def test_hfradar_start_time_and_errors(tmp_path):
     path = tmp_path / 'totals.nc'
     _write_totals(path)
-    shifted = load_hfradar(path, frame=FRAME, gdop_max=1.25,
+    shifted = load_hfradar(path, frame=FRAME, roi=ROI, gdop_max=1.25,
                            start_time=datetime(2012, 6, 1, 1, 0))
     assert shifted.time_span_s == (-3600.0, 3600.0)
-    with pytest.raises(ValueError, match='no valid current'):
-        load_hfradar(path, frame=FRAME, gdop_max=0.1)
+    with pytest.raises(ValueError, match='no time has a valid cell within 10000 m'):
+        load_hfradar(path, frame=FRAME, roi=ROI, gdop_max=0.1)
     with pytest.raises(ValueError, match='cannot read'):
-        load_hfradar(tmp_path / 'missing.nc', frame=FRAME)
+        load_hfradar(tmp_path / 'missing.nc', frame=FRAME, roi=ROI)
+
+
+def _sample_velocity(ocean) -> np.ndarray:
+    points = np.array([_local(3, 2), _local(10, 7), [45000.0, 41000.0]])
+    return np.concatenate([ocean.velocity(points, 0.0), ocean.velocity(points, 5400.0)])
+
+
+@pytest.mark.parametrize('variant', [
+    {'lons': LONS + 360.0},                     # longitudes 0..360
+    {'names': ERDDAP_NAMES},                    # ERDDAP's variable names
+    {'units': 'cm s-1'},                        # centimetres per second
+    {'units': 'm/s'},
+])
+def test_hfradar_files_of_other_conventions_give_the_same_current(tmp_path, variant):
+    _write_totals(tmp_path / 'reference.nc')
+    _write_totals(tmp_path / 'variant.nc', **variant)
+    reference = load_hfradar(tmp_path / 'reference.nc', frame=FRAME, roi=ROI, gdop_max=1.25)
+    other = load_hfradar(tmp_path / 'variant.nc', frame=FRAME, roi=ROI, gdop_max=1.25)
+    # to 1e-5 m/s: a float32 longitude near 286 degrees is a few metres off its -74 twin
+    np.testing.assert_allclose(_sample_velocity(other), _sample_velocity(reference), atol=1e-5)
+
+
+@pytest.mark.parametrize('variant, message', [
+    ({'units': None}, 'u has no units attribute'),
+    ({'units': 'knots'}, "u is in 'knots'; expected one of"),
+    ({'lons': LONS + 10.0}, r'the grid spans lon -64.100..-62.700, lat 38.600..39.500, which '
+                            r'does not cover W \(lon -74.1..-73.059, lat 38.6..39.342\)'),
+    ({'lats': LATS + 0.5}, 'does not cover W'),
+    ({'valid_fraction': 0.03}, r'no time has a valid cell within 10000 m of every point of W .*'
+                               r'at best \d+ % of the cells over W are valid'),
+    ({'names': {**HFRNET_NAMES, 'u': 'east'}},
+     r'no variable for u \(tried u, water_u and standard_name eastward_sea_water_velocity\)'),
+])
+def test_hfradar_files_that_would_mislead_are_refused_with_the_reason(tmp_path, variant,
+                                                                      message):
+    _write_totals(tmp_path / 'bad.nc', **variant)
+    with pytest.raises(ValueError, match=message):
+        load_hfradar(tmp_path / 'bad.nc', frame=FRAME, roi=ROI, gdop_max=1.25)
+
+
+def test_hfradar_a_time_too_sparse_over_w_is_dropped_and_said(tmp_path):
+    _write_totals(tmp_path / 'totals.nc')      # a cell over W masked at time 0 only
+    ocean = load_hfradar(tmp_path / 'totals.nc', frame=FRAME, roi=ROI, gdop_max=None,
+                         max_fill_m=3000.0)   # less than a cell: time 0 cannot be filled
+    assert ocean.time_span_s == (3600.0, 7200.0) and '2 of 3 times' in ocean.describe()
+    everything = load_hfradar(tmp_path / 'totals.nc', frame=FRAME, roi=ROI, gdop_max=None)
+    assert '3 of 3 times' in everything.describe()
+
+
+def test_an_opendap_url_reaches_netcdf_unchanged(tmp_path):
+    raw = {
+        'name': 'hf', 'seed': 1,
+        'roi': {'length_x_m': L1, 'length_y_m': L2, 'lon_west_deg': -74.1,
+                'lat_south_deg': 38.6},
+        'time': {'start_s': 0.0, 'end_s': 7200.0, 'step_s': 1.0},
+        'current': {'source': 'hfradar',
+                    'hfradar': {'path': 'https://example.invalid/thredds/dodsC/totals.nc'}},
+    }
+    with pytest.raises(ScenarioError, match=r'current.hfradar.path: '
+                       r'https://example.invalid/thredds/dodsC/totals.nc: cannot read'):
+        ocean_from_scenario(scenario_from_mapping(raw, source_path=tmp_path / 'mission.yaml'))
 
 
 def test_scenario_builds_the_hfradar_ocean(tmp_path):

@@ -10,7 +10,7 @@ from typing import Any, Mapping, Protocol, Sequence
 import numpy as np
 
 from pdf_planner.core.geodesy import GeoFrame
-from pdf_planner.core.scenario import (Scenario, ScenarioError, as_float, as_int, require)
+from pdf_planner.core.scenario import (Roi, Scenario, ScenarioError, as_float, as_int, require)
 
 M2_PERIOD_S = 12.4206012 * 3600.0   # principal lunar semi-diurnal tide
 
@@ -234,34 +234,84 @@ def _fill_nearest(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
     return values[rows, cols]
 
 
-def load_hfradar(path: str | Path, *, frame: GeoFrame, gdop_max: float | None = None,
-                 start_time: datetime | None = None) -> GriddedOcean:
-    """Load HF-radar surface-current totals in the IOOS HFRNet CF netCDF layout.
+SPEED_UNITS = {'m s-1': 1.0, 'm/s': 1.0, 'm.s-1': 1.0, 'meter second-1': 1.0,
+               'meters/second': 1.0, 'meters second-1': 1.0, 'cm s-1': 0.01, 'cm/s': 0.01,
+               'cm.s-1': 0.01, 'centimeter second-1': 0.01, 'centimeters/second': 0.01}
+"""Units of u and v an HF-radar file may give, and their factor to m/s."""
 
-    Reads `time`, `lat`, `lon`, `u`, `v` (time, lat, lon) with their scale_factor/_FillValue, and
-    masks the cells whose geometric dilution of precision sqrt(DOPx^2 + DOPy^2) exceeds gdop_max
-    when `DOPx`/`DOPy` are present. Masked cells are filled from the nearest valid cell of the
-    same time; times without any valid cell are dropped. Time 0 is start_time (UTC), or the
-    file's first time.
+HFRADAR_VARIABLES = {'time': ('time', 'time'), 'lat': ('lat', 'latitude', 'latitude'),
+                     'lon': ('lon', 'longitude', 'longitude'),
+                     'u': ('u', 'water_u', 'eastward_sea_water_velocity'),
+                     'v': ('v', 'water_v', 'northward_sea_water_velocity')}
+"""For each role: the names tried (HFRNet's, then ERDDAP's), and last the CF standard_name
+looked for among the variables."""
+
+MAX_FILL_M = 10000.0
+"""Default current.hfradar.max_fill_m: a time is used only if every point of W lies within
+this of a valid cell (nearest-cell filling spreads a value no farther)."""
+
+
+def _variable(dataset: Any, role: str, path: str) -> Any:
+    """The variable of dataset that plays role (HFRADAR_VARIABLES)."""
+    *names, standard_name = HFRADAR_VARIABLES[role]
+    for name in names:
+        if name in dataset.variables:
+            return dataset.variables[name]
+    for variable in dataset.variables.values():
+        if getattr(variable, 'standard_name', None) == standard_name:
+            return variable
+    raise ValueError(f'{path}: no variable for {role} (tried {", ".join(names)} and '
+                     f'standard_name {standard_name})')
+
+
+def _speed_factor(variable: Any, path: str) -> float:
+    """The factor that takes a velocity variable to m/s, from its units attribute."""
+    units = getattr(variable, 'units', None)
+    if units is None:
+        raise ValueError(f'{path}: {variable.name} has no units attribute; give it one of '
+                         f'{sorted(set(SPEED_UNITS))}')
+    factor = SPEED_UNITS.get(' '.join(str(units).split()))
+    if factor is None:
+        raise ValueError(f'{path}: {variable.name} is in {units!r}; expected one of '
+                         f'{sorted(set(SPEED_UNITS))}')
+    return factor
+
+
+def load_hfradar(path: str | Path, *, frame: GeoFrame, roi: Roi,
+                 gdop_max: float | None = None, start_time: datetime | None = None,
+                 max_fill_m: float = MAX_FILL_M) -> GriddedOcean:
+    """Load HF-radar surface-current totals over W: the IOOS HFRNet CF netCDF layout, ERDDAP's
+    names (latitude, longitude, water_u, water_v) or CF standard names; a local file or an
+    OPeNDAP URL.
+
+    Reads time, latitude, longitude and u, v (time, lat, lon) with their scale_factor,
+    _FillValue and units (m/s or cm/s); longitudes in 0..360 are taken as -180..180. Masks the
+    cells whose geometric dilution of precision sqrt(DOPx^2 + DOPy^2) exceeds gdop_max when
+    DOPx/DOPy are present. Masked cells are filled from the nearest valid cell of the same
+    time; a time with a point of W farther than max_fill_m from any valid cell is dropped. Time
+    0 is start_time (UTC), or the file's first time.
+
+    Raises:
+        ValueError: naming the file and what is wrong: unreadable, a variable missing, units
+            unknown, a grid that does not cover W, no time valid enough.
     """
     import netCDF4
-    path = Path(path)
+    name = str(path)
     try:
-        dataset = netCDF4.Dataset(path)
+        dataset = netCDF4.Dataset(name)
     except OSError as error:
-        raise ValueError(f'{path}: cannot read as netCDF ({error})') from None
+        raise ValueError(f'{name}: cannot read as netCDF ({error})') from None
     with dataset:
         dataset.set_auto_maskandscale(True)
-        for name in ('time', 'lat', 'lon', 'u', 'v'):
-            if name not in dataset.variables:
-                raise ValueError(f'{path}: missing variable {name!r}')
-        lat = np.asarray(dataset.variables['lat'][:], dtype=float)
-        lon = np.asarray(dataset.variables['lon'][:], dtype=float)
-        time_var = dataset.variables['time']
+        variables = {role: _variable(dataset, role, name) for role in HFRADAR_VARIABLES}
+        lat = np.asarray(variables['lat'][:], dtype=float)
+        lon = (np.asarray(variables['lon'][:], dtype=float) + 180.0) % 360.0 - 180.0
+        time_var = variables['time']
         dates = netCDF4.num2date(time_var[:], time_var.units,
                                  getattr(time_var, 'calendar', 'standard'),
                                  only_use_cftime_datetimes=False, only_use_python_datetimes=True)
-        fields = {name: _masked(dataset.variables[name][:]) for name in ('u', 'v')}
+        fields = {role: _masked(variables[role][:]) * _speed_factor(variables[role], name)
+                  for role in ('u', 'v')}
         valid = ~(np.isnan(fields['u']) | np.isnan(fields['v']))
         if gdop_max is not None and 'DOPx' in dataset.variables and 'DOPy' in dataset.variables:
             gdop = np.hypot(_masked(dataset.variables['DOPx'][:]),
@@ -269,26 +319,57 @@ def load_hfradar(path: str | Path, *, frame: GeoFrame, gdop_max: float | None = 
             valid &= ~(gdop > gdop_max) & ~np.isnan(gdop)
     shape = (len(dates), len(lat), len(lon))
     if fields['u'].shape != shape:
-        raise ValueError(f'{path}: u has shape {fields["u"].shape}, expected (time, lat, lon) '
+        raise ValueError(f'{name}: u has shape {fields["u"].shape}, expected (time, lat, lon) '
                          f'{shape}')
-    stamps = np.array([_utc(d).timestamp() for d in np.atleast_1d(dates)])
-    origin = _utc(start_time).timestamp() if start_time is not None else float(stamps[0])
-    keep = valid.reshape(len(stamps), -1).any(axis=1)
-    if not keep.any():
-        raise ValueError(f'{path}: no valid current cell at any time (gdop_max={gdop_max})')
     lat_order, lon_order = np.argsort(lat), np.argsort(lon)
-    u_layers, v_layers = [], []
-    for index in np.flatnonzero(keep):
-        mask = valid[index][np.ix_(lat_order, lon_order)]
-        u_layers.append(_fill_nearest(fields['u'][index][np.ix_(lat_order, lon_order)], mask))
-        v_layers.append(_fill_nearest(fields['v'][index][np.ix_(lat_order, lon_order)], mask))
     x_m, _ = frame.to_local_m(lon[lon_order], np.full(len(lon), frame.lat_south_deg))
     _, y_m = frame.to_local_m(np.full(len(lat), frame.lon_west_deg), lat[lat_order])
-    valid_percent = 100.0 * valid[keep].mean()
-    return GriddedOcean(x_m=x_m, y_m=y_m, t_s=stamps[keep] - origin, u_mps=np.array(u_layers),
+    _check_covers(x_m, y_m, roi, frame, name)
+    stamps = np.array([_utc(d).timestamp() for d in np.atleast_1d(dates)])
+    origin = _utc(start_time).timestamp() if start_time is not None else float(stamps[0])
+    inside = np.ix_((y_m >= 0.0) & (y_m <= roi.length_y_m), (x_m >= 0.0) & (x_m <= roi.length_x_m))
+    cell_m = (float(np.median(np.diff(y_m))), float(np.median(np.diff(x_m))))
+    kept, u_layers, v_layers, valid_inside = [], [], [], []
+    for index in range(len(stamps)):
+        mask = valid[index][np.ix_(lat_order, lon_order)]
+        if not mask.any() or _fill_distance_m(mask, cell_m)[inside].max() > max_fill_m:
+            continue
+        kept.append(index)
+        valid_inside.append(mask[inside].mean())
+        u_layers.append(_fill_nearest(fields['u'][index][np.ix_(lat_order, lon_order)], mask))
+        v_layers.append(_fill_nearest(fields['v'][index][np.ix_(lat_order, lon_order)], mask))
+    if not kept:
+        best = max(float(valid[index][np.ix_(lat_order, lon_order)][inside].mean())
+                   for index in range(len(stamps)))
+        raise ValueError(f'{name}: no time has a valid cell within {max_fill_m:g} m of every '
+                         f'point of W (gdop_max={gdop_max}; at best {100.0 * best:.0f} % of the '
+                         'cells over W are valid)')
+    return GriddedOcean(x_m=x_m, y_m=y_m, t_s=stamps[kept] - origin, u_mps=np.array(u_layers),
                         v_mps=np.array(v_layers),
-                        source=f'HF radar {path.name}, gdop_max {gdop_max}, '
-                               f'{valid_percent:.0f} % valid cells, {int(keep.sum())} times')
+                        source=f'HF radar {Path(name).name}, gdop_max {gdop_max}, '
+                               f'{100.0 * np.mean(valid_inside):.0f} % valid cells over W, '
+                               f'{len(kept)} of {len(stamps)} times')
+
+
+def _check_covers(x_m: np.ndarray, y_m: np.ndarray, roi: Roi, frame: GeoFrame,
+                  name: str) -> None:
+    """Refuse a grid that does not cover W (to within one of its cells)."""
+    cell_x = float(np.median(np.diff(x_m))) if len(x_m) > 1 else 0.0
+    cell_y = float(np.median(np.diff(y_m))) if len(y_m) > 1 else 0.0
+    if (x_m[0] > cell_x or x_m[-1] < roi.length_x_m - cell_x
+            or y_m[0] > cell_y or y_m[-1] < roi.length_y_m - cell_y):
+        lon, lat = frame.to_geodetic_deg(np.array([x_m[0], x_m[-1]]), np.array([y_m[0], y_m[-1]]))
+        east, north = frame.to_geodetic_deg(roi.length_x_m, roi.length_y_m)
+        raise ValueError(
+            f'{name}: the grid spans lon {lon[0]:.3f}..{lon[1]:.3f}, lat {lat[0]:.3f}..'
+            f'{lat[1]:.3f}, which does not cover W (lon {frame.lon_west_deg:g}..{east:.3f}, lat '
+            f'{frame.lat_south_deg:g}..{north:.3f})')
+
+
+def _fill_distance_m(valid: np.ndarray, cell_m: tuple[float, float]) -> np.ndarray:
+    """Distance [m] from every cell to the nearest valid one (cells cell_m = (dy, dx) apart)."""
+    from scipy.ndimage import distance_transform_edt
+    return distance_transform_edt(~valid, sampling=cell_m)
 
 
 def _masked(values: Any) -> np.ndarray:
@@ -315,7 +396,7 @@ def ocean_from_scenario(scenario: Scenario) -> OceanField:
         path = require(hfradar, 'path', 'current.hfradar')
         if not isinstance(path, str) or not path:
             raise ScenarioError(f'current.hfradar.path: expected a file path, got {path!r}')
-        if scenario.source_path is not None:
+        if scenario.source_path is not None and '://' not in path:      # not a URL
             path = str(scenario.source_path.parent / Path(path).expanduser())
         gdop = hfradar.get('gdop_max')
         start = hfradar.get('start_time')
@@ -327,9 +408,11 @@ def ocean_from_scenario(scenario: Scenario) -> OceanField:
         try:
             return load_hfradar(
                 path, frame=GeoFrame.from_roi(scenario.section('roi'), scenario.roi),
-                gdop_max=None if gdop is None else as_float(
+                roi=scenario.roi, gdop_max=None if gdop is None else as_float(
                     gdop, 'current.hfradar.gdop_max', strictly_positive=True),
-                start_time=start_time)
+                start_time=start_time, max_fill_m=as_float(
+                    hfradar.get('max_fill_m', MAX_FILL_M), 'current.hfradar.max_fill_m',
+                    strictly_positive=True))
         except ValueError as error:
             if isinstance(error, ScenarioError):
                 raise
