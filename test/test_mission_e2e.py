@@ -158,6 +158,10 @@ def test_the_bag_holds_the_scene_in_standard_types_that_rosbags_reads(mission):
     assert len(scenes['/viz/markers']) == len(poses) == len(scenes['/auv_0/fix'])
     assert len(scenes['/viz/goal_pdf']) >= END_S / 60.0
     assert scenes['/viz/map'][0].markers[0].ns == 'roi'
+    layout = json.loads((Path(__file__).resolve().parents[1] / 'docs' / 'foxglove_layout.json')
+                        .read_text(encoding='utf-8'))['configById']
+    named = set(layout['3D!fleet']['topics']) | {layout['RawMessages!fleetstate']['topicPath']}
+    assert named <= set(types)                      # every panel's topic is in the bag
     assert all(-74.1 < fix.longitude < -73.0 and 38.6 < fix.latitude < 39.4
                for fix in scenes['/auv_0/fix'])
 

@@ -116,6 +116,11 @@ def test_bad_override_and_flags_are_refused(tmp_path):
         capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and '--planners-per-process' in result.stderr
     result = subprocess.run(
+        [sys.executable, '-m', 'pdf_planner.mission_runner', '--live-view', '8765',
+         '--no-record'], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and "--live-view: the scene comes from the recorder's " \
+        'process; drop --no-record' in result.stderr
+    result = subprocess.run(
         [sys.executable, '-m', 'pdf_planner.mission_runner', '--planners-per-process', 'many'],
         capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and "an integer >= 1 or 'auto', got 'many'" in result.stderr

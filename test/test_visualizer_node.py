@@ -2,7 +2,9 @@
 time, in the map frame, anchored on the Earth; a bad fleet state is skipped."""
 from __future__ import annotations
 
+import json
 import math
+import struct
 
 import numpy as np
 import rclpy
@@ -96,3 +98,53 @@ def test_scenes_come_every_period_with_the_fleet_its_fovs_obstacles_and_the_goal
     assert (fix.longitude, fix.latitude) == (float(lon), float(lat))
     assert -74.1 < fix.longitude < -73.0 and 38.6 < fix.latitude < 39.4     # off New Jersey
     assert visualizer.scenes == 4
+
+
+def data_frame(client) -> bytes:
+    """The first message-data frame (opcode 1) the client has been sent, b'' if none came
+    within half a second."""
+    while True:
+        try:
+            frame = client.recv(timeout=0.5)
+        except TimeoutError:
+            return b''
+        if isinstance(frame, bytes) and frame[0] == 1:
+            return frame
+
+
+def test_the_live_view_serves_the_scene_to_a_foxglove_websocket_client():
+    from rclpy.serialization import deserialize_message
+    from websockets.sync.client import connect
+    with ros_context() as context:
+        harness = Harness(context)
+        visualizer = VisualizerNode(context=context, parameter_overrides=[
+            Parameter('live_port', value=0)])
+        with spinning(context, harness, visualizer) as executor:
+            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0)
+            harness.publish_step(0, obstacles_known=0)
+            assert spin_until(executor, lambda: visualizer.scenes == 1)
+            with connect(f'ws://127.0.0.1:{visualizer.live.port}',
+                         subprotocols=['foxglove.sdk.v1'], open_timeout=10) as client:
+                advertised = {}
+                while not {'/viz/fleet', '/viz/markers', '/auv_0/fix'} <= set(advertised):
+                    frame = json.loads(client.recv(timeout=10))
+                    if frame['op'] == 'advertise':
+                        advertised.update({channel['topic']: channel
+                                           for channel in frame['channels']})
+                fleet = advertised['/viz/fleet']
+                assert (fleet['encoding'], fleet['schemaEncoding'], fleet['schemaName']) == (
+                    'cdr', 'ros2msg', 'geometry_msgs/msg/PoseArray')
+                assert 'MSG: geometry_msgs/Pose' in fleet['schema']
+                client.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+                    {'id': 7, 'channelId': fleet['id']}]}))
+                frame = b''
+                for step in range(10, 300, 10):     # until the subscription has been taken
+                    harness.publish_step(step, obstacles_known=0)
+                    assert spin_until(executor, lambda: visualizer.scenes == step // 10 + 1)
+                    frame = data_frame(client)
+                    if frame:
+                        break
+    subscription, log_time_ns = struct.unpack_from('<IQ', frame, 1)
+    poses = deserialize_message(frame[13:], PoseArray)
+    assert subscription == 7 and log_time_ns % (10 * 10**9) == 0
+    assert len(poses.poses) == len(POSITIONS) and poses.header.frame_id == 'map'

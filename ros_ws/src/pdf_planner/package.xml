@@ -29,9 +29,11 @@
   <exec_depend>python3-netcdf4</exec_depend>
   <exec_depend>python3-lz4</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
+  <test_depend>python3-websockets</test_depend>
   <test_depend>python3-flake8</test_depend>
 
   <export>

@@ -120,6 +120,9 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
                         help='step at most X times faster than real time, e.g. 1 to follow '
                         'the mission live (default: 0, as fast as the planners answer)')
     parser.add_argument('--no-record', action='store_true', help='do not record a bag')
+    parser.add_argument('--live-view', type=int, default=None, metavar='PORT',
+                        help='serve the scene live to Foxglove (Open connection, Foxglove '
+                        'WebSocket, ws://127.0.0.1:PORT); 0 for any free port, logged')
     parser.add_argument('--planners-per-process', type=group_size_argument, default='auto',
                         metavar='N|auto',
                         help='planners sharing one process (planner_group), which reads each '
@@ -143,6 +146,12 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     arguments = parser.parse_args(argv)
     if arguments.domain_id is not None and not 0 <= arguments.domain_id <= 101:
         parser.error(f'--domain-id: must be in 0..101, got {arguments.domain_id}')
+    if arguments.live_view is not None:
+        if not 0 <= arguments.live_view <= 65535:
+            parser.error(f'--live-view: not a port, got {arguments.live_view}')
+        if arguments.no_record:
+            parser.error('--live-view: the scene comes from the recorder\'s process; drop '
+                         '--no-record')
     if arguments.hours is not None and not arguments.hours > 0.0:
         parser.error(f'--hours: must be > 0, got {arguments.hours}')
     if not arguments.step_deadline > 0.0:
@@ -521,7 +530,8 @@ def run(arguments: argparse.Namespace) -> int:
         if not arguments.no_record:
             nodes.append(start_node('recorder', 'recorder', {
                 **common, 'output_dir': (out / 'bag').resolve(), 'use_sim_time': True,
-                'visualize': True},
+                'visualize': True,
+                'live_port': -1 if arguments.live_view is None else arguments.live_view},
                 log_dir=log_dir, keep_fds=keep_fds))
         nodes.append(start_node('current_field', 'current_field', common, log_dir=log_dir,
                                 keep_fds=keep_fds))

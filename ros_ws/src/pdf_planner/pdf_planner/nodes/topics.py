@@ -14,7 +14,7 @@ CURRENT_VELOCITY = '/current_velocity'  # CurrentVelocity service
 VIZ_FLEET = '/viz/fleet'                # geometry_msgs/PoseArray, the visualizer's
 VIZ_MARKERS = '/viz/markers'            # visualization_msgs/MarkerArray: FOVs, headings, tracks
 VIZ_MAP = '/viz/map'                    # visualization_msgs/MarkerArray: W, obstacles, latched
-VIZ_GOAL_PDF = '/viz/goal_pdf'          # nav_msgs/OccupancyGrid of f*, latched
+VIZ_GOAL_PDF = '/viz/goal_pdf'          # nav_msgs/OccupancyGrid of f*, one per snapshot
 FIX = 'fix'                             # sensor_msgs/NavSatFix, relative: /auv_<id>/fix
 
 LATCHED = QoSProfile(
@@ -46,6 +46,13 @@ queue overflowing while its process waits for a core) is repaired from it on the
 0.1-0.15 s later under config/fastdds_lockstep.xml, when a fast mission (a 3-AUV one runs 600
 steps per second) may already be 100 samples on. Readers keep 100: a late joiner takes the last
 100 only."""
+
+SCENE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=50,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""The visualizer's scenes: the recorder discovers a new topic only at its next discovery
+(0.5 s of wall time, up to ~100 simulated s in a fast mission), so the first scenes wait in
+the publisher's history for it (depth 50: 500 simulated s at the default period)."""
 
 
 SERVICE = QoSProfile(

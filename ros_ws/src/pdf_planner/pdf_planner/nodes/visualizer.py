@@ -26,7 +26,8 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from pdf_planner.core.geodesy import GeoFrame
-from pdf_planner.core.scenario import as_float, as_int, default_scenario_path, load_scenario
+from pdf_planner.core.scenario import (ScenarioError, as_float, as_int, default_scenario_path,
+                                       load_scenario)
 from pdf_planner.core.scene import (ACTIVE, INACTIVE, STALE, TrackHistory, auv_status, closed,
                                     density_grid, outline_segments, roi_outline, segments)
 from pdf_planner.core.sensing import scenario_polygons
@@ -35,6 +36,7 @@ from pdf_planner.msgs.mixture import decode_mixture
 from pdf_planner.msgs.time import seconds_of, stamp_of
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
+from pdf_planner.nodes.live_view import LiveView
 from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureMsg, ObstacleMap
 
 FRAME_ID = 'map'
@@ -86,6 +88,14 @@ class VisualizerNode(Node):
             'grid_cell_m', 1000.0, ParameterDescriptor(
                 description='[m] cell of the goal-PDF occupancy grid')).value,
             'grid_cell_m', strictly_positive=True)
+        live_port = as_int(self.declare_parameter('live_port', -1, ParameterDescriptor(
+            description='serve the scene live to Foxglove on this WebSocket port (0: any free '
+                        'port; -1: no live view)')).value, 'live_port', minimum=-1)
+        if live_port > 65535:
+            raise ScenarioError(f'live_port: {live_port} is not a port (0-65535, or -1)')
+        live_host = str(self.declare_parameter(
+            'live_host', '127.0.0.1', ParameterDescriptor(
+                description='address the live view listens on')).value)
         self.roi = self.scenario.roi
         self.frame = GeoFrame.from_roi(self.scenario.section('roi'), self.roi)
         self.fov_radius_m = as_float(self.scenario.section('fleet').get('fov_radius_m'),
@@ -96,12 +106,16 @@ class VisualizerNode(Node):
         self.scene_s = math.nan          # simulated time of the last scene, and of the next
         self.next_scene_s = math.nan
         self.scenes = 0
-        self.fleet_publisher = self.create_publisher(PoseArray, topics.VIZ_FLEET, 10)
-        self.marker_publisher = self.create_publisher(MarkerArray, topics.VIZ_MARKERS, 10)
+        self.live = LiveView(host=live_host, port=live_port) if live_port >= 0 else None
+        if self.live is not None:
+            self.get_logger().info(f'live view for Foxglove on ws://{live_host}:{self.live.port}')
+        self.fleet_publisher = self.create_publisher(PoseArray, topics.VIZ_FLEET, topics.SCENE)
+        self.marker_publisher = self.create_publisher(MarkerArray, topics.VIZ_MARKERS,
+                                                      topics.SCENE)
         self.map_publisher = self.create_publisher(MarkerArray, topics.VIZ_MAP, topics.LATCHED)
         self.map_shown: set[int] | None = None      # the obstacles sensed when last drawn
         self.grid_publisher = self.create_publisher(OccupancyGrid, topics.VIZ_GOAL_PDF,
-                                                    topics.LATCHED)
+                                                    topics.SCENE)
         self.fix_publishers: dict[int, Any] = {}
         for auv_id in range(as_int(self.scenario.section('fleet').get('count'), 'fleet.count',
                                    minimum=1)):
@@ -112,6 +126,22 @@ class VisualizerNode(Node):
                                  topics.LATCHED_INPUT)
         self.create_subscription(ObstacleMap, topics.OBSTACLES, self.on_obstacles,
                                  topics.LATCHED_INPUT)
+
+    def emit(self, publisher: Any, msg: Any, time_s: float) -> None:
+        """Publish msg, and send it to the live view if there is one."""
+        publisher.publish(msg)
+        if self.live is not None:
+            kind = type(msg)
+            self.live.log(publisher.topic_name,
+                          f'{kind.__module__.split(".")[0]}/msg/{kind.__name__}', msg,
+                          round(time_s * 1e9))
+
+    def destroy_node(self) -> None:
+        """Stop the live view, then destroy the node."""
+        if self.live is not None:
+            self.live.close()
+            self.live = None
+        super().destroy_node()
 
     def header(self, time_s: float) -> Header:
         return Header(stamp=stamp_of(time_s), frame_id=FRAME_ID)
@@ -130,12 +160,12 @@ class VisualizerNode(Node):
             return
         values, cell_m = density_grid(mixture, self.roi, cell_m=self.cell_m)
         rows, columns = values.shape
-        self.grid_publisher.publish(OccupancyGrid(
+        self.emit(self.grid_publisher, OccupancyGrid(
             header=self.header(msg.time_s),
             info=MapMetaData(map_load_time=stamp_of(msg.time_s),
                              resolution=float(cell_m), width=columns, height=rows,
                              origin=Pose(orientation=Quaternion(w=1.0))),
-            data=values.ravel().tolist()))
+            data=values.ravel().tolist()), msg.time_s)
 
     def on_fleet(self, data: bytes) -> None:
         """Publish a scene when the step's time reaches the next period (a bad state skipped)."""
@@ -158,18 +188,20 @@ class VisualizerNode(Node):
         header = self.header(time_s)
         headings = np.asarray(msg.heading_rad, dtype=float)
         status = auv_status(msg.active, msg.stale)
-        self.fleet_publisher.publish(PoseArray(header=header, poses=[
+        if self.live is not None:
+            self.live.advance(round(time_s * 1e9))
+        self.emit(self.fleet_publisher, PoseArray(header=header, poses=[
             Pose(position=Point(x=float(x), y=float(y)), orientation=yaw_quaternion(heading))
-            for (x, y), heading in zip(positions, headings)]))
+            for (x, y), heading in zip(positions, headings)]), time_s)
         markers = self.fleet_markers(header, positions, headings, status)
         if self.tracks.add(time_s, positions):
             markers.append(self.line_list(header, 'track', segments(self.tracks.tracks()),
                                           width_m=150.0, rgba=(0.1, 0.3, 0.6, 0.8)))
-        self.marker_publisher.publish(MarkerArray(markers=markers))
+        self.emit(self.marker_publisher, MarkerArray(markers=markers), time_s)
         if self.map_shown != self.sensed:
-            self.map_publisher.publish(MarkerArray(markers=self.map_markers(header)))
+            self.emit(self.map_publisher, MarkerArray(markers=self.map_markers(header)), time_s)
             self.map_shown = set(self.sensed)
-        self.publish_fixes(header, msg.auv_id, positions, status)
+        self.publish_fixes(header, time_s, msg.auv_id, positions, status)
         self.scenes += 1
 
     def fleet_markers(self, header: Header, positions: np.ndarray, headings: np.ndarray,
@@ -212,21 +244,21 @@ class VisualizerNode(Node):
         """The NavSatFix publisher of auv_id, created on first use."""
         if auv_id not in self.fix_publishers:
             self.fix_publishers[auv_id] = self.create_publisher(
-                NavSatFix, f'{topics.auv_namespace(auv_id)}/{topics.FIX}', 10)
+                NavSatFix, f'{topics.auv_namespace(auv_id)}/{topics.FIX}', topics.SCENE)
         return self.fix_publishers[auv_id]
 
-    def publish_fixes(self, header: Header, auv_ids: np.ndarray, positions: np.ndarray,
-                      status: np.ndarray) -> None:
+    def publish_fixes(self, header: Header, time_s: float, auv_ids: np.ndarray,
+                      positions: np.ndarray, status: np.ndarray) -> None:
         """One NavSatFix per AUV on /auv_<id>/fix, its frame auv_<id>/base_link."""
         lons, lats = self.frame.to_geodetic_deg(positions[:, 0], positions[:, 1])
         for row, auv_id in enumerate(np.asarray(auv_ids).tolist()):
-            self.fix_publisher(auv_id).publish(NavSatFix(
+            self.emit(self.fix_publisher(auv_id), NavSatFix(
                 header=Header(stamp=header.stamp, frame_id=f'auv_{auv_id}/base_link'),
                 status=NavSatStatus(status=NavSatStatus.STATUS_NO_FIX
                                     if status[row] == INACTIVE else NavSatStatus.STATUS_FIX,
                                     service=NavSatStatus.SERVICE_GPS),
                 latitude=float(lats[row]), longitude=float(lons[row]), altitude=math.nan,
-                position_covariance_type=NavSatFix.COVARIANCE_TYPE_UNKNOWN))
+                position_covariance_type=NavSatFix.COVARIANCE_TYPE_UNKNOWN), time_s)
 
 
 def main(args: list[str] | None = None) -> None:
