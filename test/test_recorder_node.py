@@ -50,21 +50,24 @@ def test_recorder_records_latched_topics_from_before_it_started_at_simulated_tim
             clock.publish(Clock(clock=Time(sec=5, nanosec=7)))
             assert spin_until(executor, lambda: recorder.get_clock().now().nanoseconds
                               == 5_000_000_007, 10.0)
-            states.publish(FleetState(stamp=Time(sec=5, nanosec=7), step=5))
-            assert spin_until(executor, lambda: recorder.message_count == 4, 10.0)
+            states.publish(FleetState(stamp=Time(sec=7), step=7))         # ahead of /clock
+            states.publish(FleetState(stamp=Time(sec=10**6), step=8))     # far ahead: wrong
+            states.publish(b'\x00\x01\x00\x00\x05')                     # too short a stamp
+            assert spin_until(executor, lambda: recorder.message_count == 6, 10.0)
     assert (bag / 'metadata.yaml').is_file()
-    recorded = {message.topic: message for message in read_bag(bag)}
+    recorded = {message.topic: message for message in read_bag(bag, topics=[GOAL_PDF, OBSTACLES])}
     assert recorded[GOAL_PDF].message.weights.tolist() == [0.5, 0.5]
     assert recorded[GOAL_PDF].log_time_ns == 0          # before the first /clock
     assert recorded[OBSTACLES].message.stamp.sec == 1
-    assert recorded[FLEET_STATE].message.step == 5
-    assert recorded[FLEET_STATE].log_time_ns == 5_000_000_007
+    assert recorded[OBSTACLES].log_time_ns == 1_000_000_000   # its stamp, not the clock's 0
+    assert [raw.log_time_ns for raw in iter_raw_messages(bag) if raw.topic == FLEET_STATE] == [
+        7_000_000_000, 5_000_000_007, 5_000_000_007]    # stamp; clock for the wrong and short
     info = bag_metadata(bag)
     assert info.topics[GOAL_PDF].latched and info.topics[OBSTACLES].latched
     assert info.topics[FLEET_STATE].offered_qos[0]['reliability'] == 'reliable'
     assert '/rosout' not in info.topics and info.scenario_text
     with Reader(bag) as reader:
-        assert reader.message_count == 4
+        assert reader.message_count == 6
 
 
 def test_recorder_refuses_an_existing_bag_by_name(tmp_path):

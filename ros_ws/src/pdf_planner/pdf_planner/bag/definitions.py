@@ -27,9 +27,9 @@ MESSAGE_RECORD_OVERHEAD_BYTES = 31       # opcode, length, channel, sequence, tw
 DEFINITION_DELIMITER = '=' * 80 + '\n'
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 COMPRESSIONS = {'none': CompressionType.NONE, 'lz4': CompressionType.LZ4}
-TIME_MAPPING = ('log_time: the recorder clock (simulated /clock time under use_sim_time) when '
-                'the message was received; publish_time: the stamp the message carries in its '
-                'first field (builtin_interfaces/Time or std_msgs/Header), else log_time')
+TIME_MAPPING = ('log_time and publish_time: the simulated stamp the message carries in its '
+                'first field (builtin_interfaces/Time or std_msgs/Header); for a message '
+                'without one, the recorder clock (simulated /clock time) when it was received')
 
 PRIMITIVE_TYPES = frozenset({
     'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32',

@@ -177,7 +177,8 @@ class BagWriter:
             raise BagError(f'log_time_ns: must be >= 0, got {log_time_ns}')
         entry = self._topics[topic]
         if publish_time_ns is None:
-            publish_time_ns = stamp_ns_from_cdr(data) if entry.leading_stamp else log_time_ns
+            stamp_ns = self.stamp_ns(topic, data)
+            publish_time_ns = log_time_ns if stamp_ns is None else stamp_ns
         self._mcap.add_message(channel_id=entry.channel_id, log_time=log_time_ns, data=data,
                                publish_time=max(publish_time_ns, 0))
         entry.message_count += 1
@@ -187,6 +188,16 @@ class BagWriter:
         self._open_chunk_bytes += len(data) + MESSAGE_RECORD_OVERHEAD_BYTES
         if self._open_chunk_bytes >= self._chunk_size_bytes:
             self.flush()
+
+    def stamp_ns(self, topic: str, data: bytes) -> int | None:
+        """[ns] The stamp a message of an added topic leads with; None if its type has none or
+        the payload is too short to hold one (a malformed message is still recorded)."""
+        if not self._topics[topic].leading_stamp:
+            return None
+        try:
+            return stamp_ns_from_cdr(data)
+        except BagError:
+            return None
 
     def write_message(self, topic: str, message: Any, *, log_time_ns: int,
                       publish_time_ns: int | None = None) -> None:

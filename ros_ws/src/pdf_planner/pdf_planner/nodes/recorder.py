@@ -22,6 +22,7 @@ from pdf_planner.nodes.executors import run_nodes, spin_in_bursts
 from pdf_planner.nodes.visualizer import VisualizerNode
 
 DEFAULT_EXCLUDED = ['/rosout', '/parameter_events']
+STAMP_LEAD_LIMIT_NS = 3600 * 10**9   # a stamp this far ahead of the recorder's clock is wrong
 
 BURST_PERIOD_S = 0.01
 """Messages are taken in bursts this far apart [s] (nodes.executors.spin_in_bursts)."""
@@ -51,8 +52,8 @@ def subscription_qos(offered: Sequence[QoSProfile], *, depth: int) -> QoSProfile
 class Recorder(Node):
     """Subscribes (raw, no deserialization) to every topic it discovers and writes a bag.
 
-    log_time of a message is this node's clock on reception: simulated time when it runs with
-    use_sim_time:=true, as every node of a run does. The bag is finalized by close(), which
+    log_time of a message is its stamp where its type leads with one, else this node's clock on
+    reception: simulated time when it runs with use_sim_time:=true, as every node of a run does. The bag is finalized by close(), which
     destroy_node() and main() (on SIGINT / SIGTERM) call.
     """
 
@@ -152,11 +153,24 @@ class Recorder(Node):
         """True if no message was recorded in the last `seconds` of wall time."""
         return time.monotonic() - self._last_record_s >= seconds
 
+    def log_time_ns(self, topic: str, data: bytes) -> int:
+        """The message's own simulated stamp where it has one, else the recorder's clock.
+
+        The recorder's /clock runs behind the simulator's (seconds of simulated time in a fast
+        mission), so a stamped message is logged at its stamp, where a player puts it. A stamp
+        below 0 or more than STAMP_LEAD_LIMIT_NS ahead of the clock is not trusted.
+        """
+        now_ns = self.get_clock().now().nanoseconds
+        stamp_ns = self.writer.stamp_ns(topic, data)
+        if stamp_ns is None or not 0 <= stamp_ns <= now_ns + STAMP_LEAD_LIMIT_NS:
+            return now_ns
+        return stamp_ns
+
     def _record(self, topic: str, data: bytes) -> None:
         self._last_record_s = time.monotonic()
         if not self._bag_closed:
             try:
-                self.writer.write(topic, data, log_time_ns=self.get_clock().now().nanoseconds)
+                self.writer.write(topic, data, log_time_ns=self.log_time_ns(topic, data))
             except OSError as error:
                 self._write_failed(error)
 
