@@ -1,6 +1,7 @@
 """Bag writer: rosbags and mcap read what it writes; a killed writer's bag is recovered."""
 from __future__ import annotations
 
+import math
 import os
 import signal
 import subprocess
@@ -19,14 +20,20 @@ from mcap_ros2.decoder import DecoderFactory
 from pdf_planner_msgs.msg import (FleetState, GaussianMixture, HeadingCommand, ObstacleDetection,
                                   ObstacleMap)
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Header
+from visualization_msgs.msg import Marker, MarkerArray
 
 from pdf_planner.bag import (bag_metadata, BagError, BagWriter, message_definition, read_bag,
                              recover_bag)
-from pdf_planner.bag.definitions import DEFINITION_DELIMITER, MESSAGE_RECORD_OVERHEAD_BYTES
+from pdf_planner.bag.definitions import (DEFINITION_DELIMITER, MESSAGE_RECORD_OVERHEAD_BYTES,
+                                         stamp_offset)
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
+from pdf_planner.msgs.tf import (TF_MESSAGE_TYPE, TF_TOPIC, encode_tf_message,
+                                 tf_message_definition)
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1] / 'ros_ws' / 'src' / 'pdf_planner'
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -267,3 +274,48 @@ def test_bad_use_is_refused_by_name(tmp_path):
         writer.flush()
     with pytest.raises(BagError, match='no MCAP file'):
         list(read_bag(tmp_path / 'full'))
+
+
+def test_a_topic_of_a_type_not_installed_is_recorded_and_left_out_of_read_bag(tmp_path):
+    transforms = encode_tf_message(stamp_ns=2_500_000_000, parent_frame='map',
+                                   child_frames=['auv_0/base_link', 'auv_7/base_link'],
+                                   positions_m=[[10.0, 20.0], [30.0, 40.0]],
+                                   yaws_rad=[0.5, -3.0])
+    with BagWriter(tmp_path / 'run') as writer:
+        writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+        writer.add_topic(TF_TOPIC, TF_MESSAGE_TYPE, definition=tf_message_definition())
+        writer.write(TF_TOPIC, transforms, log_time_ns=2_500_000_000)
+        writer.write_message('/clock', Clock(clock=Time(sec=2)), log_time_ns=2 * 10**9)
+    assert [m.topic for m in read_bag(tmp_path / 'run')] == ['/clock']
+    with pytest.raises(BagError, match='not installed'):
+        list(read_bag(tmp_path / 'run', topics=[TF_TOPIC]))
+    typestore = get_typestore(Stores.ROS2_JAZZY)      # rosbags' own tf2_msgs, its serializer
+    with Reader(tmp_path / 'run') as reader:
+        (connection, log_time_ns, raw), = [item for item in reader.messages()
+                                           if item[0].topic == TF_TOPIC]
+        assert connection.msgtype == TF_MESSAGE_TYPE and log_time_ns == 2_500_000_000
+        message = typestore.deserialize_cdr(raw, TF_MESSAGE_TYPE)
+        assert bytes(typestore.serialize_cdr(message, TF_MESSAGE_TYPE)) == transforms
+    second = message.transforms[1]
+    assert (second.header.frame_id, second.child_frame_id) == ('map', 'auv_7/base_link')
+    assert (second.transform.translation.x, second.transform.translation.y) == (30.0, 40.0)
+    assert (second.transform.rotation.z, second.transform.rotation.w) == pytest.approx(
+        (math.sin(-1.5), math.cos(-1.5)))
+
+
+@pytest.mark.parametrize(('type_name', 'offset'), [
+    ('pdf_planner_msgs/msg/FleetState', 4), ('geometry_msgs/msg/PoseArray', 4),
+    ('rosgraph_msgs/msg/Clock', 4), ('visualization_msgs/msg/MarkerArray', 8),
+    ('std_msgs/msg/String', None), ('pdf_planner_msgs/msg/CurrentModelInfo', None)])
+def test_the_stamp_is_found_first_or_in_a_leading_sequences_first_item(type_name, offset):
+    assert stamp_offset(message_definition(type_name), type_name.split('/')[0]) == offset
+
+
+def test_a_marker_array_is_logged_at_its_first_markers_stamp_and_an_empty_one_has_none(tmp_path):
+    with BagWriter(tmp_path / 'run') as writer:
+        writer.add_topic('/viz', 'visualization_msgs/msg/MarkerArray')
+        stamped = serialize_message(MarkerArray(markers=[Marker(header=Header(
+            stamp=Time(sec=3, nanosec=4)))]))
+        assert writer.stamp_ns('/viz', stamped) == 3_000_000_004
+        assert writer.stamp_ns('/viz', serialize_message(MarkerArray())) is None
+        assert writer.stamp_ns('/viz', stamped[:10]) is None          # too short: none

@@ -13,6 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pytest
+import yaml
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -140,16 +141,24 @@ def test_the_bag_holds_the_scene_in_standard_types_that_rosbags_reads(mission):
     with Reader(mission.out / 'bag') as reader:
         types = {connection.topic: connection.msgtype for connection in reader.connections}
         assert {topic: types.get(topic) for topic in (
-            '/viz/fleet', '/viz/markers', '/viz/map', '/viz/goal_pdf', '/auv_0/fix')} == {
+            '/viz/fleet', '/viz/markers', '/viz/map', '/viz/goal_pdf', '/auv_0/fix',
+                '/tf')} == {
             '/viz/fleet': 'geometry_msgs/msg/PoseArray',
             '/viz/markers': 'visualization_msgs/msg/MarkerArray',
             '/viz/map': 'visualization_msgs/msg/MarkerArray',
             '/viz/goal_pdf': 'nav_msgs/msg/OccupancyGrid',
-            '/auv_0/fix': 'sensor_msgs/msg/NavSatFix'}
-        for connection, _, raw in reader.messages():
-            if connection.topic.startswith('/viz/') or connection.topic.endswith('/fix'):
-                scenes.setdefault(connection.topic, []).append(
-                    typestore.deserialize_cdr(raw, connection.msgtype))
+            '/auv_0/fix': 'sensor_msgs/msg/NavSatFix',
+            '/tf': 'tf2_msgs/msg/TFMessage'}
+        for connection, log_time_ns, raw in reader.messages():
+            if connection.topic.startswith(('/viz/', '/tf')) or connection.topic.endswith('/fix'):
+                message = typestore.deserialize_cdr(raw, connection.msgtype)
+                scenes.setdefault(connection.topic, []).append(message)
+                header = (message.transforms[0].header if connection.topic == '/tf' else
+                          message.markers[0].header if hasattr(message, 'markers') else
+                          message.header)
+                assert log_time_ns == header.stamp.sec * 10**9 + header.stamp.nanosec
+    anchoring = yaml.safe_load((mission.out / 'bag' / 'metadata.yaml').read_text(
+        encoding='utf-8'))['rosbag2_bagfile_information']['custom_data']
     poses = scenes['/viz/fleet']
     assert [pose_array.header.stamp.sec for pose_array in poses] == list(
         range(0, int(END_S) + 1, 10))                 # every 10 simulated s, from step 0
@@ -158,6 +167,18 @@ def test_the_bag_holds_the_scene_in_standard_types_that_rosbags_reads(mission):
     assert len(scenes['/viz/markers']) == len(poses) == len(scenes['/auv_0/fix'])
     assert len(scenes['/viz/goal_pdf']) >= END_S / 60.0
     assert scenes['/viz/map'][0].markers[0].ns == 'roi'
+    for pose_array, transforms in zip(poses, scenes['/tf']):     # /tf: the same fleet
+        assert [item.child_frame_id for item in transforms.transforms] == [
+            f'auv_{auv_id}/base_link' for auv_id in range(AUV_COUNT)]
+        assert [(item.transform.translation.x, item.transform.translation.y)
+                for item in transforms.transforms] == [
+            (pose.position.x, pose.position.y) for pose in pose_array.poses]
+    commanded = [marker for marker in scenes['/viz/markers'][-1].markers
+                 if marker.ns == 'heading_command']
+    assert len(commanded[0].points) == 2 * AUV_COUNT          # the killed one's last command
+    assert (anchoring['pdf_planner.origin_lon_deg'], anchoring['pdf_planner.origin_lat_deg']) \
+        == ('-74.100000', '38.600000') and 'equirectangular' in anchoring[
+            'pdf_planner.projection']
     layout = json.loads((Path(__file__).resolve().parents[1] / 'docs' / 'foxglove_layout.json')
                         .read_text(encoding='utf-8'))['configById']
     named = set(layout['3D!fleet']['topics']) | {layout['RawMessages!fleetstate']['topicPath']}

@@ -43,6 +43,12 @@ def test_recorder_records_latched_topics_from_before_it_started_at_simulated_tim
         recorder = Recorder(context=context, parameter_overrides=[
             Parameter('output_dir', value=str(bag)), Parameter('discovery_period_s', value=0.05),
             Parameter('use_sim_time', value=True)])
+        tapped: list[str] = []
+
+        def broken_viewer(topic: str, data: bytes) -> None:
+            raise RuntimeError('a bug in a viewer')
+
+        recorder.taps.extend([broken_viewer, lambda topic, data: tapped.append(topic)])
         with spinning(context, source, recorder) as executor:
             assert spin_until(executor, lambda: {GOAL_PDF, OBSTACLES, CLOCK, FLEET_STATE}
                               <= set(recorder.writer.topics), 10.0)
@@ -55,6 +61,8 @@ def test_recorder_records_latched_topics_from_before_it_started_at_simulated_tim
             states.publish(b'\x00\x01\x00\x00\x05')                     # too short a stamp
             assert spin_until(executor, lambda: recorder.message_count == 6, 10.0)
     assert (bag / 'metadata.yaml').is_file()
+    assert sorted(tapped) == sorted([GOAL_PDF, OBSTACLES, CLOCK] + [FLEET_STATE] * 3)
+    assert broken_viewer not in recorder.taps                # dropped; the recording went on
     recorded = {message.topic: message for message in read_bag(bag, topics=[GOAL_PDF, OBSTACLES])}
     assert recorded[GOAL_PDF].message.weights.tolist() == [0.5, 0.5]
     assert recorded[GOAL_PDF].log_time_ns == 0          # before the first /clock

@@ -16,6 +16,8 @@ from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 
 from pdf_planner.bag import BagError, BagWriter
+from pdf_planner.msgs.tf import (TF_MESSAGE_TYPE, TF_TOPIC, encode_tf_message,
+                                 tf_message_definition)
 from pdf_planner.nodes.replay import Replay
 from pdf_planner.nodes.topics import CLOCK, FLEET_STATE, GOAL_PDF, LATCHED, STEPPED
 from ros_helpers import ros_context, spin_until, spinning
@@ -34,6 +36,11 @@ def write_bag(path: Path, *, with_clock: bool) -> dict[str, list]:
         writer.add_topic(COMMAND, 'pdf_planner_msgs/msg/HeadingCommand', offered_qos=[STEPPED])
         if with_clock:
             writer.add_topic(CLOCK, 'rosgraph_msgs/msg/Clock', offered_qos=[CLOCK_QOS])
+        writer.add_topic(TF_TOPIC, TF_MESSAGE_TYPE, definition=tf_message_definition())
+        writer.write(TF_TOPIC, encode_tf_message(stamp_ns=0, parent_frame='map',     # a type
+                                                 child_frames=['auv_0/base_link'],  # not
+                                                 positions_m=[[0.0, 0.0]],          # installed
+                                                 yaws_rad=[0.0]), log_time_ns=0)
 
         def write(topic: str, message, time_ns: int) -> None:
             writer.write_message(topic, message, log_time_ns=time_ns)
@@ -124,13 +131,14 @@ def test_late_subscriber_gets_the_latched_goal_after_replay(tmp_path):
     assert listener.received[GOAL_PDF] == recorded[GOAL_PDF]
 
 
-def test_replay_refuses_topics_not_in_the_bag(tmp_path):
+def test_replay_refuses_topics_not_in_the_bag_or_of_a_type_not_installed(tmp_path):
     write_bag(tmp_path / 'run', with_clock=False)
     with ros_context() as context:
-        with pytest.raises(BagError, match='/nowhere'):
-            Replay(context=context, parameter_overrides=[
-                Parameter('bag', value=str(tmp_path / 'run')),
-                Parameter('topics', value=['/nowhere'])])
+        for topic, message in (('/nowhere', '/nowhere'), (TF_TOPIC, 'TFMessage.*not installed')):
+            with pytest.raises(BagError, match=message):
+                Replay(context=context, parameter_overrides=[
+                    Parameter('bag', value=str(tmp_path / 'run')),
+                    Parameter('topics', value=[topic])])
 
 
 def test_replay_script_filters_topics(tmp_path):

@@ -10,14 +10,16 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseArray
-from rclpy.parameter import Parameter
 from nav_msgs.msg import OccupancyGrid
+from rclpy.parameter import Parameter
+from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import NavSatFix
 from visualization_msgs.msg import MarkerArray
 
 from interface_samples import fleet_state
 from pdf_planner.core.geodesy import GeoFrame
 from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.msgs.heading import encode_heading_command
 from pdf_planner.msgs.mixture import encode_mixture
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.visualizer import VisualizerNode
@@ -38,6 +40,12 @@ def test_scenes_come_every_period_with_the_fleet_its_fovs_obstacles_and_the_goal
         harness = Harness(context)
         visualizer = VisualizerNode(context=context, parameter_overrides=[
             Parameter('track_sample_s', value=10.0)])
+        raw: list[tuple] = []
+        visualizer.raw_sinks.append(lambda *message: raw.append(message))
+        for auv_id, data in ((0, command(0, 1.0)), (1, b'\x00\x01\x00\x00'),
+                             (2, command(5, -2.0)), (3, command(3, 0.5))):
+            visualizer.on_recorded(f'/auv_{auv_id}/heading_command', data)
+        visualizer.on_recorded('/auv_4/elsewhere', command(4, 0.0))
         listener = rclpy.create_node('scene_listener', context=context)
         received: dict[str, list] = {'poses': [], 'markers': [], 'map': [], 'grid': [],
                                      'fix': []}
@@ -76,10 +84,22 @@ def test_scenes_come_every_period_with_the_fleet_its_fovs_obstacles_and_the_goal
     np.testing.assert_allclose([[pose.position.x, pose.position.y] for pose in first.poses],
                                POSITIONS)
     scene = markers_by_namespace(received['markers'][0])       # one marker each, whatever n
-    (disks,), (arrows,) = scene['fov'], scene['heading']
+    (disks,), (arrows,), (commanded,) = scene['fov'], scene['heading'], scene['heading_command']
     assert len(disks.points) == len(disks.colors) == len(POSITIONS)
     assert disks.scale.x == 2.0 * SCENARIO.section('fleet')['fov_radius_m']
     assert len(arrows.points) == 2 * len(POSITIONS)
+    tips = [(point.x, point.y) for point in commanded.points[1::2]]   # AUVs 0 and 3 only: a
+    np.testing.assert_allclose(tips, POSITIONS[[0, 3]] + 3000.0 * np.array(   # bad payload and
+        [[math.cos(1.0), math.sin(1.0)], [math.cos(0.5), math.sin(0.5)]]))    # another's id not
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    assert [(topic, type_name, time_ns) for topic, type_name, _, _, time_ns in raw] == [
+        ('/tf', 'tf2_msgs/msg/TFMessage', seconds * 10**9) for seconds in (0, 10, 20, 31)]
+    transforms = typestore.deserialize_cdr(raw[0][3], 'tf2_msgs/msg/TFMessage').transforms
+    assert [(item.header.frame_id, item.child_frame_id) for item in transforms] == [
+        ('map', f'auv_{auv_id}/base_link') for auv_id in range(len(POSITIONS))]
+    np.testing.assert_allclose([[item.transform.translation.x, item.transform.translation.y]
+                                for item in transforms], POSITIONS)
+    assert raw[0][2].startswith('geometry_msgs/TransformStamped[] transforms\n')
     (track,) = markers_by_namespace(received['markers'][-1])['track']
     assert len(track.points) == 2 * 3 * len(POSITIONS)    # points at 0, 10, 20, 31 s
     polygons = SCENARIO.section('obstacles')['polygons_m']
@@ -98,6 +118,11 @@ def test_scenes_come_every_period_with_the_fleet_its_fovs_obstacles_and_the_goal
     assert (fix.longitude, fix.latitude) == (float(lon), float(lat))
     assert -74.1 < fix.longitude < -73.0 and 38.6 < fix.latitude < 39.4     # off New Jersey
     assert visualizer.scenes == 4
+
+
+def command(auv_id: int, heading_rad: float) -> bytes:
+    return encode_heading_command(stamp=Time(sec=0), auv_id=auv_id, step=0,
+                                  heading_rad=heading_rad, speed_mps=2.0, gradient=(0.0, 0.0))
 
 
 def data_frame(client) -> bytes:
@@ -126,7 +151,7 @@ def test_the_live_view_serves_the_scene_to_a_foxglove_websocket_client():
             with connect(f'ws://127.0.0.1:{visualizer.live.port}',
                          subprotocols=['foxglove.sdk.v1'], open_timeout=10) as client:
                 advertised = {}
-                while not {'/viz/fleet', '/viz/markers', '/auv_0/fix'} <= set(advertised):
+                while not {'/viz/fleet', '/viz/markers', '/auv_0/fix', '/tf'} <= set(advertised):
                     frame = json.loads(client.recv(timeout=10))
                     if frame['op'] == 'advertise':
                         advertised.update({channel['topic']: channel
@@ -135,6 +160,7 @@ def test_the_live_view_serves_the_scene_to_a_foxglove_websocket_client():
                 assert (fleet['encoding'], fleet['schemaEncoding'], fleet['schemaName']) == (
                     'cdr', 'ros2msg', 'geometry_msgs/msg/PoseArray')
                 assert 'MSG: geometry_msgs/Pose' in fleet['schema']
+                assert advertised['/tf']['schemaName'] == 'tf2_msgs/msg/TFMessage'
                 client.send(json.dumps({'op': 'subscribe', 'subscriptions': [
                     {'id': 7, 'channelId': fleet['id']}]}))
                 frame = b''

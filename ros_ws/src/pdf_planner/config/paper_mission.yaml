@@ -16,6 +16,8 @@ time:
   start_s: 0.0                 # t_0
   end_s: 32400.0               # t_f = 9 h
   step_s: 1.0                  # t_s
+  start_utc: null              # ISO 8601 UTC of t_0 (an HF-radar file's time origin; in the bag's
+                               # metadata); null: none, the synthetic current has no date
 
 fleet:
   count: 12                    # n
@@ -134,7 +136,7 @@ current:                       # ocean current, ground truth and the NN model of
                                # cm/s, DOPx, DOPy): relative to this file, or an OPeNDAP URL
     gdop_max: 1.25             # cells with sqrt(DOPx^2 + DOPy^2) above this are masked
     max_fill_m: 10000.0        # a time is used only if all of W is this close to a valid cell
-    start_time: null           # ISO 8601 UTC of t_0, null for the file's first time
+                               # t_0 is time.start_utc, or the file's first time when that is null
 
 planner:                       # potential of eq. 21
   mode: pdf                    # pdf (eqs. 13-22), or a baseline (pdf_planner.core.baselines):

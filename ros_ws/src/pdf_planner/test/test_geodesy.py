@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from pdf_planner.core.geodesy import GeoFrame
+from pdf_planner.core.geodesy import GeoFrame, scenario_anchoring
 from pdf_planner.core.scenario import (Roi, ScenarioError, default_scenario_path, load_scenario,
                                        scenario_from_mapping)
 from pdf_planner.core.validation import validate_mission
@@ -55,3 +55,15 @@ def test_the_packaged_scenario_is_anchored_and_a_box_of_another_size_is_refused(
     raw['roi']['lon_east_deg'] = -72.7            # the paper's box: 120.9 km wide
     with pytest.raises(ScenarioError, match='roi.lon_east_deg'):
         validate_mission(scenario_from_mapping(raw))
+
+
+def test_the_anchoring_names_origin_datum_projection_and_start():
+    raw = copy.deepcopy(load_scenario(default_scenario_path()).raw)
+    raw['time']['start_utc'] = '2012-06-01T00:30:00Z'
+    anchoring = scenario_anchoring(scenario_from_mapping(raw))
+    assert (anchoring['origin_lon_deg'], anchoring['origin_lat_deg']) == ('-74.100000',
+                                                                          '38.600000')
+    assert 'WGS 84' in anchoring['datum'] and '6371008.8' in anchoring['datum']
+    assert anchoring['projection'].startswith('equirectangular about latitude 38.97')
+    assert anchoring['start_utc'] == '2012-06-01T00:30:00Z'
+    assert scenario_anchoring(load_scenario(default_scenario_path()))['start_utc'] == ''

@@ -111,10 +111,12 @@ ERDDAP_NAMES = {'lat': 'latitude', 'lon': 'longitude', 'u': 'water_u', 'v': 'wat
 
 
 def _write_totals(path, *, lons=LONS, lats=LATS, names=HFRNET_NAMES, units='m s-1',
-                  valid_fraction=1.0):
+                  valid_fraction=1.0, descending_lat=False):
     """A tiny HFRNet-style totals file: u grows with the lon index, v with the time index; u and
     v in units (scaled to match: cm/s values are 100 times larger; None: no attribute); only
-    valid_fraction of the cells valid (the others _FillValue), by a seeded draw."""
+    valid_fraction of the cells valid (the others _FillValue), by a seeded draw; the latitude
+    axis north to south if descending_lat (the same current)."""
+    rows = slice(None, None, -1) if descending_lat else slice(None)
     speed_scale = 100.0 if units and units.startswith('c') else 1.0
     with netCDF4.Dataset(path, 'w') as nc:
         nc.createDimension('time', None)
@@ -123,7 +125,7 @@ def _write_totals(path, *, lons=LONS, lats=LATS, names=HFRNET_NAMES, units='m s-
         times = nc.createVariable('time', 'i4', ('time',))
         times.units = 'seconds since 1970-01-01'
         times.calendar = 'gregorian'
-        nc.createVariable(names['lat'], 'f4', ('lat',))[:] = lats
+        nc.createVariable(names['lat'], 'f4', ('lat',))[:] = lats[rows]
         nc.createVariable(names['lon'], 'f4', ('lon',))[:] = lons
         variables = {}
         for role, scale in (('u', 0.01 * speed_scale), ('v', 0.01 * speed_scale),
@@ -148,10 +150,10 @@ def _write_totals(path, *, lons=LONS, lats=LATS, names=HFRNET_NAMES, units='m s-
             u = np.ma.masked_array(u * speed_scale, mask=dropped.copy())
             if k == 0:
                 u[FILL_CELL] = np.ma.masked
-            variables['u'][k] = u
-            variables['v'][k] = v * speed_scale
-            variables['DOPx'][k] = dopx
-            variables['DOPy'][k] = dop
+            variables['u'][k] = u[rows]
+            variables['v'][k] = (v * speed_scale)[rows]
+            variables['DOPx'][k] = dopx[rows]
+            variables['DOPy'][k] = dop[rows]
 
 
 def _local(lon_index: int, lat_index: int) -> list[float]:
@@ -206,6 +208,7 @@ def _sample_velocity(ocean) -> np.ndarray:
     {'names': ERDDAP_NAMES},                    # ERDDAP's variable names
     {'units': 'cm s-1'},                        # centimetres per second
     {'units': 'm/s'},
+    {'descending_lat': True},                   # latitudes north to south
 ])
 def test_hfradar_files_of_other_conventions_give_the_same_current(tmp_path, variant):
     _write_totals(tmp_path / 'reference.nc')
@@ -270,6 +273,10 @@ def test_scenario_builds_the_hfradar_ocean(tmp_path):
     ocean = ocean_from_scenario(scenario)
     np.testing.assert_allclose(ocean.velocity(np.array([_local(3, 2)]), 0.0),
                                [[_expected_u(3), _expected_v(0)]], atol=1e-6)
+    raw['time']['start_utc'] = '2012-06-01T01:00:00Z'      # t_0 one hour into the file
+    shifted = ocean_from_scenario(scenario_from_mapping(raw, source_path=tmp_path / 'm.yaml'))
+    assert shifted.time_span_s == (-3600.0, 3600.0)
+    del raw['time']['start_utc']
     raw['current']['hfradar']['path'] = 'nowhere.nc'
     with pytest.raises(ScenarioError, match='current.hfradar.path'):
         ocean_from_scenario(scenario_from_mapping(raw, source_path=tmp_path / 'mission.yaml'))

@@ -1,6 +1,8 @@
 """Scenario loading: the paper's mission loads, bad shared sections are refused by field name."""
 from __future__ import annotations
 
+from datetime import datetime, timezone
+
 import pytest
 import yaml
 
@@ -31,6 +33,7 @@ def test_paper_mission_loads_with_the_papers_numbers():
     (('name',), '../../escaped', r"name: '\.\./\.\./escaped' is not a plain name"),
     (('name',), '.hidden', r'is not a plain name'),
     (('name',), 3, r'name: 3 is not a plain name'),
+    (('time', 'start_utc'), 'June 1st', r'time\.start_utc: expected an ISO 8601 UTC time'),
 ])
 def test_bad_shared_fields_are_refused_by_name(path, value, message):
     raw = paper_raw()
@@ -63,3 +66,14 @@ def test_overrides_set_nested_fields_and_refuse_unknown_ones():
         apply_overrides(paper_raw(), ['planner.bogus=1'])
     with pytest.raises(ScenarioError, match='expected key=value'):
         apply_overrides(paper_raw(), ['planner.energy_weight'])
+
+
+@pytest.mark.parametrize('given', ['2012-06-01T01:00:00Z', '2012-06-01 01:00',
+                                   '2012-06-01T03:00:00+02:00',
+                                   datetime(2012, 6, 1, 1, 0)])     # as YAML parses it
+def test_the_start_time_is_taken_as_utc(given):
+    raw = paper_raw()
+    raw['time']['start_utc'] = given
+    assert scenario_from_mapping(raw).time.start_utc == datetime(2012, 6, 1, 1, 0,
+                                                                 tzinfo=timezone.utc)
+    assert load_scenario(default_scenario_path()).time.start_utc is None

@@ -141,17 +141,18 @@ def _msg_dependencies(text: str, package: str) -> list[str]:
 
 
 @lru_cache(maxsize=None)
-def message_definition(type_name: str) -> str:
+def message_definition(type_name: str, root_text: str | None = None) -> str:
     """The full ros2msg definition of a type, nested types appended as rosbag2 writes them.
 
-    The root .msg text comes first; each dependency, depth first and once, follows a line of 80
-    '=' and a `MSG: pkg/Type` line (rosbag2_cpp LocalMessageDefinitionSource).
+    The root .msg text comes first (root_text for a type whose package is not installed); each
+    dependency, depth first and once, follows a line of 80 '=' and a `MSG: pkg/Type` line
+    (rosbag2_cpp LocalMessageDefinitionSource).
     """
     seen: set[str] = set()
 
     def append(name: str) -> str:
         package = TYPE_NAME.match(name).group(1)
-        text = _msg_text(name)
+        text = root_text if name == type_name and root_text is not None else _msg_text(name)
         result = text
         for dependency in _msg_dependencies(text, package):
             if dependency not in seen:
@@ -163,33 +164,70 @@ def message_definition(type_name: str) -> str:
 
 
 def type_description_hash(type_name: str) -> str:
-    """The RIHS01 type hash from the type's installed .json description, '' if there is none."""
+    """The RIHS01 type hash from the type's installed .json description, '' if there is none
+    (or its package is not installed)."""
     package, name = TYPE_NAME.match(type_name).groups()
-    path = _package_share(package) / 'msg' / f'{name}.json'
     try:
+        path = _package_share(package) / 'msg' / f'{name}.json'
         hashes = json.loads(path.read_text(encoding='utf-8'))['type_hashes']
-    except (OSError, ValueError, KeyError):
+    except (BagError, OSError, ValueError, KeyError):
         return ''
     full_name = f'{package}/msg/{name}'
     return next((item['hash_string'] for item in hashes if item['type_name'] == full_name), '')
 
 
-def first_field_type(definition: str, package: str) -> str | None:
-    root = definition.split(DEFINITION_DELIMITER, 1)[0]
-    for line in root.splitlines():
-        words = line.split('#', 1)[0].split()
-        if len(words) >= 2 and '=' not in line.split('#', 1)[0]:
-            name = words[0].split('[', 1)[0]
-            return name if '/' in name or name in PRIMITIVE_TYPES else f'{package}/{name}'
+def _first_field(text: str, package: str) -> tuple[str, str] | None:
+    """(type, array suffix such as '', '[]', '[<=4]' or '[3]') of a .msg text's first field."""
+    for line in text.splitlines():
+        code = line.split('#', 1)[0]
+        words = code.split()
+        if len(words) >= 2 and '=' not in code:
+            name, bracket, rest = words[0].partition('[')
+            full = name if '/' in name or name in PRIMITIVE_TYPES else f'{package}/{name}'
+            return full, bracket + rest
     return None
 
 
-def stamp_ns_from_cdr(data: bytes) -> int:
-    """The builtin_interfaces/Time that leads a CDR payload, in ns (sec int32, nanosec uint32)."""
-    if len(data) < 12:
-        raise BagError(f'CDR payload of {len(data)} bytes is too short for a leading stamp')
+def stamp_offset(definition: str, package: str) -> int | None:
+    """Where a message's simulated stamp lies in its CDR payload, or None if it has none.
+
+    A type whose first field is a builtin_interfaces/Time or a std_msgs/Header has it right
+    after the encapsulation header (offset 4); one whose first field is a sequence of such
+    types (visualization_msgs/MarkerArray, tf2_msgs/TFMessage) has its first item's after the
+    sequence's count (offset 8, if the count is not 0).
+    """
+    sections = definition.split(DEFINITION_DELIMITER)
+    texts = {'': sections[0]}
+    for section in sections[1:]:
+        head, _, body = section.partition('\n')
+        texts[head.removeprefix('MSG: ').strip()] = body
+    first = _first_field(texts[''], package)
+    if first is None:
+        return None
+    name, array = first
+    if name in STAMP_TYPES and not array:
+        return 4
+    if array.startswith('[]') or array.startswith('[<='):
+        short = name.replace('/msg/', '/')
+        item = _first_field(texts.get(short, ''), short.split('/', 1)[0])
+        if item is not None and item[0] in STAMP_TYPES and not item[1]:
+            return 8
+    return None
+
+
+def stamp_ns_from_cdr(data: bytes, offset: int = 4) -> int | None:
+    """The builtin_interfaces/Time at offset of a CDR payload, in ns (sec int32, nanosec
+    uint32); at offset 8, that of a leading sequence's first item, None if it is empty.
+
+    Raises:
+        BagError: if the payload is too short to hold it.
+    """
+    if len(data) < offset + 8:
+        raise BagError(f'CDR payload of {len(data)} bytes is too short for a stamp at {offset}')
     endian = '<' if data[1] & 1 else '>'
-    seconds, nanoseconds = struct.unpack_from(f'{endian}iI', data, 4)
+    if offset == 8 and struct.unpack_from(f'{endian}I', data, 4)[0] == 0:
+        return None
+    seconds, nanoseconds = struct.unpack_from(f'{endian}iI', data, offset)
     return seconds * 1_000_000_000 + nanoseconds
 
 

@@ -122,13 +122,24 @@ def iter_raw_messages(path: str | Path, topics: Iterable[str] | None = None
 
 
 def read_bag(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
-    """The messages of a bag, deserialized with the installed classes, in recording order."""
-    classes: dict[str, type] = {}
+    """The messages of a bag, deserialized with the installed classes, in recording order.
+
+    Without topics, those of a type not installed here (tf2_msgs in a wheel install) are left
+    out (iter_raw_messages has them); a topic asked for by name must have its type installed.
+    """
+    classes: dict[str, type | None] = {}
     for raw in iter_raw_messages(path, topics):
         if raw.type_name not in classes:
-            classes[raw.type_name] = message_class(raw.type_name)
-        yield BagMessage(raw.topic, raw.type_name, raw.log_time_ns,
-                         deserialize_message(raw.data, classes[raw.type_name]))
+            try:
+                classes[raw.type_name] = message_class(raw.type_name)
+            except BagError:
+                if topics is not None:
+                    raise
+                classes[raw.type_name] = None
+        message_type = classes[raw.type_name]
+        if message_type is not None:
+            yield BagMessage(raw.topic, raw.type_name, raw.log_time_ns,
+                             deserialize_message(raw.data, message_type))
 
 
 def bag_metadata(path: str | Path) -> BagInfo:

@@ -16,10 +16,11 @@ from rclpy.serialization import serialize_message
 from pdf_planner.bag.definitions import (COMPRESSIONS, DEFAULT_CHUNK_SIZE_BYTES, METADATA_FILE,
                                          MESSAGE_RECORD_OVERHEAD_BYTES, PDF_PLANNER_METADATA,
                                          ROS_DISTRO, ROSBAG2_METADATA, ROSBAG2_VERSION,
-                                         SCENARIO_ATTACHMENT, STAMP_TYPES, TIME_MAPPING,
-                                         TYPE_NAME, BagError, first_field_type,
+                                         SCENARIO_ATTACHMENT, TIME_MAPPING,
+                                         TYPE_NAME, BagError, stamp_offset,
                                          message_definition, qos_to_dict, stamp_ns_from_cdr,
                                          type_description_hash)
+from pdf_planner.core.geodesy import scenario_anchoring
 from pdf_planner.core.scenario import load_scenario
 from pdf_planner.core.sensing import scenario_obstacles_m
 from pdf_planner.files import write_text_atomically
@@ -33,7 +34,7 @@ class _Topic:
     offered_qos: tuple[Mapping[str, Any], ...]
     definition: str
     type_hash: str
-    leading_stamp: bool
+    stamp_offset: int | None          # where its stamp lies in a payload (definitions)
     message_count: int = 0
 
 
@@ -88,7 +89,8 @@ class BagWriter:
         self._closed = False
         if scenario is not None:
             self.add_scenario(Path(scenario_path).read_text(encoding='utf-8'), name=scenario.name,
-                              obstacles_m=scenario_obstacles_m(scenario))
+                              obstacles_m=scenario_obstacles_m(scenario),
+                              anchoring=scenario_anchoring(scenario))
 
     @property
     def message_count(self) -> int:
@@ -101,16 +103,22 @@ class BagWriter:
         return list(self._topics)
 
     def add_scenario(self, text: str, *, name: str = '',
-                     obstacles_m: Sequence[np.ndarray] = ()) -> None:
-        """Embed the scenario file (attachment) and the ground-truth obstacle polygons [m]."""
+                     obstacles_m: Sequence[np.ndarray] = (),
+                     anchoring: Mapping[str, str] | None = None) -> None:
+        """Embed the scenario file (attachment), the ground-truth obstacle polygons [m] and
+        where W lies on the Earth (core.geodesy.scenario_anchoring: origin, datum, projection,
+        UTC start; also in metadata.yaml's custom_data)."""
         digest = hashlib.sha256(text.encode('utf-8')).hexdigest()
         self.add_attachment(SCENARIO_ATTACHMENT, 'application/yaml', text.encode('utf-8'))
         polygons = [np.asarray(polygon, dtype=float).tolist() for polygon in obstacles_m]
+        anchoring = dict(anchoring or {})
         self.add_metadata(PDF_PLANNER_METADATA, {
             'scenario_name': name, 'scenario_sha256': digest,
-            'obstacles_m': json.dumps(polygons), 'time_mapping': TIME_MAPPING})
+            'obstacles_m': json.dumps(polygons), 'time_mapping': TIME_MAPPING, **anchoring})
         self.custom_data.update({'pdf_planner.scenario_name': name,
-                                 'pdf_planner.scenario_sha256': digest})
+                                 'pdf_planner.scenario_sha256': digest,
+                                 **{f'pdf_planner.{key}': value
+                                    for key, value in anchoring.items()}})
 
     def add_attachment(self, name: str, media_type: str, data: bytes, *,
                        log_time_ns: int = 0) -> None:
@@ -157,7 +165,7 @@ class BagWriter:
         self._topics[name] = _Topic(
             name=name, type_name=type_name, channel_id=channel_id, offered_qos=qos,
             definition=definition, type_hash=type_hash,
-            leading_stamp=first_field_type(definition, package) in STAMP_TYPES)
+            stamp_offset=stamp_offset(definition, package))
 
     def write(self, topic: str, data: bytes, *, log_time_ns: int,
               publish_time_ns: int | None = None) -> None:
@@ -192,10 +200,11 @@ class BagWriter:
     def stamp_ns(self, topic: str, data: bytes) -> int | None:
         """[ns] The stamp a message of an added topic leads with; None if its type has none or
         the payload is too short to hold one (a malformed message is still recorded)."""
-        if not self._topics[topic].leading_stamp:
+        offset = self._topics[topic].stamp_offset
+        if offset is None:
             return None
         try:
-            return stamp_ns_from_cdr(data)
+            return stamp_ns_from_cdr(data, offset)
         except BagError:
             return None
 

@@ -15,7 +15,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from pdf_planner.core.scenario import Roi, ScenarioError, as_float, require
+from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, require
 
 EARTH_RADIUS_M = 6371008.8
 """Mean Earth radius (IUGG) [m]."""
@@ -80,3 +80,22 @@ class GeoFrame:
         lon = self.lon_west_deg + np.asarray(x_m, dtype=float) / self.metres_per_degree_east
         lat = self.lat_south_deg + np.asarray(y_m, dtype=float) / METRES_PER_DEGREE
         return lon, lat
+
+    def anchoring(self) -> dict[str, str]:
+        """Origin, datum and projection of the local frame, as text (a bag's metadata)."""
+        return {'origin_lon_deg': f'{self.lon_west_deg:.6f}',
+                'origin_lat_deg': f'{self.lat_south_deg:.6f}',
+                'datum': f'WGS 84 latitudes and longitudes on a sphere of the mean radius '
+                         f'{EARTH_RADIUS_M:.1f} m',
+                'projection': f'equirectangular about latitude {self.lat_reference_deg:.6f}; '
+                              'frame map: x east, y north [m] from the origin, the south-west '
+                              'corner of W'}
+
+
+def scenario_anchoring(scenario: Scenario) -> dict[str, str]:
+    """Where and when the scenario's mission lies on the Earth: the frame's anchoring and the
+    UTC time of t_0 (ISO 8601, '' where the scenario gives none)."""
+    frame = GeoFrame.from_roi(scenario.section('roi'), scenario.roi)
+    start = scenario.time.start_utc
+    return {**frame.anchoring(),
+            'start_utc': '' if start is None else start.isoformat().replace('+00:00', 'Z')}

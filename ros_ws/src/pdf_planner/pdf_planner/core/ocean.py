@@ -399,18 +399,12 @@ def ocean_from_scenario(scenario: Scenario) -> OceanField:
         if scenario.source_path is not None and '://' not in path:      # not a URL
             path = str(scenario.source_path.parent / Path(path).expanduser())
         gdop = hfradar.get('gdop_max')
-        start = hfradar.get('start_time')
-        try:
-            start_time = None if start is None else datetime.fromisoformat(str(start))
-        except ValueError:
-            raise ScenarioError(
-                f'current.hfradar.start_time: expected ISO 8601, got {start!r}') from None
         try:
             return load_hfradar(
                 path, frame=GeoFrame.from_roi(scenario.section('roi'), scenario.roi),
                 roi=scenario.roi, gdop_max=None if gdop is None else as_float(
                     gdop, 'current.hfradar.gdop_max', strictly_positive=True),
-                start_time=start_time, max_fill_m=as_float(
+                start_time=scenario.time.start_utc, max_fill_m=as_float(
                     hfradar.get('max_fill_m', MAX_FILL_M), 'current.hfradar.max_fill_m',
                     strictly_positive=True))
         except ValueError as error:

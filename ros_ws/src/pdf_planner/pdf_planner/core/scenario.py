@@ -5,6 +5,7 @@ import difflib
 import math
 import re
 from dataclasses import dataclass
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -116,6 +117,7 @@ class TimeSpan:
     start_s: float
     end_s: float
     step_s: float
+    start_utc: datetime | None = None      # the UTC date and time of t_0, where one is given
 
     @property
     def step_count(self) -> int:
@@ -158,7 +160,26 @@ def parse_time(section: Mapping[str, Any]) -> TimeSpan:
     step = as_float(require(section, 'step_s', 'time'), 'time.step_s', strictly_positive=True)
     if end <= start:
         raise ScenarioError(f'time.end_s: must be > time.start_s ({start:g}), got {end:g}')
-    return TimeSpan(start_s=start, end_s=end, step_s=step)
+    return TimeSpan(start_s=start, end_s=end, step_s=step,
+                    start_utc=parse_utc(section.get('start_utc'), 'time.start_utc'))
+
+
+def parse_utc(value: Any, field: str) -> datetime | None:
+    """An ISO 8601 date and time (YAML may give it parsed) as an aware UTC datetime, a naive
+    one taken as UTC; None stays None."""
+    if value is None:
+        return None
+    if isinstance(value, datetime):
+        moment = value
+    else:
+        try:
+            moment = datetime.fromisoformat(str(value))
+        except ValueError:
+            raise ScenarioError(f'{field}: expected an ISO 8601 UTC time such as '
+                                f'2012-06-01T00:00:00Z, got {value!r}') from None
+    if moment.tzinfo is None:
+        return moment.replace(tzinfo=timezone.utc)
+    return moment.astimezone(timezone.utc)
 
 
 def scenario_from_mapping(raw: Mapping[str, Any], source_path: Path | None = None) -> Scenario:

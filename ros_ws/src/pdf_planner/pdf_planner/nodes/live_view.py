@@ -33,13 +33,19 @@ class LiveView:
     def log(self, topic: str, type_name: str, msg: Any, time_ns: int) -> None:
         """Send msg (a ROS message of type_name, e.g. geometry_msgs/msg/PoseArray) on topic,
         logged at simulated time time_ns."""
+        self.log_cdr(topic, type_name, None, serialize_message(msg), time_ns)
+
+    def log_cdr(self, topic: str, type_name: str, definition: str | None, data: bytes,
+                time_ns: int) -> None:
+        """Send a CDR payload of type_name on topic (definition: its ros2msg text, by default
+        the installed one's), logged at simulated time time_ns."""
         channel = self.channels.get(topic)
         if channel is None:
+            text = message_definition(type_name) if definition is None else definition
             channel = foxglove.Channel(topic, message_encoding='cdr', schema=foxglove.Schema(
-                name=type_name, encoding='ros2msg',
-                data=message_definition(type_name).encode('utf-8')))
+                name=type_name, encoding='ros2msg', data=text.encode('utf-8')))
             self.channels[topic] = channel
-        channel.log(serialize_message(msg), log_time=time_ns)
+        channel.log(data, log_time=time_ns)
 
     def advance(self, time_ns: int) -> None:
         """Tell the clients the simulated time."""

@@ -6,7 +6,7 @@ import threading
 import time
 from functools import partial
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
@@ -19,6 +19,7 @@ from pdf_planner.bag import BagError, BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZ
 from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.files import DISK_FULL_EXIT
 from pdf_planner.nodes.executors import run_nodes, spin_in_bursts
+from pdf_planner.nodes.topics import SCENE
 from pdf_planner.nodes.visualizer import VisualizerNode
 
 DEFAULT_EXCLUDED = ['/rosout', '/parameter_events']
@@ -53,8 +54,9 @@ class Recorder(Node):
     """Subscribes (raw, no deserialization) to every topic it discovers and writes a bag.
 
     log_time of a message is its stamp where its type leads with one, else this node's clock on
-    reception: simulated time when it runs with use_sim_time:=true, as every node of a run does. The bag is finalized by close(), which
-    destroy_node() and main() (on SIGINT / SIGTERM) call.
+    reception: simulated time when it runs with use_sim_time:=true, as every node of a run
+    does. The bag is finalized by close(), which destroy_node() and main() (on SIGINT / SIGTERM)
+    call.
     """
 
     def __init__(self, **kwargs) -> None:
@@ -101,6 +103,9 @@ class Recorder(Node):
         self.failure: OSError | None = None
         self._last_record_s = time.monotonic()
         self._logged_count = 0
+        self.taps: list[Callable[[str, bytes], None]] = []
+        """Called with (topic, CDR payload) of every message recorded: another node of this
+        process reads them without a DDS reader of its own (the visualizer, the commands)."""
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(discovery_period_s, self.discover, clock=steady)
         self.create_timer(flush_period_s, self._flush, clock=steady)
@@ -173,6 +178,27 @@ class Recorder(Node):
                 self.writer.write(topic, data, log_time_ns=self.log_time_ns(topic, data))
             except OSError as error:
                 self._write_failed(error)
+        for tap in list(self.taps):
+            try:
+                tap(topic, data)
+            except Exception as error:     # noqa: BLE001  (a viewer's fault must not stop the bag)
+                self.taps.remove(tap)
+                self.get_logger().error(f'{tap.__qualname__} failed on {topic} and is dropped, '
+                                        f'the recording goes on: {error!r}')
+
+    def record_local(self, topic: str, type_name: str, definition: str | None, data: bytes,
+                     time_ns: int) -> None:
+        """Record a CDR payload that a node of this process made but cannot publish (a type
+        rclpy lacks here: tf2_msgs), on topic at log time time_ns."""
+        if self._bag_closed or topic in self._ignored:
+            return
+        try:
+            self.writer.add_topic(topic, type_name, offered_qos=[SCENE], definition=definition)
+            self.writer.write(topic, data, log_time_ns=time_ns)
+        except BagError as error:
+            self._ignore(topic, str(error))
+        except OSError as error:
+            self._write_failed(error)
 
     def _flush(self) -> None:
         if not self._bag_closed:
@@ -250,7 +276,10 @@ def main(args: list[str] | None = None) -> None:
         recorder = Recorder()
         nodes.append(recorder)
         if recorder.visualize:
-            nodes.append(VisualizerNode())
+            visualizer = VisualizerNode()
+            visualizer.raw_sinks.append(recorder.record_local)
+            recorder.taps.append(visualizer.on_recorded)
+            nodes.append(visualizer)
         return nodes
 
     run_nodes('recorder', make_nodes, args=args,

@@ -90,12 +90,20 @@ class Replay(Node):
         unknown = sorted(set(wanted or []) - set(info.topics))
         if unknown:
             raise BagError(f'topics: not in {bag}: {", ".join(unknown)}')
-        self.topics = sorted(set(wanted) if wanted else set(info.topics))
+        classes = {}
+        for name in sorted(set(wanted) if wanted else set(info.topics)):
+            try:
+                classes[name] = message_class(info.topics[name].type_name)
+            except BagError:
+                if wanted:
+                    raise
+                self.get_logger().warning(f'not replaying {name}: its type '
+                                          f'{info.topics[name].type_name} is not installed')
+        self.topics = sorted(classes)
         self._has_clock = CLOCK in info.topics
         self._topic_publishers = {
-            name: self.create_publisher(message_class(info.topics[name].type_name), name,
-                                        replay_qos(name, info.topics[name]))
-            for name in self.topics}
+            name: self.create_publisher(kind, name, replay_qos(name, info.topics[name]))
+            for name, kind in classes.items()}
         if CLOCK not in self._topic_publishers:
             self._topic_publishers[CLOCK] = self.create_publisher(
                 Clock, CLOCK, replay_qos(CLOCK, info.topics.get(CLOCK)))

@@ -3,18 +3,21 @@ reader draw, in the `map` frame (the ROI's local east-north frame, metres).
 
 Every `period_s` of simulated time (off the lockstep: it only listens) it publishes
 geometry_msgs/PoseArray of the fleet on /viz/fleet, visualization_msgs/MarkerArray on
-/viz/markers (the FOV disks coloured by status, the headings and, each time they gain a point,
-the recent tracks: one list marker each, whatever the fleet's size) and a sensor_msgs/NavSatFix
-per AUV on /auv_<id>/fix (core.geodesy: the fleet on the Earth, for a Map panel); on /viz/map,
-latched, the boundary of W and the obstacles, sensed or (dimmed) not yet, whenever that changes;
-each goal-PDF snapshot as nav_msgs/OccupancyGrid on /viz/goal_pdf. The recorder runs it in its
-own process (`visualize:=true`, as the mission runner starts it), so that the bag holds these
-topics and no other process reads every fleet state.
+/viz/markers (the FOV disks coloured by status, the headings, the commanded headings and, each
+time they gain a point, the recent tracks: one list marker each, whatever the fleet's size) and a
+sensor_msgs/NavSatFix per AUV on /auv_<id>/fix (core.geodesy: the fleet on the Earth, for a Map
+panel); on /viz/map, latched, the boundary of W and the obstacles, sensed or (dimmed) not yet,
+whenever that changes; each goal-PDF snapshot as nav_msgs/OccupancyGrid on /viz/goal_pdf; and
+/tf, map -> auv_<id>/base_link, to its raw sinks (tf2_msgs has no wheel: msgs.tf). The recorder
+runs it in its own process (`visualize:=true`, as the mission runner starts it) and hands it the
+heading commands it records, so that the bag holds these topics and no other reader of every
+command is added; run alone, it draws no commanded headings, and /tf reaches only its live
+view.
 """
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion, Vector3
@@ -32,7 +35,10 @@ from pdf_planner.core.scene import (ACTIVE, INACTIVE, STALE, TrackHistory, auv_s
                                     density_grid, outline_segments, roi_outline, segments)
 from pdf_planner.core.sensing import scenario_polygons
 from pdf_planner.msgs.fleet import check_lengths, decode_fleet_state
+from pdf_planner.msgs.heading import decode_heading_command
 from pdf_planner.msgs.mixture import decode_mixture
+from pdf_planner.msgs.tf import (TF_MESSAGE_TYPE, TF_TOPIC, encode_tf_message,
+                                 tf_message_definition)
 from pdf_planner.msgs.time import seconds_of, stamp_of
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
@@ -48,6 +54,15 @@ STATUS_COLOURS = {ACTIVE: (0.1, 0.7, 0.3, 0.25), STALE: (1.0, 0.6, 0.0, 0.35),
 
 HEADING_ARROW_M = 3000.0
 """Length of the heading arrows [m]."""
+
+
+RawSink = Callable[[str, str, str, bytes, int], None]
+"""(topic, type name, ros2msg definition, CDR payload, log time [ns]) of a raw scene message."""
+
+
+def base_link(auv_id: int) -> str:
+    """The body frame of an AUV (the child of map in /tf, the frame of its NavSatFix)."""
+    return f'auv_{auv_id}/base_link'
 
 
 def colour(r: float, g: float, b: float, a: float) -> ColorRGBA:
@@ -97,6 +112,7 @@ class VisualizerNode(Node):
             'live_host', '127.0.0.1', ParameterDescriptor(
                 description='address the live view listens on')).value)
         self.roi = self.scenario.roi
+        auv_count = as_int(self.scenario.section('fleet').get('count'), 'fleet.count', minimum=1)
         self.frame = GeoFrame.from_roi(self.scenario.section('roi'), self.roi)
         self.fov_radius_m = as_float(self.scenario.section('fleet').get('fov_radius_m'),
                                      'fleet.fov_radius_m', strictly_positive=True)
@@ -107,8 +123,17 @@ class VisualizerNode(Node):
         self.next_scene_s = math.nan
         self.scenes = 0
         self.live = LiveView(host=live_host, port=live_port) if live_port >= 0 else None
+        self.raw_sinks: list[RawSink] = []
+        """Where the scene's messages of types rclpy lacks here (/tf) go: the recorder of this
+        process appends its bag, and the live view is one."""
         if self.live is not None:
             self.get_logger().info(f'live view for Foxglove on ws://{live_host}:{self.live.port}')
+            self.raw_sinks.append(self.live.log_cdr)
+        self.tf_definition = tf_message_definition()
+        self.command_topics = {f'{topics.auv_namespace(auv_id)}/{topics.HEADING_COMMAND}': auv_id
+                               for auv_id in range(auv_count)}
+        self.commands: dict[int, bytes] = {}
+        """The latest HeadingCommand payload of each AUV, as the recorder hands them over."""
         self.fleet_publisher = self.create_publisher(PoseArray, topics.VIZ_FLEET, topics.SCENE)
         self.marker_publisher = self.create_publisher(MarkerArray, topics.VIZ_MARKERS,
                                                       topics.SCENE)
@@ -117,11 +142,10 @@ class VisualizerNode(Node):
         self.grid_publisher = self.create_publisher(OccupancyGrid, topics.VIZ_GOAL_PDF,
                                                     topics.SCENE)
         self.fix_publishers: dict[int, Any] = {}
-        for auv_id in range(as_int(self.scenario.section('fleet').get('count'), 'fleet.count',
-                                   minimum=1)):
+        for auv_id in range(auv_count):
             self.fix_publisher(auv_id)      # now, so that a recorder finds them before step 0
-        self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet, topics.STEPPED,
-                                 raw=True)
+        self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet,
+                                 topics.STEPPED_PUBLISHER, raw=True)   # as deep as its writer's
         self.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf,
                                  topics.LATCHED_INPUT)
         self.create_subscription(ObstacleMap, topics.OBSTACLES, self.on_obstacles,
@@ -135,6 +159,27 @@ class VisualizerNode(Node):
             self.live.log(publisher.topic_name,
                           f'{kind.__module__.split(".")[0]}/msg/{kind.__name__}', msg,
                           round(time_s * 1e9))
+
+    def on_recorded(self, topic: str, data: bytes) -> None:
+        """A message the recorder of this process took: keep each AUV's latest command."""
+        auv_id = self.command_topics.get(topic)
+        if auv_id is not None:
+            self.commands[auv_id] = data
+
+    def commanded_headings(self, auv_ids: np.ndarray) -> np.ndarray:
+        """[rad] The latest commanded heading of each AUV, NaN where none (or a bad one) came."""
+        headings = np.full(len(auv_ids), math.nan)
+        for row, auv_id in enumerate(np.asarray(auv_ids).tolist()):
+            data = self.commands.get(auv_id)
+            if data is None:
+                continue
+            try:
+                commanding_id, _, heading_rad, _ = decode_heading_command(data)
+            except ValueError:
+                continue
+            if commanding_id == auv_id:
+                headings[row] = heading_rad
+        return headings
 
     def destroy_node(self) -> None:
         """Stop the live view, then destroy the node."""
@@ -193,7 +238,9 @@ class VisualizerNode(Node):
         self.emit(self.fleet_publisher, PoseArray(header=header, poses=[
             Pose(position=Point(x=float(x), y=float(y)), orientation=yaw_quaternion(heading))
             for (x, y), heading in zip(positions, headings)]), time_s)
-        markers = self.fleet_markers(header, positions, headings, status)
+        self.publish_transforms(time_s, msg.auv_id, positions, headings)
+        markers = self.fleet_markers(header, positions, headings, status,
+                                     self.commanded_headings(msg.auv_id))
         if self.tracks.add(time_s, positions):
             markers.append(self.line_list(header, 'track', segments(self.tracks.tracks()),
                                           width_m=150.0, rgba=(0.1, 0.3, 0.6, 0.8)))
@@ -204,10 +251,23 @@ class VisualizerNode(Node):
         self.publish_fixes(header, time_s, msg.auv_id, positions, status)
         self.scenes += 1
 
+    def publish_transforms(self, time_s: float, auv_ids: np.ndarray, positions: np.ndarray,
+                           headings: np.ndarray) -> None:
+        """map -> auv_<id>/base_link of every AUV, one tf2_msgs/TFMessage on /tf, to the raw
+        sinks (rclpy has no tf2_msgs here to publish it with)."""
+        if not self.raw_sinks:
+            return
+        time_ns = round(time_s * 1e9)
+        data = encode_tf_message(
+            stamp_ns=time_ns, parent_frame=FRAME_ID, positions_m=positions, yaws_rad=headings,
+            child_frames=[base_link(auv_id) for auv_id in np.asarray(auv_ids).tolist()])
+        for sink in self.raw_sinks:
+            sink(TF_TOPIC, TF_MESSAGE_TYPE, self.tf_definition, data, time_ns)
+
     def fleet_markers(self, header: Header, positions: np.ndarray, headings: np.ndarray,
-                      status: np.ndarray) -> list[Marker]:
-        """The FOV disks (one sphere list, flattened, coloured by status) and the headings (one
-        line list): two markers whatever the fleet's size."""
+                      status: np.ndarray, commanded: np.ndarray) -> list[Marker]:
+        """The FOV disks (one sphere list, flattened, coloured by status), the headings and the
+        commanded headings where known (a line list each): three markers whatever n."""
         disks = Marker(header=header, ns='fov', id=0, type=Marker.SPHERE_LIST,
                        action=Marker.ADD, pose=Pose(orientation=Quaternion(w=1.0)),
                        scale=Vector3(x=2.0 * self.fov_radius_m, y=2.0 * self.fov_radius_m,
@@ -217,7 +277,13 @@ class VisualizerNode(Node):
         tips = positions + HEADING_ARROW_M * np.column_stack([np.cos(headings), np.sin(headings)])
         arrows = self.line_list(header, 'heading', np.stack([positions, tips], axis=1),
                                 width_m=300.0, rgba=(0.1, 0.1, 0.1, 1.0))
-        return [disks, arrows]
+        known = np.isfinite(commanded)
+        targets = positions[known] + HEADING_ARROW_M * np.column_stack(
+            [np.cos(commanded[known]), np.sin(commanded[known])])
+        commands = self.line_list(header, 'heading_command',
+                                  np.stack([positions[known], targets], axis=1),
+                                  width_m=200.0, rgba=(0.9, 0.4, 0.0, 1.0))
+        return [disks, arrows, commands]
 
     def map_markers(self, header: Header) -> list[Marker]:
         """The boundary of W, the obstacles sensed and, dimmed, those not sensed yet."""
@@ -253,7 +319,7 @@ class VisualizerNode(Node):
         lons, lats = self.frame.to_geodetic_deg(positions[:, 0], positions[:, 1])
         for row, auv_id in enumerate(np.asarray(auv_ids).tolist()):
             self.emit(self.fix_publisher(auv_id), NavSatFix(
-                header=Header(stamp=header.stamp, frame_id=f'auv_{auv_id}/base_link'),
+                header=Header(stamp=header.stamp, frame_id=base_link(auv_id)),
                 status=NavSatStatus(status=NavSatStatus.STATUS_NO_FIX
                                     if status[row] == INACTIVE else NavSatStatus.STATUS_FIX,
                                     service=NavSatStatus.SERVICE_GPS),
