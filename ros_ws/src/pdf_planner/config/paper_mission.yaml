@@ -107,6 +107,8 @@ optimizer:                     # NLP 10-12 by SLSQP
   tolerance: 1.0e-10           # SLSQP ftol on P_t / P_t(uniform weights)
   max_iterations: 100          # SLSQP iterations per start
   enabled: true                # false: keep mixture.weights (equal if absent), as Sec. V does
+  reachability: false          # true: f*(t_1) reachable from the deployment and f*(t_k+1) from
+                               # f*(t_k) at fleet.speed_mps (mass transport, core/reachability.py)
 
 current:                       # ocean current, ground truth and the NN model of eq. 20
   source: synthetic            # synthetic or hfradar

@@ -14,6 +14,7 @@ from scipy.optimize import minimize
 
 from pdf_planner.core.coverage import CoverageModel
 from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.reachability import FleetStart, ReachableSet
 from pdf_planner.core.scenario import Scenario, ScenarioError, as_float, as_int, require
 
 
@@ -27,6 +28,7 @@ class OptimizerSettings:
     max_iterations: int = 100                     # SLSQP iterations per start
     joint_coupling: bool = True                   # with coupling, polish all t_k together
     enabled: bool = True                          # False: keep the scenario's weights
+    reachable_from: FleetStart | None = None      # reachability: the fleet's start and speed
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> OptimizerSettings:
@@ -49,7 +51,9 @@ class OptimizerSettings:
                                   'optimizer.max_iterations', minimum=1),
             joint_coupling=_as_bool(section.get('joint_coupling', cls.joint_coupling),
                                     'optimizer.joint_coupling'),
-            enabled=_as_bool(section.get('enabled', cls.enabled), 'optimizer.enabled'))
+            enabled=_as_bool(section.get('enabled', cls.enabled), 'optimizer.enabled'),
+            reachable_from=(FleetStart.from_scenario(scenario) if _as_bool(
+                section.get('reachability', False), 'optimizer.reachability') else None))
 
 
 def _as_bool(value: object, field: str) -> bool:
@@ -88,9 +92,16 @@ CACHE_SECTIONS = ('roi', 'time', 'fleet', 'track_detection', 'mixture', 'optimiz
 
 
 def cache_key(scenario: Scenario) -> str:
-    """Hash of everything optimize_schedule's result depends on (16 hex digits)."""
+    """Hash of everything optimize_schedule's result depends on (16 hex digits).
+
+    With optimizer.reachability the fleet's start positions enter too: the grid deployment
+    follows from the obstacles and planner.auv_radius_m, sections that are not hashed.
+    """
     key = {'format': CACHE_FORMAT, 'seed': scenario.seed,
            **{name: scenario.section(name) for name in CACHE_SECTIONS}}
+    start = OptimizerSettings.from_scenario(scenario).reachable_from
+    if start is not None:
+        key['reachable_from'] = [start.positions_m.tolist(), start.time_s, start.speed_mps]
     text = json.dumps(key, sort_keys=True, default=str)
     return hashlib.sha256(text.encode('utf-8')).hexdigest()[:16]
 
@@ -310,6 +321,85 @@ def polish_coupled(coverage: CoverageModel, phis: list[np.ndarray], weights: np.
     return (candidate if feasible and better else weights), evaluations
 
 
+TRUST_REGION_ACCEPT = 0.1
+"""An SLP step is taken when it gains at least this share of the gain its linearization
+predicted; the trust region doubles after a step that gains three quarters of it at its edge."""
+
+MIN_TRUST_RADIUS = 1e-6
+"""The SLP stops when its trust region (max |w_ik - w_ik'| per step) shrinks below this."""
+
+REACHABLE_STARTS = 3
+"""The reachable NLP's SLP runs from this many of its best candidate starts."""
+
+
+def _mean_probability_and_gradient(coverage: CoverageModel, phis: list[np.ndarray],
+                                   weights: np.ndarray) -> tuple[float, np.ndarray]:
+    """Time-integrated P_t of (M, m) weights (objective of NLP 10) and its gradient (M, m)."""
+    pairs = [coverage.probability_and_gradient(phi, row) for phi, row in zip(phis, weights)]
+    return (float(np.mean([value for value, _ in pairs])),
+            np.array([gradient for _, gradient in pairs]) / len(phis))
+
+
+def reachable_weights(coverage: CoverageModel, phis: list[np.ndarray], reachable: ReachableSet,
+                      paper_weights: np.ndarray, *, settings: OptimizerSettings
+                      ) -> tuple[np.ndarray, int]:
+    """Solve the reachable NLP: max mean_k P_t(w_k) (eq. 10) over the schedules of reachable
+    (the transport constraints, 11-12 and any coupling), by sequential linear programming.
+
+    SLSQP cannot take the transport plans (about 2,600 variables for m = 12, M = 18, n = 12:
+    its dense subproblem costs seconds per iteration) and an inner LP would make the constraint
+    non-smooth; the LP of reachable keeps them exact. P_t rewards packing the sensors on one
+    component, so the candidate starts put as much mass as the fleet can carry, as early as it
+    can, on one component each, or on the paper's solution paper_weights; the SLP (see
+    _sequential_lp) runs from the REACHABLE_STARTS best of them.
+
+    Returns:
+        The best (M, m) weights and the number of objective evaluations.
+    """
+    steps, count = paper_weights.shape
+    targets = [paper_weights] + [np.tile(unit, (steps, 1)) for unit in np.eye(count)]
+    candidates = [reachable.maximize(target) for target in targets]
+    values = [_mean_probability(coverage, phis, candidate) for candidate in candidates]
+    solutions = [_sequential_lp(coverage, phis, reachable, candidates[index], settings=settings)
+                 for index in np.argsort(values)[::-1][:REACHABLE_STARTS]]
+    weights = max(solutions, key=lambda solution: solution[1])[0]
+    return weights, sum(solution[2] for solution in solutions)
+
+
+def _sequential_lp(coverage: CoverageModel, phis: list[np.ndarray], reachable: ReachableSet,
+                   start: np.ndarray, *, settings: OptimizerSettings
+                   ) -> tuple[np.ndarray, float, int]:
+    """Trust-region SLP from a reachable start: (weights, time-integrated P_t, evaluations).
+
+    Stops when the linearized gain within the trust region is below settings.tolerance times
+    P_t (a stationary point), when the region shrinks below MIN_TRUST_RADIUS, or after
+    settings.max_iterations steps.
+    """
+    weights = start
+    value, gradient = _mean_probability_and_gradient(coverage, phis, weights)
+    evaluations, radius = 1, 1.0
+    for _ in range(settings.max_iterations):
+        candidate = reachable.maximize(gradient, lower=np.maximum(weights - radius, 0.0),
+                                       upper=np.minimum(weights + radius, 1.0))
+        predicted = float(np.sum(gradient * (candidate - weights)))
+        if predicted <= settings.tolerance * value:
+            break
+        candidate_value, candidate_gradient = _mean_probability_and_gradient(coverage, phis,
+                                                                             candidate)
+        evaluations += 1
+        gained = (candidate_value - value) / predicted
+        if gained >= TRUST_REGION_ACCEPT:
+            at_edge = np.max(np.abs(candidate - weights)) >= 0.5 * radius
+            weights, value, gradient = candidate, candidate_value, candidate_gradient
+            if gained >= 0.75 and at_edge:
+                radius = min(2.0 * radius, 1.0)
+        else:
+            radius /= 4.0
+            if radius < MIN_TRUST_RADIUS:
+                break
+    return weights, value, evaluations
+
+
 def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
                       settings: OptimizerSettings, rng: np.random.Generator,
                       progress: ProgressCallback | None = None) -> OptimizationResult:
@@ -320,8 +410,11 @@ def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
     weights at t_k are bounded to [w_k-1 - delta, w_k-1 + delta] around the optimum already
     found at t_k-1 (a forward greedy sweep, which progress reports), then improved by
     coupled_weights (a backward sweep and a joint polish of all (M, m) weights). With
-    settings.enabled false the schedule's own weights are kept and only evaluated (the paper's
-    Section V runs its mission on equal weights, 1/12 each).
+    settings.reachable_from (optimizer.reachability) the sweep's solution, the paper's, is
+    replaced by reachable_weights': the best schedule the fleet can follow from its start at
+    its speed (core.reachability), within any coupling too. With settings.enabled false the
+    schedule's own weights are kept and only evaluated (the paper's Section V runs its mission
+    on equal weights, 1/12 each).
     """
     began = time.perf_counter()
     count = schedule.component_count
@@ -332,10 +425,11 @@ def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
     evaluations = 0
     previous: np.ndarray | None = None
     delta = settings.max_weight_change_per_step
+    reachable = settings.reachable_from is not None and settings.enabled
     phis = []
     for index, time_s in enumerate(schedule.times_s):
         phi = coverage.component_phi(schedule.snapshot(float(time_s), uniform))
-        if delta is not None:
+        if delta is not None or reachable:
             phis.append(phi)
         uniform_probability[index] = coverage.probability(phi, uniform)
         if settings.enabled:
@@ -349,9 +443,15 @@ def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
         if progress is not None:
             progress(index, schedule.collocation_count, optimized[index],
                      uniform_probability[index])
-    if delta is not None and settings.enabled:
+    if reachable:
+        reachable_set = ReachableSet(schedule, settings.reachable_from, max_weight_change=delta)
+        weights, used = reachable_weights(coverage, phis, reachable_set, weights,
+                                          settings=settings)
+        evaluations += used
+    elif delta is not None and settings.enabled:
         weights, used = coupled_weights(coverage, phis, weights, settings=settings, rng=rng)
         evaluations += used
+    if (delta is not None or reachable) and settings.enabled:
         optimized = np.array([coverage.probability(phi, row) for phi, row in zip(phis, weights)])
     return OptimizationResult(schedule=schedule.with_weights(weights),
                               optimized_probability=optimized,
