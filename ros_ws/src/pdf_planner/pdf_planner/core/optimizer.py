@@ -24,8 +24,8 @@ class OptimizerSettings:
 
     random_starts: int = 4                        # random vertices and interior points per t_k
     max_weight_change_per_step: float | None = None  # coupling: max |w_ik - w_i,k-1|, or None
-    tolerance: float = 1e-10                      # SLSQP ftol on P_t / P_t(uniform)
-    max_iterations: int = 100                     # SLSQP iterations per start
+    tolerance: float = 1e-10                      # SLSQP ftol on P_t / P_t(uniform); SLP stop
+    max_iterations: int = 100                     # SLSQP (reachability: SLP) steps per start
     joint_coupling: bool = True                   # with coupling, polish all t_k together
     enabled: bool = True                          # False: keep the scenario's weights
     reachable_from: FleetStart | None = None      # reachability: the fleet's start and speed
@@ -322,8 +322,12 @@ def polish_coupled(coverage: CoverageModel, phis: list[np.ndarray], weights: np.
 
 
 TRUST_REGION_ACCEPT = 0.1
-"""An SLP step is taken when it gains at least this share of the gain its linearization
-predicted; the trust region doubles after a step that gains three quarters of it at its edge."""
+"""An SLP step is taken when P_t gains at least this share of what its linearization predicted
+(else the trust region shrinks four-fold)."""
+
+TRUST_REGION_EXPAND = 0.75
+"""The trust region doubles after a step that gains this share of its prediction and moves at
+least half the region's radius."""
 
 MIN_TRUST_RADIUS = 1e-6
 """The SLP stops when its trust region (max |w_ik - w_ik'| per step) shrinks below this."""
@@ -391,7 +395,7 @@ def _sequential_lp(coverage: CoverageModel, phis: list[np.ndarray], reachable: R
         if gained >= TRUST_REGION_ACCEPT:
             at_edge = np.max(np.abs(candidate - weights)) >= 0.5 * radius
             weights, value, gradient = candidate, candidate_value, candidate_gradient
-            if gained >= 0.75 and at_edge:
+            if gained >= TRUST_REGION_EXPAND and at_edge:
                 radius = min(2.0 * radius, 1.0)
         else:
             radius /= 4.0

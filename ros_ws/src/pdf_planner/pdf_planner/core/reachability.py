@@ -107,7 +107,7 @@ class ReachableSet:
         self.fleet_size = len(start.positions_m)
         plan_sizes = [cost.size for cost in self.leg_costs_km]
         self._plan_offsets = steps * count + np.concatenate([[0], np.cumsum(plan_sizes)])
-        self._variable_count = int(self._plan_offsets[-1]) + steps      # + one excess per leg
+        self.variable_count = int(self._plan_offsets[-1]) + steps      # + one excess per leg
         self._equalities, self._equality_rhs = self._marginal_rows()
         self._inequalities, self._coupling_rhs = self._budget_and_coupling_rows(
             max_weight_change)
@@ -146,7 +146,7 @@ class ReachableSet:
                 entries = [(offset + source * targets + target, 1.0) for source in range(sources)]
                 add_row(entries + [(self._weight_index(leg, target), -1.0)], 0.0)
         matrix = sparse.csr_array((values, (rows, columns)),
-                                  shape=(len(rhs), self._variable_count))
+                                  shape=(len(rhs), self.variable_count))
         return matrix, np.array(rhs)
 
     def _budget_and_coupling_rows(self, max_weight_change: float | None
@@ -155,7 +155,7 @@ class ReachableSet:
         steps, count = self.shape
         blocks = []
         for leg, costs in enumerate(self.leg_costs_km):
-            row = sparse.lil_array((1, self._variable_count))
+            row = sparse.lil_array((1, self.variable_count))
             start = int(self._plan_offsets[leg])
             row[0, start:start + costs.size] = costs.ravel()
             row[0, int(self._plan_offsets[-1]) + leg] = -1.0
@@ -165,7 +165,7 @@ class ReachableSet:
             differences = sparse.kron(
                 sparse.eye(steps - 1, steps, 1) - sparse.eye(steps - 1, steps), sparse.eye(count))
             padding = sparse.csr_array((differences.shape[0],
-                                        self._variable_count - steps * count))
+                                        self.variable_count - steps * count))
             blocks += [sparse.hstack([differences, padding]),
                        sparse.hstack([-differences, padding])]
             coupling_rhs = np.full(2 * differences.shape[0], max_weight_change)
@@ -177,7 +177,7 @@ class ReachableSet:
         0 unless allowed; returns W (M, m) and the excess per leg."""
         steps, count = self.shape
         weights_size = steps * count
-        bounds = np.zeros((self._variable_count, 2))
+        bounds = np.zeros((self.variable_count, 2))
         bounds[:weights_size, 0], bounds[:weights_size, 1] = lower.ravel(), upper.ravel()
         bounds[weights_size:, 1] = np.inf
         if not excess_allowed:
@@ -198,7 +198,7 @@ class ReachableSet:
         lower = np.zeros(self.shape) if lower is None else lower
         upper = np.ones(self.shape) if upper is None else upper
         objective = np.concatenate([-np.asarray(gains, dtype=float).ravel(),
-                                    np.zeros(self._variable_count - gains.size)])
+                                    np.zeros(self.variable_count - gains.size)])
         return self._solve(objective, lower=lower, upper=upper, budgets_km=self.budgets_km,
                            excess_allowed=False)[0]
 

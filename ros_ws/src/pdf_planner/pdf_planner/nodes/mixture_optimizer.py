@@ -32,7 +32,8 @@ class _Stopped(Exception):
 
 
 class MixtureOptimizerNode(Node):
-    """Solves NLP 10-12 for the scenario (or loads the cached solution), then publishes the PDF.
+    """Solves NLP 10-12 for the scenario (with optimizer.reachability, the NLP reachable from the
+    deployment: core.reachability) or loads the cached solution, then publishes the PDF.
 
     Snapshots go to topics.GOAL_PDF (latched): one as soon as the optimization ends, at the
     latest /clock time (t_0 if none yet), then one at every multiple of snapshot_period_s of
