@@ -25,6 +25,10 @@ from pdf_planner.core.scenario import Scenario, ScenarioError, as_float, require
 LP_OPTIONS = {'primal_feasibility_tolerance': 1e-10, 'dual_feasibility_tolerance': 1e-10}
 """HiGHS tolerances: a returned schedule misses a transport budget by about 1e-10 km at most."""
 
+EXCESS_MARGIN_KM = 1e-9
+"""A leg's least excess is widened by this (1 um), so that the later LPs, which must meet it to
+the solver's tolerance, are never refused as infeasible."""
+
 
 @dataclass(frozen=True, eq=False)
 class FleetStart:
@@ -84,6 +88,9 @@ class ReachableSet:
     component means on average, and V (t_1 - t_0) is 3.6 km): found once by a first LP that
     minimizes the total excess, so the NLP asks the mixture to be as reachable as it can be.
     With max_weight_change (the coupling of NLP 10-12) |w_ik - w_i,k-1| is bounded too.
+    The cost bounds the fleet's mean displacement, not each AUV's: a schedule may move a few
+    AUVs' share of the mass farther than V Delta t while the others stay (a necessary condition
+    for the fleet to follow it, not a sufficient one).
     """
 
     def __init__(self, schedule: MixtureSchedule, start: FleetStart, *,
@@ -114,7 +121,7 @@ class ReachableSet:
         total_excess = np.concatenate([np.zeros(self._plan_offsets[-1]), np.ones(steps)])
         excess = self._solve(total_excess, lower=np.zeros(self.shape), upper=np.ones(self.shape),
                              budgets_km=self.allowances_km, excess_allowed=True)[1]
-        self.excess_km = np.maximum(excess, 0.0)
+        self.excess_km = np.where(excess > 0.0, excess + EXCESS_MARGIN_KM, 0.0)
         self.budgets_km = self.allowances_km + self.excess_km
 
     def _weight_index(self, step: int, component: int) -> int:
