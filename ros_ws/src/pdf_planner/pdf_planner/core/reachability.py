@@ -22,8 +22,11 @@ from pdf_planner.core.deployment import Deployment
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.scenario import Scenario, ScenarioError, as_float, require
 
-LP_OPTIONS = {'primal_feasibility_tolerance': 1e-10, 'dual_feasibility_tolerance': 1e-10}
-"""HiGHS tolerances: a returned schedule misses a transport budget by about 1e-10 km at most."""
+LP_OPTIONS = {'primal_feasibility_tolerance': 1e-10, 'dual_feasibility_tolerance': 1e-10,
+              'presolve': False}
+"""HiGHS tolerances: a returned schedule misses a transport budget by about 1e-10 km at most.
+With them HiGHS's presolve calls feasible plans between marginals with masses of 1e-11 (the
+paper's NLP leaves such) infeasible, and the LPs are small enough to go without it."""
 
 EXCESS_MARGIN_KM = 1e-9
 """A leg's least excess is widened by this (1 um), so that the later LPs, which must meet it to
