@@ -137,7 +137,9 @@ current:                       # ocean current, ground truth and the NN model of
     path: ''                   # HFRNet or ERDDAP CF netCDF totals (time, lat, lon, u, v in m/s or
                                # cm/s, DOPx, DOPy): relative to this file, or an OPeNDAP URL
     gdop_max: 1.25             # cells with sqrt(DOPx^2 + DOPy^2) above this are masked
-    max_fill_m: 10000.0        # a time is used only if all of W is this close to a valid cell
+    max_fill_m: 10000.0        # nearest-cell fill spreads a value this far; beyond, zero current
+    min_known_fraction: 0.5    # a time is used only if this share of W is within max_fill_m
+    max_time_gap_s: 3600.0     # the times used must leave no longer stretch of [t_0, t_f] bare
                                # t_0 is time.start_utc, or the file's first time when that is null
 
 planner:                       # potential of eq. 21

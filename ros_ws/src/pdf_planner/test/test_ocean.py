@@ -192,7 +192,7 @@ def test_hfradar_start_time_and_errors(tmp_path):
     shifted = load_hfradar(path, frame=FRAME, roi=ROI, gdop_max=1.25,
                            start_time=datetime(2012, 6, 1, 1, 0))
     assert shifted.time_span_s == (-3600.0, 3600.0)
-    with pytest.raises(ValueError, match='no time has a valid cell within 10000 m'):
+    with pytest.raises(ValueError, match='no time has 50 % of W within 10000 m of a valid cell'):
         load_hfradar(path, frame=FRAME, roi=ROI, gdop_max=0.1)
     with pytest.raises(ValueError, match='cannot read'):
         load_hfradar(tmp_path / 'missing.nc', frame=FRAME, roi=ROI)
@@ -225,8 +225,8 @@ def test_hfradar_files_of_other_conventions_give_the_same_current(tmp_path, vari
     ({'lons': LONS + 10.0}, r'the grid spans lon -64.100..-62.700, lat 38.600..39.500, which '
                             r'does not cover W \(lon -74.1..-73.059, lat 38.6..39.342\)'),
     ({'lats': LATS + 0.5}, 'does not cover W'),
-    ({'valid_fraction': 0.03}, r'no time has a valid cell within 10000 m of every point of W .*'
-                               r'at best \d+ % of the cells over W are valid'),
+    ({'valid_fraction': 0.03}, r'no time has 50 % of W within 10000 m of a valid cell .*at '
+                               r'best \d+ % of W is, and \d+ % of the cells over W are valid'),
     ({'names': {**HFRNET_NAMES, 'u': 'east'}},
      r'no variable for u \(tried u, water_u and standard_name eastward_sea_water_velocity\)'),
 ])
@@ -237,13 +237,35 @@ def test_hfradar_files_that_would_mislead_are_refused_with_the_reason(tmp_path, 
         load_hfradar(tmp_path / 'bad.nc', frame=FRAME, roi=ROI, gdop_max=1.25)
 
 
-def test_hfradar_a_time_too_sparse_over_w_is_dropped_and_said(tmp_path):
+def test_hfradar_cells_far_from_data_are_zero_and_a_time_known_too_little_is_dropped(tmp_path):
     _write_totals(tmp_path / 'totals.nc')      # a cell over W masked at time 0 only
-    ocean = load_hfradar(tmp_path / 'totals.nc', frame=FRAME, roi=ROI, gdop_max=None,
-                         max_fill_m=3000.0)   # less than a cell: time 0 cannot be filled
-    assert ocean.time_span_s == (3600.0, 7200.0) and '2 of 3 times' in ocean.describe()
-    everything = load_hfradar(tmp_path / 'totals.nc', frame=FRAME, roi=ROI, gdop_max=None)
-    assert '3 of 3 times' in everything.describe()
+    capped = load_hfradar(tmp_path / 'totals.nc', frame=FRAME, roi=ROI, gdop_max=None,
+                          max_fill_m=3000.0)   # less than a cell: it is unknown at time 0
+    fill = np.array([_local(FILL_CELL[1], FILL_CELL[0])])
+    np.testing.assert_allclose(capped.velocity(fill, 0.0), [[0.0, 0.0]], atol=1e-4)  # 0.16 filled
+    np.testing.assert_allclose(capped.velocity(fill, 3600.0),
+                               [[_expected_u(FILL_CELL[1]), _expected_v(1)]], atol=1e-6)
+    assert '3 of 3 times' in capped.describe()
+    assert 'farther than 3000 m from data (current zero there)' in capped.describe()
+    strict = load_hfradar(tmp_path / 'totals.nc', frame=FRAME, roi=ROI, gdop_max=None,
+                          max_fill_m=3000.0, min_known_fraction=1.0)
+    assert strict.time_span_s == (3600.0, 7200.0) and '2 of 3 times' in strict.describe()
+
+
+def test_hfradar_times_must_cover_the_mission(tmp_path):
+    _write_totals(tmp_path / 'totals.nc')      # hourly, 0 to 2 h
+    covered = load_hfradar(tmp_path / 'totals.nc', frame=FRAME, roi=ROI,
+                           mission_s=(0.0, 7200.0))
+    assert covered.time_span_s == (0.0, 7200.0)
+    with pytest.raises(ValueError, match=r'leave 7200 s of the mission 0\.\.14400 s without '
+                                         r'data, from 7200 s \(current.hfradar.max_time_gap_s'):
+        load_hfradar(tmp_path / 'totals.nc', frame=FRAME, roi=ROI, mission_s=(0.0, 14400.0))
+    assert load_hfradar(tmp_path / 'totals.nc', frame=FRAME, roi=ROI, mission_s=(0.0, 14400.0),
+                        max_time_gap_s=7200.0).time_span_s == (0.0, 7200.0)
+    strict = dict(max_fill_m=3000.0, min_known_fraction=1.0)    # time 0 dropped: 1 h without
+    with pytest.raises(ValueError, match=r'leave 3600 s .* from 0 s'):
+        load_hfradar(tmp_path / 'totals.nc', frame=FRAME, roi=ROI, mission_s=(0.0, 7200.0),
+                     max_time_gap_s=1800.0, **strict)
 
 
 def test_an_opendap_url_reaches_netcdf_unchanged(tmp_path):
@@ -277,6 +299,14 @@ def test_scenario_builds_the_hfradar_ocean(tmp_path):
     shifted = ocean_from_scenario(scenario_from_mapping(raw, source_path=tmp_path / 'm.yaml'))
     assert shifted.time_span_s == (-3600.0, 3600.0)
     del raw['time']['start_utc']
+    raw['current']['hfradar']['min_known_fraction'] = 1.5
+    with pytest.raises(ScenarioError, match=r'current\.hfradar\.min_known_fraction: must be <= 1'):
+        ocean_from_scenario(scenario_from_mapping(raw, source_path=tmp_path / 'mission.yaml'))
+    del raw['current']['hfradar']['min_known_fraction']
+    raw['time']['end_s'] = 14400.0                          # 2 h of data for a 4 h mission
+    with pytest.raises(ScenarioError, match=r'current\.hfradar\.path: .*leave 7200 s of the '):
+        ocean_from_scenario(scenario_from_mapping(raw, source_path=tmp_path / 'mission.yaml'))
+    raw['time']['end_s'] = 7200.0
     raw['current']['hfradar']['path'] = 'nowhere.nc'
     with pytest.raises(ScenarioError, match='current.hfradar.path'):
         ocean_from_scenario(scenario_from_mapping(raw, source_path=tmp_path / 'mission.yaml'))

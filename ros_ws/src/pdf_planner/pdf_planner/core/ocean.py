@@ -247,8 +247,16 @@ HFRADAR_VARIABLES = {'time': ('time', 'time'), 'lat': ('lat', 'latitude', 'latit
 looked for among the variables."""
 
 MAX_FILL_M = 10000.0
-"""Default current.hfradar.max_fill_m: a time is used only if every point of W lies within
-this of a valid cell (nearest-cell filling spreads a value no farther)."""
+"""Default current.hfradar.max_fill_m: nearest-cell filling spreads a value no farther; a cell
+farther from every valid one is unknown, its current zero."""
+
+MIN_KNOWN_FRACTION = 0.5
+"""Default current.hfradar.min_known_fraction: a time is used only if this share of W's cells
+lies within max_fill_m of a valid cell."""
+
+MAX_TIME_GAP_S = 3600.0
+"""Default current.hfradar.max_time_gap_s: the longest stretch of the mission without a time
+kept (HF-radar totals come hourly)."""
 
 
 def _variable(dataset: Any, role: str, path: str) -> Any:
@@ -279,7 +287,9 @@ def _speed_factor(variable: Any, path: str) -> float:
 
 def load_hfradar(path: str | Path, *, frame: GeoFrame, roi: Roi,
                  gdop_max: float | None = None, start_time: datetime | None = None,
-                 max_fill_m: float = MAX_FILL_M) -> GriddedOcean:
+                 max_fill_m: float = MAX_FILL_M, min_known_fraction: float = MIN_KNOWN_FRACTION,
+                 mission_s: tuple[float, float] | None = None,
+                 max_time_gap_s: float = MAX_TIME_GAP_S) -> GriddedOcean:
     """Load HF-radar surface-current totals over W: the IOOS HFRNet CF netCDF layout, ERDDAP's
     names (latitude, longitude, water_u, water_v) or CF standard names; a local file or an
     OPeNDAP URL.
@@ -288,12 +298,15 @@ def load_hfradar(path: str | Path, *, frame: GeoFrame, roi: Roi,
     _FillValue and units (m/s or cm/s); longitudes in 0..360 are taken as -180..180. Masks the
     cells whose geometric dilution of precision sqrt(DOPx^2 + DOPy^2) exceeds gdop_max when
     DOPx/DOPy are present. Masked cells are filled from the nearest valid cell of the same
-    time; a time with a point of W farther than max_fill_m from any valid cell is dropped. Time
-    0 is start_time (UTC), or the file's first time.
+    time if one lies within max_fill_m, else the current there is unknown and taken as zero
+    (the share said in describe()); a time with less than min_known_fraction of W known is
+    dropped. Time 0 is start_time (UTC), or the file's first time; with mission_s = (t_0, t_f),
+    the times kept must leave no stretch of it longer than max_time_gap_s.
 
     Raises:
         ValueError: naming the file and what is wrong: unreadable, a variable missing, units
-            unknown, a grid that does not cover W, no time valid enough.
+            unknown, a grid that does not cover W, no time known enough, the mission not
+            covered in time.
     """
     import netCDF4
     name = str(path)
@@ -329,26 +342,55 @@ def load_hfradar(path: str | Path, *, frame: GeoFrame, roi: Roi,
     origin = _utc(start_time).timestamp() if start_time is not None else float(stamps[0])
     inside = np.ix_((y_m >= 0.0) & (y_m <= roi.length_y_m), (x_m >= 0.0) & (x_m <= roi.length_x_m))
     cell_m = (float(np.median(np.diff(y_m))), float(np.median(np.diff(x_m))))
-    kept, u_layers, v_layers, valid_inside = [], [], [], []
+    kept, u_layers, v_layers, valid_inside, unknown_inside = [], [], [], [], []
+    best_known = 0.0
     for index in range(len(stamps)):
         mask = valid[index][np.ix_(lat_order, lon_order)]
-        if not mask.any() or _fill_distance_m(mask, cell_m)[inside].max() > max_fill_m:
+        if not mask.any():
+            continue
+        unknown = _fill_distance_m(mask, cell_m) > max_fill_m
+        known = 1.0 - float(unknown[inside].mean())
+        best_known = max(best_known, known)
+        if known < min_known_fraction:
             continue
         kept.append(index)
         valid_inside.append(mask[inside].mean())
-        u_layers.append(_fill_nearest(fields['u'][index][np.ix_(lat_order, lon_order)], mask))
-        v_layers.append(_fill_nearest(fields['v'][index][np.ix_(lat_order, lon_order)], mask))
+        unknown_inside.append(1.0 - known)
+        for role, layers in (('u', u_layers), ('v', v_layers)):
+            layer = _fill_nearest(fields[role][index][np.ix_(lat_order, lon_order)], mask)
+            layer[unknown] = 0.0
+            layers.append(layer)
     if not kept:
-        best = max(float(valid[index][np.ix_(lat_order, lon_order)][inside].mean())
-                   for index in range(len(stamps)))
-        raise ValueError(f'{name}: no time has a valid cell within {max_fill_m:g} m of every '
-                         f'point of W (gdop_max={gdop_max}; at best {100.0 * best:.0f} % of the '
-                         'cells over W are valid)')
-    return GriddedOcean(x_m=x_m, y_m=y_m, t_s=stamps[kept] - origin, u_mps=np.array(u_layers),
+        best_valid = max(float(valid[index][np.ix_(lat_order, lon_order)][inside].mean())
+                         for index in range(len(stamps)))
+        raise ValueError(f'{name}: no time has {100.0 * min_known_fraction:.0f} % of W within '
+                         f'{max_fill_m:g} m of a valid cell (gdop_max={gdop_max}; at best '
+                         f'{100.0 * best_known:.0f} % of W is, and {100.0 * best_valid:.0f} % of '
+                         'the cells over W are valid)')
+    t_s = stamps[kept] - origin
+    if mission_s is not None:
+        _check_time_coverage(t_s, mission_s, max_time_gap_s, name)
+    return GriddedOcean(x_m=x_m, y_m=y_m, t_s=t_s, u_mps=np.array(u_layers),
                         v_mps=np.array(v_layers),
                         source=f'HF radar {Path(name).name}, gdop_max {gdop_max}, '
                                f'{100.0 * np.mean(valid_inside):.0f} % valid cells over W, '
-                               f'{len(kept)} of {len(stamps)} times')
+                               f'{len(kept)} of {len(stamps)} times, up to '
+                               f'{100.0 * max(unknown_inside):.0f} % of W farther than '
+                               f'{max_fill_m:g} m from data (current zero there)')
+
+
+def _check_time_coverage(t_s: np.ndarray, mission_s: tuple[float, float], max_gap_s: float,
+                         name: str) -> None:
+    """Refuse times that leave a stretch of the mission [t_0, t_f] longer than max_gap_s."""
+    start_s, end_s = mission_s
+    edges = np.unique(np.concatenate([[start_s], np.clip(t_s, start_s, end_s), [end_s]]))
+    gaps = np.diff(edges)
+    widest = int(np.argmax(gaps))
+    if gaps[widest] > max_gap_s:
+        raise ValueError(f'{name}: its times kept ({t_s[0]:g}..{t_s[-1]:g} s of mission time, '
+                         f'{len(t_s)} of them) leave {gaps[widest]:g} s of the mission '
+                         f'{start_s:g}..{end_s:g} s without data, from {edges[widest]:g} s '
+                         f'(current.hfradar.max_time_gap_s: {max_gap_s:g})')
 
 
 def _check_covers(x_m: np.ndarray, y_m: np.ndarray, roi: Roi, frame: GeoFrame,
@@ -406,7 +448,14 @@ def ocean_from_scenario(scenario: Scenario) -> OceanField:
                     gdop, 'current.hfradar.gdop_max', strictly_positive=True),
                 start_time=scenario.time.start_utc, max_fill_m=as_float(
                     hfradar.get('max_fill_m', MAX_FILL_M), 'current.hfradar.max_fill_m',
-                    strictly_positive=True))
+                    strictly_positive=True),
+                min_known_fraction=as_float(
+                    hfradar.get('min_known_fraction', MIN_KNOWN_FRACTION),
+                    'current.hfradar.min_known_fraction', minimum=0.0, maximum=1.0),
+                mission_s=(scenario.time.start_s, scenario.time.end_s),
+                max_time_gap_s=as_float(hfradar.get('max_time_gap_s', MAX_TIME_GAP_S),
+                                        'current.hfradar.max_time_gap_s',
+                                        strictly_positive=True))
         except ValueError as error:
             if isinstance(error, ScenarioError):
                 raise
