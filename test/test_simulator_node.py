@@ -192,3 +192,23 @@ def test_a_sampled_fleet_is_placed_from_the_first_goal_pdf_snapshot(tmp_path):
     expected = Deployment.from_scenario(loaded).positions(mixture)
     np.testing.assert_array_equal(np.column_stack([first.x, first.y]), expected)
     assert not np.array_equal(expected, loaded.section('fleet')['initial_positions_m'])
+
+
+def test_past_the_startup_timeout_the_inputs_are_still_waited_for(tmp_path):
+    """A current model still in training (minutes on a loaded machine) holds step 0 however
+    long: a mission begun without it would plan its first steps on a zero current."""
+    scenario = small_scenario(tmp_path, auv_count=3, end_s=10.0)
+    mixture = MixtureSchedule.from_scenario(load_scenario(scenario)).at(0.0)
+    with ros_context() as context:
+        planners = FakePlanners(context=context, courses=[0.0, 0.0, 0.0])
+        sim = simulator(context, scenario, tmp_path / 'summary.json', wait_for_inputs=True,
+                        startup_timeout_s=0.2)
+        inputs = Node('inputs', context=context)
+        pdf = inputs.create_publisher(GaussianMixture, topics.GOAL_PDF, topics.LATCHED)
+        model = inputs.create_publisher(CurrentModelInfo, topics.CURRENT_MODEL, topics.LATCHED)
+        pdf.publish(encode_mixture(mixture, time_s=0.0, valid_until_s=60.0, stamp=Time(sec=0)))
+        with spinning(context, planners, sim, inputs) as executor:
+            assert not spin_until(executor, lambda: sim.started, timeout_s=1.5)
+            model.publish(CurrentModelInfo())
+            assert spin_until(executor, lambda: sim.finished, timeout_s=30.0)
+    assert planners.states[0].step == 0

@@ -177,13 +177,19 @@ class SimulatorNode(Node):
             if self.setup is None:
                 return      # a sampled deployment waits for the goal PDF, however long
             present = self.planners_present()
-            ready = (present == self.auv_count and self.inputs_needed <= self.inputs_seen
+            missing = sorted(self.inputs_needed - self.inputs_seen)
+            ready = (present == self.auv_count and not missing
                      and self.fleet_publisher.get_subscription_count() >= self.min_subscribers)
-            if ready or now_s - self.wall_start_s > self.startup_timeout_s:
-                missing = sorted(self.inputs_needed - self.inputs_seen)
-                self.get_logger().info(
-                    f'starting with {present}/{self.auv_count} planners'
-                    + (f', still missing {missing}' if missing else ''))
+            timed_out = now_s - self.wall_start_s > self.startup_timeout_s
+            if timed_out and missing:
+                # The goal PDF and the current model are waited for however long their nodes
+                # take (a current model trained on a loaded machine: minutes): a mission begun
+                # without them plans its first steps on other inputs than the next run's.
+                self.get_logger().info(f'waiting for {missing} (their nodes are still at work)',
+                                       throttle_duration_sec=10.0)
+                return
+            if ready or timed_out:
+                self.get_logger().info(f'starting with {present}/{self.auv_count} planners')
                 self.started = True
                 self.run_wall_start_s = now_s
                 self.publish_step(deadline_s=self.startup_timeout_s)
