@@ -28,7 +28,8 @@ DEFINITION_DELIMITER = '=' * 80 + '\n'
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 COMPRESSIONS = {'none': CompressionType.NONE, 'lz4': CompressionType.LZ4}
 TIME_MAPPING = ('log_time and publish_time: the simulated stamp the message carries in its '
-                'first field (builtin_interfaces/Time or std_msgs/Header); for a message '
+                'first field (builtin_interfaces/Time or std_msgs/Header), or in the first item '
+                'of a leading sequence of such messages (MarkerArray, TFMessage); for a message '
                 'without one, the recorder clock (simulated /clock time) when it was received')
 
 PRIMITIVE_TYPES = frozenset({
