@@ -39,12 +39,12 @@ def runner(scenario: Path, out: Path, cache: Path, *extra: str) -> subprocess.Po
 
 
 def fill(directory: Path) -> None:
-    """Write into directory until the file system is full."""
-    with (directory / 'filler').open('wb') as filler:
+    """Write into directory until the file system is full (unbuffered: a buffered file would
+    raise ENOSPC once more when it is closed, flushing what the full disk refused)."""
+    with (directory / 'filler').open('wb', buffering=0) as filler:
         try:
             while True:
                 filler.write(bytes(1 << 16))
-                filler.flush()
         except OSError as error:
             assert error.errno == errno.ENOSPC
 
