@@ -9,7 +9,7 @@ from nav_msgs.msg import MapMetaData, OccupancyGrid
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from pdf_planner.bag import BagError, BagWriter
+from pdf_planner.bag import BagError, BagWriter, message_type_name
 from pdf_planner.msgs.time import stamp_of
 from pdf_planner.scene_figure import draw_scene, load_scene, main
 
@@ -49,8 +49,7 @@ def write_scenes(path, *, with_scene: bool = True) -> None:
             return
         for time_s in POSITIONS:
             for topic, message in scene_messages(time_s).items():
-                writer.add_topic(topic, type(message).__module__.split('.')[0] + '/msg/'
-                                 + type(message).__name__)
+                writer.add_topic(topic, message_type_name(message))
                 writer.write_message(topic, message, log_time_ns=int(time_s * 1e9))
 
 

@@ -109,6 +109,12 @@ def message_class(type_name: str) -> type:
         raise BagError(f'message type {type_name!r}: not installed') from None
 
 
+def message_type_name(message: Any) -> str:
+    """The pkg/msg/Type name of a ROS message (the inverse of message_class)."""
+    kind = type(message)
+    return f'{kind.__module__.split(".", 1)[0]}/msg/{kind.__name__}'
+
+
 def _package_share(package: str) -> Path:
     from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
     try:

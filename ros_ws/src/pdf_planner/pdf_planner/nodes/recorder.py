@@ -158,7 +158,7 @@ class Recorder(Node):
         """True if no message was recorded in the last `seconds` of wall time."""
         return time.monotonic() - self._last_record_s >= seconds
 
-    def log_time_ns(self, topic: str, data: bytes) -> int:
+    def log_time_ns(self, stamp_ns: int | None) -> int:
         """The message's own simulated stamp where it has one, else the recorder's clock.
 
         The recorder's /clock runs behind the simulator's (seconds of simulated time in a fast
@@ -166,7 +166,6 @@ class Recorder(Node):
         below 0 or more than STAMP_LEAD_LIMIT_NS ahead of the clock is not trusted.
         """
         now_ns = self.get_clock().now().nanoseconds
-        stamp_ns = self.writer.stamp_ns(topic, data)
         if stamp_ns is None or not 0 <= stamp_ns <= now_ns + STAMP_LEAD_LIMIT_NS:
             return now_ns
         return stamp_ns
@@ -175,7 +174,9 @@ class Recorder(Node):
         self._last_record_s = time.monotonic()
         if not self._bag_closed:
             try:
-                self.writer.write(topic, data, log_time_ns=self.log_time_ns(topic, data))
+                stamp_ns = self.writer.stamp_ns(topic, data)     # parsed once per message
+                self.writer.write(topic, data, log_time_ns=self.log_time_ns(stamp_ns),
+                                  publish_time_ns=stamp_ns)
             except OSError as error:
                 self._write_failed(error)
         for tap in list(self.taps):

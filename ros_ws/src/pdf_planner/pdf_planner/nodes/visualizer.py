@@ -28,6 +28,7 @@ from sensor_msgs.msg import NavSatFix, NavSatStatus
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
+from pdf_planner.bag import message_type_name
 from pdf_planner.core.geodesy import GeoFrame
 from pdf_planner.core.scenario import (ScenarioError, as_float, as_int, default_scenario_path,
                                        load_scenario)
@@ -155,9 +156,7 @@ class VisualizerNode(Node):
         """Publish msg, and send it to the live view if there is one."""
         publisher.publish(msg)
         if self.live is not None:
-            kind = type(msg)
-            self.live.log(publisher.topic_name,
-                          f'{kind.__module__.split(".")[0]}/msg/{kind.__name__}', msg,
+            self.live.log(publisher.topic_name, message_type_name(msg), msg,
                           round(time_s * 1e9))
 
     def on_recorded(self, topic: str, data: bytes) -> None:
