@@ -16,7 +16,8 @@ from pdf_planner.core.scenario import ScenarioError, default_scenario_path
 from pdf_planner.nodes import topics
 from pdf_planner.msgs.mixture import decode_mixture
 from pdf_planner.nodes.mixture_optimizer import MixtureOptimizerNode, main
-from pdf_planner_msgs.msg import GaussianMixture as GaussianMixtureMsg
+from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureMsg
+from interface_samples import fleet_state
 from ros_helpers import ros_context, spin_until, spinning
 
 PERIOD_S = 600.0
@@ -64,10 +65,10 @@ def clock_at(seconds: float) -> Clock:
 
 
 @contextmanager
-def optimizer_with_probe(tmp_path):
-    """The optimizer on the small scenario and a probe node that publishes /clock and keeps the
-    snapshots received, spinning, the first snapshot in."""
-    path = write(tmp_path, small_raw())
+def optimizer_with_probe(tmp_path, raw: dict | None = None):
+    """The optimizer on raw (default the small scenario) and a probe node that publishes /clock
+    and keeps the snapshots received, spinning, the first snapshot in."""
+    path = write(tmp_path, small_raw() if raw is None else raw)
     with ros_context() as context:
         optimizer = make_node(context, path)
         probe = rclpy.create_node('goal_pdf_probe', context=context)
@@ -202,3 +203,60 @@ def test_main_exits_with_the_reason_for_a_bad_scenario(tmp_path, capsys):
         main(args=['--ros-args', '-p', f'scenario:={path}'])
     assert stopped.value.code == 1
     assert 'mixture.collocation_count: must be >= 1' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('mode', [{'reachability': True}, {'objective': 'mission'}],
+                         ids=['reachable', 'mission'])
+def test_a_replan_waits_for_the_fleet_state_and_a_failed_one_keeps_the_plan(tmp_path, mode):
+    """optimizer.replan_period_s (issue 18), with the reachable NLP or the mission objective:
+    the snapshot at a replan time goes out only once the fleet state of that time is in, from
+    the plan solved again from it; a fleet state the NLP cannot start from (no active AUV) is
+    logged and the old plan's snapshot goes out."""
+    raw = small_raw()
+    raw['optimizer'].update(replan_period_s=5400.0, **mode)
+    east = [(auv_id, 58000.0 + 500.0 * auv_id, 17000.0) for auv_id in range(12)]
+    with optimizer_with_probe(tmp_path, raw) as (context, optimizer, received, clock, executor):
+        states = rclpy.create_node('fleet_probe', context=context)
+        fleet = states.create_publisher(FleetState, topics.FLEET_STATE, topics.STEPPED_PUBLISHER)
+        executor.add_node(states)
+        plan = optimizer.result
+
+        def snapshot_at(seconds: float, state: FleetState):
+            clock.publish(clock_at(seconds))
+            assert spin_until(executor, lambda: optimizer._latest_clock_s == seconds,
+                              timeout_s=10.0)
+            assert not spin_until(executor, lambda: len(received) > count, timeout_s=1.0)
+            fleet.publish(state)
+            assert spin_until(executor, lambda: len(received) > count, timeout_s=60.0)
+            assert received[-1].time_s == seconds
+            return received[-1]
+
+        count = len(received)
+        failed = snapshot_at(5400.0, fleet_state(5400, east, active=False))
+        assert optimizer.result is plan
+        np.testing.assert_array_equal(failed.weights, plan.schedule.at(5400.0).weights)
+
+        count = len(received)
+        replanned = snapshot_at(16200.0, fleet_state(16200, east))
+        new_plan = optimizer.result
+        assert new_plan is not plan
+        np.testing.assert_array_equal(new_plan.schedule.weights[0], plan.schedule.weights[0])
+        np.testing.assert_allclose(replanned.weights, new_plan.schedule.at(16200.0).weights)
+        if mode.get('reachability'):      # the old plan is beyond reach from the east
+            assert not np.allclose(replanned.weights, plan.schedule.at(16200.0).weights,
+                                   atol=0.05)
+        check_distribution(replanned)
+
+        clock.publish(clock_at(16900.0))
+        assert spin_until(executor, lambda: received[-1].time_s == 16800.0, timeout_s=10.0)
+        np.testing.assert_allclose(received[-1].weights, new_plan.schedule.at(16800.0).weights)
+        executor.remove_node(states)
+        states.destroy_node()
+
+
+def test_a_replan_period_off_the_snapshot_periods_is_refused(tmp_path):
+    raw = small_raw()
+    raw['optimizer'].update(reachability=True, replan_period_s=900.0)   # snapshots every 600 s
+    with ros_context() as context:
+        with pytest.raises(ScenarioError, match='optimizer.replan_period_s: .* snapshot_period_s'):
+            make_node(context, write(tmp_path, raw))

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 
 import numpy as np
 import pytest
@@ -29,6 +30,7 @@ class FakePlanners(Node):
         super().__init__('fake_planners', context=context)
         self.courses = courses
         self.silent: set[int] = set()
+        self.silent_at_step: int | None = None    # no AUV's answer to that step
         self.garbage_at_step: int | None = None   # sends a malformed payload first then
         self.states: list[FleetState] = []
         self.obstacle_maps: list[ObstacleMap] = []
@@ -49,7 +51,7 @@ class FakePlanners(Node):
         for auv_id, publisher in enumerate(self.publishers_by_auv):
             if state.step == self.garbage_at_step:
                 publisher.publish(b'\x00\x01\x00\x00not a command')
-            if auv_id not in self.silent:
+            if auv_id not in self.silent and state.step != self.silent_at_step:
                 publisher.publish(HeadingCommand(stamp=state.stamp, auv_id=auv_id,
                                                  step=state.step,
                                                  heading_rad=self.courses[auv_id],
@@ -212,3 +214,33 @@ def test_past_the_startup_timeout_the_inputs_are_still_waited_for(tmp_path):
             model.publish(CurrentModelInfo())
             assert spin_until(executor, lambda: sim.finished, timeout_s=30.0)
     assert planners.states[0].step == 0
+
+
+def test_a_replan_step_waits_for_its_goal_pdf_beyond_the_step_deadline(tmp_path):
+    """optimizer.replan_period_s (issue 18): at a replan step the planners wait, seconds, for the
+    goal PDF the optimizer solves again; the simulator marks nobody stale for it, and gives them
+    step_deadline_s again once the snapshot of that step's time is out (not one of another)."""
+    scenario = small_scenario(tmp_path, auv_count=2, end_s=20.0,
+                              optimizer={'reachability': True, 'replan_period_s': 10.0})
+    mixture = MixtureSchedule.from_scenario(load_scenario(scenario)).at(10.0)
+    with ros_context() as context:
+        planners = FakePlanners(context=context, courses=[0.0, 1.0])
+        planners.silent_at_step = 10
+        sim = simulator(context, scenario, tmp_path / 'summary.json')     # step deadline 0.5 s
+        inputs = Node('inputs', context=context)
+        pdf = inputs.create_publisher(GaussianMixture, topics.GOAL_PDF, topics.LATCHED)
+        with spinning(context, planners, sim, inputs) as executor:
+            assert spin_until(executor, lambda: sim.step_index == 10, timeout_s=30.0)
+            assert not spin_until(executor, lambda: sim.step_index > 10 or sim.barrier.stale.any(),
+                                  timeout_s=1.5)
+            pdf.publish(encode_mixture(mixture, time_s=0.0, valid_until_s=60.0,
+                                       stamp=Time(sec=0)))
+            assert not spin_until(executor, lambda: sim.barrier.stale.any(), timeout_s=1.0)
+            pdf.publish(encode_mixture(mixture, time_s=10.0, valid_until_s=70.0,
+                                       stamp=Time(sec=10)))
+            published_s = time.monotonic()
+            assert spin_until(executor, lambda: sim.barrier.stale.all(), timeout_s=5.0)
+            assert time.monotonic() - published_s < 3.0
+            assert spin_until(executor, lambda: sim.finished, timeout_s=30.0)
+    assert [state.step for state in planners.states[:11]] == list(range(11))
+    assert not any(any(state.stale) for state in planners.states[:11])

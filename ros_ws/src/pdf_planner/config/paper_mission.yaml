@@ -111,6 +111,12 @@ optimizer:                     # NLP 10-12 by SLSQP
   enabled: true                # false: keep mixture.weights (equal if absent), as Sec. V does
   reachability: false          # true: f*(t_1) reachable from the deployment and f*(t_k+1) from
                                # f*(t_k) at fleet.speed_mps (mass transport, core/reachability.py)
+  objective: paper             # paper: eq. 10, time-integrated P_t of f*; mission: of the fleet
+                               # moving from its deployment to f* at fleet.speed_mps, choosing
+                               # between the NLP's solution and each component held alone
+  replan_period_s: null        # reachability or mission: solve again from the fleet state every
+                               # this many s of simulated time, over the later t_k (a multiple of
+                               # time.step_s and of the snapshot_period_s parameter); null: never
 
 current:                       # ocean current, ground truth and the NN model of eq. 20
   source: synthetic            # synthetic or hfradar

@@ -109,3 +109,20 @@ def test_unpaced_steps_are_always_due_and_bad_factors_are_refused():
             StepPacer(step_s=1.0, max_real_time_factor=factor)
     with pytest.raises(ValueError, match='step_s'):
         StepPacer(step_s=0.0, max_real_time_factor=10.0)
+
+
+def test_the_open_steps_deadline_moves_and_no_other_steps():
+    """A replan step opens with a long deadline, cut to the usual one once its goal PDF is out:
+    only the open step's, never a later step's by a snapshot that came late."""
+    lock = barrier(2)
+    active = np.ones(2, dtype=bool)
+    lock.begin_step(5, deadline_s=300.0)
+    lock.record(auv_id=0, step=5, course_rad=0.2, speed_mps=2.0)
+    assert lock.expire(10.0, active) == []
+    assert lock.set_deadline(5, 12.0)
+    assert lock.expire(11.0, active) == []
+    assert lock.expire(12.5, active) == [1]
+    lock.begin_step(6, deadline_s=20.0)
+    assert not lock.set_deadline(5, 14.0)
+    assert lock.expire(15.0, active) == []                        # AUV 0 is waited for still
+    assert lock.expire(20.5, active) == [0]

@@ -1,6 +1,7 @@
 """Cooperative track detection (paper eqs. 5-8): coverage factors by FFT, P_t, and Monte Carlo."""
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -261,6 +262,20 @@ class CoverageModel:
             return cls(roi=scenario.roi, track=track, **settings)
         except ValueError as error:
             raise ScenarioError(f'track_detection: {error}') from None
+
+    def with_sensor_count(self, sensor_count: int) -> CoverageModel:
+        """The same model for a fleet of another size n, e.g. after AUVs were lost (a replan,
+        issue 18). The kernels are shared: phi (eq. 7) does not depend on n, only P_t (eq. 8)
+        does, so component_phi arrays computed with this model serve the other too.
+
+        Raises:
+            ValueError: if sensor_count < 1.
+        """
+        if sensor_count < 1:
+            raise ValueError(f'sensor_count: must be >= 1, got {sensor_count}')
+        model = copy.copy(self)
+        model.sensor_count = int(sensor_count)
+        return model
 
     def _kernel_grids(self) -> np.ndarray:
         """Stadium kernels K[d] (J, Py, Px): the fraction of offset cell d in the detection region.

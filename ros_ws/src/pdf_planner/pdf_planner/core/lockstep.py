@@ -47,6 +47,14 @@ class LockstepBarrier:
         self.deadline_s = deadline_s
         self.answered[:] = False
 
+    def set_deadline(self, step: int, deadline_s: float) -> bool:
+        """Move the deadline of step to wall time deadline_s if it is the open step (True), e.g.
+        a replan step's long wait cut short once the goal PDF its planners wait for is out."""
+        if step != self.step:
+            return False
+        self.deadline_s = deadline_s
+        return True
+
     def record(self, *, auv_id: int, step: int, course_rad: float, speed_mps: float) -> Answer:
         """Take a planner's command for the open step; refuse unknown ids, NaN, other steps.
 

@@ -394,6 +394,26 @@ class MixtureSchedule:
         return MixtureSchedule(roi=self.roi, components=self.components, times_s=self.times_s,
                                weights=weights)
 
+    def later_count(self, time_s: float) -> int:
+        """Number of collocation times after time_s (the last ones)."""
+        return self.collocation_count - int(np.searchsorted(self.times_s, time_s, side='right'))
+
+    def after(self, time_s: float) -> MixtureSchedule:
+        """The schedule of the collocation times after time_s only (there must be one)."""
+        kept = self.collocation_count - self.later_count(time_s)
+        return MixtureSchedule(roi=self.roi, components=self.components,
+                               times_s=self.times_s[kept:], weights=self.weights[kept:])
+
+    def with_later_weights(self, time_s: float, later_weights: np.ndarray) -> MixtureSchedule:
+        """This schedule with new weights (later_count(time_s), m) at the collocation times after
+        time_s, those at or before it kept bit for bit (a replan, issue 18: normalizing a row
+        once more can move it by an ulp, and the snapshots published from it must not change).
+        """
+        kept = self.collocation_count - self.later_count(time_s)
+        schedule = self.with_weights(np.vstack([self.weights[:kept], later_weights]))
+        schedule.weights[:kept] = self.weights[:kept]
+        return schedule
+
     def components_at(self, time_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Component means (m, 2) [m] and covariances (m, 2, 2) [m^2] at time_s."""
         frames = [component.at(time_s) for component in self.components]

@@ -7,15 +7,17 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 from scipy.optimize import minimize
 
 from pdf_planner.core.coverage import CoverageModel
 from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.reachability import FleetStart, ReachableSet
-from pdf_planner.core.scenario import Scenario, ScenarioError, as_float, as_int, require
+from pdf_planner.core.reachability import (FleetStart, ReachableSet, best_for_mission,
+                                           component_holds)
+from pdf_planner.core.scenario import (Scenario, ScenarioError, TimeSpan, as_float, as_int,
+                                       require)
 
 
 @dataclass(frozen=True)
@@ -29,17 +31,24 @@ class OptimizerSettings:
     joint_coupling: bool = True                   # with coupling, polish all t_k together
     enabled: bool = True                          # False: keep the scenario's weights
     reachable_from: FleetStart | None = None      # reachability: the fleet's start and speed
+    replan_period_s: float | None = None          # reachability: re-solve this often, or None
+    mission_from: FleetStart | None = None        # objective mission: the fleet's start, speed
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> OptimizerSettings:
         """Validate the scenario's `optimizer` section.
+
+        optimizer.replan_period_s (issue 18) needs optimizer.reachability or objective mission,
+        and optimizer.enabled (the paper's NLP does not depend on where the fleet is, and
+        disabled weights are not solved), and a multiple of time.step_s (a replan starts from a
+        fleet state).
 
         Raises:
             ScenarioError: naming the offending field.
         """
         section = scenario.section('optimizer')
         change = require(section, 'max_weight_change_per_step', 'optimizer')
-        return cls(
+        settings = cls(
             random_starts=as_int(require(section, 'random_starts', 'optimizer'),
                                  'optimizer.random_starts', minimum=0),
             max_weight_change_per_step=None if change is None else as_float(
@@ -53,7 +62,69 @@ class OptimizerSettings:
                                     'optimizer.joint_coupling'),
             enabled=_as_bool(section.get('enabled', cls.enabled), 'optimizer.enabled'),
             reachable_from=(FleetStart.from_scenario(scenario) if _as_bool(
-                section.get('reachability', False), 'optimizer.reachability') else None))
+                section.get('reachability', False), 'optimizer.reachability') else None),
+            replan_period_s=_replan_period(section.get('replan_period_s'), scenario.time),
+            mission_from=(FleetStart.from_scenario(scenario, needed_by='optimizer.objective')
+                          if _objective(section.get('objective', 'paper')) == 'mission'
+                          else None))
+        if (settings.replan_period_s is not None and settings.reachable_from is None
+                and settings.mission_from is None):
+            raise ScenarioError('optimizer.replan_period_s: needs optimizer.reachability: true '
+                                'or optimizer.objective: mission (the paper\'s NLP does not '
+                                'depend on where the fleet is)')
+        if settings.replan_period_s is not None and not settings.enabled:
+            raise ScenarioError('optimizer.replan_period_s: needs optimizer.enabled: true')
+        return settings
+
+    @property
+    def fleet_start(self) -> FleetStart | None:
+        """The fleet's deployment and speed, if reachability or the mission objective uses it."""
+        return self.reachable_from or self.mission_from
+
+
+MULTIPLE_TOLERANCE = 1e-9
+"""A time counts as a multiple of a period when their ratio is this close (relative, at least
+absolute) to an integer."""
+
+
+def is_multiple(time_s: float, period_s: float) -> bool:
+    """Whether time_s is a whole number of period_s, within MULTIPLE_TOLERANCE."""
+    ratio = time_s / period_s
+    return abs(ratio - round(ratio)) <= MULTIPLE_TOLERANCE * max(1.0, abs(ratio))
+
+
+OBJECTIVES = ('paper', 'mission')
+"""optimizer.objective: eq. 10 (P_t of f*), or the mission's (P_t of the fleet moving to f*)."""
+
+
+def _objective(value: object) -> str:
+    """`optimizer.objective`, one of OBJECTIVES, or ScenarioError."""
+    if value not in OBJECTIVES:
+        raise ScenarioError(f'optimizer.objective: expected one of {OBJECTIVES}, got {value!r}')
+    return str(value)
+
+
+def _replan_period(value: object, span: TimeSpan) -> float | None:
+    """`optimizer.replan_period_s`: None, or a period > 0 that is a multiple of time.step_s."""
+    if value is None:
+        return None
+    period_s = as_float(value, 'optimizer.replan_period_s', strictly_positive=True)
+    if not is_multiple(period_s, span.step_s) or round(period_s / span.step_s) < 1:
+        raise ScenarioError(f'optimizer.replan_period_s: {period_s:g} s is not a multiple of '
+                            f'time.step_s ({span.step_s:g} s)')
+    return period_s
+
+
+def replan_times(span: TimeSpan, period_s: float | None) -> dict[int, float]:
+    """The receding-horizon replans (issue 18) as {step: time_s}: t_0 + j period for j >= 1,
+    strictly before t_f (none without a period); the optimizer re-solves from the fleet state
+    of each step, and the simulator gives the planners time to wait for it.
+    """
+    if period_s is None:
+        return {}
+    stride = int(round(period_s / span.step_s))
+    return {step: span.start_s + step * span.step_s
+            for step in range(stride, span.step_count, stride)}
 
 
 def _as_bool(value: object, field: str) -> bool:
@@ -90,18 +161,27 @@ CACHE_FORMAT = 1
 CACHE_SECTIONS = ('roi', 'time', 'fleet', 'track_detection', 'mixture', 'optimizer')
 """The scenario sections a result depends on (with the seed), hashed into its cache key."""
 
+UNCACHED_FIELDS = ('replan_period_s',)
+"""Fields of the optimizer section the cached (initial) solution does not depend on: left out of
+its key, so a mission that replans shares the solution of one that does not."""
+
 
 def cache_key(scenario: Scenario) -> str:
     """Hash of everything optimize_schedule's result depends on (16 hex digits).
 
-    With optimizer.reachability the fleet's start positions enter too: the grid deployment
-    follows from the obstacles and planner.auv_radius_m, sections that are not hashed.
+    With optimizer.reachability or objective mission the fleet's start positions enter too: the
+    grid deployment follows from the obstacles and planner.auv_radius_m, sections that are not
+    hashed.
     """
     key = {'format': CACHE_FORMAT, 'seed': scenario.seed,
            **{name: scenario.section(name) for name in CACHE_SECTIONS}}
-    start = OptimizerSettings.from_scenario(scenario).reachable_from
-    if start is not None:
-        key['reachable_from'] = [start.positions_m.tolist(), start.time_s, start.speed_mps]
+    key['optimizer'] = {field: value for field, value in key['optimizer'].items()
+                        if field not in UNCACHED_FIELDS}
+    settings = OptimizerSettings.from_scenario(scenario)
+    for name in ('reachable_from', 'mission_from'):
+        start = getattr(settings, name)
+        if start is not None:
+            key[name] = [start.positions_m.tolist(), start.time_s, start.speed_mps]
     text = json.dumps(key, sort_keys=True, default=str)
     return hashlib.sha256(text.encode('utf-8')).hexdigest()[:16]
 
@@ -404,9 +484,18 @@ def _sequential_lp(coverage: CoverageModel, phis: list[np.ndarray], reachable: R
     return weights, value, evaluations
 
 
+def collocation_phi(schedule: MixtureSchedule, coverage: CoverageModel, index: int) -> np.ndarray:
+    """The coverage factors phi_i (m, J, A) of the components at t_k (eq. 7), k = index + 1:
+    the NLP's costly input, the same for any weights and fleet size."""
+    count = schedule.component_count
+    return coverage.component_phi(schedule.snapshot(float(schedule.times_s[index]),
+                                                    np.full(count, 1.0 / count)))
+
+
 def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
                       settings: OptimizerSettings, rng: np.random.Generator,
-                      progress: ProgressCallback | None = None) -> OptimizationResult:
+                      progress: ProgressCallback | None = None,
+                      phis: Sequence[np.ndarray] | None = None) -> OptimizationResult:
     """Solve NLP 10-12 over the (M, m) weights, one collocation time after the other.
 
     Without coupling the time-integrated P_t is a sum of independent terms, one per t_k, so
@@ -416,9 +505,15 @@ def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
     coupled_weights (a backward sweep and a joint polish of all (M, m) weights). With
     settings.reachable_from (optimizer.reachability) the sweep's solution, the paper's, is
     replaced by reachable_weights': the best schedule the fleet can follow from its start at
-    its speed (core.reachability), within any coupling too. With settings.enabled false the
+    its speed (core.reachability), within any coupling too. With settings.mission_from
+    (optimizer.objective: mission) that solution competes with each component held alone
+    (core.reachability.component_holds), and the one the fleet, moving from its start at its
+    speed, detects most with over the mission is kept (best_for_mission): eq. 10 credits
+    f*(t_k) whether or not the fleet can be there, this objective prices the transit from the
+    deployment instead of bounding it. With settings.enabled false the
     schedule's own weights are kept and only evaluated (the paper's Section V runs its mission
-    on equal weights, 1/12 each).
+    on equal weights, 1/12 each). phis, collocation_phi of every t_k if already computed (a node
+    that replans keeps them), are used instead of computing them again.
     """
     began = time.perf_counter()
     count = schedule.component_count
@@ -430,11 +525,11 @@ def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
     previous: np.ndarray | None = None
     delta = settings.max_weight_change_per_step
     reachable = settings.reachable_from is not None and settings.enabled
-    phis = []
-    for index, time_s in enumerate(schedule.times_s):
-        phi = coverage.component_phi(schedule.snapshot(float(time_s), uniform))
-        if delta is not None or reachable:
-            phis.append(phi)
+    kept_phis = []
+    for index in range(schedule.collocation_count):
+        phi = collocation_phi(schedule, coverage, index) if phis is None else phis[index]
+        if delta is not None or reachable or settings.mission_from is not None:
+            kept_phis.append(phi)
         uniform_probability[index] = coverage.probability(phi, uniform)
         if settings.enabled:
             weights[index], optimized[index], used = _sweep_step(
@@ -449,15 +544,88 @@ def optimize_schedule(schedule: MixtureSchedule, coverage: CoverageModel, *,
                      uniform_probability[index])
     if reachable:
         reachable_set = ReachableSet(schedule, settings.reachable_from, max_weight_change=delta)
-        weights, used = reachable_weights(coverage, phis, reachable_set, weights,
+        weights, used = reachable_weights(coverage, kept_phis, reachable_set, weights,
                                           settings=settings)
         evaluations += used
     elif delta is not None and settings.enabled:
-        weights, used = coupled_weights(coverage, phis, weights, settings=settings, rng=rng)
+        weights, used = coupled_weights(coverage, kept_phis, weights, settings=settings, rng=rng)
         evaluations += used
-    if (delta is not None or reachable) and settings.enabled:
-        optimized = np.array([coverage.probability(phi, row) for phi, row in zip(phis, weights)])
+    mission = settings.mission_from is not None and settings.enabled
+    if mission:
+        weights = best_for_mission(coverage, schedule, [weights] + component_holds(
+            schedule, settings.mission_from.speed_mps), settings.mission_from)[0]
+    if (delta is not None or reachable or mission) and settings.enabled:
+        optimized = np.array([coverage.probability(phi, row)
+                              for phi, row in zip(kept_phis, weights)])
     return OptimizationResult(schedule=schedule.with_weights(weights),
                               optimized_probability=optimized,
                               uniform_probability=uniform_probability,
+                              evaluations=evaluations, elapsed_s=time.perf_counter() - began)
+
+
+REPLAN_MARGIN = 0.01
+"""With the mission objective a replan leaves the plan in force unless another candidate is
+predicted to detect more than this share more: the prediction is optimistic (straight paths),
+and a fleet turned toward another component for less only loses its way (on the paper's
+mission it swapped components at 6 h for a predicted 0.2 %, and back at 7 h)."""
+
+
+def replan_schedule(result: OptimizationResult, coverage: CoverageModel,
+                    phis: Sequence[np.ndarray], start: FleetStart, *,
+                    settings: OptimizerSettings) -> OptimizationResult:
+    """Receding-horizon replan (issue 18): the reachable NLP (or the mission objective's choice)
+    solved again over the collocation times after start.time_s, from where the fleet is then;
+    the weights at and before it kept.
+
+    start (the active AUVs, 1/n of the mass each) is the origin of the transport constraints
+    (core.reachability), and n the sensor count of P_t (eq. 8) too, so that a fleet that lost
+    AUVs gets the PDF that n AUVs detect most with; phi (eq. 7) does not depend on n, so phis
+    (collocation_phi of every t_k, computed once) serve any fleet. The current plan's later
+    weights are reachable_weights' paper_weights candidate. A coupling
+    (max_weight_change_per_step) binds among the re-solved times only, not between the last
+    kept row and the first re-solved one: the transport constraints start from the fleet.
+    With optimizer.objective mission the re-solved rows, the current plan's and each component
+    held alone compete by what the fleet, moving from start, detects over the rest of the
+    mission (best_for_mission; the current plan stays unless beaten by REPLAN_MARGIN); without
+    reachability only they do.
+
+    Returns:
+        result itself if no collocation time is after start.time_s; else the whole schedule with
+        the later rows re-solved and their P_t (optimized and with uniform weights) for n AUVs,
+        the earlier rows and P_t kept bit for bit; evaluations and elapsed_s are the replan's.
+
+    Raises:
+        ValueError: for a start without AUVs or phis not one per t_k, or if an LP fails.
+    """
+    schedule = result.schedule
+    later = schedule.later_count(start.time_s)
+    if later == 0:
+        return result
+    if len(start.positions_m) == 0:
+        raise ValueError('start: no active AUV to replan from')
+    if len(phis) != schedule.collocation_count:
+        raise ValueError(f'phis: {len(phis)} for {schedule.collocation_count} collocation times')
+    began = time.perf_counter()
+    coverage = coverage.with_sensor_count(len(start.positions_m))
+    kept = schedule.collocation_count - later
+    later_phis = list(phis[kept:])
+    horizon = schedule.after(start.time_s)
+    if settings.reachable_from is not None:
+        reachable = ReachableSet(horizon, start,
+                                 max_weight_change=settings.max_weight_change_per_step)
+        weights, evaluations = reachable_weights(coverage, later_phis, reachable,
+                                                 horizon.weights, settings=settings)
+    else:
+        weights, evaluations = horizon.weights, 0
+    if settings.mission_from is not None:
+        weights = best_for_mission(coverage, horizon, [horizon.weights, weights] + component_holds(
+            horizon, start.speed_mps), start, margin=REPLAN_MARGIN)[0]
+    count = schedule.component_count
+    optimized = result.optimized_probability.copy()
+    uniform = result.uniform_probability.copy()
+    optimized[kept:] = [coverage.probability(phi, row) for phi, row in zip(later_phis, weights)]
+    uniform[kept:] = [coverage.probability(phi, np.full(count, 1.0 / count))
+                      for phi in later_phis]
+    return OptimizationResult(schedule=schedule.with_later_weights(start.time_s, weights),
+                              optimized_probability=optimized, uniform_probability=uniform,
                               evaluations=evaluations, elapsed_s=time.perf_counter() - began)

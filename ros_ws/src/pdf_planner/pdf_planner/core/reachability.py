@@ -8,7 +8,12 @@ mixtures themselves). n AUVs moving at V carry their mass of 1/n each at most V 
 so the reachable NLP (10-12 with these constraints) asks the cost to be at most that: from the
 fleet's start (n point masses of 1/n, the deployment at t_0) to t_1, and from each t_k to t_k+1.
 The plans are variables of one linear program with the weights, so the constraints are linear
-and exact, and every schedule this module returns satisfies them.
+and exact, and every schedule ReachableSet returns satisfies them.
+
+The mission objective (optimizer.objective: mission) prices the deployment leg instead of
+bounding it: mission_probability is the time-integrated P_t of the fleet predicted to move from
+its start toward each snapshot at V, not of f* itself, and best_for_mission keeps the candidate
+schedule (the NLP's solution, each component held alone) the fleet detects most with.
 """
 from __future__ import annotations
 
@@ -18,8 +23,9 @@ import numpy as np
 from scipy import sparse
 from scipy.optimize import linprog
 
+from pdf_planner.core.coverage import CoverageModel
 from pdf_planner.core.deployment import Deployment
-from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.mixture import GaussianMixture, MixtureSchedule
 from pdf_planner.core.scenario import Scenario, ScenarioError, as_float, require
 
 LP_OPTIONS = {'primal_feasibility_tolerance': 1e-10, 'dual_feasibility_tolerance': 1e-10,
@@ -42,16 +48,17 @@ class FleetStart:
     speed_mps: float          # V, the AUVs' speed over ground [m/s]
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario) -> FleetStart:
+    def from_scenario(cls, scenario: Scenario, *,
+                      needed_by: str = 'optimizer.reachability') -> FleetStart:
         """The deployment at t_0 (fleet.initial_positions: listed or grid) and fleet.speed_mps.
 
         Raises:
             ScenarioError: naming the field; a sampled deployment (drawn from f* itself) is
-                refused as optimizer.reachability's.
+                refused as the needed_by field's.
         """
         deployment = Deployment.from_scenario(scenario)
         if deployment.needs_goal_pdf:
-            raise ScenarioError('optimizer.reachability: needs a deployment that does not depend '
+            raise ScenarioError(f'{needed_by}: needs a deployment that does not depend '
                                 'on f* (fleet.initial_positions: listed or grid, not sampled)')
         fleet = scenario.section('fleet')
         speed = as_float(require(fleet, 'speed_mps', 'fleet'), 'fleet.speed_mps',
@@ -66,9 +73,10 @@ def distance_matrix_km(sources_m: np.ndarray, targets_m: np.ndarray) -> np.ndarr
     return np.linalg.norm(offsets, axis=-1) / 1000.0
 
 
-def transport_cost_km(source_masses: np.ndarray, target_masses: np.ndarray,
-                      costs_km: np.ndarray) -> float:
-    """Optimal-transport cost min <C, pi> over plans pi >= 0 with the two marginals (an LP)."""
+def transport_plan(source_masses: np.ndarray, target_masses: np.ndarray,
+                   costs_km: np.ndarray) -> tuple[np.ndarray, float]:
+    """The optimal-transport plan pi >= 0 (A, B) with the two marginals that minimizes <C, pi>,
+    and that cost (an LP)."""
     sources, targets = costs_km.shape
     marginals = sparse.vstack([sparse.kron(sparse.eye(sources), np.ones((1, targets))),
                                sparse.kron(np.ones((1, sources)), sparse.eye(targets))])
@@ -77,7 +85,58 @@ def transport_cost_km(source_masses: np.ndarray, target_masses: np.ndarray,
                        method='highs', options=LP_OPTIONS)
     if solution.status != 0:
         raise ValueError(f'transport LP failed: {solution.message}')
-    return float(solution.fun)
+    return np.maximum(solution.x.reshape(sources, targets), 0.0), float(solution.fun)
+
+
+def transport_cost_km(source_masses: np.ndarray, target_masses: np.ndarray,
+                      costs_km: np.ndarray) -> float:
+    """Optimal-transport cost min <C, pi> over plans pi >= 0 with the two marginals (an LP)."""
+    return transport_plan(source_masses, target_masses, costs_km)[1]
+
+
+PLAN_SHARE_MIN = 1e-9
+"""Shares of an AUV's mass below this are left out of the predicted fleet (LP round-off)."""
+
+
+def predicted_fleet(schedule: MixtureSchedule, weights: np.ndarray, time_s: float,
+                    start: FleetStart) -> GaussianMixture:
+    """Where the fleet is at time_s if it heads for f*(time_s) (weights (m,)) from its start.
+
+    Each AUV's 1/n splits over the components as the optimal-transport plan from the start to
+    the mixing mass at the means sends it (the plan of the deployment leg); each share moves
+    straight from its AUV's start toward its component's mean at V and stops there, and is
+    spread as that component. Once every share has arrived the prediction is f*(time_s).
+    Optimistic: the AUVs are taken to have aimed at this snapshot from the start.
+    """
+    means, covariances = schedule.components_at(time_s)
+    count = len(start.positions_m)
+    plan, _ = transport_plan(np.full(count, 1.0 / count), weights,
+                             distance_matrix_km(start.positions_m, means))
+    auvs, components = np.nonzero(plan > PLAN_SHARE_MIN)
+    offsets = means[components] - start.positions_m[auvs]
+    distances = np.linalg.norm(offsets, axis=1)
+    travelled = start.speed_mps * max(time_s - start.time_s, 0.0)
+    progress = np.minimum(1.0, travelled / np.maximum(distances, np.finfo(float).tiny))
+    shares = plan[auvs, components]
+    return GaussianMixture(means=start.positions_m[auvs] + progress[:, np.newaxis] * offsets,
+                           covariances=covariances[components], weights=shares / shares.sum(),
+                           roi=schedule.roi)
+
+
+def mission_probability(coverage: CoverageModel, schedule: MixtureSchedule, weights: np.ndarray,
+                        start: FleetStart) -> float:
+    """Time-integrated P_t (eq. 10's rectangle rule) of the fleet as predicted_fleet moves it
+    toward the schedule's snapshots (weights (M, m)), not of f* itself: P_t (eqs. 7-8) with the
+    predicted density as f_x at each t_k. What a fleet deployed at start detects over the
+    mission, transit included, if it follows f*; eq. 10 credits f*(t_k) whether or not the
+    fleet can be there.
+    """
+    values = []
+    for time_s, row in zip(schedule.times_s, weights):
+        fleet = predicted_fleet(schedule, row, float(time_s), start)
+        density = np.einsum('i,ijk->jk', fleet.weights, coverage.density_grids(fleet))
+        values.append(coverage.probability(coverage.correlate(density[np.newaxis]), np.ones(1)))
+    return float(np.mean(values))
 
 
 class ReachableSet:
@@ -217,3 +276,30 @@ class ReachableSet:
         sources = [np.full(self.fleet_size, 1.0 / self.fleet_size)] + list(weights[:-1])
         return np.array([transport_cost_km(source, target, costs)
                          for source, target, costs in zip(sources, weights, self.leg_costs_km)])
+
+
+def component_holds(schedule: MixtureSchedule, speed_mps: float) -> list[np.ndarray]:
+    """The schedules (M, m) that keep all the mixing mass on one component, one per component
+    whose mean moves at most V (t_k+1 - t_k) between consecutive collocation times (a hold's
+    transport cost between snapshots): candidates of the mission objective, where P_t rewards
+    packing the sensors on one component."""
+    means = np.array([schedule.components_at(float(time_s))[0] for time_s in schedule.times_s])
+    steps_km = np.linalg.norm(np.diff(means, axis=0), axis=-1) / 1000.0      # (M - 1, m)
+    allowances_km = speed_mps * np.diff(schedule.times_s)[:, np.newaxis] / 1000.0
+    movable = np.all(steps_km <= allowances_km, axis=0)
+    return [np.tile(unit, (schedule.collocation_count, 1))
+            for unit in np.eye(schedule.component_count)[movable]]
+
+
+def best_for_mission(coverage: CoverageModel, schedule: MixtureSchedule,
+                     candidates: list[np.ndarray], start: FleetStart, *,
+                     margin: float = 0.0) -> tuple[np.ndarray, list[float]]:
+    """The candidate schedule (M, m) the fleet, leaving start, detects most with over the
+    mission (mission_probability), and every candidate's value; the first of equals wins, and
+    the first candidate (the plan in force) unless another beats it by more than the relative
+    margin."""
+    values = [mission_probability(coverage, schedule, weights, start) for weights in candidates]
+    best = int(np.argmax(values))
+    if values[best] <= values[0] * (1.0 + margin):
+        best = 0
+    return candidates[best], values

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -13,15 +14,20 @@ from rosgraph_msgs.msg import Clock
 
 from pdf_planner.cache import cache_directory
 from pdf_planner.core.coverage import CoverageModel, parse_track_detection
+from pdf_planner.core.lockstep import StepTiming
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.optimizer import (OptimizationResult, OptimizerSettings, cache_key,
-                                        load_result, optimize_schedule, save_result)
-from pdf_planner.core.scenario import default_scenario_path, load_scenario
+                                        collocation_phi, is_multiple, load_result,
+                                        optimize_schedule, replan_schedule, replan_times,
+                                        save_result)
+from pdf_planner.core.reachability import FleetStart, mission_probability
+from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
+from pdf_planner.msgs.fleet import decode_fleet_arrays, decode_fleet_state
 from pdf_planner.msgs.mixture import encode_mixture
 from pdf_planner.msgs.time import seconds_of, stamp_of
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
-from pdf_planner_msgs.msg import GaussianMixture as GaussianMixtureMsg
+from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureMsg
 
 COLLOCATION_MATCH_S = 1e-6
 """A snapshot this close to a collocation time t_k is that t_k's (and carries its P_t)."""
@@ -33,12 +39,20 @@ class _Stopped(Exception):
 
 class MixtureOptimizerNode(Node):
     """Solves NLP 10-12 for the scenario (with optimizer.reachability, the NLP reachable from the
-    deployment: core.reachability) or loads the cached solution, then publishes the PDF.
+    deployment; with optimizer.objective mission, the schedule the fleet detects most with over
+    the mission: core.reachability) or loads the cached solution, then publishes the PDF.
 
     Snapshots go to topics.GOAL_PDF (latched): one as soon as the optimization ends, at the
     latest /clock time (t_0 if none yet), then one at every multiple of snapshot_period_s of
     simulated time; each is valid until the next. A solution is cached under the hash of the
     scenario sections it depends on (optimizer.cache_key), so a rerun starts at once.
+
+    With optimizer.replan_period_s (issue 18) the snapshot at each replan time t_r waits for the
+    fleet state of t_r: the reachable NLP (and the mission objective's choice) is solved again
+    from the active AUVs' positions over the later collocation times
+    (core.optimizer.replan_schedule, in a worker thread), and that
+    snapshot and the later ones come from the new plan; from the old one if the replan fails,
+    so the fleet never waits in vain. Replans are not cached.
     """
 
     def __init__(self, **kwargs) -> None:
@@ -66,15 +80,30 @@ class MixtureOptimizerNode(Node):
         self.settings = OptimizerSettings.from_scenario(self.scenario)
         self.cache_path = (Path(cache_dir) / f'weights_{cache_key(self.scenario)}.npz'
                            if cache_dir else None)
+        self.replans = replan_times(self.scenario.time, self.settings.replan_period_s)
+        for replan_s in self.replans.values():
+            if not is_multiple(replan_s, self.period_s):
+                raise ScenarioError(
+                    f'optimizer.replan_period_s: puts a replan at t = {replan_s:g} s, not a '
+                    f'multiple of the snapshot_period_s parameter ({self.period_s:g} s)')
         self.result: OptimizationResult | None = None
+        self.coverage: CoverageModel | None = None
+        self._phis: list[np.ndarray] | None = None      # collocation_phi of each t_k, once
         self._lock = threading.Lock()
         self._stopping = threading.Event()
         self._latest_clock_s: float | None = None
         self._published_s = math.nan          # start of the period last published
+        self._pending_replans = dict(self.replans)      # {step: t_r} whose state is to come
+        self._replanning_s: float | None = None         # t_r of the replan under way
+        self._replanner: threading.Thread | None = None
+        self._timing = StepTiming.from_scenario(self.scenario)
         self.publisher = self.create_publisher(GaussianMixtureMsg, topics.GOAL_PDF,
                                                topics.LATCHED)
         self.create_subscription(Clock, topics.CLOCK, self._on_clock,
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        if self.replans:
+            self.create_subscription(FleetState, topics.FLEET_STATE, self._on_fleet,
+                                     topics.STEPPED, raw=True)
         cached = self._load_cached()
         if cached is not None:
             parse_track_detection(self.scenario)        # validated all the same
@@ -106,12 +135,31 @@ class MixtureOptimizerNode(Node):
         self.get_logger().info(f't_{index + 1}/{count}: P_t = {optimized:.6f} '
                                f'(uniform weights {uniform:.6f})')
 
+    def _collocation_phis(self) -> list[np.ndarray]:
+        """collocation_phi of every t_k, computed once for the node (the initial solve and every
+        replan use them; with a cached solution, at the first replan).
+
+        Raises:
+            _Stopped: if the node is going away.
+        """
+        if self._phis is None:
+            if self.coverage is None:
+                self.coverage = CoverageModel.from_scenario(self.scenario)
+            phis = []
+            for index in range(self.schedule.collocation_count):
+                if self._stopping.is_set():
+                    raise _Stopped
+                phis.append(collocation_phi(self.schedule, self.coverage, index))
+            self._phis = phis
+        return self._phis
+
     def _optimize(self) -> None:
         """Worker thread: solve, then publish the first snapshot."""
         try:
             result = optimize_schedule(self.schedule, self.coverage, settings=self.settings,
                                        rng=np.random.default_rng(self.scenario.seed),
-                                       progress=self._progress)
+                                       progress=self._progress,
+                                       phis=self._collocation_phis() if self.replans else None)
         except _Stopped:
             return
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
@@ -139,7 +187,8 @@ class MixtureOptimizerNode(Node):
             self._publish(start_s)
 
     def _on_clock(self, msg: Clock) -> None:
-        """Publish a snapshot whenever simulated time enters another period.
+        """Publish a snapshot whenever simulated time enters another period (but the one of a
+        replan time, which waits for its replan).
 
         A time outside the mission [t_0, t_f] is ignored, and a period is told by its start,
         not by a time to wait for: a /clock from elsewhere at another time costs one snapshot,
@@ -154,9 +203,105 @@ class MixtureOptimizerNode(Node):
             return
         with self._lock:
             self._latest_clock_s = now_s
-            start_s = math.floor(now_s / self.period_s) * self.period_s
-            if self.result is not None and start_s != self._published_s:
-                self._publish(start_s)
+            self._publish_due()
+
+    def _publish_due(self) -> None:
+        """Publish the snapshot of the latest /clock's period unless it is out already or waits
+        for the replan at its start (lock held)."""
+        if self.result is None or self._latest_clock_s is None:
+            return
+        start_s = self._period_start(self._latest_clock_s)
+        waiting = [*self._pending_replans.values(), self._replanning_s]
+        if start_s != self._published_s and not any(
+                replan_s is not None and abs(start_s - replan_s) <= COLLOCATION_MATCH_S
+                for replan_s in waiting):
+            self._publish(start_s)
+
+    def _on_fleet(self, data: bytes) -> None:
+        """Start the replan from a fleet state at a replan time, in a worker thread (the executor
+        goes on); without a solution yet, or with a replan still under way (the simulator gave
+        up waiting for it), the current plan's snapshot goes out instead."""
+        try:
+            msg = decode_fleet_state(data)
+        except ValueError as error:
+            self.get_logger().warning(f'dropped a FleetState: {error}')
+            return
+        if msg.step not in self._pending_replans:
+            return
+        problem = self._timing.refusal(msg.step, seconds_of(msg.stamp))
+        try:
+            fleet = decode_fleet_arrays(msg)
+        except ValueError as error:
+            problem = str(error)
+        if problem:
+            self.get_logger().warning(f'dropped a FleetState: {problem}')
+            return
+        with self._lock:
+            replan_s = self._pending_replans.pop(msg.step)
+            if self.result is None or self._replanning_s is not None:
+                busy = (f'the replan at t = {self._replanning_s:g} s is still under way'
+                        if self._replanning_s is not None else 'no solution yet')
+                self.get_logger().warning(f'no replan at t = {replan_s:g} s: {busy}')
+                self._publish_due()
+                return
+            self._replanning_s = replan_s
+            plan = self.result
+        start = FleetStart(positions_m=fleet.positions_m[fleet.active], time_s=replan_s,
+                           speed_mps=self.settings.fleet_start.speed_mps)
+        self._replanner = threading.Thread(target=self._replan, args=(plan, start),
+                                           daemon=True)
+        self._replanner.start()
+
+    def _replan(self, plan: OptimizationResult, start: FleetStart) -> None:
+        """Worker thread: re-solve plan from start, log it, publish the snapshot at the replan
+        time (or at the latest /clock's period, if the clock went past it) from the new plan,
+        or from plan if the replan failed."""
+        began = time.perf_counter()
+        try:
+            phis = self._collocation_phis()
+            replanned = replan_schedule(plan, self.coverage, phis, start, settings=self.settings)
+        except _Stopped:
+            return
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
+            self.get_logger().error(f'replan at t = {start.time_s:g} s failed, the plan goes on '
+                                    f'unchanged: {error}')
+            replanned = plan
+        else:
+            self._log_replan(plan, replanned, start, time.perf_counter() - began)
+        if self._stopping.is_set():
+            return
+        with self._lock:
+            self.result = replanned
+            self._replanning_s = None
+            latest_s = self._latest_clock_s
+            self._publish(start.time_s if latest_s is None
+                          else max(start.time_s, self._period_start(latest_s)))
+
+    def _log_replan(self, plan: OptimizationResult, replanned: OptimizationResult,
+                    start: FleetStart, elapsed_s: float) -> None:
+        """Log a replan: when, from how many AUVs, the mean P_t of the later collocation times
+        the plan promised and the new one's, and how long it took."""
+        later = plan.schedule.later_count(start.time_s)
+        if not later:
+            self.get_logger().info(f'no collocation time after t = {start.time_s:g} s: '
+                                   'nothing to replan')
+            return
+        mission = ''
+        if self.settings.mission_from is not None:
+            coverage = self.coverage.with_sensor_count(len(start.positions_m))
+            horizon = plan.schedule.after(start.time_s)
+            before, after = (mission_probability(coverage, horizon, weights[-later:], start)
+                             for weights in (plan.schedule.weights, replanned.schedule.weights))
+            mission = f'; of the fleet moving there from its positions {before:.6f} -> {after:.6f}'
+        self.get_logger().info(
+            f'replanned at t = {start.time_s:g} s from {len(start.positions_m)} active AUVs in '
+            f'{elapsed_s:.2f} s: mean P_t of the {later} later collocation times '
+            f'{np.mean(plan.optimized_probability[-later:]):.6f} -> '
+            f'{np.mean(replanned.optimized_probability[-later:]):.6f}{mission}')
+
+    def _period_start(self, time_s: float) -> float:
+        """Start of the snapshot period of time_s."""
+        return math.floor(time_s / self.period_s) * self.period_s
 
     def _publish(self, time_s: float) -> None:
         """Publish the snapshot at time_s (lock held)."""
@@ -172,7 +317,7 @@ class MixtureOptimizerNode(Node):
             stamp=stamp_of(time_s),
             collocation_index=index, track_detection_probability=optimized,
             uniform_track_detection_probability=uniform))
-        self._published_s = math.floor(time_s / self.period_s) * self.period_s
+        self._published_s = self._period_start(time_s)
 
     @property
     def optimizing(self) -> bool:
@@ -180,10 +325,12 @@ class MixtureOptimizerNode(Node):
         return self._worker is not None and self._worker.is_alive()
 
     def destroy_node(self) -> None:
-        """Stop the optimization thread (at its next collocation time) and destroy the node."""
+        """Stop the optimization and replan threads (at their next collocation time; a replan's
+        NLP runs to its end) and destroy the node."""
         self._stopping.set()
-        if self._worker is not None:
-            self._worker.join()
+        for worker in (self._worker, self._replanner):
+            if worker is not None:
+                worker.join()
         super().destroy_node()
 
 
@@ -191,7 +338,9 @@ def main(args: list[str] | None = None) -> None:
     """Run the node until shutdown; exit 1 with the reason for a bad scenario.
 
     The stock executor while the optimization thread runs, the fast one after (it then answers
-    every /clock of the mission; see executors.fast_executor).
+    every /clock of the mission; see executors.fast_executor). A replan's thread runs beside the
+    fast one, which is idle then (the fleet waits for the replan) and was not seen to slow it:
+    1.8 s for the first replan of the paper's mission, on a loaded machine.
     """
     nodes: list[MixtureOptimizerNode] = []
 

@@ -12,8 +12,9 @@ from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 
 from pdf_planner.core.deployment import Deployment
-from pdf_planner.core.lockstep import LockstepBarrier, StepPacer
+from pdf_planner.core.lockstep import STAMP_TOLERANCE, LockstepBarrier, StepPacer
 from pdf_planner.core.mission import MissionSetup, MissionStatistics, compile_kernels
+from pdf_planner.core.optimizer import OptimizerSettings, replan_times
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.core.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.files import write_json_atomically
@@ -42,6 +43,10 @@ class SimulatorNode(Node):
             description='[s] stop at this simulated time instead of the scenario\'s t_f (< 0)'))
         self.declare_parameter('step_deadline_s', 2.0, ParameterDescriptor(
             description='[s] wall time a planner may take for one step before it is marked stale'))
+        self.declare_parameter('replan_timeout_s', 300.0, ParameterDescriptor(
+            description='[s] wall time the planners may wait at a replan step '
+            '(optimizer.replan_period_s) for the goal PDF the optimizer solves again, before '
+            'step_deadline_s starts; bounds the wait on an optimizer that died'))
         self.declare_parameter('max_real_time_factor', 0.0, ParameterDescriptor(
             description='step at most this many times faster than real time, e.g. 1 to watch '
             'live (0: as fast as the planners answer)'))
@@ -72,6 +77,9 @@ class SimulatorNode(Node):
         self.time_s = scenario.time.start_s
         self.step_index = 0
         self.step_deadline_s = self.get_parameter('step_deadline_s').value
+        self.replan_timeout_s = self.get_parameter('replan_timeout_s').value
+        self.replan_steps = set(replan_times(
+            scenario.time, OptimizerSettings.from_scenario(scenario).replan_period_s))
         self.startup_timeout_s = self.get_parameter('startup_timeout_s').value
         self.progress_period_s = self.get_parameter('progress_period_s').value
         self.summary_path = self.get_parameter('summary_path').value
@@ -108,9 +116,10 @@ class SimulatorNode(Node):
                 self.on_heading, topics.STEPPED, raw=True)
             for auv_id in range(self.auv_count)]
         self.inputs_seen: set[str] = set()
-        if wait_for_inputs:
+        if wait_for_inputs or self.replan_steps:
             self.create_subscription(GaussianMixture, topics.GOAL_PDF, self.on_goal_pdf,
                                      topics.LATCHED)
+        if wait_for_inputs:
             self.create_subscription(CurrentModelInfo, topics.CURRENT_MODEL,
                                      lambda _: self.inputs_seen.add(topics.CURRENT_MODEL),
                                      topics.LATCHED)
@@ -137,13 +146,17 @@ class SimulatorNode(Node):
 
     def on_goal_pdf(self, msg: GaussianMixture) -> None:
         """Note the goal PDF as published; a sampled deployment draws the fleet from the
-        first valid snapshot (f*(x, t_0)) before the mission starts.
+        first valid snapshot (f*(x, t_0)) before the mission starts; once started, the
+        snapshot of a replan step ends its long wait (replan_timeout_s).
 
         Raises:
             ScenarioError: if the fleet cannot be placed from it (the node exits).
         """
         self.inputs_seen.add(topics.GOAL_PDF)
-        if self.setup is not None or self.started:
+        if self.started:
+            self.end_replan_wait(msg.time_s)
+            return
+        if self.setup is not None:
             return
         try:
             mixture = decode_mixture(msg)
@@ -158,6 +171,14 @@ class SimulatorNode(Node):
                               for x, y in self.setup.dynamics.positions_m)
         self.get_logger().info(f'fleet sampled from the goal PDF at t = {msg.time_s:g} s: '
                                f'{positions} km')
+
+    def end_replan_wait(self, snapshot_time_s: float) -> None:
+        """At an open replan step, the snapshot of its time is out: from now on its planners
+        get step_deadline_s, as at any step."""
+        if (self.step_index in self.replan_steps and self.publish_due_s is None
+                and abs(snapshot_time_s - self.time_s) <= STAMP_TOLERANCE * self.step_s):
+            self.barrier.set_deadline(self.step_index,
+                                      time.monotonic() + self.step_deadline_s)
 
     def planners_present(self) -> int:
         """Number of AUVs whose heading publisher is matched with our subscription.
@@ -289,13 +310,20 @@ class SimulatorNode(Node):
         """Publish /clock and the fleet's state at the current step, and open its barrier.
 
         Args:
-            deadline_s: wall seconds the planners get for this step (default: step_deadline_s).
+            deadline_s: wall seconds the planners get for this step (default: step_deadline_s;
+                replan_timeout_s at a replan step, until its snapshot is out: the planners wait
+                for the goal PDF the optimizer solves from this very state).
         """
         self.publish_due_s = None
         stamp = stamp_of(self.time_s)
         self.clock_publisher.publish(Clock(clock=stamp))
         self.fleet_publisher.publish(self.fleet_message(stamp))
-        allowed_s = self.step_deadline_s if deadline_s is None else deadline_s
+        if deadline_s is not None:
+            allowed_s = deadline_s
+        elif self.step_index in self.replan_steps:
+            allowed_s = self.replan_timeout_s
+        else:
+            allowed_s = self.step_deadline_s
         self.barrier.begin_step(self.step_index, deadline_s=time.monotonic() + allowed_s)
 
     def fleet_message(self, stamp: Stamped) -> bytes:
