@@ -1,9 +1,11 @@
-"""Benchmark of the reachable NLP (optimizer.reachability) beside the paper's NLP 10-12.
+"""Benchmark of the reachable NLP (optimizer.reachability) and of the mission objective
+(optimizer.objective: mission) beside the paper's NLP 10-12.
 
 On the paper mission (m = 12, M = 18, n = 12 at 2 m/s) prints each solve's wall time, the
-time-integrated P_t (the objective of eq. 10) and the transport cost of each leg against its
-budget V Delta t (core.reachability), and the weights of both over time. The reachable solve
-includes the paper's per-t_k sweep, whose solution is one of its starts.
+time-integrated P_t of f* (the objective of eq. 10) and of the fleet moving to it from the
+deployment (core.reachability.mission_probability), the transport cost of each leg against its
+budget V Delta t (core.reachability), and the weights over time. The reachable and the mission
+solves include the paper's per-t_k sweep, whose solution is one of their candidates.
 Usage: python benchmarks/bench_reachability.py [--scenario FILE] [--repeats N]
 """
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 from pdf_planner.core.coverage import CoverageModel
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.optimizer import OptimizationResult, OptimizerSettings, optimize_schedule
-from pdf_planner.core.reachability import FleetStart, ReachableSet
+from pdf_planner.core.reachability import FleetStart, ReachableSet, mission_probability
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 
 
@@ -50,8 +52,9 @@ def main() -> None:
     coverage = CoverageModel.from_scenario(scenario)
     start = FleetStart.from_scenario(scenario)
     paper_settings = dataclasses.replace(OptimizerSettings.from_scenario(scenario),
-                                         reachable_from=None)
+                                         reachable_from=None, mission_from=None)
     reachable_settings = dataclasses.replace(paper_settings, reachable_from=start)
+    mission_settings = dataclasses.replace(paper_settings, mission_from=start)
     print(f'case: m = {schedule.component_count}, M = {schedule.collocation_count}, '
           f'n = {len(start.positions_m)} AUVs at {start.speed_mps:g} m/s, '
           f'{len(coverage.start_points)} start points x {len(coverage.kernel_weights)} tracks')
@@ -64,14 +67,17 @@ def main() -> None:
           f'km), of the others {reachable.budgets_km[1]:.2f} km')
 
     results = {}
-    for label, settings in (('paper NLP', paper_settings), ('reachable NLP', reachable_settings)):
+    for label, settings in (('paper NLP', paper_settings), ('reachable NLP', reachable_settings),
+                            ('mission objective', mission_settings)):
         result, times = timed_solve(schedule, coverage, settings, scenario.seed, options.repeats)
         results[label] = result
         costs = reachable.transport_costs_km(result.schedule.weights)
         print(f'{label}: solve best {min(times):.2f} s, median {np.median(times):.2f} s over '
               f'{len(times)} runs ({result.evaluations} evaluations); time-integrated P_t '
               f'{result.time_integrated_probability:.6f} (uniform weights '
-              f'{result.uniform_time_integrated_probability:.6f}); transport cost / budget: '
+              f'{result.uniform_time_integrated_probability:.6f}), of the fleet moving to '
+              f'it {mission_probability(coverage, schedule, result.schedule.weights, start):.6f}'
+              f'; transport cost / budget: '
               f'deployment leg {costs[0] / reachable.budgets_km[0]:.2f}, largest '
               f'{np.max(costs / reachable.budgets_km):.2f}, total {costs.sum():.1f} km')
     paper, reach = results['paper NLP'], results['reachable NLP']
@@ -82,8 +88,10 @@ def main() -> None:
         print(f'{time_s / 3600:6.1f}  {paper.optimized_probability[index]:9.6f}  '
               f'{reach.optimized_probability[index]:13.6f}  '
               f'{describe(reach.schedule.weights[index])}')
-    print(f'paper weights at every t_k: {describe(paper.schedule.weights[0])} ... '
-          f'{describe(paper.schedule.weights[-1])}')
+    for label in ('paper NLP', 'mission objective'):
+        weights = results[label].schedule.weights
+        print(f'{label} weights: {describe(weights[0])} at t_1 ... {describe(weights[-1])} at '
+              f't_M')
 
 
 if __name__ == '__main__':

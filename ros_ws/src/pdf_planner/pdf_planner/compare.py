@@ -25,8 +25,8 @@ class RunSpec:
 
 
 def run_specs(energy_weights: list[float]) -> list[RunSpec]:
-    """The PDF planner with each attraction, the baselines and the w_E sweep (w_f = 1), in
-    running order."""
+    """The PDF planner with each attraction, on the paper's, the coupled and the reachable NLP,
+    the baselines and the w_E sweep (w_f = 1), in running order."""
     specs = [
         RunSpec('pdf', 'PDF planner, the scenario\'s attraction (w_f = 1, w_E = 1)',
                 ['planner.mode=pdf']),
@@ -40,6 +40,19 @@ def run_specs(energy_weights: list[float]) -> list[RunSpec]:
                 ['planner.mode=static', 'fleet.initial_positions=sampled']),
         RunSpec('wf0', 'PDF planner, w_f = 0', ['planner.mode=pdf',
                                                 'planner.attraction_weight=0']),
+        RunSpec('pdf_coupled', 'PDF planner on the coupled NLP (|w_ik - w_i,k-1| <= 0.1)',
+                ['planner.mode=pdf', 'optimizer.max_weight_change_per_step=0.1']),
+        RunSpec('pdf_reachable', 'PDF planner on the reachable NLP (issue 18)',
+                ['planner.mode=pdf', 'optimizer.reachability=true']),
+        RunSpec('pdf_reachable_replan', 'PDF planner on the reachable NLP, re-solved hourly '
+                'from the fleet\'s positions',
+                ['planner.mode=pdf', 'optimizer.reachability=true',
+                 'optimizer.replan_period_s=3600']),
+        RunSpec('pdf_mission', 'PDF planner on the mission objective (the fleet\'s transit '
+                'priced)', ['planner.mode=pdf', 'optimizer.objective=mission']),
+        RunSpec('pdf_mission_replan', 'PDF planner on the mission objective, re-solved hourly',
+                ['planner.mode=pdf', 'optimizer.objective=mission',
+                 'optimizer.replan_period_s=3600']),
         RunSpec('pdf_equal_weights', 'PDF planner on equal weights (the paper\'s Sec. V)',
                 ['planner.mode=pdf', 'optimizer.enabled=false']),
         RunSpec('paper_equal_weights', 'PDF planner, eq. 15 alone, on equal weights',
