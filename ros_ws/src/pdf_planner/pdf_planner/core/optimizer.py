@@ -610,15 +610,16 @@ def replan_schedule(result: OptimizationResult, coverage: CoverageModel,
     kept = schedule.collocation_count - later
     later_phis = list(phis[kept:])
     horizon = schedule.after(start.time_s)
+    candidates, evaluations = [horizon.weights], 0
     if settings.reachable_from is not None:
         reachable = ReachableSet(horizon, start,
                                  max_weight_change=settings.max_weight_change_per_step)
-        weights, evaluations = reachable_weights(coverage, later_phis, reachable,
-                                                 horizon.weights, settings=settings)
-    else:
-        weights, evaluations = horizon.weights, 0
+        resolved, evaluations = reachable_weights(coverage, later_phis, reachable,
+                                                  horizon.weights, settings=settings)
+        candidates.append(resolved)
+    weights = candidates[-1]
     if settings.mission_from is not None:
-        weights = best_for_mission(coverage, horizon, [horizon.weights, weights] + component_holds(
+        weights = best_for_mission(coverage, horizon, candidates + component_holds(
             horizon, start.speed_mps), start, margin=REPLAN_MARGIN)[0]
     count = schedule.component_count
     optimized = result.optimized_probability.copy()
