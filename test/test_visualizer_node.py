@@ -125,16 +125,26 @@ def command(auv_id: int, heading_rad: float) -> bytes:
                                   heading_rad=heading_rad, speed_mps=2.0, gradient=(0.0, 0.0))
 
 
-def data_frame(client) -> bytes:
+def data_frame(client, timeout_s: float = 0.5) -> bytes:
     """The first message-data frame (opcode 1) the client has been sent, b'' if none came
-    within half a second."""
+    within timeout_s."""
     while True:
         try:
-            frame = client.recv(timeout=0.5)
+            frame = client.recv(timeout=timeout_s)
         except TimeoutError:
             return b''
         if isinstance(frame, bytes) and frame[0] == 1:
             return frame
+
+
+def advertised_channels(client, wanted: set[str]) -> dict[str, dict]:
+    """The channels the server advertises to client, by topic, once wanted are among them."""
+    advertised: dict[str, dict] = {}
+    while not wanted <= set(advertised):
+        frame = json.loads(client.recv(timeout=10))
+        if frame['op'] == 'advertise':
+            advertised.update({channel['topic']: channel for channel in frame['channels']})
+    return advertised
 
 
 def test_the_live_view_serves_the_scene_to_a_foxglove_websocket_client():
@@ -150,12 +160,8 @@ def test_the_live_view_serves_the_scene_to_a_foxglove_websocket_client():
             assert spin_until(executor, lambda: visualizer.scenes == 1)
             with connect(f'ws://127.0.0.1:{visualizer.live.port}',
                          subprotocols=['foxglove.sdk.v1'], open_timeout=10) as client:
-                advertised = {}
-                while not {'/viz/fleet', '/viz/markers', '/auv_0/fix', '/tf'} <= set(advertised):
-                    frame = json.loads(client.recv(timeout=10))
-                    if frame['op'] == 'advertise':
-                        advertised.update({channel['topic']: channel
-                                           for channel in frame['channels']})
+                advertised = advertised_channels(
+                    client, {'/viz/fleet', '/viz/markers', '/auv_0/fix', '/tf'})
                 fleet = advertised['/viz/fleet']
                 assert (fleet['encoding'], fleet['schemaEncoding'], fleet['schemaName']) == (
                     'cdr', 'ros2msg', 'geometry_msgs/msg/PoseArray')
@@ -174,3 +180,46 @@ def test_the_live_view_serves_the_scene_to_a_foxglove_websocket_client():
     poses = deserialize_message(frame[13:], PoseArray)
     assert subscription == 7 and log_time_ns % (10 * 10**9) == 0
     assert len(poses.poses) == len(POSITIONS) and poses.header.frame_id == 'map'
+
+
+def test_a_late_subscriber_gets_the_latest_map_at_once_and_only_new_scenes():
+    """/viz/map is latched (published only when it changes): a client that subscribes after it
+    was published gets its latest message at once; /viz/markers only its next scene."""
+    from rclpy.serialization import deserialize_message
+    from websockets.sync.client import connect
+    with ros_context() as context:
+        harness = Harness(context)
+        visualizer = VisualizerNode(context=context, parameter_overrides=[
+            Parameter('live_port', value=0)])
+        with spinning(context, harness, visualizer) as executor:
+            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0)
+            harness.publish_step(0, obstacles_known=0)
+            assert spin_until(executor, lambda: visualizer.scenes == 1)
+            harness.obstacles.publish(ObstacleMap(stamp=Time(sec=5), obstacles=[
+                ObstacleDetection(stamp=Time(sec=5), obstacle_id=0, detected_by_auv_id=1,
+                                  vertices_x=[0.0, 1.0, 1.0], vertices_y=[0.0, 0.0, 1.0])]))
+            assert spin_until(executor, lambda: 0 in visualizer.sensed)
+            harness.publish_step(10, obstacles_known=1)     # the map again, obstacle 0 sensed
+            assert spin_until(executor, lambda: visualizer.scenes == 2)
+            with connect(f'ws://127.0.0.1:{visualizer.live.port}',
+                         subprotocols=['foxglove.sdk.v1'], open_timeout=10) as client:
+                advertised = advertised_channels(client, {'/viz/map', '/viz/markers'})
+                client.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+                    {'id': 1, 'channelId': advertised['/viz/map']['id']},
+                    {'id': 2, 'channelId': advertised['/viz/markers']['id']}]}))
+                replayed = data_frame(client, timeout_s=10)
+                unlatched = data_frame(client)          # the scenes of 0 and 10 s: none
+                harness.publish_step(20, obstacles_known=1)
+                assert spin_until(executor, lambda: visualizer.scenes == 3)
+                scene = data_frame(client, timeout_s=10)
+                after = data_frame(client)              # the map is unchanged: not sent again
+    assert unlatched == b'' and after == b''
+    assert replayed and struct.unpack_from('<IQ', replayed, 1) == (1, 10 * 10**9)
+    assert scene and struct.unpack_from('<IQ', scene, 1) == (2, 20 * 10**9)
+    shown = markers_by_namespace(deserialize_message(replayed[13:], MarkerArray))
+    assert sorted(shown) == ['obstacles_sensed', 'obstacles_unsensed', 'roi']
+    polygons = SCENARIO.section('obstacles')['polygons_m']
+    (sensed,), (unsensed,) = shown['obstacles_sensed'], shown['obstacles_unsensed']
+    assert {(point.x, point.y) for point in sensed.points} == set(map(tuple, polygons[0]))
+    assert len(unsensed.points) == 2 * sum(map(len, polygons[1:]))
+    assert 'fov' in markers_by_namespace(deserialize_message(scene[13:], MarkerArray))

@@ -43,7 +43,7 @@ from pdf_planner.msgs.tf import (TF_MESSAGE_TYPE, TF_TOPIC, encode_tf_message,
 from pdf_planner.msgs.time import seconds_of, stamp_of
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
-from pdf_planner.nodes.live_view import LiveView
+from pdf_planner.nodes.live_view import LiveView, is_latched
 from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureMsg, ObstacleMap
 
 FRAME_ID = 'map'
@@ -153,11 +153,12 @@ class VisualizerNode(Node):
                                  topics.LATCHED_INPUT)
 
     def emit(self, publisher: Any, msg: Any, time_s: float) -> None:
-        """Publish msg, and send it to the live view if there is one."""
+        """Publish msg, and send it to the live view if there is one, latched there if its
+        publisher is (live_view.is_latched: /viz/map)."""
         publisher.publish(msg)
         if self.live is not None:
             self.live.log(publisher.topic_name, message_type_name(msg), msg,
-                          round(time_s * 1e9))
+                          round(time_s * 1e9), latched=is_latched(publisher.qos_profile))
 
     def on_recorded(self, topic: str, data: bytes) -> None:
         """A message the recorder of this process took: keep each AUV's latest command."""
