@@ -140,9 +140,11 @@ current:                       # ocean current, ground truth and the NN model of
     eddy_radius_m: 18000.0     # radius of peak swirl
     eddy_drift_mps: 0.05       # down-shelf drift
   hfradar:                     # used when source is hfradar
-    path: ''                   # HFRNet or ERDDAP CF netCDF totals (time, lat, lon, u, v in m/s or
-                               # cm/s, DOPx, DOPy): relative to this file, or an OPeNDAP URL
-    gdop_max: 1.25             # cells with sqrt(DOPx^2 + DOPy^2) above this are masked
+    path: ''                   # totals as published (RU COOL/MARACOOS, HFRNet, ERDDAP; CF netCDF):
+                               # a file, a directory, a glob or a list of them, relative to this
+                               # file, or an OPeNDAP URL; hourly files are merged by their times
+    gdop_max: 1.25             # HFRNet: cells with sqrt(DOPx^2 + DOPy^2) above this are masked
+    max_uncertainty: 0.6       # RU COOL: cells with u_err or v_err above this are masked
     max_fill_m: 10000.0        # nearest-cell fill spreads a value this far; beyond, zero current
     min_known_fraction: 0.5    # a time is used only if this share of W is within max_fill_m
     max_time_gap_s: 3600.0     # the times used must leave no longer stretch of [t_0, t_f] bare

@@ -18,6 +18,7 @@ from pathlib import Path
 import yaml
 
 from pdf_planner.core.deployment import deploy_counted_fleet
+from pdf_planner.core.hfradar import anchored_paths
 from pdf_planner.core.scenario import (Scenario, ScenarioError, apply_overrides,
                                        default_scenario_path, load_scenario,
                                        package_config_path, scenario_from_mapping)
@@ -510,6 +511,9 @@ def run(arguments: argparse.Namespace) -> int:
     reserve.write_bytes(bytes(RESERVE_BYTES))
     log_dir = out / 'logs'
     log_dir.mkdir(exist_ok=True)
+    hfradar = (raw.get('current') or {}).get('hfradar')
+    if isinstance(hfradar, dict) and 'path' in hfradar:
+        hfradar['path'] = anchored_paths(hfradar['path'], arguments.scenario.parent)
     scenario_path = (out / 'scenario.yaml').resolve()
     scenario_path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding='utf-8')
     summary_path = (out / 'summary.json').resolve()

@@ -371,19 +371,27 @@ def training_set(scenario: Scenario, ocean: OceanField,
 
 
 def training_cache_key(scenario: Scenario) -> str:
-    """Hash of everything the trained model depends on (16 hex digits), to key a model cache."""
+    """Hash of everything the trained model depends on (16 hex digits), to key a model cache:
+    for HF radar, every file of the set with its size and modification time."""
     current = scenario.section('current')
     hfradar = current.get('hfradar') or {}
-    data_file = None
+    data_files = None
     if current.get('source') == 'hfradar' and hfradar.get('path'):
-        path = Path(str(hfradar['path'])).expanduser()
-        if scenario.source_path is not None:
-            path = scenario.source_path.parent / path
-        stat = path.stat() if path.is_file() else None
-        data_file = [str(path.resolve()), stat.st_size, stat.st_mtime_ns] if stat else str(path)
+        from pdf_planner.core.hfradar import resolve_sources
+        base_dir = None if scenario.source_path is None else scenario.source_path.parent
+        try:
+            sources = resolve_sources(hfradar['path'], base_dir)
+        except ValueError as error:
+            sources = [str(error)]
+        data_files = []
+        for source in sources:
+            path = Path(source)
+            stat = path.stat() if '://' not in source and path.is_file() else None
+            data_files.append([str(path.resolve()), stat.st_size, stat.st_mtime_ns]
+                              if stat else source)
     key = {'format': CACHE_FORMAT, 'seed': scenario.seed, 'current': current,
            'roi': scenario.section('roi'), 'time': scenario.section('time'),
-           'data_file': data_file}
+           'data_file': data_files}
     text = json.dumps(key, sort_keys=True, default=str)
     return hashlib.sha256(text.encode('utf-8')).hexdigest()[:16]
 

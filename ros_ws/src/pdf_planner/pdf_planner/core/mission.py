@@ -151,4 +151,5 @@ class MissionStatistics:
             'collisions': self.collisions,
             'stale_planners_at_end': [int(index) for index in np.flatnonzero(stale)],
             'active_at_end': [bool(value) for value in setup.active],
+            'current_data_source': setup.ocean.data_source(),
         }

@@ -3,14 +3,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from datetime import datetime, timezone
-from pathlib import Path
-from typing import Any, Mapping, Protocol, Sequence
+from typing import Any, Callable, Mapping, Protocol, Sequence
 
 import numpy as np
 
 from pdf_planner.core.geodesy import GeoFrame
-from pdf_planner.core.scenario import (Roi, Scenario, ScenarioError, as_float, as_int, require)
+from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, as_int, require
 
 M2_PERIOD_S = 12.4206012 * 3600.0   # principal lunar semi-diurnal tide
 
@@ -23,6 +21,9 @@ class OceanField(Protocol):
 
     def describe(self) -> str:
         """One line naming the data source (goes into the model's metadata)."""
+
+    def data_source(self) -> dict[str, Any]:
+        """The data source as JSON-ready fields (summary.json's current_data_source)."""
 
 
 def points_and_times(points: np.ndarray, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -137,6 +138,10 @@ class SyntheticShelfOcean:
         """Data-source line for model metadata."""
         return f'synthetic shelf flow, seed {self.seed}, {self.params}'
 
+    def data_source(self) -> dict[str, Any]:
+        """The data source for summary.json."""
+        return {'source': 'synthetic', 'description': self.describe()}
+
     def velocity(self, points: np.ndarray, t: float | np.ndarray) -> np.ndarray:
         """Current [m/s] (N, 2) at points (N, 2) [m] at times t [s], scalar or (N,)."""
         points, times = points_and_times(points, t)
@@ -165,11 +170,13 @@ class SyntheticShelfOcean:
 class GriddedOcean:
     """Currents on a regular x-y grid at increasing times, trilinearly interpolated.
 
-    Queries outside the grid or its time span take the nearest edge value.
+    Queries outside the grid or its time span take the nearest edge value. valid marks the
+    measured cells (the rest filled or unknown), to score a model on the data alone.
     """
 
     def __init__(self, *, x_m: np.ndarray, y_m: np.ndarray, t_s: np.ndarray, u_mps: np.ndarray,
-                 v_mps: np.ndarray, source: str) -> None:
+                 v_mps: np.ndarray, source: str, valid: np.ndarray | None = None,
+                 summary: Mapping[str, Any] | None = None) -> None:
         self.x_m, self.y_m, self.t_s = (np.asarray(a, dtype=float) for a in (x_m, y_m, t_s))
         for name, axis in (('x_m', self.x_m), ('y_m', self.y_m)):
             step = (axis[-1] - axis[0]) / max(len(axis) - 1, 1) if axis.ndim == 1 else 0.0
@@ -182,7 +189,12 @@ class GriddedOcean:
                             axis=-1)
         if self._uv.shape != shape + (2,) or not np.all(np.isfinite(self._uv)):
             raise ValueError(f'u_mps, v_mps: expected finite arrays of shape {shape}')
+        self.valid = (np.ones(shape, dtype=bool) if valid is None
+                      else np.asarray(valid, dtype=bool))
+        if self.valid.shape != shape:
+            raise ValueError(f'valid: expected shape {shape}, got {self.valid.shape}')
         self._source = source
+        self._summary = dict(summary or {'source': 'gridded'})
         self._dx = (self.x_m[-1] - self.x_m[0]) / (len(self.x_m) - 1)
         self._dy = (self.y_m[-1] - self.y_m[0]) / (len(self.y_m) - 1)
 
@@ -194,6 +206,28 @@ class GriddedOcean:
     def describe(self) -> str:
         """Data-source line for model metadata."""
         return self._source
+
+    def data_source(self) -> dict[str, Any]:
+        """The data source for summary.json: for HF radar its files, times and the valid,
+        filled and unknown shares of W."""
+        return {**self._summary, 'description': self._source}
+
+    def fit_error_by_time(self, predict: Callable[[np.ndarray, float], np.ndarray],
+                          roi: Roi) -> list[tuple[float, float, int]]:
+        """(time [s], RMS vector error [m/s], cells) of a model predict(points, t) against the
+        measured cells over W at each data time; filled and unknown cells do not count."""
+        xs, ys = np.meshgrid(self.x_m, self.y_m)
+        over_w = roi.contains(np.stack([xs, ys], axis=-1))
+        errors = []
+        for index, time_s in enumerate(self.t_s.tolist()):
+            cells = over_w & self.valid[index]
+            if not cells.any():
+                continue
+            points = np.column_stack([xs[cells], ys[cells]])
+            difference = predict(points, time_s) - self._uv[index][cells]
+            errors.append((time_s, float(np.sqrt(np.mean(np.sum(difference ** 2, axis=1)))),
+                           int(cells.sum())))
+        return errors
 
     def velocity(self, points: np.ndarray, t: float | np.ndarray) -> np.ndarray:
         """Current [m/s] (N, 2) at points (N, 2) [m] at times t [s], scalar or (N,)."""
@@ -227,205 +261,12 @@ class GriddedOcean:
         return index, position - index
 
 
-def _fill_nearest(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Replace the invalid cells of a 2-D field with their nearest valid neighbour's value."""
-    from scipy.ndimage import distance_transform_edt
-    _, (rows, cols) = distance_transform_edt(~valid, return_indices=True)
-    return values[rows, cols]
-
-
-SPEED_UNITS = {'m s-1': 1.0, 'm/s': 1.0, 'm.s-1': 1.0, 'meter second-1': 1.0,
-               'meters/second': 1.0, 'meters second-1': 1.0, 'cm s-1': 0.01, 'cm/s': 0.01,
-               'cm.s-1': 0.01, 'centimeter second-1': 0.01, 'centimeters/second': 0.01}
-"""Units of u and v an HF-radar file may give, and their factor to m/s."""
-
-HFRADAR_VARIABLES = {'time': ('time', 'time'), 'lat': ('lat', 'latitude', 'latitude'),
-                     'lon': ('lon', 'longitude', 'longitude'),
-                     'u': ('u', 'water_u', 'eastward_sea_water_velocity'),
-                     'v': ('v', 'water_v', 'northward_sea_water_velocity')}
-"""For each role: the names tried (HFRNet's, then ERDDAP's), and last the CF standard_name
-looked for among the variables."""
-
-MAX_FILL_M = 10000.0
-"""Default current.hfradar.max_fill_m: nearest-cell filling spreads a value no farther; a cell
-farther from every valid one is unknown, its current zero."""
-
-MIN_KNOWN_FRACTION = 0.5
-"""Default current.hfradar.min_known_fraction: a time is used only if this share of W's cells
-lies within max_fill_m of a valid cell."""
-
-MAX_TIME_GAP_S = 3600.0
-"""Default current.hfradar.max_time_gap_s: the longest stretch of the mission without a time
-kept (HF-radar totals come hourly)."""
-
-
-def _variable(dataset: Any, role: str, path: str) -> Any:
-    """The variable of dataset that plays role (HFRADAR_VARIABLES)."""
-    *names, standard_name = HFRADAR_VARIABLES[role]
-    for name in names:
-        if name in dataset.variables:
-            return dataset.variables[name]
-    for variable in dataset.variables.values():
-        if getattr(variable, 'standard_name', None) == standard_name:
-            return variable
-    raise ValueError(f'{path}: no variable for {role} (tried {", ".join(names)} and '
-                     f'standard_name {standard_name})')
-
-
-def _speed_factor(variable: Any, path: str) -> float:
-    """The factor that takes a velocity variable to m/s, from its units attribute."""
-    units = getattr(variable, 'units', None)
-    if units is None:
-        raise ValueError(f'{path}: {variable.name} has no units attribute; give it one of '
-                         f'{sorted(set(SPEED_UNITS))}')
-    factor = SPEED_UNITS.get(' '.join(str(units).split()))
-    if factor is None:
-        raise ValueError(f'{path}: {variable.name} is in {units!r}; expected one of '
-                         f'{sorted(set(SPEED_UNITS))}')
-    return factor
-
-
-def load_hfradar(path: str | Path, *, frame: GeoFrame, roi: Roi,
-                 gdop_max: float | None = None, start_time: datetime | None = None,
-                 max_fill_m: float = MAX_FILL_M, min_known_fraction: float = MIN_KNOWN_FRACTION,
-                 mission_s: tuple[float, float] | None = None,
-                 max_time_gap_s: float = MAX_TIME_GAP_S) -> GriddedOcean:
-    """Load HF-radar surface-current totals over W: the IOOS HFRNet CF netCDF layout, ERDDAP's
-    names (latitude, longitude, water_u, water_v) or CF standard names; a local file or an
-    OPeNDAP URL.
-
-    Reads time, latitude, longitude and u, v (time, lat, lon) with their scale_factor,
-    _FillValue and units (m/s or cm/s); longitudes in 0..360 are taken as -180..180. Masks the
-    cells whose geometric dilution of precision sqrt(DOPx^2 + DOPy^2) exceeds gdop_max when
-    DOPx/DOPy are present. Masked cells are filled from the nearest valid cell of the same
-    time if one lies within max_fill_m, else the current there is unknown and taken as zero
-    (the share said in describe()); a time with less than min_known_fraction of W known is
-    dropped. Time 0 is start_time (UTC), or the file's first time; with mission_s = (t_0, t_f),
-    the times kept must leave no stretch of it longer than max_time_gap_s.
-
-    Raises:
-        ValueError: naming the file and what is wrong: unreadable, a variable missing, units
-            unknown, a grid that does not cover W, no time known enough, the mission not
-            covered in time.
-    """
-    import netCDF4
-    name = str(path)
-    try:
-        dataset = netCDF4.Dataset(name)
-    except OSError as error:
-        raise ValueError(f'{name}: cannot read as netCDF ({error})') from None
-    with dataset:
-        dataset.set_auto_maskandscale(True)
-        variables = {role: _variable(dataset, role, name) for role in HFRADAR_VARIABLES}
-        lat = np.asarray(variables['lat'][:], dtype=float)
-        lon = (np.asarray(variables['lon'][:], dtype=float) + 180.0) % 360.0 - 180.0
-        time_var = variables['time']
-        dates = netCDF4.num2date(time_var[:], time_var.units,
-                                 getattr(time_var, 'calendar', 'standard'),
-                                 only_use_cftime_datetimes=False, only_use_python_datetimes=True)
-        fields = {role: _masked(variables[role][:]) * _speed_factor(variables[role], name)
-                  for role in ('u', 'v')}
-        valid = ~(np.isnan(fields['u']) | np.isnan(fields['v']))
-        if gdop_max is not None and 'DOPx' in dataset.variables and 'DOPy' in dataset.variables:
-            gdop = np.hypot(_masked(dataset.variables['DOPx'][:]),
-                            _masked(dataset.variables['DOPy'][:]))
-            valid &= ~(gdop > gdop_max) & ~np.isnan(gdop)
-    shape = (len(dates), len(lat), len(lon))
-    if fields['u'].shape != shape:
-        raise ValueError(f'{name}: u has shape {fields["u"].shape}, expected (time, lat, lon) '
-                         f'{shape}')
-    lat_order, lon_order = np.argsort(lat), np.argsort(lon)
-    x_m, _ = frame.to_local_m(lon[lon_order], np.full(len(lon), frame.lat_south_deg))
-    _, y_m = frame.to_local_m(np.full(len(lat), frame.lon_west_deg), lat[lat_order])
-    _check_covers(x_m, y_m, roi, frame, name)
-    stamps = np.array([_utc(d).timestamp() for d in np.atleast_1d(dates)])
-    origin = _utc(start_time).timestamp() if start_time is not None else float(stamps[0])
-    inside = np.ix_((y_m >= 0.0) & (y_m <= roi.length_y_m), (x_m >= 0.0) & (x_m <= roi.length_x_m))
-    cell_m = (float(np.median(np.diff(y_m))), float(np.median(np.diff(x_m))))
-    kept, u_layers, v_layers, valid_inside, unknown_inside = [], [], [], [], []
-    best_known = 0.0
-    for index in range(len(stamps)):
-        mask = valid[index][np.ix_(lat_order, lon_order)]
-        if not mask.any():
-            continue
-        unknown = _fill_distance_m(mask, cell_m) > max_fill_m
-        known = 1.0 - float(unknown[inside].mean())
-        best_known = max(best_known, known)
-        if known < min_known_fraction:
-            continue
-        kept.append(index)
-        valid_inside.append(mask[inside].mean())
-        unknown_inside.append(1.0 - known)
-        for role, layers in (('u', u_layers), ('v', v_layers)):
-            layer = _fill_nearest(fields[role][index][np.ix_(lat_order, lon_order)], mask)
-            layer[unknown] = 0.0
-            layers.append(layer)
-    if not kept:
-        best_valid = max(float(valid[index][np.ix_(lat_order, lon_order)][inside].mean())
-                         for index in range(len(stamps)))
-        raise ValueError(f'{name}: no time has {100.0 * min_known_fraction:.0f} % of W within '
-                         f'{max_fill_m:g} m of a valid cell (gdop_max={gdop_max}; at best '
-                         f'{100.0 * best_known:.0f} % of W is, and {100.0 * best_valid:.0f} % of '
-                         'the cells over W are valid)')
-    t_s = stamps[kept] - origin
-    if mission_s is not None:
-        _check_time_coverage(t_s, mission_s, max_time_gap_s, name)
-    return GriddedOcean(x_m=x_m, y_m=y_m, t_s=t_s, u_mps=np.array(u_layers),
-                        v_mps=np.array(v_layers),
-                        source=f'HF radar {Path(name).name}, gdop_max {gdop_max}, '
-                               f'{100.0 * np.mean(valid_inside):.0f} % valid cells over W, '
-                               f'{len(kept)} of {len(stamps)} times, up to '
-                               f'{100.0 * max(unknown_inside):.0f} % of W farther than '
-                               f'{max_fill_m:g} m from data (current zero there)')
-
-
-def _check_time_coverage(t_s: np.ndarray, mission_s: tuple[float, float], max_gap_s: float,
-                         name: str) -> None:
-    """Refuse times that leave a stretch of the mission [t_0, t_f] longer than max_gap_s."""
-    start_s, end_s = mission_s
-    edges = np.unique(np.concatenate([[start_s], np.clip(t_s, start_s, end_s), [end_s]]))
-    gaps = np.diff(edges)
-    widest = int(np.argmax(gaps))
-    if gaps[widest] > max_gap_s:
-        raise ValueError(f'{name}: its times kept ({t_s[0]:g}..{t_s[-1]:g} s of mission time, '
-                         f'{len(t_s)} of them) leave {gaps[widest]:g} s of the mission '
-                         f'{start_s:g}..{end_s:g} s without data, from {edges[widest]:g} s '
-                         f'(current.hfradar.max_time_gap_s: {max_gap_s:g})')
-
-
-def _check_covers(x_m: np.ndarray, y_m: np.ndarray, roi: Roi, frame: GeoFrame,
-                  name: str) -> None:
-    """Refuse a grid that does not cover W (to within one of its cells)."""
-    cell_x = float(np.median(np.diff(x_m))) if len(x_m) > 1 else 0.0
-    cell_y = float(np.median(np.diff(y_m))) if len(y_m) > 1 else 0.0
-    if (x_m[0] > cell_x or x_m[-1] < roi.length_x_m - cell_x
-            or y_m[0] > cell_y or y_m[-1] < roi.length_y_m - cell_y):
-        lon, lat = frame.to_geodetic_deg(np.array([x_m[0], x_m[-1]]), np.array([y_m[0], y_m[-1]]))
-        east, north = frame.to_geodetic_deg(roi.length_x_m, roi.length_y_m)
-        raise ValueError(
-            f'{name}: the grid spans lon {lon[0]:.3f}..{lon[1]:.3f}, lat {lat[0]:.3f}..'
-            f'{lat[1]:.3f}, which does not cover W (lon {frame.lon_west_deg:g}..{east:.3f}, lat '
-            f'{frame.lat_south_deg:g}..{north:.3f})')
-
-
-def _fill_distance_m(valid: np.ndarray, cell_m: tuple[float, float]) -> np.ndarray:
-    """Distance [m] from every cell to the nearest valid one (cells cell_m = (dy, dx) apart)."""
-    from scipy.ndimage import distance_transform_edt
-    return distance_transform_edt(~valid, sampling=cell_m)
-
-
-def _masked(values: Any) -> np.ndarray:
-    """A netCDF (masked) array as float with NaN where masked."""
-    return np.ma.filled(np.ma.asarray(values, dtype=float), np.nan)
-
-
-def _utc(moment: datetime) -> datetime:
-    """A datetime with UTC assumed when it is naive."""
-    return moment if moment.tzinfo is not None else moment.replace(tzinfo=timezone.utc)
-
-
 def ocean_from_scenario(scenario: Scenario) -> OceanField:
-    """The ground-truth ocean named by the scenario's `current` section."""
+    """The ground-truth ocean named by the scenario's `current` section.
+
+    HF radar is read by core.hfradar, which builds on this module's GriddedOcean: it is
+    imported here, where it is asked for.
+    """
     section = scenario.section('current')
     source = require(section, 'source', 'current')
     if source == 'synthetic':
@@ -433,34 +274,34 @@ def ocean_from_scenario(scenario: Scenario) -> OceanField:
             length_x_m=scenario.roi.length_x_m, length_y_m=scenario.roi.length_y_m,
             seed=scenario.seed,
             params=ShelfFlowParams.from_section(section.get('synthetic') or {}))
-    if source == 'hfradar':
-        hfradar = require(section, 'hfradar', 'current')
-        path = require(hfradar, 'path', 'current.hfradar')
-        if not isinstance(path, str) or not path:
-            raise ScenarioError(f'current.hfradar.path: expected a file path, got {path!r}')
-        if scenario.source_path is not None and '://' not in path:      # not a URL
-            path = str(scenario.source_path.parent / Path(path).expanduser())
-        gdop = hfradar.get('gdop_max')
-        try:
-            return load_hfradar(
-                path, frame=GeoFrame.from_roi(scenario.section('roi'), scenario.roi),
-                roi=scenario.roi, gdop_max=None if gdop is None else as_float(
-                    gdop, 'current.hfradar.gdop_max', strictly_positive=True),
-                start_time=scenario.time.start_utc, max_fill_m=as_float(
-                    hfradar.get('max_fill_m', MAX_FILL_M), 'current.hfradar.max_fill_m',
-                    strictly_positive=True),
-                min_known_fraction=as_float(
-                    hfradar.get('min_known_fraction', MIN_KNOWN_FRACTION),
-                    'current.hfradar.min_known_fraction', minimum=0.0, maximum=1.0),
-                mission_s=(scenario.time.start_s, scenario.time.end_s),
-                max_time_gap_s=as_float(hfradar.get('max_time_gap_s', MAX_TIME_GAP_S),
-                                        'current.hfradar.max_time_gap_s',
-                                        strictly_positive=True))
-        except ValueError as error:
-            if isinstance(error, ScenarioError):
-                raise
-            raise ScenarioError(f'current.hfradar.path: {error}') from None
-    raise ScenarioError(f'current.source: expected synthetic or hfradar, got {source!r}')
+    if source != 'hfradar':
+        raise ScenarioError(f'current.source: expected synthetic or hfradar, got {source!r}')
+    from pdf_planner.core import hfradar as radar
+    settings = require(section, 'hfradar', 'current')
+    path = require(settings, 'path', 'current.hfradar')
+
+    def bound(key: str, default: float | None, **limits: Any) -> float | None:
+        value = settings.get(key, default)
+        return None if value is None else as_float(value, f'current.hfradar.{key}', **limits)
+
+    try:
+        return radar.load_hfradar(
+            path, frame=GeoFrame.from_roi(scenario.section('roi'), scenario.roi),
+            roi=scenario.roi, gdop_max=bound('gdop_max', None, strictly_positive=True),
+            max_uncertainty=bound('max_uncertainty', radar.MAX_UNCERTAINTY,
+                                  strictly_positive=True),
+            start_time=scenario.time.start_utc,
+            max_fill_m=bound('max_fill_m', radar.MAX_FILL_M, strictly_positive=True),
+            min_known_fraction=bound('min_known_fraction', radar.MIN_KNOWN_FRACTION,
+                                     minimum=0.0, maximum=1.0),
+            mission_s=(scenario.time.start_s, scenario.time.end_s),
+            max_time_gap_s=bound('max_time_gap_s', radar.MAX_TIME_GAP_S,
+                                 strictly_positive=True),
+            base_dir=None if scenario.source_path is None else scenario.source_path.parent)
+    except ValueError as error:
+        if isinstance(error, ScenarioError):
+            raise
+        raise ScenarioError(f'current.hfradar.path: {error}') from None
 
 
 def sample_grid(field: OceanField, *, length_x_m: float, length_y_m: float,
