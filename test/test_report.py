@@ -3,8 +3,10 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 
+import netCDF4
 import numpy as np
 import pytest
 import yaml
@@ -12,8 +14,9 @@ from builtin_interfaces.msg import Time
 
 from pdf_planner.bag import BagWriter
 from pdf_planner.core.current_model import CurrentModel
+from pdf_planner.core.geodesy import GeoFrame
 from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.scenario import default_scenario_path, scenario_from_mapping
+from pdf_planner.core.scenario import Roi, default_scenario_path, scenario_from_mapping
 from pdf_planner.msgs.current import encode_current_model
 from pdf_planner.msgs.fleet import encode_fleet_state
 from pdf_planner.msgs.mixture import encode_mixture
@@ -33,10 +36,12 @@ def network() -> CurrentModel:
                         target_min=[-0.3, -0.2], target_max=[0.3, 0.2])
 
 
-def write_run(directory: Path, **planner: object) -> None:
-    """A run directory: scenario, summary.json and a bag of AUVs on straight eastward lines."""
+def write_run(directory: Path, *, current: dict | None = None, **planner: object) -> None:
+    """A run directory: scenario, summary.json and a bag of AUVs on straight eastward lines;
+    current: fields of the scenario's current section to change."""
     raw = yaml.safe_load(default_scenario_path().read_text(encoding='utf-8'))
     raw['time']['end_s'] = END_S
+    raw['current'].update(current or {})
     raw['fleet']['count'] = AUV_COUNT
     raw['fleet']['initial_positions_m'] = raw['fleet']['initial_positions_m'][:AUV_COUNT]
     raw['planner'].update(planner)
@@ -131,3 +136,48 @@ def test_a_directory_without_runs_is_an_error_not_a_traceback(tmp_path, capsys):
 def test_fig5_keeps_the_paper_times_or_fills_to_a_short_run_end():
     assert fig5_times(32400.0) == [720.0, 12600.0, 23400.0, 32400.0]
     assert fig5_times(7200.0) == pytest.approx([720.0, 2880.0, 5040.0, 7200.0])
+
+
+HF_LONS = np.arange(-74.2, -72.9, 0.1)
+HF_LATS = np.arange(38.5, 39.45, 0.1)
+HF_CURRENT_MPS = (0.2, -0.1)
+
+
+def write_hfradar_totals(path: Path) -> None:
+    """Hourly totals over W at 0, 1 and 2 h in RU COOL's layout: (time, z, lat, lon), cm/s,
+    a uniform current HF_CURRENT_MPS."""
+    with netCDF4.Dataset(path, 'w') as nc:
+        for name, size in (('time', 3), ('z', 1), ('lat', len(HF_LATS)), ('lon', len(HF_LONS))):
+            nc.createDimension(name, size)
+        time = nc.createVariable('time', 'f8', ('time',))
+        time.units = 'hours since 2018-03-01 00:00:00'
+        time[:] = [0.0, 1.0, 2.0]
+        nc.createVariable('lat', 'f4', ('lat',))[:] = HF_LATS
+        nc.createVariable('lon', 'f4', ('lon',))[:] = HF_LONS
+        for name, value in zip(('u', 'v'), HF_CURRENT_MPS):
+            variable = nc.createVariable(name, 'f4', ('time', 'z', 'lat', 'lon'),
+                                         fill_value=-999.0)
+            variable.units = 'cm/s'
+            variable[:] = np.full((3, 1, len(HF_LATS), len(HF_LONS)), 100.0 * value)
+
+
+def test_fig3_on_hfradar_gives_the_network_error_over_the_measured_cells_each_hour(tmp_path):
+    write_hfradar_totals(tmp_path / 'totals.nc')
+    write_run(tmp_path / 'pdf', current={'source': 'hfradar', 'hfradar': {
+        'path': str(tmp_path / 'totals.nc'), 'max_time_gap_s': 7200.0}})
+    assert main([str(tmp_path), '--tracks-per-time', '50']) == 0
+    assert (tmp_path / 'report' / 'fig3_current.png').stat().st_size > 10000
+    text = (tmp_path / 'report' / 'report.md').read_text(encoding='utf-8')
+    rows = re.findall(r'^\| (\d+\.\d\d) \| (\d+\.\d+) \| (\d+) \|$', text, flags=re.MULTILINE)
+    assert [row[0] for row in rows] == ['0.00', '1.00', '2.00']
+    frame = GeoFrame.from_roi({'lon_west_deg': -74.1, 'lat_south_deg': 38.6},
+                              Roi(90000.0, 82510.0))
+    lon, lat = np.meshgrid(HF_LONS.astype('f4'), HF_LATS.astype('f4'))
+    x_m, y_m = frame.to_local_m(lon.astype(float).ravel(), lat.astype(float).ravel())
+    inside = (x_m >= 0.0) & (x_m <= 90000.0) & (y_m >= 0.0) & (y_m <= 82510.0)
+    cells = np.column_stack([x_m[inside], y_m[inside]])
+    for (hour, rms, count) in rows:
+        error = network().predict(cells, float(hour) * 3600.0) - np.array(HF_CURRENT_MPS)
+        assert int(count) == len(cells)
+        assert float(rms) == pytest.approx(np.sqrt(np.mean(np.sum(error ** 2, axis=1))),
+                                           abs=6e-4)

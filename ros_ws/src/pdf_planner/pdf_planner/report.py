@@ -21,7 +21,7 @@ from pdf_planner.core.metrics import (detection_counts, detection_probability_by
                                       following, min_obstacle_distance, min_pairwise_distance,
                                       overlap_fraction, sample_tracks)
 from pdf_planner.core.mixture import GaussianMixture
-from pdf_planner.core.ocean import ocean_from_scenario
+from pdf_planner.core.ocean import GriddedOcean, ocean_from_scenario
 from pdf_planner.core.scenario import Scenario, ScenarioError, scenario_from_mapping
 from pdf_planner.files import write_json_atomically
 from pdf_planner.msgs.current import decode_current_model
@@ -316,15 +316,24 @@ def _pdf_image(axis: Any, mixture: GaussianMixture, scenario: Scenario) -> Any:
                        extent=(0, roi.length_x_m / KM, 0, roi.length_y_m / KM))
 
 
-def figure_current(run: RunData, out: Path, *, time_s: float = 0.0) -> Path:
+def figure_current(run: RunData, out: Path, *,
+                   time_s: float = 0.0) -> tuple[Path, list[tuple[float, float, int]]]:
     """Fig. 3: the ocean current over the ROI: the ground truth, and beside it the eq.-20
-    network the planners were served (from the bag's /current_model) with its error."""
+    network the planners were served (from the bag's /current_model) with its error.
+
+    On HF radar the data are drawn at their own cells (measured ones black, filled grey), and
+    a third panel gives the network's RMS error over the measured cells of W at each data
+    time, which is also returned as (time [s], RMS [m/s], cells)."""
     scenario = run.scenario
     roi = scenario.roi
-    fields = [('ground truth', ocean_from_scenario(scenario).velocity)]
+    ocean = ocean_from_scenario(scenario)
+    fields = [('HF radar' if isinstance(ocean, GriddedOcean) else 'ground truth',
+               ocean.velocity)]
     if run.current_model is not None:
         fields.append((f'eq.-20 network (s = {run.current_model.hidden_units})',
                        run.current_model.predict))
+    fit_errors = (ocean.fit_error_by_time(run.current_model.predict, roi)
+                  if isinstance(ocean, GriddedOcean) and run.current_model is not None else [])
     xs = np.linspace(0.0, roi.length_x_m, 19)
     ys = np.linspace(0.0, roi.length_y_m, 17)
     points = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
@@ -333,17 +342,32 @@ def figure_current(run: RunData, out: Path, *, time_s: float = 0.0) -> Path:
     fine = np.stack(np.meshgrid(fine_x, fine_y), axis=-1).reshape(-1, 2)
     fine_velocity = [velocity(fine, time_s) for _, velocity in fields]
     speed_max = max(float(np.hypot(*v.T).max()) for v in fine_velocity)
-    figure, axes = plt.subplots(1, len(fields), figsize=(7.5 * len(fields), 6.2), squeeze=False)
-    for axis, (label, velocity), on_fine in zip(axes[0], fields, fine_velocity):
-        coarse = velocity(points, time_s).reshape(len(ys), len(xs), 2)
+    panels = len(fields) + (1 if fit_errors else 0)
+    figure, axes = plt.subplots(1, panels, figsize=(7.5 * panels, 6.2), squeeze=False)
+    for index, ((label, velocity), on_fine) in enumerate(zip(fields, fine_velocity)):
+        axis = axes[0][index]
         image = axis.imshow(np.hypot(*on_fine.T).reshape(len(fine_y), len(fine_x)),
                             origin='lower', cmap='Blues', vmin=0.0, vmax=speed_max,
                             extent=(0, roi.length_x_m / KM, 0, roi.length_y_m / KM))
-        axis.quiver(xs / KM, ys / KM, coarse[..., 0], coarse[..., 1], color='black',
-                    scale=4.0, width=0.003)
+        if index == 0 and isinstance(ocean, GriddedOcean):
+            _data_quiver(axis, ocean, roi, time_s)
+        else:
+            coarse = velocity(points, time_s).reshape(len(ys), len(xs), 2)
+            axis.quiver(xs / KM, ys / KM, coarse[..., 0], coarse[..., 1], color='black',
+                        scale=4.0, width=0.003)
         _roi_axes(axis, scenario, run.obstacles_m)
         axis.set_title(f'{label} at t = {time_s / 3600.0:g} h', fontsize=10)
-    figure.colorbar(image, ax=list(axes[0]), label='current speed [m/s]', shrink=0.85)
+    figure.colorbar(image, ax=list(axes[0][:len(fields)]), label='current speed [m/s]',
+                    shrink=0.85)
+    if fit_errors:
+        axis = axes[0][-1]
+        hours = [entry[0] / 3600.0 for entry in fit_errors]
+        axis.plot(hours, [entry[1] for entry in fit_errors], marker='o', color='tab:red')
+        axis.set_xlabel('data time [h]')
+        axis.set_ylabel('RMS error over the measured cells of W [m/s]')
+        axis.set_ylim(bottom=0.0)
+        axis.grid(alpha=0.3)
+        axis.set_title('the network against the HF-radar data, each hour', fontsize=10)
     source = scenario.section('current').get('source', 'synthetic')
     if len(fields) == 2:
         error = np.hypot(*(fine_velocity[1] - fine_velocity[0]).T)
@@ -352,7 +376,22 @@ def figure_current(run: RunData, out: Path, *, time_s: float = 0.0) -> Path:
                         fontsize=11)
     else:
         figure.suptitle(f'{source} current (the bag carries no network)', fontsize=11)
-    return _save(figure, out / 'fig3_current.png')
+    return _save(figure, out / 'fig3_current.png'), fit_errors
+
+
+def _data_quiver(axis: Any, ocean: GriddedOcean, roi: Any, time_s: float) -> None:
+    """The gridded data's own cells over W at the data time nearest time_s: measured cells
+    black, filled ones grey."""
+    index = int(np.argmin(np.abs(ocean.t_s - time_s)))
+    xs, ys = np.meshgrid(ocean.x_m, ocean.y_m)
+    cells = np.stack([xs, ys], axis=-1)
+    over_w = roi.contains(cells)
+    velocity = ocean.velocity(cells.reshape(-1, 2), float(ocean.t_s[index])).reshape(
+        *xs.shape, 2)
+    for chosen, colour in ((over_w & ocean.valid[index], 'black'),
+                           (over_w & ~ocean.valid[index], 'grey')):
+        axis.quiver(xs[chosen] / KM, ys[chosen] / KM, velocity[chosen][:, 0],
+                    velocity[chosen][:, 1], color=colour, scale=4.0, width=0.003)
 
 
 def figure_pdf(run: RunData, out: Path, *, time_s: float = 7200.0) -> Path:
@@ -527,7 +566,8 @@ def report(directory: Path, *, tracks_per_time: int, seed: int | None) -> Path:
         metrics.append(row)
     table = write_table(metrics, out)
     main_run = runs.get('pdf', next(iter(runs.values())))
-    figures = [('Fig. 3: ocean current', figure_current(main_run, out)),
+    current_figure, fit_errors = figure_current(main_run, out)
+    figures = [('Fig. 3: ocean current', current_figure),
                ('Fig. 4: goal PDF at t = 2 h', figure_pdf(main_run, out)),
                ('Fig. 5: AUV positions over the PDF', figure_positions(main_run, out))]
     pairs = [('wf0', 'pdf', ''), ('wf0_equal_weights', 'pdf_equal_weights', ', equal weights')]
@@ -555,6 +595,16 @@ def report(directory: Path, *, tracks_per_time: int, seed: int | None) -> Path:
     lines = [f'# Mission report: {directory.name}', '',
              f'Runs: {", ".join(runs)}; {metrics[0]["simulated_h"]:.2f} simulated hours each; '
              f'{tracks_per_time} Monte Carlo tracks per start time.', '', table, '']
+    data_source = main_run.summary.get('current_data_source') or {}
+    if data_source.get('description'):
+        lines += [f'Current data ({main_run.name}): {data_source["description"]}.', '']
+    if fit_errors:
+        lines += [f'The eq.-20 network against the HF-radar data ({main_run.name}), RMS error '
+                  'over the measured cells of W:', '', '| data time [h] | RMS [m/s] | cells |',
+                  '|---|---|---|']
+        lines += [f'| {time_s / 3600.0:.2f} | {rms:.3f} | {cells} |'
+                  for time_s, rms, cells in fit_errors]
+        lines.append('')
     for caption, path in figures:
         lines += [f'## {caption}', '', f'![{caption}]({path.name})', '']
     report_path = out / 'report.md'
