@@ -169,7 +169,7 @@ def test_fig3_on_hfradar_gives_the_network_error_over_the_measured_cells_each_ho
     assert (tmp_path / 'report' / 'fig3_current.png').stat().st_size > 10000
     text = (tmp_path / 'report' / 'report.md').read_text(encoding='utf-8')
     rows = re.findall(r'^\| (\d+\.\d\d) \| (\d+\.\d+) \| (\d+) \|$', text, flags=re.MULTILINE)
-    assert [row[0] for row in rows] == ['0.00', '1.00', '2.00']
+    assert [row[0] for row in rows] == ['0.00', '1.00']      # the mission's data times
     frame = GeoFrame.from_roi({'lon_west_deg': -74.1, 'lat_south_deg': 38.6},
                               Roi(90000.0, 82510.0))
     lon, lat = np.meshgrid(HF_LONS.astype('f4'), HF_LATS.astype('f4'))

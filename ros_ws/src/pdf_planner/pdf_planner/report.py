@@ -323,7 +323,7 @@ def figure_current(run: RunData, out: Path, *,
 
     On HF radar the data are drawn at their own cells (measured ones black, filled grey), and
     a third panel gives the network's RMS error over the measured cells of W at each data
-    time, which is also returned as (time [s], RMS [m/s], cells)."""
+    time of the mission, which is also returned as (time [s], RMS [m/s], cells)."""
     scenario = run.scenario
     roi = scenario.roi
     ocean = ocean_from_scenario(scenario)
@@ -332,7 +332,8 @@ def figure_current(run: RunData, out: Path, *,
     if run.current_model is not None:
         fields.append((f'eq.-20 network (s = {run.current_model.hidden_units})',
                        run.current_model.predict))
-    fit_errors = (ocean.fit_error_by_time(run.current_model.predict, roi)
+    span_s = (scenario.time.start_s, scenario.time.end_s)
+    fit_errors = (ocean.fit_error_by_time(run.current_model.predict, roi, span_s)
                   if isinstance(ocean, GriddedOcean) and run.current_model is not None else [])
     xs = np.linspace(0.0, roi.length_x_m, 19)
     ys = np.linspace(0.0, roi.length_y_m, 17)

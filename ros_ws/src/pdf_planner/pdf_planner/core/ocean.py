@@ -212,16 +212,17 @@ class GriddedOcean:
         filled and unknown shares of W."""
         return {**self._summary, 'description': self._source}
 
-    def fit_error_by_time(self, predict: Callable[[np.ndarray, float], np.ndarray],
-                          roi: Roi) -> list[tuple[float, float, int]]:
+    def fit_error_by_time(self, predict: Callable[[np.ndarray, float], np.ndarray], roi: Roi,
+                          span_s: tuple[float, float]) -> list[tuple[float, float, int]]:
         """(time [s], RMS vector error [m/s], cells) of a model predict(points, t) against the
-        measured cells over W at each data time; filled and unknown cells do not count."""
+        measured cells over W at each data time within span_s (the mission's, which the model
+        was trained on); filled and unknown cells do not count."""
         xs, ys = np.meshgrid(self.x_m, self.y_m)
         over_w = roi.contains(np.stack([xs, ys], axis=-1))
         errors = []
         for index, time_s in enumerate(self.t_s.tolist()):
             cells = over_w & self.valid[index]
-            if not cells.any():
+            if not (cells.any() and span_s[0] <= time_s <= span_s[1]):
                 continue
             points = np.column_stack([xs[cells], ys[cells]])
             difference = predict(points, time_s) - self._uv[index][cells]
