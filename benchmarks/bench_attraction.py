@@ -23,7 +23,7 @@ import numpy as np
 from bench_mission_floor import SNAPSHOT_PERIOD_S, closed_loop
 from pdf_planner.cache import cache_directory
 from pdf_planner.core.coverage import CoverageModel
-from pdf_planner.core.current_model import (CurrentModel, CurrentSettings, TrainbrOptions,
+from pdf_planner.core.current_model import (CurrentModel, TrainbrOptions,
                                             train_trainbr, training_cache_key, training_set)
 from pdf_planner.core.mission import MissionSetup
 from pdf_planner.core.mixture import MixtureSchedule
@@ -57,7 +57,7 @@ def current_model(scenario: Scenario) -> CurrentModel:
     path = cache_directory('current_models') / f'current_{training_cache_key(scenario)}.npz'
     if path.is_file():
         return CurrentModel.load(path)
-    settings = CurrentSettings.from_scenario(scenario)
+    settings = scenario.settings.current
     inputs, targets = training_set(scenario, ocean_from_scenario(scenario), settings)
     model, _ = train_trainbr(inputs, targets, hidden_units=settings.hidden_units,
                              options=TrainbrOptions(max_epochs=settings.max_epochs),

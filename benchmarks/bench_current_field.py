@@ -14,7 +14,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from pdf_planner.core.current_model import (CurrentSettings, TrainbrOptions, train_trainbr,
+from pdf_planner.core.current_model import (TrainbrOptions, train_trainbr,
                                             training_cache_key, training_set)
 from pdf_planner.core.ocean import ocean_from_scenario
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
@@ -136,7 +136,7 @@ def main() -> None:
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     time_ground_truth(scenario)
-    model = train(scenario, CurrentSettings.from_scenario(scenario))
+    model = train(scenario, scenario.settings.current)
     serve(args.scenario, scenario, model, args.repeats)
 
 

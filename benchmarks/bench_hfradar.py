@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pdf_planner.core.current_model import (CurrentSettings, TrainbrOptions, train_trainbr,
+from pdf_planner.core.current_model import (TrainbrOptions, train_trainbr,
                                             training_set)
 from pdf_planner.core.ocean import ocean_from_scenario
 from pdf_planner.core.scenario import default_scenario_path, load_scenario, scenario_from_mapping
@@ -33,7 +33,7 @@ def load_and_train(scenario) -> tuple[float, float, object, object]:
     started = time.perf_counter()
     ocean = ocean_from_scenario(scenario)
     loaded = time.perf_counter()
-    settings = CurrentSettings.from_scenario(scenario)
+    settings = scenario.settings.current
     inputs, targets = training_set(scenario, ocean, settings)
     model, _ = train_trainbr(inputs, targets, hidden_units=settings.hidden_units,
                              options=TrainbrOptions(max_epochs=settings.max_epochs),

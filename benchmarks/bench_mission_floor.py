@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from pdf_planner.core.coverage import CoverageModel
-from pdf_planner.core.current_model import (CurrentSettings, TrainbrOptions, train_trainbr,
+from pdf_planner.core.current_model import (TrainbrOptions, train_trainbr,
                                             training_set)
 from pdf_planner.core.mission import MissionSetup
 from pdf_planner.core.mixture import MixtureSchedule
@@ -95,7 +95,7 @@ def main() -> None:
     optimized_s = time.perf_counter() - began
 
     began = time.perf_counter()
-    settings = CurrentSettings.from_scenario(scenario)
+    settings = scenario.settings.current
     inputs, targets = training_set(scenario, ocean_from_scenario(scenario), settings)
     model, _ = train_trainbr(inputs, targets, hidden_units=settings.hidden_units,
                              options=TrainbrOptions(max_epochs=settings.max_epochs),

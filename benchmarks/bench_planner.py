@@ -21,7 +21,7 @@ TARGET_US = {12: 200.0, 1000: 2000.0}
 def fleet_positions(scenario, count: int, rng: np.random.Generator) -> np.ndarray:
     """The paper's 12 initial positions, or count uniform positions in the ROI."""
     if count == 12:
-        return np.array(scenario.section('fleet')['initial_positions_m'], dtype=float)
+        return np.array(scenario.settings.fleet.initial_positions_m, dtype=float)
     roi = scenario.roi
     return rng.uniform([0.0, 0.0], [roi.length_x_m, roi.length_y_m], size=(count, 2))
 
@@ -33,7 +33,7 @@ def time_headings(count: int, *, headings: int, repeats: int) -> dict[str, list[
     planner = AuvPlanner.from_scenario(scenario, auv_id=0)
     planner.field.set_mixture(MixtureSchedule.from_scenario(scenario).at(3600.0))
     planner.field.set_obstacles([np.array(p, dtype=float)
-                                 for p in scenario.section('obstacles')['polygons_m']])
+                                 for p in scenario.settings.obstacles.polygons_m])
     positions = fleet_positions(scenario, count, rng)
     previous = positions + rng.normal(0.0, 2.0, size=positions.shape)
     current = np.array([0.2, -0.1])

@@ -33,12 +33,12 @@ def run(scenario, *, attraction_weight: float, energy_weight: float, cutout: str
     """One kinematic mission; the figures listed in the module docstring."""
     ocean = ocean_from_scenario(scenario)
     schedule = MixtureSchedule.from_scenario(scenario)
-    polygons = [np.array(p, dtype=float) for p in scenario.section('obstacles')['polygons_m']]
+    polygons = [np.array(p, dtype=float) for p in scenario.settings.obstacles.polygons_m]
     obstacles = ConvexPolygons(polygons)
-    positions = np.array(scenario.section('fleet')['initial_positions_m'], dtype=float)
+    positions = np.array(scenario.settings.fleet.initial_positions_m, dtype=float)
     count = len(positions)
-    speed = float(scenario.section('fleet')['speed_mps'])
-    fov = float(scenario.section('fleet')['fov_radius_m'])
+    speed = float(scenario.settings.fleet.speed_mps)
+    fov = float(scenario.settings.fleet.fov_radius_m)
     planners = []
     for auv_id in range(count):
         planner = AuvPlanner.from_scenario(scenario, auv_id=auv_id,

@@ -14,7 +14,7 @@ from pdf_planner_msgs.srv import CurrentVelocity
 CURRENT_MPS = (0.3, -0.1)
 """The constant current the harness's service answers [m/s]."""
 SCENARIO = load_scenario(default_scenario_path())
-POSITIONS = np.array(SCENARIO.section('fleet')['initial_positions_m'], dtype=float)
+POSITIONS = np.array(SCENARIO.settings.fleet.initial_positions_m, dtype=float)
 
 
 class Harness(Node):

@@ -175,7 +175,7 @@ def test_read_bag_round_trips_messages_and_carries_the_scenario(tmp_path):
     assert info.finalized and info.message_count == len(messages)
     assert info.scenario_text == default_scenario_path().read_text(encoding='utf-8')
     assert info.scenario_name == scenario.name
-    polygons = scenario.section('obstacles')['polygons_m']
+    polygons = scenario.settings.obstacles.polygons_m
     assert len(info.obstacles_m) == len(polygons)
     for actual, expected in zip(info.obstacles_m, polygons):
         np.testing.assert_array_equal(actual, np.asarray(expected))

@@ -16,7 +16,8 @@ from pdf_planner.bag import BagWriter
 from pdf_planner.core.current_model import CurrentModel
 from pdf_planner.core.geodesy import GeoFrame
 from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.scenario import Roi, default_scenario_path, scenario_from_mapping
+from pdf_planner.core.scenario import default_scenario_path, scenario_from_mapping
+from pdf_planner.core.settings import RoiSettings
 from pdf_planner.msgs.current import encode_current_model
 from pdf_planner.msgs.fleet import encode_fleet_state
 from pdf_planner.msgs.mixture import encode_mixture
@@ -170,8 +171,7 @@ def test_fig3_on_hfradar_gives_the_network_error_over_the_measured_cells_each_ho
     text = (tmp_path / 'report' / 'report.md').read_text(encoding='utf-8')
     rows = re.findall(r'^\| (\d+\.\d\d) \| (\d+\.\d+) \| (\d+) \|$', text, flags=re.MULTILINE)
     assert [row[0] for row in rows] == ['0.00', '1.00']      # the mission's data times
-    frame = GeoFrame.from_roi({'lon_west_deg': -74.1, 'lat_south_deg': 38.6},
-                              Roi(90000.0, 82510.0))
+    frame = GeoFrame.from_roi(RoiSettings(length_x_m=90000.0, length_y_m=82510.0))
     lon, lat = np.meshgrid(HF_LONS.astype('f4'), HF_LATS.astype('f4'))
     x_m, y_m = frame.to_local_m(lon.astype(float).ravel(), lat.astype(float).ravel())
     inside = (x_m >= 0.0) & (x_m <= 90000.0) & (y_m >= 0.0) & (y_m <= 82510.0)

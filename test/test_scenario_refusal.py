@@ -89,8 +89,8 @@ def test_every_section_is_validated_before_any_node_starts(tmp_path):
 
 
 def test_missing_sections_and_fields_are_named(tmp_path):
-    for index, (section, key) in enumerate([('track_detection', None), ('vehicle', None),
-                                            ('track_detection', 'heading_samples'),
+    for index, (section, key) in enumerate([('roi', None), ('time', None), ('seed', None),
+                                            ('time', 'end_s'), ('roi', 'length_x_m'),
                                             ('fleet', 'initial_positions_m')]):
         raw = copy.deepcopy(paper_raw())
         if key is None:

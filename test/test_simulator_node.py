@@ -193,7 +193,7 @@ def test_a_sampled_fleet_is_placed_from_the_first_goal_pdf_snapshot(tmp_path):
     first = planners.states[0]
     expected = Deployment.from_scenario(loaded).positions(mixture)
     np.testing.assert_array_equal(np.column_stack([first.x, first.y]), expected)
-    assert not np.array_equal(expected, loaded.section('fleet')['initial_positions_m'])
+    assert not np.array_equal(expected, loaded.settings.fleet.initial_positions_m)
 
 
 def test_past_the_startup_timeout_the_inputs_are_still_waited_for(tmp_path):

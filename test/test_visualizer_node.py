@@ -86,7 +86,7 @@ def test_scenes_come_every_period_with_the_fleet_its_fovs_obstacles_and_the_goal
     scene = markers_by_namespace(received['markers'][0])       # one marker each, whatever n
     (disks,), (arrows,), (commanded,) = scene['fov'], scene['heading'], scene['heading_command']
     assert len(disks.points) == len(disks.colors) == len(POSITIONS)
-    assert disks.scale.x == 2.0 * SCENARIO.section('fleet')['fov_radius_m']
+    assert disks.scale.x == 2.0 * SCENARIO.settings.fleet.fov_radius_m
     assert len(arrows.points) == 2 * len(POSITIONS)
     tips = [(point.x, point.y) for point in commanded.points[1::2]]   # AUVs 0 and 3 only: a
     np.testing.assert_allclose(tips, POSITIONS[[0, 3]] + 3000.0 * np.array(   # bad payload and
@@ -102,7 +102,7 @@ def test_scenes_come_every_period_with_the_fleet_its_fovs_obstacles_and_the_goal
     assert raw[0][2].startswith('geometry_msgs/TransformStamped[] transforms\n')
     (track,) = markers_by_namespace(received['markers'][-1])['track']
     assert len(track.points) == 2 * 3 * len(POSITIONS)    # points at 0, 10, 20, 31 s
-    polygons = SCENARIO.section('obstacles')['polygons_m']
+    polygons = SCENARIO.settings.obstacles.polygons_m
     before, after = (markers_by_namespace(array) for array in received['map'])
     assert len(before['roi'][0].points) == 8 and not before['obstacles_sensed'][0].points
     assert len(before['obstacles_unsensed'][0].points) == 2 * sum(map(len, polygons))
@@ -111,7 +111,7 @@ def test_scenes_come_every_period_with_the_fleet_its_fovs_obstacles_and_the_goal
     assert grid.header.frame_id == 'map' and grid.info.resolution == 1000.0
     assert len(grid.data) == grid.info.width * grid.info.height == 90 * 83
     assert max(grid.data) == 100 and min(grid.data) >= 0
-    frame = GeoFrame.from_roi(SCENARIO.section('roi'), SCENARIO.roi)
+    frame = GeoFrame.from_roi(SCENARIO.settings.roi)
     lon, lat = frame.to_geodetic_deg(8000.0 + 2.0 * 20, 8000.0)
     fix = received['fix'][2]
     assert fix.header.frame_id == 'auv_0/base_link' and fix.status.status == fix.status.STATUS_FIX
@@ -218,7 +218,7 @@ def test_a_late_subscriber_gets_the_latest_map_at_once_and_only_new_scenes():
     assert scene and struct.unpack_from('<IQ', scene, 1) == (2, 20 * 10**9)
     shown = markers_by_namespace(deserialize_message(replayed[13:], MarkerArray))
     assert sorted(shown) == ['obstacles_sensed', 'obstacles_unsensed', 'roi']
-    polygons = SCENARIO.section('obstacles')['polygons_m']
+    polygons = SCENARIO.settings.obstacles.polygons_m
     (sensed,), (unsensed,) = shown['obstacles_sensed'], shown['obstacles_unsensed']
     assert {(point.x, point.y) for point in sensed.points} == set(map(tuple, polygons[0]))
     assert len(unsensed.points) == 2 * sum(map(len, polygons[1:]))

@@ -407,7 +407,7 @@ def report_missing_summary(simulator: NodeProcess | None) -> None:
 
 def expected_bag_bytes(scenario: Scenario) -> int:
     """About how large the run's bag grows: BAG_BYTES_PER_AUV_STEP per AUV and step."""
-    count = int(scenario.section('fleet')['count'])
+    count = scenario.settings.fleet.count
     return BAG_BYTES_PER_AUV_STEP * count * (scenario.time.step_count + 1)
 
 
@@ -497,7 +497,7 @@ def run(arguments: argparse.Namespace) -> int:
         raw['time'] = {**raw['time'], 'end_s': scenario.time.start_s + arguments.hours * 3600.0}
         scenario = scenario_from_mapping(raw, source_path=arguments.scenario)
     validate_mission(scenario)
-    auv_count = int(scenario.section('fleet')['count'])
+    auv_count = scenario.settings.fleet.count
     if arguments.keystore is not None:
         use_keystore(arguments.keystore, node_names(arguments, auv_count))
     started = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())

@@ -205,14 +205,13 @@ def run_metrics(run: RunData, *, tracks_per_time: int, seed: int) -> dict[str, A
     on_station = starts >= (math.inf if half_s is None else half_s)
     final_energy = run.energy[-1] - run.energy[0]
     optimizer_pt = [entry[3] for entry in run.snapshots if math.isfinite(entry[3])]
-    planner = run.scenario.section('planner')
+    planner = run.scenario.settings.planner
     return {
         'run': run.name,
-        'mode': planner.get('mode', 'pdf'),
-        'attraction': (planner.get('attraction', 'paper') if planner.get('mode', 'pdf') == 'pdf'
-                       else None),
-        'attraction_weight': planner.get('attraction_weight'),
-        'energy_weight': planner.get('energy_weight'),
+        'mode': planner.mode,
+        'attraction': planner.attraction if planner.mode == 'pdf' else None,
+        'attraction_weight': planner.attraction_weight,
+        'energy_weight': planner.energy_weight,
         'simulated_h': float((run.times_s[-1] - run.times_s[0]) / 3600.0),
         'track_detection_mean': float(np.mean(probabilities)) if len(probabilities) else None,
         'track_detection_stderr': (float(np.sqrt(np.sum(errors ** 2)) / len(errors))
@@ -369,7 +368,7 @@ def figure_current(run: RunData, out: Path, *,
         axis.set_ylim(bottom=0.0)
         axis.grid(alpha=0.3)
         axis.set_title('the network against the HF-radar data, each hour', fontsize=10)
-    source = scenario.section('current').get('source', 'synthetic')
+    source = scenario.settings.current.source
     if len(fields) == 2:
         error = np.hypot(*(fine_velocity[1] - fine_velocity[0]).T)
         figure.suptitle(f'{source} current and the network fit to it: RMS error '
@@ -455,20 +454,20 @@ def figure_trajectories(runs: list[RunData], out: Path, name: str) -> Path:
     """Fig. 6 (the w_f = 0 run) and, beside it, the runs it is compared with."""
     figure, axes = plt.subplots(1, len(runs), figsize=(6.2 * len(runs), 5.6), squeeze=False)
     for axis, run in zip(axes[0], runs):
-        planner = run.scenario.section('planner')
-        _trajectories(axis, run, f'{run.name}: mode {planner.get("mode", "pdf")}, w_f = '
-                      f'{planner.get("attraction_weight")}, w_E = {planner.get("energy_weight")}'
+        planner = run.scenario.settings.planner
+        _trajectories(axis, run, f'{run.name}: mode {planner.mode}, w_f = '
+                      f'{planner.attraction_weight:g}, w_E = {planner.energy_weight:g}'
                       f'\n(start o, end ▲; background f* at the end)')
     return _save(figure, out / name)
 
 
 def figure_energy(runs: list[RunData], out: Path) -> Path:
     """Fig. 7: fleet energy (eq. 3, R = I) over time for a sweep of w_E with w_f = 1."""
-    ordered = sorted(runs, key=lambda run: float(run.scenario.section('planner')['energy_weight']))
+    ordered = sorted(runs, key=lambda run: run.scenario.settings.planner.energy_weight)
     figure, (left, right) = plt.subplots(1, 2, figsize=(12, 4.8))
     weights, totals = [], []
     for run in ordered:
-        weight = float(run.scenario.section('planner')['energy_weight'])
+        weight = run.scenario.settings.planner.energy_weight
         total = (run.energy - run.energy[0]).sum(axis=1) / 1e6
         left.plot(run.times_s / 3600.0, total, label=f'w_E = {weight:g}')
         weights.append(weight)
@@ -581,12 +580,12 @@ def report(directory: Path, *, tracks_per_time: int, seed: int | None) -> Path:
     if not pairs:
         figures.append(('Trajectories', figure_trajectories([main_run], out,
                                                             'fig_trajectories.png')))
-    attraction = main_run.scenario.section('planner').get('attraction', 'paper')
+    attraction = main_run.scenario.settings.planner.attraction
     sweep = [run for run in runs.values()
-             if run.scenario.section('planner').get('mode', 'pdf') == 'pdf'
-             and run.scenario.section('planner').get('attraction', 'paper') == attraction
-             and float(run.scenario.section('planner')['attraction_weight']) == 1.0
-             and run.scenario.section('optimizer').get('enabled', True)]
+             if run.scenario.settings.planner.mode == 'pdf'
+             and run.scenario.settings.planner.attraction == attraction
+             and run.scenario.settings.planner.attraction_weight == 1.0
+             and run.scenario.settings.optimizer.enabled]
     if len(sweep) > 1:
         figures.append(('Fig. 7: energy for a sweep of w_E', figure_energy(sweep, out)))
     figures.append(('Track-detection probability over time',

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import yaml
 
-from pdf_planner.core.current_model import (CurrentModel, CurrentSettings, TrainbrOptions,
+from pdf_planner.core.current_model import (CurrentModel, TrainbrOptions,
                                             _Network, query_refusal, train_trainbr,
                                             training_cache_key, training_set)
 from pdf_planner.core.ocean import ocean_from_scenario
@@ -145,7 +145,7 @@ def _scenario(**current):
 
 def test_settings_training_set_and_cache_key_follow_the_scenario():
     scenario = _scenario(training_grid=[3, 4], training_interval_s=16200.0)
-    settings = CurrentSettings.from_scenario(scenario)
+    settings = scenario.settings.current
     assert settings.training_grid == (3, 4) and settings.hidden_units == 20
     inputs, targets = training_set(scenario, ocean_from_scenario(scenario), settings)
     assert inputs.shape == (3 * 4 * 3, 3) and targets.shape == (36, 2)
@@ -154,15 +154,15 @@ def test_settings_training_set_and_cache_key_follow_the_scenario():
     assert key == training_cache_key(_scenario(training_grid=[3, 4], training_interval_s=16200.0))
     assert key != training_cache_key(_scenario(training_grid=[3, 5], training_interval_s=16200.0))
     with pytest.raises(ScenarioError, match='current.hidden_units'):
-        CurrentSettings.from_scenario(_scenario(hidden_units=0))
+        _scenario(hidden_units=0)
     with pytest.raises(ScenarioError, match='current.training_grid'):
-        CurrentSettings.from_scenario(_scenario(training_grid=[3]))
+        _scenario(training_grid=[3])
 
 
 def test_query_refusal_names_the_problem():
     model = _tiny_model()
     scenario = _scenario()
-    settings = CurrentSettings.from_scenario(scenario)
+    settings = scenario.settings.current
     ok = np.array([[0.0, 0.0], [90000.0 + 9000.0, 82510.0]])
     check = dict(roi=scenario.roi, model=model, settings=settings)
     assert query_refusal(ok, np.array([0.0, 32400.0]), **check) == ''

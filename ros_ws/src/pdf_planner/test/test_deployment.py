@@ -61,7 +61,7 @@ def test_the_paper_mission_keeps_its_listed_line():
     deployment = Deployment.from_scenario(scenario)
     assert deployment.rule == 'listed' and not deployment.needs_goal_pdf
     np.testing.assert_array_equal(deployment.positions(),
-                                  scenario.section('fleet')['initial_positions_m'])
+                                  scenario.settings.fleet.initial_positions_m)
 
 
 @pytest.mark.parametrize('index, point, message', [

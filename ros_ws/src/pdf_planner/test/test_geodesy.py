@@ -8,12 +8,18 @@ import numpy as np
 import pytest
 
 from pdf_planner.core.geodesy import GeoFrame, scenario_anchoring
-from pdf_planner.core.scenario import (Roi, ScenarioError, default_scenario_path, load_scenario,
+from pdf_planner.core.scenario import (ScenarioError, default_scenario_path, load_scenario,
                                        scenario_from_mapping)
+from pdf_planner.core.settings import RoiSettings
 from pdf_planner.core.validation import validate_mission
 
-ROI = Roi(length_x_m=90000.0, length_y_m=82510.0)
+SIZE = {'length_x_m': 90000.0, 'length_y_m': 82510.0}
 CORNER = {'lon_west_deg': -74.1, 'lat_south_deg': 38.6}
+
+
+def roi(**fields):
+    """The paper's W with its corner, changed by fields."""
+    return RoiSettings(**{**SIZE, **CORNER, **fields})
 
 
 def haversine_m(lon1, lat1, lon2, lat2):
@@ -24,7 +30,7 @@ def haversine_m(lon1, lat1, lon2, lat2):
 
 
 def test_the_frame_keeps_great_circle_distances_over_w_and_inverts_exactly():
-    frame = GeoFrame.from_roi(CORNER, ROI)
+    frame = GeoFrame.from_roi(roi())
     lon, lat = frame.to_geodetic_deg(np.array([0.0, 90000.0]), np.array([0.0, 82510.0]))
     np.testing.assert_allclose([lon[0], lat[0]], [-74.1, 38.6], atol=1e-12)
     assert (lon[1], lat[1]) == pytest.approx((-73.0589, 39.3420), abs=1e-4)   # cf. issue's NE
@@ -37,19 +43,19 @@ def test_the_frame_keeps_great_circle_distances_over_w_and_inverts_exactly():
 
 
 def test_bounds_that_disagree_with_the_size_are_refused_and_agreeing_ones_kept():
-    GeoFrame.from_roi({**CORNER, 'lon_east_deg': -73.0589, 'lat_north_deg': 39.342}, ROI)
+    GeoFrame.from_roi(roi(lon_east_deg=-73.0589, lat_north_deg=39.342))
     with pytest.raises(ScenarioError, match=r'roi.lon_east_deg: -72.7 is 31.0 km off .* '
                        r'imply, -73.0589'):
-        GeoFrame.from_roi({**CORNER, 'lon_east_deg': -72.7}, ROI)
+        GeoFrame.from_roi(roi(lon_east_deg=-72.7))
     with pytest.raises(ScenarioError, match=r'roi.lat_north_deg: 39.5 is 17.6 km off'):
-        GeoFrame.from_roi({**CORNER, 'lat_north_deg': 39.5}, ROI)
-    with pytest.raises(ScenarioError, match='roi.lat_south_deg'):
-        GeoFrame.from_roi({'lon_west_deg': -74.1, 'lat_south_deg': 95.0}, ROI)
+        GeoFrame.from_roi(roi(lat_north_deg=39.5))
+    with pytest.raises(ScenarioError, match='lat_south_deg: must be <= 89'):
+        roi(lat_south_deg=95.0)
 
 
 def test_the_packaged_scenario_is_anchored_and_a_box_of_another_size_is_refused():
     scenario = load_scenario(default_scenario_path())
-    frame = GeoFrame.from_roi(scenario.section('roi'), scenario.roi)
+    frame = GeoFrame.from_roi(scenario.settings.roi)
     assert (frame.lon_west_deg, frame.lat_south_deg) == (-74.1, 38.6)
     raw = copy.deepcopy(dict(scenario.raw))
     raw['roi']['lon_east_deg'] = -72.7            # the paper's box: 120.9 km wide

@@ -10,6 +10,7 @@ from pdf_planner.core.geometry import polygon_distances
 from pdf_planner.core.goals import GoalAssignment, GoalSettings
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi, ScenarioError
+from pdf_planner.core.settings import build_section
 
 ROI = Roi(length_x_m=60000.0, length_y_m=40000.0)
 KM = 1000.0
@@ -103,11 +104,12 @@ def test_goals_are_kept_until_the_snapshot_or_the_steered_set_changes():
 
 
 def test_goal_settings_are_validated():
-    assert GoalSettings.from_section(None) == GoalSettings()
-    assert GoalSettings.from_section({'exclusion_m': 2500.0}).exclusion_m == 2500.0
-    with pytest.raises(ScenarioError, match='planner.goals.cell_m'):
-        GoalSettings.from_section({'cell_m': 0.0})
-    with pytest.raises(ScenarioError, match='planner.goals.clearance_m'):
-        GoalSettings.from_section({'clearance_m': -1.0})
-    with pytest.raises(ScenarioError, match='planner.goals'):
-        GoalSettings.from_section([1.0])
+    assert build_section(GoalSettings, None, 'planner.goals') == GoalSettings()
+    assert build_section(GoalSettings, {'exclusion_m': 2500.0},
+                         'planner.goals').exclusion_m == 2500.0
+    with pytest.raises(ScenarioError, match='planner.goals.cell_m: must be > 0'):
+        build_section(GoalSettings, {'cell_m': 0.0}, 'planner.goals')
+    with pytest.raises(ScenarioError, match='planner.goals.clearance_m: must be >= 0'):
+        build_section(GoalSettings, {'clearance_m': -1.0}, 'planner.goals')
+    with pytest.raises(ScenarioError, match='planner.goals: expected a mapping'):
+        build_section(GoalSettings, [1.0], 'planner.goals')

@@ -18,10 +18,11 @@ from pdf_planner.core.hfradar import load_hfradar
 from pdf_planner.core.ocean import GriddedOcean, ocean_from_scenario
 from pdf_planner.core.scenario import (Roi, ScenarioError, default_scenario_path,
                                        scenario_from_mapping)
+from pdf_planner.core.settings import RoiSettings
 
 L1, L2 = 90000.0, 82510.0
 ROI = Roi(L1, L2)
-FRAME = GeoFrame.from_roi({'lon_west_deg': -74.1, 'lat_south_deg': 38.6}, ROI)
+FRAME = GeoFrame.from_roi(RoiSettings(length_x_m=L1, length_y_m=L2))     # the paper's corner
 
 LONS = np.round(np.arange(-74.1, -72.7 + 1e-9, 0.05), 4)
 LATS = np.round(np.arange(38.6, 39.5 + 1e-9, 0.05), 4)

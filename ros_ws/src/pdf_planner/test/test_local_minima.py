@@ -13,6 +13,7 @@ from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.planner import AuvPlanner
 from pdf_planner.core.potential import PeerIndex, PlannerParams
 from pdf_planner.core.scenario import Roi, ScenarioError
+from pdf_planner.core.settings import build_section
 
 ROI = Roi(length_x_m=90000.0, length_y_m=82510.0)
 KM = 1000.0
@@ -133,10 +134,11 @@ def test_flood_exit_crosses_the_lowest_saddle():
 
 
 def test_escape_section_is_validated():
-    assert EscapeParams.from_section(None) == EscapeParams()
-    assert EscapeParams.from_section({'window_steps': 100}).window_steps == 100
-    with pytest.raises(ScenarioError, match='planner.escape.fill_cell_m'):
-        EscapeParams.from_section({'fill_cell_m': -1.0})
+    assert build_section(EscapeParams, None, 'planner.escape') == EscapeParams()
+    assert build_section(EscapeParams, {'window_steps': 100},
+                         'planner.escape').window_steps == 100
+    with pytest.raises(ScenarioError, match='planner.escape.fill_cell_m: must be > 0'):
+        build_section(EscapeParams, {'fill_cell_m': -1.0}, 'planner.escape')
 
 
 WESTWARD_SHELF_CURRENT = (-0.27, -0.05)

@@ -7,6 +7,7 @@ import pytest
 from pdf_planner.core.ocean import (ShelfFlowParams, SyntheticShelfOcean, ocean_from_scenario,
                                     sample_grid)
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
+from pdf_planner.core.settings import build_section
 
 L1, L2 = 90000.0, 82510.0
 
@@ -66,10 +67,10 @@ def test_bad_arguments_are_refused():
         ocean.velocity(np.zeros((3, 3)), 0.0)
     with pytest.raises(ValueError, match='t:'):
         ocean.velocity(np.zeros((3, 2)), np.zeros(2))
-    with pytest.raises(ScenarioError, match='current.synthetic.eddy_radius_m'):
-        ShelfFlowParams.from_section({'eddy_radius_m': -1.0})
-    with pytest.raises(ScenarioError, match='current.synthetic.colour'):
-        ShelfFlowParams.from_section({'colour': 1.0})
+    with pytest.raises(ScenarioError, match='current.synthetic.eddy_radius_m: must be > 0'):
+        build_section(ShelfFlowParams, {'eddy_radius_m': -1.0}, 'current.synthetic')
+    with pytest.raises(ScenarioError, match='current.synthetic.colour: unknown field'):
+        build_section(ShelfFlowParams, {'colour': 1.0}, 'current.synthetic')
 
 
 def test_scenario_builds_the_synthetic_ocean():

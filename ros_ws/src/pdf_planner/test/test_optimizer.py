@@ -151,14 +151,14 @@ def test_starting_points_include_uniform_previous_vertices_and_interiors():
      "track_detection.heading_distribution: expected 'uniform' or a list of 8"),
     ('track_detection', 'target_speed_max_mps', 0.5,
      'track_detection.target_speed_max_mps: must be >= target_speed_min_mps'),
-    ('track_detection', 'grid_cells', [1, 40], 'track_detection.grid_cells: must be >= 2'),
+    ('track_detection', 'grid_cells', [1, 40], r'track_detection.grid_cells\[0\]: must be >= 2'),
     ('optimizer', 'joint_coupling', 'yes', 'optimizer.joint_coupling: expected true or false'),
 ])
 def test_scenario_validation_names_the_field(section, field, value, message):
     raw = small_raw()
     raw[section][field] = value
-    scenario = scenario_from_mapping(raw)
     with pytest.raises(ScenarioError, match=message):
+        scenario = scenario_from_mapping(raw)
         CoverageModel.from_scenario(scenario)
         OptimizerSettings.from_scenario(scenario)
 

@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 from datetime import datetime, timezone
+from pathlib import Path
 
 import pytest
 import yaml
 
 from pdf_planner.core.scenario import (ScenarioError, apply_overrides, default_scenario_path,
                                        load_scenario, scenario_from_mapping)
+from pdf_planner.core.settings import field_paths, reference_markdown
 
 
 def paper_raw() -> dict:
@@ -18,9 +20,9 @@ def test_paper_mission_loads_with_the_papers_numbers():
     scenario = load_scenario(default_scenario_path())
     assert (scenario.roi.length_x_m, scenario.roi.length_y_m) == (90000.0, 82510.0)
     assert scenario.time.step_count == 9 * 3600
-    assert scenario.section('fleet')['count'] == 12
-    assert scenario.section('fleet')['fov_radius_m'] == 5000.0
-    assert scenario.section('planner')['repulsion_gain'] == 200.0
+    assert scenario.settings.fleet.count == 12
+    assert scenario.settings.fleet.fov_radius_m == 5000.0
+    assert scenario.settings.planner.repulsion_gain == 200.0
 
 
 @pytest.mark.parametrize(('path', 'value', 'message'), [
@@ -45,10 +47,43 @@ def test_bad_shared_fields_are_refused_by_name(path, value, message):
         scenario_from_mapping(raw)
 
 
+REQUIRED_BY_THE_PAPER_SCENARIO = {
+    'name', 'seed', 'roi.length_x_m', 'roi.length_y_m', 'time.end_s',
+    'fleet.initial_positions_m', 'obstacles.polygons_m', 'mixture.components',
+    'roi.lon_east_deg', 'roi.lat_north_deg'}
+"""What the paper's scenario must say that the settings' defaults do not: the required fields,
+its fleet, obstacles and mixture, and W's east and north bounds (checked, for the reader)."""
+
+
+def test_the_settings_defaults_are_the_packaged_scenario():
+    full = paper_raw()
+    minimal: dict = {}
+    for dotted in REQUIRED_BY_THE_PAPER_SCENARIO:
+        *parents, leaf = dotted.split('.')
+        source, target = full, minimal
+        for part in parents:
+            source, target = source[part], target.setdefault(part, {})
+        target[leaf] = source[leaf]
+    assert scenario_from_mapping(minimal).settings == scenario_from_mapping(full).settings
+    assert scenario_from_mapping(minimal).settings.planner.attraction == 'goals'
+    assert scenario_from_mapping(minimal).settings.planner.far_field_pull == 2.0
+
+
+def test_overrides_name_fields_of_the_tree_even_where_the_scenario_leaves_them_out():
+    raw = paper_raw()
+    del raw['planner']['cutout']
+    changed = apply_overrides(raw, ['planner.cutout=hard', 'current.hfradar.path=[a.nc, b.nc]'])
+    settings = scenario_from_mapping(changed).settings
+    assert settings.planner.cutout == 'hard' and settings.current.hfradar.path == ('a.nc', 'b.nc')
+    with pytest.raises(ScenarioError, match=r"--set planner.cutot: no field 'cutot'; did you mean "
+                                            r"'cutout'"):
+        apply_overrides(raw, ['planner.cutot=hard'])
+
+
 def test_missing_section_and_unreadable_file(tmp_path):
     raw = paper_raw()
     del raw['time']
-    with pytest.raises(ScenarioError, match=r'scenario\.time: missing'):
+    with pytest.raises(ScenarioError, match=r'^time: missing'):
         scenario_from_mapping(raw)
     with pytest.raises(ScenarioError, match='cannot read'):
         load_scenario(tmp_path / 'absent.yaml')
@@ -77,3 +112,11 @@ def test_the_start_time_is_taken_as_utc(given):
     assert scenario_from_mapping(raw).time.start_utc == datetime(2012, 6, 1, 1, 0,
                                                                  tzinfo=timezone.utc)
     assert load_scenario(default_scenario_path()).time.start_utc is None
+
+
+def test_the_scenario_reference_in_docs_is_generated_from_the_tree():
+    reference = Path(__file__).resolve().parents[4] / 'docs' / 'scenario.md'
+    assert reference.read_text(encoding='utf-8') == reference_markdown(), (
+        'docs/scenario.md is stale: python -m pdf_planner.core.settings > docs/scenario.md')
+    for dotted in field_paths():
+        assert f'`{dotted.rpartition(".")[2]}`' in reference_markdown(), dotted

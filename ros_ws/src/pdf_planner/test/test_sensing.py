@@ -51,7 +51,7 @@ def test_an_auv_inside_an_obstacle_senses_it_and_none_is_a_no_op():
 def test_the_paper_obstacles_are_sensed_within_10_km():
     scenario = load_scenario(default_scenario_path())
     sensor = ObstacleSensor.from_scenario(scenario)
-    initial = np.asarray(scenario.section('fleet')['initial_positions_m'], dtype=float)
+    initial = np.asarray(scenario.settings.fleet.initial_positions_m, dtype=float)
     assert sensor.update(initial) == []              # the start line is > 10 km from all five
     assert sensor.update(np.array([[24000.0, 18500.0]])) == [(0, 0)]   # 9.5 km south of B_1
 
@@ -109,7 +109,7 @@ def test_events_are_frozen():
 def test_the_paper_monitor_loads_and_sees_the_start_line_clear():
     scenario = load_scenario(default_scenario_path())
     monitor = CollisionMonitor.from_scenario(scenario)
-    initial = np.asarray(scenario.section('fleet')['initial_positions_m'], dtype=float)
+    initial = np.asarray(scenario.settings.fleet.initial_positions_m, dtype=float)
     assert monitor.check(initial, np.ones(len(initial), dtype=bool)) == []
     assert monitor.collision_distance_m == 100.0 and monitor.auv_radius_m == 50.0
 

@@ -10,6 +10,7 @@ import yaml
 
 from pdf_planner.core.scenario import (ScenarioError, default_scenario_path, load_scenario,
                                        scenario_from_mapping)
+from pdf_planner.core.settings import VehicleSettings
 from pdf_planner.core.vehicle import FleetDynamics, VehicleParameters, wrap_angle
 
 PARAMS = VehicleParameters.from_scenario(load_scenario(default_scenario_path()))
@@ -235,11 +236,17 @@ def test_bad_vehicle_parameters_are_refused_by_field(section, key, value, messag
         VehicleParameters.from_scenario(scenario_from_mapping(raw))
 
 
-def test_missing_vehicle_fields_are_named():
+def test_missing_vehicle_fields_take_the_settings_default_and_unknown_ones_are_named():
     raw = paper_raw()
+    raw['vehicle']['course_kd_s'] = 0.75
+    assert VehicleParameters.from_scenario(scenario_from_mapping(raw)).course_kd_s == 0.75
     del raw['vehicle']['course_kd_s']
-    with pytest.raises(ScenarioError, match=r'vehicle\.course_kd_s: missing'):
-        VehicleParameters.from_scenario(scenario_from_mapping(raw))
+    assert VehicleParameters.from_scenario(scenario_from_mapping(raw)).course_kd_s == \
+        VehicleSettings().course_kd_s
+    raw['vehicle']['course_kd'] = 0.75
+    with pytest.raises(ScenarioError, match=r"vehicle\.course_kd: unknown field; did you mean "
+                                            r"'course_kd_s'"):
+        scenario_from_mapping(raw)
     raw = paper_raw()
     raw['vehicle']['damping_surge_linear_nspm'] = 0.0
     raw['vehicle']['damping_surge_quadratic_kgpm'] = 0.0

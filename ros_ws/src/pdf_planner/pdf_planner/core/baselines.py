@@ -10,34 +10,24 @@ import numpy as np
 
 from pdf_planner.core.geometry import polygon_distances
 from pdf_planner.core.mixture import GaussianMixture
-from pdf_planner.core.potential import LENGTH_SCALE_M, PotentialField
-from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float
-
-MODES = ('pdf', 'static', 'lloyd')
-"""planner.mode: pdf (eqs. 13-22), static (hold station), lloyd (centroidal Voronoi)."""
+from pdf_planner.core.potential import LENGTH_SCALE_M, PLANNER_DEFAULTS, PotentialField
+from pdf_planner.core.scenario import Roi, Scenario
 
 
 @dataclass(frozen=True)
 class BaselineSettings:
     """The `planner` fields of the baselines."""
 
-    mode: str = 'pdf'
-    time_constant_s: float = 300.0    # speed = min(V, distance / this) toward the goal point
-    lloyd_cell_m: float = 1000.0      # grid on which Voronoi cells and centroids are computed
+    mode: str = PLANNER_DEFAULTS.mode          # pdf (no baseline), static or lloyd
+    time_constant_s: float = PLANNER_DEFAULTS.baseline_time_constant_s
+    lloyd_cell_m: float = PLANNER_DEFAULTS.lloyd_cell_m
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> BaselineSettings:
-        """Read planner.mode, planner.baseline_time_constant_s, planner.lloyd_cell_m."""
-        section = scenario.section('planner')
-        mode = section.get('mode', 'pdf')
-        if mode not in MODES:
-            raise ScenarioError(f'planner.mode: expected one of {MODES}, got {mode!r}')
-        return cls(mode=mode,
-                   time_constant_s=as_float(section.get('baseline_time_constant_s', 300.0),
-                                            'planner.baseline_time_constant_s',
-                                            strictly_positive=True),
-                   lloyd_cell_m=as_float(section.get('lloyd_cell_m', 1000.0),
-                                         'planner.lloyd_cell_m', strictly_positive=True))
+        """planner.mode, planner.baseline_time_constant_s, planner.lloyd_cell_m."""
+        planner = scenario.settings.planner
+        return cls(mode=planner.mode, time_constant_s=planner.baseline_time_constant_s,
+                   lloyd_cell_m=planner.lloyd_cell_m)
 
 
 def approach(position_m: np.ndarray, goal_m: np.ndarray, *, speed_max_mps: float,

@@ -12,10 +12,10 @@ from scipy.special import comb, gammaln
 
 from pdf_planner.core.geometry import segment_distances
 from pdf_planner.core.mixture import GaussianMixture
-from pdf_planner.core.scenario import (
-    Roi, Scenario, ScenarioError, as_float, as_int, require)
+from pdf_planner.core.scenario import Roi, Scenario, ScenarioError
+from pdf_planner.core.settings import TrackDetectionSettings, choices_of
 
-FORMULAS = ('binomial', 'poisson')
+FORMULAS = choices_of(TrackDetectionSettings, 'formula')
 """binomial: exact Bernoulli trials; poisson: the paper's eq. 8, valid for n >> 1, phi << 1.
 
 At n = 12, k = 3 the two differ by 28 %, 9 % and 7 % at phi = 0.01, 0.1 and 0.3; on the paper
@@ -411,62 +411,36 @@ def parse_track_detection(scenario: Scenario) -> tuple[TrackModel, dict[str, Any
     Raises:
         ScenarioError: naming the offending field of `track_detection` or `fleet`.
     """
-    section = scenario.section('track_detection')
-    fleet = scenario.section('fleet')
-    where = 'track_detection'
-    heading_samples = as_int(require(section, 'heading_samples', where),
-                             f'{where}.heading_samples', minimum=1)
-    speed_min = as_float(require(section, 'target_speed_min_mps', where),
-                         f'{where}.target_speed_min_mps', minimum=0.0)
-    speed_max = as_float(require(section, 'target_speed_max_mps', where),
-                         f'{where}.target_speed_max_mps', minimum=0.0)
-    if speed_max < speed_min:
-        raise ScenarioError(f'{where}.target_speed_max_mps: must be >= target_speed_min_mps '
-                            f'({speed_min:g}), got {speed_max:g}')
+    section = scenario.settings.track_detection
+    fleet = scenario.settings.fleet
     track = TrackModel.create(
-        duration_s=as_float(require(section, 'track_duration_s', where),
-                            f'{where}.track_duration_s', strictly_positive=True),
-        speed_min_mps=speed_min, speed_max_mps=speed_max,
-        speed_samples=as_int(require(section, 'speed_samples', where),
-                             f'{where}.speed_samples', minimum=1),
-        heading_samples=heading_samples,
-        heading_weights=_heading_weights(require(section, 'heading_distribution', where),
-                                         heading_samples))
-    cells = require(section, 'grid_cells', where)
-    if not isinstance(cells, list) or len(cells) != 2:
-        raise ScenarioError(f'{where}.grid_cells: expected [nx, ny], got {cells!r}')
+        duration_s=section.track_duration_s, speed_min_mps=section.target_speed_min_mps,
+        speed_max_mps=section.target_speed_max_mps, speed_samples=section.speed_samples,
+        heading_samples=section.heading_samples,
+        heading_weights=_heading_weights(section.heading_distribution,
+                                         section.heading_samples))
     settings: dict[str, Any] = {
-        'radius_m': as_float(require(fleet, 'fov_radius_m', 'fleet'), 'fleet.fov_radius_m',
-                             strictly_positive=True),
-        'sensor_count': as_int(require(fleet, 'count', 'fleet'), 'fleet.count', minimum=1),
-        'required_detections': as_int(require(section, 'required_detections', where),
-                                      f'{where}.required_detections', minimum=1),
-        'grid_cells': tuple(as_int(value, f'{where}.grid_cells', minimum=2)
-                            for value in cells),
-        'start_stride': as_int(section.get('start_stride', 4), f'{where}.start_stride',
-                               minimum=1),
-        'formula': require(section, 'formula', where),
+        'radius_m': fleet.fov_radius_m, 'sensor_count': fleet.count,
+        'required_detections': section.required_detections,
+        'grid_cells': section.grid_cells, 'start_stride': section.start_stride,
+        'formula': section.formula,
     }
-    if settings['formula'] not in FORMULAS:
-        raise ScenarioError(f'{where}.formula: expected one of {FORMULAS}, '
-                            f'got {settings["formula"]!r}')
     try:
         check_coverage_settings(**settings)
     except ValueError as error:
-        raise ScenarioError(f'{where}: {error}') from None
+        raise ScenarioError(f'track_detection: {error}') from None
     return track, settings
 
 
-def _heading_weights(raw: Any, count: int) -> np.ndarray | None:
-    """`track_detection.heading_distribution`: 'uniform' (None) or a list of count weights."""
+def _heading_weights(distribution: str | tuple[float, ...], count: int) -> np.ndarray | None:
+    """`track_detection.heading_distribution`: 'uniform' (None) or count weights."""
     field = 'track_detection.heading_distribution'
-    if raw == 'uniform':
+    if distribution == 'uniform':
         return None
-    if not isinstance(raw, list) or len(raw) != count:
+    if len(distribution) != count:
         raise ScenarioError(f"{field}: expected 'uniform' or a list of {count} weights, "
-                            f'got {raw!r}')
-    weights = np.array([as_float(value, f'{field}[{index}]', minimum=0.0)
-                        for index, value in enumerate(raw)])
+                            f'got {list(distribution)!r}')
+    weights = np.array(distribution, dtype=float)
     if weights.sum() <= 0.0:
         raise ScenarioError(f'{field}: weights cannot normalize, they sum to 0')
     return weights

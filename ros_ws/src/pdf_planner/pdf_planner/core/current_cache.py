@@ -17,7 +17,8 @@ from typing import Callable, Sequence
 import numpy as np
 from numba import njit
 
-from pdf_planner.core.scenario import Roi, Scenario, as_float, as_int
+from pdf_planner.core.scenario import Roi, Scenario
+from pdf_planner.core.settings import PlannerSettings
 
 REACH_MARGIN = 1.2
 """The grid spans this times the distance the AUV can cover at its commanded speed."""
@@ -25,21 +26,16 @@ REACH_MARGIN = 1.2
 
 @dataclass(frozen=True)
 class CurrentCacheSettings:
-    """Scenario `planner.current_horizon_s` and `planner.current_grid_points`."""
+    """planner.current_horizon_s and planner.current_grid_points."""
 
-    horizon_s: float = 600.0
-    grid_points: int = 5
+    horizon_s: float = PlannerSettings().current_horizon_s
+    grid_points: int = PlannerSettings().current_grid_points
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> CurrentCacheSettings:
-        """Validate the two keys (optional); ScenarioError names a bad one."""
-        section = scenario.section('planner')
-        defaults = cls()
-        return cls(
-            horizon_s=as_float(section.get('current_horizon_s', defaults.horizon_s),
-                               'planner.current_horizon_s', strictly_positive=True),
-            grid_points=as_int(section.get('current_grid_points', defaults.grid_points),
-                               'planner.current_grid_points', minimum=2))
+        """The two fields of the scenario's planner section."""
+        planner = scenario.settings.planner
+        return cls(horizon_s=planner.current_horizon_s, grid_points=planner.current_grid_points)
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,8 @@ from typing import Any, Callable
 import numpy as np
 
 from pdf_planner.core.ocean import OceanField, points_and_times, sample_grid
-from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, as_int, require
+from pdf_planner.core.scenario import Roi, Scenario, ScenarioError
+from pdf_planner.core.settings import CurrentSettings
 
 ARRAYS = ('w1', 'b1', 'w2', 'b2', 'input_min', 'input_max', 'target_min', 'target_max')
 
@@ -314,42 +315,6 @@ def train_trainbr(inputs: np.ndarray, targets: np.ndarray, *, hidden_units: int,
 CACHE_FORMAT = 1   # bump when training changes, so cached models are not reused
 
 
-@dataclass(frozen=True)
-class CurrentSettings:
-    """The scenario's `current` section: what to train eq. 20 on and which queries to answer."""
-
-    hidden_units: int
-    training_grid: tuple[int, int]
-    training_interval_s: float
-    max_epochs: int
-    init_seed: int
-    query_margin_m: float
-    query_margin_s: float
-
-    @classmethod
-    def from_scenario(cls, scenario: Scenario) -> CurrentSettings:
-        """Validate the `current` section (the ocean's own fields are read by ocean.py)."""
-        section = scenario.section('current')
-        grid = require(section, 'training_grid', 'current')
-        if not isinstance(grid, (list, tuple)) or len(grid) != 2:
-            raise ScenarioError(f'current.training_grid: expected [nx, ny], got {grid!r}')
-        return cls(
-            hidden_units=as_int(require(section, 'hidden_units', 'current'),
-                                'current.hidden_units', minimum=1),
-            training_grid=(as_int(grid[0], 'current.training_grid[0]', minimum=2),
-                           as_int(grid[1], 'current.training_grid[1]', minimum=2)),
-            training_interval_s=as_float(
-                require(section, 'training_interval_s', 'current'), 'current.training_interval_s',
-                strictly_positive=True),
-            max_epochs=as_int(section.get('max_epochs', TrainbrOptions.max_epochs),
-                              'current.max_epochs', minimum=1),
-            init_seed=as_int(section.get('init_seed', 0), 'current.init_seed', minimum=0),
-            query_margin_m=as_float(section.get('query_margin_m', 10000.0),
-                                    'current.query_margin_m', minimum=0.0),
-            query_margin_s=as_float(section.get('query_margin_s', 3600.0),
-                                    'current.query_margin_s', minimum=0.0))
-
-
 def training_set(scenario: Scenario, ocean: OceanField,
                  settings: CurrentSettings) -> tuple[np.ndarray, np.ndarray]:
     """The forecast eq. 20 is trained on: the ocean on the training grid every interval.
@@ -373,14 +338,13 @@ def training_set(scenario: Scenario, ocean: OceanField,
 def training_cache_key(scenario: Scenario) -> str:
     """Hash of everything the trained model depends on (16 hex digits), to key a model cache:
     for HF radar, every file of the set with its size and modification time."""
-    current = scenario.section('current')
-    hfradar = current.get('hfradar') or {}
+    current = scenario.settings.current
     data_files = None
-    if current.get('source') == 'hfradar' and hfradar.get('path'):
+    if current.source == 'hfradar' and current.hfradar.path:
         from pdf_planner.core.hfradar import resolve_sources
         base_dir = None if scenario.source_path is None else scenario.source_path.parent
         try:
-            sources = resolve_sources(hfradar['path'], base_dir)
+            sources = resolve_sources(current.hfradar.path, base_dir)
         except ValueError as error:
             sources = [str(error)]
         data_files = []
@@ -389,9 +353,9 @@ def training_cache_key(scenario: Scenario) -> str:
             stat = path.stat() if '://' not in source and path.is_file() else None
             data_files.append([str(path.resolve()), stat.st_size, stat.st_mtime_ns]
                               if stat else source)
-    key = {'format': CACHE_FORMAT, 'seed': scenario.seed, 'current': current,
-           'roi': scenario.section('roi'), 'time': scenario.section('time'),
-           'data_file': data_files}
+    settings = scenario.settings
+    key = {'format': CACHE_FORMAT, 'seed': settings.seed, 'current': asdict(settings.current),
+           'roi': asdict(settings.roi), 'time': asdict(settings.time), 'data_file': data_files}
     text = json.dumps(key, sort_keys=True, default=str)
     return hashlib.sha256(text.encode('utf-8')).hexdigest()[:16]
 

@@ -23,12 +23,8 @@ import numpy as np
 
 from pdf_planner.core.geometry import polygon_distances
 from pdf_planner.core.mixture import GaussianMixture
-from pdf_planner.core.scenario import (Roi, Scenario, ScenarioError, as_float, as_int, as_points,
-                                       require)
+from pdf_planner.core.scenario import Roi, Scenario, ScenarioError
 from pdf_planner.core.sensing import scenario_polygons
-
-RULES = ('listed', 'grid', 'sampled')
-"""fleet.initial_positions."""
 
 SAMPLING_ROUNDS = 1000
 """Rounds of redrawing before a sampled deployment gives up."""
@@ -120,26 +116,22 @@ class Deployment:
         Raises:
             ScenarioError: naming the field and the AUV at fault.
         """
-        fleet = scenario.section('fleet')
-        count = as_int(require(fleet, 'count', 'fleet'), 'fleet.count', minimum=1)
-        rule = fleet.get('initial_positions', 'listed')
-        if rule not in RULES:
-            raise ScenarioError(f'fleet.initial_positions: expected one of {RULES}, '
-                                f'got {rule!r}')
-        clearance = max(
-            as_float(fleet.get('clearance_m', 0.0), 'fleet.clearance_m', minimum=0.0),
-            as_float(require(scenario.section('planner'), 'auv_radius_m', 'planner'),
-                     'planner.auv_radius_m', minimum=0.0))
-        separation = as_float(scenario.section('obstacles').get('collision_distance_m', 0.0),
-                              'obstacles.collision_distance_m', minimum=0.0)
+        settings = scenario.settings
+        fleet = settings.fleet
+        count, rule = fleet.count, fleet.initial_positions
+        clearance = max(fleet.clearance_m, settings.planner.auv_radius_m)
+        separation = settings.obstacles.collision_distance_m
         try:
             polygons = tuple(scenario_polygons(scenario))
         except ValueError as error:
             raise ScenarioError(str(error)) from None
         listed = None
         if rule == 'listed':
-            listed = as_points(require(fleet, 'initial_positions_m', 'fleet'),
-                               'fleet.initial_positions_m')
+            if fleet.initial_positions_m is None:
+                raise ScenarioError('fleet.initial_positions_m: missing (fleet.initial_positions '
+                                    'is listed); list the starts, or deploy by a rule: grid or '
+                                    'sampled')
+            listed = np.array(fleet.initial_positions_m, dtype=float)
             if len(listed) != count:
                 raise ScenarioError(
                     f'fleet.initial_positions_m: {len(listed)} positions listed for '

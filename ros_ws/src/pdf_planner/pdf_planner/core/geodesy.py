@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping
-
 import numpy as np
 
-from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, require
+from pdf_planner.core.scenario import Scenario
+from pdf_planner.core.settings import RoiSettings, ScenarioError
 
 EARTH_RADIUS_M = 6371008.8
 """Mean Earth radius (IUGG) [m]."""
@@ -37,13 +36,10 @@ class GeoFrame:
     lat_reference_deg: float       # latitude whose parallel keeps its length
 
     @classmethod
-    def from_roi(cls, section: Mapping[str, Any], roi: Roi) -> GeoFrame:
-        """The frame of the scenario's `roi` section over W; ScenarioError names a corner out of
-        range or an east / north bound that disagrees with the size."""
-        west = as_float(require(section, 'lon_west_deg', 'roi'), 'roi.lon_west_deg',
-                        minimum=-180.0, maximum=180.0)
-        south = as_float(require(section, 'lat_south_deg', 'roi'), 'roi.lat_south_deg',
-                         minimum=-89.0, maximum=89.0)
+    def from_roi(cls, roi: RoiSettings) -> GeoFrame:
+        """The frame of the scenario's `roi` over W; ScenarioError names an east or north bound
+        that disagrees with the corner and the size."""
+        west, south = roi.lon_west_deg, roi.lat_south_deg
         north = south + roi.length_y_m / METRES_PER_DEGREE
         frame = cls(lon_west_deg=west, lat_south_deg=south,
                     lat_reference_deg=0.5 * (south + north))
@@ -51,9 +47,9 @@ class GeoFrame:
         implied = {'lon_east_deg': (float(east), frame.metres_per_degree_east),
                    'lat_north_deg': (float(north), METRES_PER_DEGREE)}
         for name, (bound_deg, metres_per_degree) in implied.items():
-            if name not in section:
+            given = getattr(roi, name)
+            if given is None:
                 continue
-            given = as_float(section[name], f'roi.{name}')
             off_m = abs(given - bound_deg) * metres_per_degree
             if off_m > BOUNDS_TOLERANCE_M:
                 raise ScenarioError(
@@ -95,7 +91,7 @@ class GeoFrame:
 def scenario_anchoring(scenario: Scenario) -> dict[str, str]:
     """Where and when the scenario's mission lies on the Earth: the frame's anchoring and the
     UTC time of t_0 (ISO 8601, '' where the scenario gives none)."""
-    frame = GeoFrame.from_roi(scenario.section('roi'), scenario.roi)
+    frame = GeoFrame.from_roi(scenario.settings.roi)
     start = scenario.time.start_utc
     return {**frame.anchoring(),
             'start_utc': '' if start is None else start.isoformat().replace('+00:00', 'Z')}

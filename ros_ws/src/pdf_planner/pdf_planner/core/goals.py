@@ -22,46 +22,15 @@ of steered AUVs changes: once per snapshot in a mission, not per step.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Sequence
 
 import numpy as np
 from numba import njit
 
 from pdf_planner.core.geometry import polygon_distances
 from pdf_planner.core.mixture import FAR_FIELD_MIN_WEIGHT, GaussianMixture
-from pdf_planner.core.scenario import Roi, fields_from_section
-
-
-@dataclass(frozen=True)
-class GoalSettings:
-    """The `planner.goals` section."""
-
-    cell_m: float = 1000.0          # grid on which the maxima of f* are searched
-    exclusion_m: float = 5000.0     # radius each goal cuts out of f* before the next is picked
-    clearance_m: float = 5000.0     # goals keep this far from known C-obstacles and the walls
-    arrival_m: float = 1000.0       # the pull to the goal falls off linearly inside this
-
-    def __post_init__(self) -> None:
-        """Refuse values no goal can be picked with."""
-        for name in ('cell_m', 'exclusion_m', 'arrival_m'):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f'{name}: must be finite and > 0, got {value!r}')
-        if not math.isfinite(self.clearance_m) or self.clearance_m < 0.0:
-            raise ValueError(f'clearance_m: must be finite and >= 0, got {self.clearance_m!r}')
-
-    @classmethod
-    def from_section(cls, section: Mapping[str, Any] | None) -> GoalSettings:
-        """Validate the optional `planner.goals` mapping; missing keys take the defaults.
-
-        Raises:
-            ScenarioError: naming the offending field.
-        """
-        return cls(**fields_from_section(
-            section, 'planner.goals', cls(),
-            floats=('cell_m', 'exclusion_m', 'clearance_m', 'arrival_m'),
-            nonnegative=('clearance_m',)))
+from pdf_planner.core.scenario import Roi
+from pdf_planner.core.settings import GoalSettings
 
 
 @njit(cache=True)

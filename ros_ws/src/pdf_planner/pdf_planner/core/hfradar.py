@@ -15,6 +15,7 @@ import numpy as np
 from pdf_planner.core.geodesy import GeoFrame
 from pdf_planner.core.ocean import GriddedOcean
 from pdf_planner.core.scenario import Roi
+from pdf_planner.core.settings import HfRadarSettings
 
 SPEED_UNITS = {'m s-1': 1.0, 'm/s': 1.0, 'm.s-1': 1.0, 'meter second-1': 1.0,
                'meters/second': 1.0, 'meters second-1': 1.0, 'cm s-1': 0.01, 'cm/s': 0.01,
@@ -41,23 +42,11 @@ signal variance (their long_name)."""
 GDOP_VARIABLES = ('DOPx', 'DOPy')
 """HFRNet's geometric dilution of precision of the unweighted least-squares totals."""
 
-MAX_UNCERTAINTY = 0.6
-"""Default current.hfradar.max_uncertainty: cells whose u_err or v_err exceed it are masked.
-Rutgers' own threshold: the MARACOOS totals say "velocity measurements with u_err values over
-0.6 are of questionable quality" (u_err's comment) and flag them in QARTOD test qc306 ("OI
+DEFAULTS = HfRadarSettings()
+"""current.hfradar's defaults (core.settings): max_uncertainty 0.6 is Rutgers' own threshold,
+the MARACOOS totals saying "velocity measurements with u_err values over 0.6 are of
+questionable quality" (u_err's comment) and flagging them in QARTOD test qc306 ("OI
 Uncertainty Threshold [OIuncert Uerr 0.6]")."""
-
-MAX_FILL_M = 10000.0
-"""Default current.hfradar.max_fill_m: nearest-cell filling spreads a value no farther; a cell
-farther from every valid one is unknown, its current zero."""
-
-MIN_KNOWN_FRACTION = 0.5
-"""Default current.hfradar.min_known_fraction: a time is used only if this share of W's cells
-lies within max_fill_m of a valid cell."""
-
-MAX_TIME_GAP_S = 3600.0
-"""Default current.hfradar.max_time_gap_s: the longest stretch of the mission without a time
-kept (HF-radar totals come hourly)."""
 
 NETCDF_SUFFIXES = ('.nc', '.nc4', '.cdf', '.netcdf')
 """Files a directory given as current.hfradar.path contributes."""
@@ -141,7 +130,7 @@ def anchored_paths(spec: Any, base_dir: Path) -> Any:
 
 
 def read_totals(source: str, *, gdop_max: float | None = None,
-                max_uncertainty: float | None = MAX_UNCERTAINTY) -> Totals:
+                max_uncertainty: float | None = None) -> Totals:
     """Read one totals file (or URL) as published, with no edits by hand.
 
     u and v may have any singleton axis besides time, lat and lon (RU COOL's one-level depth
@@ -359,11 +348,11 @@ def _utc_text(posix_s: float) -> str:
 
 
 def load_hfradar(path: Any, *, frame: GeoFrame, roi: Roi, gdop_max: float | None = None,
-                 max_uncertainty: float | None = MAX_UNCERTAINTY,
-                 start_time: datetime | None = None, max_fill_m: float = MAX_FILL_M,
-                 min_known_fraction: float = MIN_KNOWN_FRACTION,
+                 max_uncertainty: float | None = DEFAULTS.max_uncertainty,
+                 start_time: datetime | None = None, max_fill_m: float = DEFAULTS.max_fill_m,
+                 min_known_fraction: float = DEFAULTS.min_known_fraction,
                  mission_s: tuple[float, float] | None = None,
-                 max_time_gap_s: float = MAX_TIME_GAP_S,
+                 max_time_gap_s: float = DEFAULTS.max_time_gap_s,
                  base_dir: Path | None = None) -> GriddedOcean:
     """The HF-radar current over W from the totals path names (resolve_sources, read_totals,
     merge_totals), as the ground truth the AUVs feel and eq. 20 learns.

@@ -24,43 +24,16 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping
 
 import numpy as np
 
 from pdf_planner.core.potential import PotentialField
-from pdf_planner.core.scenario import fields_from_section
+from pdf_planner.core.settings import EscapeParams
 
 FILL_MARGIN = 1e-2
 """A flooded cell must lie below the trap's floor by this fraction of what the trap's attraction
 changes U by over one cell, so the margin is in the attraction's own units: eq. 15 alone is
 ~1e-7 per cell far from the modes, a far field ~0.2."""
-
-
-@dataclass(frozen=True)
-class EscapeParams:
-    """Detection and escape parameters (scenario `planner.escape`)."""
-
-    window_steps: int = 600          # sliding window of the detector [steps]
-    progress_ratio: float = 0.25     # net displacement / path length below this: no progress
-    opposition_ratio: float = 0.25   # obstacle force against the attraction, relative
-    station_tolerance: float = 0.5   # |grad log f*| r below this: on station at a mode
-    fill_cell_m: float = 1000.0      # grid of the filling flood
-    fill_radius_m: float = 30000.0   # half-width of that grid around the trap
-    escape_gain: float = 2.0         # pull along the fill path, relative to the trap's attraction
-    kick_steps: int = 120            # duration of a random-walk kick [steps]
-
-    @classmethod
-    def from_section(cls, section: Mapping[str, Any] | None) -> EscapeParams:
-        """Validate the optional `planner.escape` mapping; missing keys take the defaults.
-
-        Raises:
-            ScenarioError: naming the offending field.
-        """
-        return cls(**fields_from_section(
-            section, 'planner.escape', cls(), integers=('window_steps', 'kick_steps'),
-            floats=('progress_ratio', 'opposition_ratio', 'station_tolerance', 'fill_cell_m',
-                    'fill_radius_m', 'escape_gain')))
 
 
 def flood_exit(values: np.ndarray, start: tuple[int, int], *,

@@ -10,8 +10,7 @@ from numba import njit
 from pdf_planner.core.deployment import Deployment
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.ocean import OceanField, ocean_from_scenario
-from pdf_planner.core.scenario import (Scenario, as_float, default_scenario_path, load_scenario,
-                                       require)
+from pdf_planner.core.scenario import Scenario, default_scenario_path, load_scenario
 from pdf_planner.core.sensing import (BOUNDARY, OBSTACLE, CollisionEvent, CollisionMonitor,
                                       ObstacleSensor, scenario_polygons)
 from pdf_planner.core.vehicle import FleetDynamics, VehicleParameters
@@ -51,10 +50,8 @@ class MissionSetup:
             scenario: the mission.
             goal_pdf: f*(x, t_0), which a sampled deployment (core.deployment) draws from.
         """
-        fleet = scenario.section('fleet')
         positions = Deployment.from_scenario(scenario).positions(goal_pdf)
-        speed = as_float(require(fleet, 'speed_mps', 'fleet'), 'fleet.speed_mps',
-                         strictly_positive=True)
+        speed = scenario.settings.fleet.speed_mps
         centre = np.array([scenario.roi.length_x_m, scenario.roi.length_y_m]) / 2.0
         towards_centre = np.arctan2(centre[1] - positions[:, 1], centre[0] - positions[:, 0])
         dynamics = FleetDynamics(params=VehicleParameters.from_scenario(scenario),

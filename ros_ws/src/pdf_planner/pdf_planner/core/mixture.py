@@ -9,8 +9,8 @@ import numpy as np
 from numba import njit
 from scipy.special import ndtr, owens_t
 
-from pdf_planner.core.scenario import (
-    Roi, Scenario, ScenarioError, as_float, as_int, as_points, require)
+from pdf_planner.core.scenario import Roi, Scenario, ScenarioError
+from pdf_planner.core.settings import ComponentSettings
 
 WEIGHT_SUM_TOLERANCE = 1e-6
 """How far from 1 the weights of a snapshot may sum before they are rejected."""
@@ -375,16 +375,13 @@ class MixtureSchedule:
         Raises:
             ScenarioError: naming the offending field.
         """
-        section = scenario.section('mixture')
-        count = as_int(require(section, 'collocation_count', 'mixture'),
-                       'mixture.collocation_count', minimum=1)
-        raw_components = require(section, 'components', 'mixture')
-        if not isinstance(raw_components, list) or not raw_components:
+        section = scenario.settings.mixture
+        count = section.collocation_count
+        if not section.components:
             raise ScenarioError('mixture.components: expected a non-empty list')
-        components = [_parse_component(raw, f'mixture.components[{index}]', scenario.roi)
-                      for index, raw in enumerate(raw_components)]
-        weights = _parse_weights(section.get('weights'), count=count,
-                                 component_count=len(components))
+        components = [_parse_component(component, f'mixture.components[{index}]', scenario.roi)
+                      for index, component in enumerate(section.components)]
+        weights = _parse_weights(section.weights, count=count, component_count=len(components))
         return cls(roi=scenario.roi, components=components,
                    times_s=collocation_times(scenario.time.start_s, scenario.time.end_s, count),
                    weights=weights)
@@ -436,37 +433,36 @@ class MixtureSchedule:
         return self.snapshot(time_s, self.weights_at(time_s))
 
 
-def _parse_component(raw: Any, where: str, roi: Roi) -> ComponentKeyFrames:
-    """Validate one `mixture.components[i]` entry: its key frames, in time order."""
-    frames = require(raw, 'key_frames', where)
-    if not isinstance(frames, list) or not frames:
+def _parse_component(component: ComponentSettings, where: str,
+                     roi: Roi) -> ComponentKeyFrames:
+    """Check one `mixture.components[i]`: key frames in time order, means in W, positive
+    definite covariances, mass inside W."""
+    if not component.key_frames:
         raise ScenarioError(f'{where}.key_frames: expected a non-empty list')
     times, means, covariances = [], [], []
-    for index, frame in enumerate(frames):
+    for index, frame in enumerate(component.key_frames):
         field = f'{where}.key_frames[{index}]'
-        time_s = as_float(require(frame, 'time_s', field), f'{field}.time_s')
-        mean = as_points([require(frame, 'mean_m', field)], f'{field}.mean_m', count=1)[0]
+        mean = np.array(frame.mean_m, dtype=float)
         if not roi.contains(mean):
             raise ScenarioError(f'{field}.mean_m: {mean.tolist()} lies outside the ROI '
                                 f'[0, {roi.length_x_m:g}] x [0, {roi.length_y_m:g}]')
-        covariance = as_points(require(frame, 'covariance_m2', field), f'{field}.covariance_m2',
-                               count=2)
+        covariance = np.array(frame.covariance_m2, dtype=float)
         try:
             check_covariances(covariance[np.newaxis], f'{field}.covariance_m2')
         except ValueError as error:
             raise ScenarioError(str(error).replace('covariance_m2[0]', 'covariance_m2')) from None
-        if times and time_s <= times[-1]:
+        if times and frame.time_s <= times[-1]:
             raise ScenarioError(f'{field}.time_s: key frames must be in increasing time order')
-        times.append(time_s)
+        times.append(frame.time_s)
         means.append(mean)
         covariances.append(covariance)
-    component = ComponentKeyFrames(times_s=np.array(times), means_m=np.array(means),
-                                   covariances_m2=np.array(covariances))
-    mass = rectangle_masses(component.means_m, component.covariances_m2, roi)
+    keyed = ComponentKeyFrames(times_s=np.array(times), means_m=np.array(means),
+                               covariances_m2=np.array(covariances))
+    mass = rectangle_masses(keyed.means_m, keyed.covariances_m2, roi)
     if np.any(mass < MIN_COMPONENT_MASS):
         raise ScenarioError(f'{where}.key_frames[{int(np.argmin(mass))}]: component has no '
                             f'mass inside the ROI')
-    return component
+    return keyed
 
 
 def _parse_weights(raw: Any, *, count: int, component_count: int) -> np.ndarray:
@@ -482,8 +478,6 @@ def _parse_weights(raw: Any, *, count: int, component_count: int) -> np.ndarray:
     if weights.shape != (count, component_count):
         raise ScenarioError(f'mixture.weights: expected {component_count} weights or '
                             f'{count} rows of them, got shape {weights.shape}')
-    if not np.all(np.isfinite(weights)):
-        raise ScenarioError('mixture.weights: contains NaN or inf')
     if np.any(weights < 0.0):
         raise ScenarioError('mixture.weights: must be >= 0')
     sums = weights.sum(axis=1, keepdims=True)

@@ -2,15 +2,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Protocol, Sequence
 
 import numpy as np
 
 from pdf_planner.core.geodesy import GeoFrame
-from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, as_int, require
-
-M2_PERIOD_S = 12.4206012 * 3600.0   # principal lunar semi-diurnal tide
+from pdf_planner.core.scenario import Roi, Scenario, ScenarioError
+from pdf_planner.core.settings import ShelfFlowParams
 
 
 class OceanField(Protocol):
@@ -35,46 +33,6 @@ def points_and_times(points: np.ndarray, t: float | np.ndarray) -> tuple[np.ndar
     if times.ndim not in (0, 1) or (times.ndim == 1 and len(times) != len(points)):
         raise ValueError(f't: expected a scalar or shape ({len(points)},), got {times.shape}')
     return points, times
-
-
-@dataclass(frozen=True)
-class ShelfFlowParams:
-    """Parameters of the synthetic shelf flow (scenario `current.synthetic`)."""
-
-    mean_speed_mps: float = 0.27       # along-shelf current at the ROI centre
-    mean_heading_deg: float = 215.0    # direction it flows toward, clockwise from north
-    mean_shear_fraction: float = 0.15  # along-shelf speed grows offshore by up to this fraction
-    tide_major_mps: float = 0.08       # M2 tidal-ellipse semi-major axis
-    tide_minor_mps: float = 0.03       # semi-minor axis (counter-clockwise rotation if > 0)
-    tide_heading_deg: float = 125.0    # direction of the major axis, clockwise from north
-    tide_period_s: float = M2_PERIOD_S
-    eddy_count: int = 3
-    eddy_speed_mps: float = 0.06       # peak swirl speed of the largest eddy
-    eddy_radius_m: float = 18000.0     # radius of peak swirl
-    eddy_drift_mps: float = 0.05       # eddies drift down-shelf at this speed
-
-    @classmethod
-    def from_section(cls, section: Mapping[str, Any]) -> ShelfFlowParams:
-        """Validate the scenario's `current.synthetic` mapping; missing keys keep the defaults."""
-        where = 'current.synthetic'
-        if not isinstance(section, Mapping):
-            raise ScenarioError(f'{where}: expected a mapping, got {type(section).__name__}')
-        known = cls.__dataclass_fields__
-        unknown = sorted(set(section) - set(known))
-        if unknown:
-            raise ScenarioError(f'{where}.{unknown[0]}: unknown field')
-        values: dict[str, Any] = {}
-        for key, value in section.items():
-            field = f'{where}.{key}'
-            if key == 'eddy_count':
-                values[key] = as_int(value, field, minimum=0)
-            elif key in ('tide_period_s', 'eddy_radius_m'):
-                values[key] = as_float(value, field, strictly_positive=True)
-            elif key.endswith('_deg') or key in ('mean_shear_fraction', 'tide_minor_mps'):
-                values[key] = as_float(value, field)
-            else:
-                values[key] = as_float(value, field, minimum=0.0)
-        return cls(**values)
 
 
 def _unit_toward(heading_deg: float) -> np.ndarray:
@@ -268,36 +226,21 @@ def ocean_from_scenario(scenario: Scenario) -> OceanField:
     HF radar is read by core.hfradar, which builds on this module's GriddedOcean: it is
     imported here, where it is asked for.
     """
-    section = scenario.section('current')
-    source = require(section, 'source', 'current')
-    if source == 'synthetic':
+    current = scenario.settings.current
+    if current.source == 'synthetic':
         return SyntheticShelfOcean(
             length_x_m=scenario.roi.length_x_m, length_y_m=scenario.roi.length_y_m,
-            seed=scenario.seed,
-            params=ShelfFlowParams.from_section(section.get('synthetic') or {}))
-    if source != 'hfradar':
-        raise ScenarioError(f'current.source: expected synthetic or hfradar, got {source!r}')
+            seed=scenario.seed, params=current.synthetic)
     from pdf_planner.core import hfradar as radar
-    settings = require(section, 'hfradar', 'current')
-    path = require(settings, 'path', 'current.hfradar')
-
-    def bound(key: str, default: float | None, **limits: Any) -> float | None:
-        value = settings.get(key, default)
-        return None if value is None else as_float(value, f'current.hfradar.{key}', **limits)
-
+    settings = current.hfradar
     try:
         return radar.load_hfradar(
-            path, frame=GeoFrame.from_roi(scenario.section('roi'), scenario.roi),
-            roi=scenario.roi, gdop_max=bound('gdop_max', None, strictly_positive=True),
-            max_uncertainty=bound('max_uncertainty', radar.MAX_UNCERTAINTY,
-                                  strictly_positive=True),
-            start_time=scenario.time.start_utc,
-            max_fill_m=bound('max_fill_m', radar.MAX_FILL_M, strictly_positive=True),
-            min_known_fraction=bound('min_known_fraction', radar.MIN_KNOWN_FRACTION,
-                                     minimum=0.0, maximum=1.0),
+            settings.path, frame=GeoFrame.from_roi(scenario.settings.roi), roi=scenario.roi,
+            gdop_max=settings.gdop_max, max_uncertainty=settings.max_uncertainty,
+            start_time=scenario.time.start_utc, max_fill_m=settings.max_fill_m,
+            min_known_fraction=settings.min_known_fraction,
             mission_s=(scenario.time.start_s, scenario.time.end_s),
-            max_time_gap_s=bound('max_time_gap_s', radar.MAX_TIME_GAP_S,
-                                 strictly_positive=True),
+            max_time_gap_s=settings.max_time_gap_s,
             base_dir=None if scenario.source_path is None else scenario.source_path.parent)
     except ValueError as error:
         if isinstance(error, ScenarioError):

@@ -5,7 +5,7 @@ import hashlib
 import json
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -16,57 +16,52 @@ from pdf_planner.core.coverage import CoverageModel
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.reachability import (FleetStart, ReachableSet, best_for_mission,
                                            component_holds)
-from pdf_planner.core.scenario import (Scenario, ScenarioError, TimeSpan, as_float, as_int,
-                                       require)
+from pdf_planner.core.scenario import Scenario, ScenarioError, TimeSpan
+from pdf_planner.core.settings import OptimizerSection
+
+
+NLP_DEFAULTS = OptimizerSection()
+"""The `optimizer` section's defaults (core.settings)."""
 
 
 @dataclass(frozen=True)
 class OptimizerSettings:
-    """Options of the multi-start SLSQP solve (scenario section `optimizer`)."""
+    """How NLP 10-12 is solved: the `optimizer` section with the fleet's start where
+    reachability or the mission objective needs it."""
 
-    random_starts: int = 4                        # random vertices and interior points per t_k
-    max_weight_change_per_step: float | None = None  # coupling: max |w_ik - w_i,k-1|, or None
-    tolerance: float = 1e-10                      # SLSQP ftol on P_t / P_t(uniform); SLP stop
-    max_iterations: int = 100                     # SLSQP (reachability: SLP) steps per start
-    joint_coupling: bool = True                   # with coupling, polish all t_k together
-    enabled: bool = True                          # False: keep the scenario's weights
+    random_starts: int = NLP_DEFAULTS.random_starts
+    max_weight_change_per_step: float | None = NLP_DEFAULTS.max_weight_change_per_step
+    tolerance: float = NLP_DEFAULTS.tolerance
+    max_iterations: int = NLP_DEFAULTS.max_iterations
+    joint_coupling: bool = NLP_DEFAULTS.joint_coupling
+    enabled: bool = NLP_DEFAULTS.enabled
     reachable_from: FleetStart | None = None      # reachability: the fleet's start and speed
-    replan_period_s: float | None = None          # reachability: re-solve this often, or None
+    replan_period_s: float | None = NLP_DEFAULTS.replan_period_s
     mission_from: FleetStart | None = None        # objective mission: the fleet's start, speed
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> OptimizerSettings:
-        """Validate the scenario's `optimizer` section.
+        """The scenario's `optimizer` section, checked across sections.
 
-        optimizer.replan_period_s (issue 18) needs optimizer.reachability or objective mission,
-        and optimizer.enabled (the paper's NLP does not depend on where the fleet is, and
-        disabled weights are not solved), and a multiple of time.step_s (a replan starts from a
-        fleet state).
+        optimizer.replan_period_s needs optimizer.reachability or objective mission, and
+        optimizer.enabled (the paper's NLP does not depend on where the fleet is, and disabled
+        weights are not solved), and a multiple of time.step_s (a replan starts from a fleet
+        state).
 
         Raises:
             ScenarioError: naming the offending field.
         """
-        section = scenario.section('optimizer')
-        change = require(section, 'max_weight_change_per_step', 'optimizer')
+        section = scenario.settings.optimizer
         settings = cls(
-            random_starts=as_int(require(section, 'random_starts', 'optimizer'),
-                                 'optimizer.random_starts', minimum=0),
-            max_weight_change_per_step=None if change is None else as_float(
-                change, 'optimizer.max_weight_change_per_step', strictly_positive=True,
-                maximum=1.0),
-            tolerance=as_float(section.get('tolerance', cls.tolerance), 'optimizer.tolerance',
-                               strictly_positive=True),
-            max_iterations=as_int(section.get('max_iterations', cls.max_iterations),
-                                  'optimizer.max_iterations', minimum=1),
-            joint_coupling=_as_bool(section.get('joint_coupling', cls.joint_coupling),
-                                    'optimizer.joint_coupling'),
-            enabled=_as_bool(section.get('enabled', cls.enabled), 'optimizer.enabled'),
-            reachable_from=(FleetStart.from_scenario(scenario) if _as_bool(
-                section.get('reachability', False), 'optimizer.reachability') else None),
-            replan_period_s=_replan_period(section.get('replan_period_s'), scenario.time),
+            random_starts=section.random_starts,
+            max_weight_change_per_step=section.max_weight_change_per_step,
+            tolerance=section.tolerance, max_iterations=section.max_iterations,
+            joint_coupling=section.joint_coupling, enabled=section.enabled,
+            reachable_from=(FleetStart.from_scenario(scenario) if section.reachability
+                            else None),
+            replan_period_s=_replan_period(section.replan_period_s, scenario.time),
             mission_from=(FleetStart.from_scenario(scenario, needed_by='optimizer.objective')
-                          if _objective(section.get('objective', 'paper')) == 'mission'
-                          else None))
+                          if section.objective == 'mission' else None))
         if (settings.replan_period_s is not None and settings.reachable_from is None
                 and settings.mission_from is None):
             raise ScenarioError('optimizer.replan_period_s: needs optimizer.reachability: true '
@@ -93,22 +88,11 @@ def is_multiple(time_s: float, period_s: float) -> bool:
     return abs(ratio - round(ratio)) <= MULTIPLE_TOLERANCE * max(1.0, abs(ratio))
 
 
-OBJECTIVES = ('paper', 'mission')
-"""optimizer.objective: eq. 10 (P_t of f*), or the mission's (P_t of the fleet moving to f*)."""
-
-
-def _objective(value: object) -> str:
-    """`optimizer.objective`, one of OBJECTIVES, or ScenarioError."""
-    if value not in OBJECTIVES:
-        raise ScenarioError(f'optimizer.objective: expected one of {OBJECTIVES}, got {value!r}')
-    return str(value)
-
-
-def _replan_period(value: object, span: TimeSpan) -> float | None:
-    """`optimizer.replan_period_s`: None, or a period > 0 that is a multiple of time.step_s."""
+def _replan_period(value: float | None, span: TimeSpan) -> float | None:
+    """`optimizer.replan_period_s`: None, or a period that is a multiple of time.step_s."""
     if value is None:
         return None
-    period_s = as_float(value, 'optimizer.replan_period_s', strictly_positive=True)
+    period_s = value
     if not is_multiple(period_s, span.step_s) or round(period_s / span.step_s) < 1:
         raise ScenarioError(f'optimizer.replan_period_s: {period_s:g} s is not a multiple of '
                             f'time.step_s ({span.step_s:g} s)')
@@ -125,13 +109,6 @@ def replan_times(span: TimeSpan, period_s: float | None) -> dict[int, float]:
     stride = int(round(period_s / span.step_s))
     return {step: span.start_s + step * span.step_s
             for step in range(stride, span.step_count, stride)}
-
-
-def _as_bool(value: object, field: str) -> bool:
-    """A YAML boolean, or ScenarioError naming field."""
-    if not isinstance(value, bool):
-        raise ScenarioError(f'{field}: expected true or false, got {value!r}')
-    return value
 
 
 @dataclass(frozen=True)
@@ -174,7 +151,7 @@ def cache_key(scenario: Scenario) -> str:
     hashed.
     """
     key = {'format': CACHE_FORMAT, 'seed': scenario.seed,
-           **{name: scenario.section(name) for name in CACHE_SECTIONS}}
+           **{name: asdict(getattr(scenario.settings, name)) for name in CACHE_SECTIONS}}
     key['optimizer'] = {field: value for field, value in key['optimizer'].items()
                         if field not in UNCACHED_FIELDS}
     settings = OptimizerSettings.from_scenario(scenario)

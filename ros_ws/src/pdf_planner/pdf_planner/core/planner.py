@@ -53,7 +53,7 @@ class AuvPlanner:
         """Build from the `planner` and `fleet` sections; ScenarioError names a bad field."""
         params = PlannerParams.from_scenario(scenario, attraction_weight=attraction_weight,
                                              energy_weight=energy_weight)
-        escape = EscapeParams.from_section(scenario.section('planner').get('escape'))
+        escape = scenario.settings.planner.escape
         return cls(params, escape, scenario.roi, seed=scenario.seed, auv_id=auv_id,
                    current=CurrentCacheSettings.from_scenario(scenario), goals=goals)
 

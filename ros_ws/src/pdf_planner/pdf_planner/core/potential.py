@@ -46,10 +46,10 @@ import numpy as np
 from numba import njit
 
 from pdf_planner.core.geometry import ConvexPolygons, polygon_distances_within
-from pdf_planner.core.goals import GoalSettings
 from pdf_planner.core.mixture import (FAR_FIELD_MIN_WEIGHT, GaussianMixture,
                                       density_and_gradient_at)
-from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, require
+from pdf_planner.core.scenario import Roi, Scenario
+from pdf_planner.core.settings import GoalSettings, PlannerSettings, choices_of
 
 LENGTH_SCALE_M = 1000.0
 """Reference length of the nondimensional potential: distances are measured in km."""
@@ -57,9 +57,12 @@ LENGTH_SCALE_M = 1000.0
 RHO_FLOOR_M = 1.0
 """Distances below this (and inside a C-obstacle) are clamped here so U stays finite."""
 
-CUTOUT_MODES = ('hard', 'smooth')
+PLANNER_DEFAULTS = PlannerSettings()
+"""The `planner` section's defaults (core.settings)."""
 
-ATTRACTION_MODES = ('paper', 'log_density', 'goals')
+CUTOUT_MODES = choices_of(PlannerSettings, 'cutout')
+
+ATTRACTION_MODES = choices_of(PlannerSettings, 'attraction')
 """planner.attraction: eq. 15 alone, or with a far field (log-density pull, pull to a goal)."""
 
 PAPER, LOG_DENSITY, GOALS = range(3)
@@ -91,11 +94,11 @@ class PlannerParams:
     auv_radius_m: float            # grows obstacles into C-obstacles
     fov_radius_m: float            # r, FOV disks cut out by eq. 14
     speed_mps: float               # V, scale of the current in the flow term
-    cutout: str = 'smooth'         # 'hard' (paper eq. 14) or 'smooth'
-    cutout_smoothing_m: float = 5000.0  # width of the smooth cut-out ramp beyond r
-    attraction: str = 'paper'      # ATTRACTION_MODES
-    far_field_pull: float = 0.2    # c: the far field's pull, nondimensional U per km
-    goals: GoalSettings = GoalSettings()   # the goals attraction's picking and arrival
+    cutout: str = PLANNER_DEFAULTS.cutout
+    cutout_smoothing_m: float = PLANNER_DEFAULTS.cutout_smoothing_m
+    attraction: str = PLANNER_DEFAULTS.attraction
+    far_field_pull: float = PLANNER_DEFAULTS.far_field_pull    # c: U per km
+    goals: GoalSettings = PLANNER_DEFAULTS.goals
 
     def __post_init__(self) -> None:
         """Refuse values no potential can be built from."""
@@ -117,50 +120,24 @@ class PlannerParams:
     @classmethod
     def from_scenario(cls, scenario: Scenario, *, attraction_weight: float | None = None,
                       energy_weight: float | None = None) -> PlannerParams:
-        """Read the `planner` section and fleet.fov_radius_m / fleet.speed_mps.
+        """The `planner` section with fleet.fov_radius_m and fleet.speed_mps.
 
         Args:
             scenario: the mission.
             attraction_weight: overrides planner.attraction_weight (w_f) if given.
             energy_weight: overrides planner.energy_weight (w_E) if given.
-
-        Raises:
-            ScenarioError: naming the offending field.
         """
-        section = scenario.section('planner')
-        fleet = scenario.section('fleet')
-
-        def number(key: str, *, positive: bool = False) -> float:
-            return as_float(require(section, key, 'planner'), f'planner.{key}',
-                            minimum=None if positive else 0.0, strictly_positive=positive)
-
-        cutout = section.get('cutout', 'smooth')
-        if cutout not in CUTOUT_MODES:
-            raise ScenarioError(f'planner.cutout: expected one of {CUTOUT_MODES}, got {cutout!r}')
-        attraction = section.get('attraction', 'paper')
-        if attraction not in ATTRACTION_MODES:
-            raise ScenarioError(f'planner.attraction: expected one of {ATTRACTION_MODES}, '
-                                f'got {attraction!r}')
+        planner, fleet = scenario.settings.planner, scenario.settings.fleet
         return cls(
-            attraction_weight=(number('attraction_weight') if attraction_weight is None
-                               else as_float(attraction_weight, 'attraction_weight', minimum=0.0)),
-            energy_weight=(number('energy_weight') if energy_weight is None
-                           else as_float(energy_weight, 'energy_weight', minimum=0.0)),
-            repulsion_gain=number('repulsion_gain'),
-            auv_influence_m=number('auv_influence_m', positive=True),
-            obstacle_influence_m=number('obstacle_influence_m', positive=True),
-            auv_radius_m=number('auv_radius_m'),
-            fov_radius_m=as_float(require(fleet, 'fov_radius_m', 'fleet'), 'fleet.fov_radius_m',
-                                  strictly_positive=True),
-            speed_mps=as_float(require(fleet, 'speed_mps', 'fleet'), 'fleet.speed_mps',
-                               strictly_positive=True),
-            cutout=cutout,
-            cutout_smoothing_m=as_float(section.get('cutout_smoothing_m', 5000.0),
-                                        'planner.cutout_smoothing_m', strictly_positive=True),
-            attraction=attraction,
-            far_field_pull=as_float(section.get('far_field_pull', 0.2), 'planner.far_field_pull',
-                                    strictly_positive=True),
-            goals=GoalSettings.from_section(section.get('goals')))
+            attraction_weight=(planner.attraction_weight if attraction_weight is None
+                               else attraction_weight),
+            energy_weight=planner.energy_weight if energy_weight is None else energy_weight,
+            repulsion_gain=planner.repulsion_gain, auv_influence_m=planner.auv_influence_m,
+            obstacle_influence_m=planner.obstacle_influence_m,
+            auv_radius_m=planner.auv_radius_m, fov_radius_m=fleet.fov_radius_m,
+            speed_mps=fleet.speed_mps, cutout=planner.cutout,
+            cutout_smoothing_m=planner.cutout_smoothing_m, attraction=planner.attraction,
+            far_field_pull=planner.far_field_pull, goals=planner.goals)
 
 
 @njit(cache=True)

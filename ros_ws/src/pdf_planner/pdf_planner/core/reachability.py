@@ -26,7 +26,7 @@ from scipy.optimize import linprog
 from pdf_planner.core.coverage import CoverageModel
 from pdf_planner.core.deployment import Deployment
 from pdf_planner.core.mixture import GaussianMixture, MixtureSchedule
-from pdf_planner.core.scenario import Scenario, ScenarioError, as_float, require
+from pdf_planner.core.scenario import Scenario, ScenarioError
 
 LP_OPTIONS = {'primal_feasibility_tolerance': 1e-10, 'dual_feasibility_tolerance': 1e-10,
               'presolve': False}
@@ -60,11 +60,8 @@ class FleetStart:
         if deployment.needs_goal_pdf:
             raise ScenarioError(f'{needed_by}: needs a deployment that does not depend '
                                 'on f* (fleet.initial_positions: listed or grid, not sampled)')
-        fleet = scenario.section('fleet')
-        speed = as_float(require(fleet, 'speed_mps', 'fleet'), 'fleet.speed_mps',
-                         strictly_positive=True)
         return cls(positions_m=deployment.positions(), time_s=scenario.time.start_s,
-                   speed_mps=speed)
+                   speed_mps=scenario.settings.fleet.speed_mps)
 
 
 def distance_matrix_km(sources_m: np.ndarray, targets_m: np.ndarray) -> np.ndarray:

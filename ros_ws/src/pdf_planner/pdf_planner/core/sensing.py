@@ -8,7 +8,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from pdf_planner.core.geometry import ConvexPolygons, validate_convex_polygon
-from pdf_planner.core.scenario import Roi, Scenario, ScenarioError, as_float, as_points, require
+from pdf_planner.core.scenario import Roi, Scenario
 
 OBSTACLE = 'obstacle'
 """Event kind: an AUV inside an obstacle grown by the AUV radius (a C-obstacle, eq. 17)."""
@@ -49,23 +49,14 @@ def checked_polygons(polygons: Sequence[np.ndarray], roi: Roi | None,
 
 def scenario_polygons(scenario: Scenario) -> list[np.ndarray]:
     """The obstacles.polygons_m of a scenario, validated inside its ROI."""
-    section = scenario.section('obstacles')
-    raw = require(section, 'polygons_m', 'obstacles')
-    if not isinstance(raw, list):
-        raise ValueError(f'obstacles.polygons_m: expected a list of polygons, got {raw!r}')
-    polygons = [as_points(p, f'obstacles.polygons_m[{i}]') for i, p in enumerate(raw)]
+    polygons = [np.array(polygon, dtype=float)
+                for polygon in scenario.settings.obstacles.polygons_m]
     return checked_polygons(polygons, scenario.roi, 'obstacles.polygons_m')
 
 
 def scenario_obstacles_m(scenario: Scenario) -> list[np.ndarray]:
     """The ground-truth obstacle polygons [m] of a scenario (obstacles.polygons_m), [] if none."""
-    if 'obstacles' not in scenario.raw:
-        return []
-    polygons = require(scenario.section('obstacles'), 'polygons_m', 'obstacles')
-    if not isinstance(polygons, list):
-        raise ScenarioError(f'obstacles.polygons_m: expected a list, got {polygons!r}')
-    return [as_points(polygon, f'obstacles.polygons_m[{index}]')
-            for index, polygon in enumerate(polygons)]
+    return [np.array(polygon, dtype=float) for polygon in scenario.settings.obstacles.polygons_m]
 
 
 class _Obstacles:
@@ -107,10 +98,8 @@ class ObstacleSensor:
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> ObstacleSensor:
         """Obstacles and obstacles.sensing_range_m of a scenario."""
-        section = scenario.section('obstacles')
-        sensing_range = as_float(require(section, 'sensing_range_m', 'obstacles'),
-                                 'obstacles.sensing_range_m', strictly_positive=True)
-        return cls(scenario_polygons(scenario), sensing_range, roi=scenario.roi)
+        return cls(scenario_polygons(scenario), scenario.settings.obstacles.sensing_range_m,
+                   roi=scenario.roi)
 
     @property
     def known(self) -> np.ndarray:
@@ -166,11 +155,9 @@ class CollisionMonitor:
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> CollisionMonitor:
         """Obstacles, obstacles.collision_distance_m and planner.auv_radius_m of a scenario."""
-        distance = as_float(require(scenario.section('obstacles'), 'collision_distance_m',
-                                    'obstacles'), 'obstacles.collision_distance_m', minimum=0.0)
-        radius = as_float(require(scenario.section('planner'), 'auv_radius_m', 'planner'),
-                          'planner.auv_radius_m', minimum=0.0)
-        return cls(scenario_polygons(scenario), scenario.roi, distance, radius)
+        settings = scenario.settings
+        return cls(scenario_polygons(scenario), scenario.roi,
+                   settings.obstacles.collision_distance_m, settings.planner.auv_radius_m)
 
     def check(self, positions: np.ndarray, active: np.ndarray) -> list[CollisionEvent]:
         """Events whose condition holds now and did not at the previous check.

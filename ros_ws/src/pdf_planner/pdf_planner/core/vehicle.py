@@ -3,12 +3,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Any, Mapping
-
 import numpy as np
 from numba import njit
 
-from pdf_planner.core.scenario import Scenario, ScenarioError, as_float, require
+from pdf_planner.core.scenario import Scenario, ScenarioError
+from pdf_planner.core.settings import VehicleSettings
 
 TWO_PI = 2.0 * math.pi
 
@@ -56,25 +55,18 @@ class VehicleParameters:
         return (-b + math.sqrt(b * b + 4.0 * a * self.thrust_max_n)) / (2.0 * a)
 
     @classmethod
-    def from_mapping(cls, section: Mapping[str, Any], *,
-                     speed_reference_mps: float | None = None) -> VehicleParameters:
-        """Validate a `vehicle` mapping; refuse a speed reference the vehicle cannot reach.
+    def from_settings(cls, vehicle: VehicleSettings, *,
+                      speed_reference_mps: float | None = None) -> VehicleParameters:
+        """The vehicle of the `vehicle` settings (rudder limit in degrees there); refuse a
+        vehicle without damping on an axis, or a speed reference it cannot reach.
 
         Args:
-            section: the raw `vehicle` section; rudder limit given as rudder_max_deg.
+            vehicle: the `vehicle` section.
             speed_reference_mps: the PID speed-over-ground reference (fleet.speed_mps) to check.
         """
-        values: dict[str, float] = {}
-        for item in fields(cls):
-            key = 'rudder_max_deg' if item.name == 'rudder_max_rad' else item.name
-            nonnegative = key.startswith(('damping_', 'speed_k', 'course_k'))
-            number = as_float(require(section, key, 'vehicle'), f'vehicle.{key}',
-                              minimum=0.0 if nonnegative else None,
-                              strictly_positive=not nonnegative)
-            values[item.name] = math.radians(number) if key == 'rudder_max_deg' else number
-        if values['rudder_max_rad'] >= 0.5 * math.pi:
-            raise ScenarioError('vehicle.rudder_max_deg: must be < 90, got '
-                                f'{math.degrees(values["rudder_max_rad"]):g}')
+        values = {item.name: getattr(vehicle, 'rudder_max_deg' if item.name == 'rudder_max_rad'
+                                     else item.name) for item in fields(cls)}
+        values['rudder_max_rad'] = math.radians(values['rudder_max_rad'])
         for axis in ('surge', 'sway'):
             if (values[f'damping_{axis}_linear_nspm'] == 0.0
                     and values[f'damping_{axis}_quadratic_kgpm'] == 0.0):
@@ -96,9 +88,8 @@ class VehicleParameters:
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> VehicleParameters:
         """The `vehicle` section, checked against the speed reference fleet.speed_mps."""
-        speed = as_float(require(scenario.section('fleet'), 'speed_mps', 'fleet'),
-                         'fleet.speed_mps', strictly_positive=True)
-        return cls.from_mapping(scenario.section('vehicle'), speed_reference_mps=speed)
+        settings = scenario.settings
+        return cls.from_settings(settings.vehicle, speed_reference_mps=settings.fleet.speed_mps)
 
 
 def wrap_angle(angle_rad: np.ndarray) -> np.ndarray:

@@ -9,7 +9,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from pdf_planner.cache import cache_directory
-from pdf_planner.core.current_model import (CurrentModel, CurrentSettings, TrainbrOptions,
+from pdf_planner.core.current_model import (CurrentModel, TrainbrOptions,
                                             TrainingReport, query_refusal, train_trainbr,
                                             training_cache_key, training_set)
 from pdf_planner.core.ocean import ocean_from_scenario
@@ -41,7 +41,7 @@ class CurrentFieldNode(Node):
             ParameterDescriptor(description='directory of trained models keyed by the hash of '
                                             'the training configuration; empty: no cache')).value
         self.scenario = load_scenario(scenario_path)
-        self.settings = CurrentSettings.from_scenario(self.scenario)
+        self.settings = self.scenario.settings.current
         self.model = self._load_or_train(Path(cache_dir) if cache_dir else None)
         self.model_id = self.model.model_id
         self.version = 1

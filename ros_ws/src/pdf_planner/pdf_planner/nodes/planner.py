@@ -20,7 +20,7 @@ from pdf_planner.core.lockstep import StepTiming
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.planner import AuvPlanner, compile_kernels
 from pdf_planner.core.potential import PeerIndex, PlannerParams
-from pdf_planner.core.scenario import (Scenario, ScenarioError, as_int, default_scenario_path,
+from pdf_planner.core.scenario import (Scenario, ScenarioError, default_scenario_path,
                                        load_scenario)
 from pdf_planner.msgs.fleet import FleetPayload, check_lengths, decode_fleet_state
 from pdf_planner.msgs.heading import encode_heading_command
@@ -163,8 +163,7 @@ class PlannerNode(Node):
                 description='[s] wall time a step waits for the current service before it uses '
                             'the last cached window (or zero current), logged')).value
         self.scenario = load_scenario(scenario_path)
-        fleet_count = as_int(self.scenario.section('fleet').get('count'), 'fleet.count',
-                             minimum=1)
+        fleet_count = self.scenario.settings.fleet.count
         if not 0 <= auv_id < fleet_count:
             raise ScenarioError(f'auv_id: {auv_id} is not an AUV of fleet.count = {fleet_count}')
         self.auv_id = int(auv_id)

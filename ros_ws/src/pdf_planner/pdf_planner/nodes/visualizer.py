@@ -113,10 +113,9 @@ class VisualizerNode(Node):
             'live_host', '127.0.0.1', ParameterDescriptor(
                 description='address the live view listens on')).value)
         self.roi = self.scenario.roi
-        auv_count = as_int(self.scenario.section('fleet').get('count'), 'fleet.count', minimum=1)
-        self.frame = GeoFrame.from_roi(self.scenario.section('roi'), self.roi)
-        self.fov_radius_m = as_float(self.scenario.section('fleet').get('fov_radius_m'),
-                                     'fleet.fov_radius_m', strictly_positive=True)
+        auv_count = self.scenario.settings.fleet.count
+        self.frame = GeoFrame.from_roi(self.scenario.settings.roi)
+        self.fov_radius_m = self.scenario.settings.fleet.fov_radius_m
         self.obstacles = [closed(polygon) for polygon in scenario_polygons(self.scenario)]
         self.sensed: set[int] = set()
         self.tracks = TrackHistory(track_s, sample_s=track_sample_s)
