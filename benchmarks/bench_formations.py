@@ -3,7 +3,7 @@
 The report's measure (pdf_planner.core.metrics: Monte Carlo tracks from f_T, f_V, f_theta and
 Delta T of the scenario, k detections by distinct sensors within r) for static formations of the
 scenario's n sensors at the ROI's centre: one hexagonal cluster at several spacings, and groups
-of k co-located sensors (tight triangles) spread apart. Issue 18: it bounds what any goal PDF
+of k co-located sensors (tight triangles) spread apart. It bounds what any goal PDF
 followed by a planner that keeps its AUVs a few km apart can give once on station.
 Usage: python benchmarks/bench_formations.py [--tracks N]
 """

@@ -208,7 +208,7 @@ def test_main_exits_with_the_reason_for_a_bad_scenario(tmp_path, capsys):
 @pytest.mark.parametrize('mode', [{'reachability': True}, {'objective': 'mission'}],
                          ids=['reachable', 'mission'])
 def test_a_replan_waits_for_the_fleet_state_and_a_failed_one_keeps_the_plan(tmp_path, mode):
-    """optimizer.replan_period_s (issue 18), with the reachable NLP or the mission objective:
+    """optimizer.replan_period_s, with the reachable NLP or the mission objective:
     the snapshot at a replan time goes out only once the fleet state of that time is in, from
     the plan solved again from it; a fleet state the NLP cannot start from (no active AUV) is
     logged and the old plan's snapshot goes out."""

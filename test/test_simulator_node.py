@@ -217,7 +217,7 @@ def test_past_the_startup_timeout_the_inputs_are_still_waited_for(tmp_path):
 
 
 def test_a_replan_step_waits_for_its_goal_pdf_beyond_the_step_deadline(tmp_path):
-    """optimizer.replan_period_s (issue 18): at a replan step the planners wait, seconds, for the
+    """optimizer.replan_period_s: at a replan step the planners wait, seconds, for the
     goal PDF the optimizer solves again; the simulator marks nobody stale for it, and gives them
     step_deadline_s again once the snapshot of that step's time is out (not one of another)."""
     scenario = small_scenario(tmp_path, auv_count=2, end_s=20.0,

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import json
 import math
+import socket
 import struct
 
 import numpy as np
+import pytest
 import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseArray
@@ -180,6 +182,23 @@ def test_the_live_view_serves_the_scene_to_a_foxglove_websocket_client():
     poses = deserialize_message(frame[13:], PoseArray)
     assert subscription == 7 and log_time_ns % (10 * 10**9) == 0
     assert len(poses.poses) == len(POSITIONS) and poses.header.frame_id == 'map'
+
+
+def test_the_live_view_listens_on_the_address_live_host_names():
+    from websockets.sync.client import connect
+    with ros_context() as context:
+        visualizer = VisualizerNode(context=context, parameter_overrides=[
+            Parameter('live_port', value=0), Parameter('live_host', value='127.0.0.2')])
+        try:
+            port = visualizer.live.port
+            with connect(f'ws://127.0.0.2:{port}', subprotocols=['foxglove.sdk.v1'],
+                         open_timeout=10) as client:
+                assert json.loads(client.recv(timeout=10))['op'] == 'serverInfo'
+            with pytest.raises(OSError):        # not on the default address
+                with socket.create_connection(('127.0.0.1', port), timeout=2):
+                    pass
+        finally:
+            visualizer.destroy_node()
 
 
 def test_a_late_subscriber_gets_the_latest_map_at_once_and_only_new_scenes():

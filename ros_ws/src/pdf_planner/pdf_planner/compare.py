@@ -42,7 +42,7 @@ def run_specs(energy_weights: list[float]) -> list[RunSpec]:
                                                 'planner.attraction_weight=0']),
         RunSpec('pdf_coupled', 'PDF planner on the coupled NLP (|w_ik - w_i,k-1| <= 0.1)',
                 ['planner.mode=pdf', 'optimizer.max_weight_change_per_step=0.1']),
-        RunSpec('pdf_reachable', 'PDF planner on the reachable NLP (issue 18)',
+        RunSpec('pdf_reachable', 'PDF planner on the reachable NLP',
                 ['planner.mode=pdf', 'optimizer.reachability=true']),
         RunSpec('pdf_reachable_replan', 'PDF planner on the reachable NLP, re-solved hourly '
                 'from the fleet\'s positions',

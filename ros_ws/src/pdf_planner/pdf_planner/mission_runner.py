@@ -45,8 +45,8 @@ PR_SET_PDEATHSIG = 1
 
 BAG_BYTES_PER_AUV_STEP = 320
 """What the bag grows by per AUV and simulated step, with room to spare: its FleetState row,
-HeadingCommand and their share of /clock and the indexes (the paper's 12 AUVs over 32,400 steps
-make 106 MB, 272 B per AUV and step)."""
+HeadingCommand and their share of /clock and the indexes (docs/performance.md gives the size of
+the paper's bag)."""
 
 FREE_SPACE_MARGIN = 1.5
 """A run starts only with this many times its expected bag size free (plus RESERVE_BYTES)."""
@@ -64,7 +64,7 @@ AUTO_SINGLE_MAX = 16
 
 AUTO_PROCESSES_PER_CORE = 2
 """--planners-per-process auto, larger fleets: planner processes per core (each holds numpy,
-scipy, numba and rclpy, ~150 MB, and wakes once per step)."""
+scipy, numba and rclpy, and wakes once per step)."""
 
 
 @dataclass

@@ -33,7 +33,7 @@ def test_the_frame_keeps_great_circle_distances_over_w_and_inverts_exactly():
     frame = GeoFrame.from_roi(roi())
     lon, lat = frame.to_geodetic_deg(np.array([0.0, 90000.0]), np.array([0.0, 82510.0]))
     np.testing.assert_allclose([lon[0], lat[0]], [-74.1, 38.6], atol=1e-12)
-    assert (lon[1], lat[1]) == pytest.approx((-73.0589, 39.3420), abs=1e-4)   # cf. issue's NE
+    assert (lon[1], lat[1]) == pytest.approx((-73.0589, 39.3420), abs=1e-4)
     assert haversine_m(lon[0], lat[0], lon[0], lat[1]) == pytest.approx(82510.0, rel=1e-9)
     middle = frame.lat_reference_deg
     assert haversine_m(lon[0], middle, lon[1], middle) == pytest.approx(90000.0, rel=2e-4)

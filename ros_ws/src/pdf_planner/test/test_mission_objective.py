@@ -1,4 +1,4 @@
-"""Tests of the mission objective (issue 18): P_t of the fleet predicted to move from its start
+"""Tests of the mission objective: P_t of the fleet predicted to move from its start
 toward f* at its speed (core.reachability.predicted_fleet, mission_probability)."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tests of the reachable NLP (optimizer.reachability, issue 18), its constraint checked by an LP
+"""Tests of the reachable NLP (optimizer.reachability), its constraint checked by an LP
 of the test's own, and of the paper's NLP unchanged without it."""
 from __future__ import annotations
 

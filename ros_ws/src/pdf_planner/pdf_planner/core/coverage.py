@@ -17,12 +17,8 @@ from pdf_planner.core.settings import TrackDetectionSettings, choices_of
 
 FORMULAS = choices_of(TrackDetectionSettings, 'formula')
 """binomial: exact Bernoulli trials; poisson: the paper's eq. 8, valid for n >> 1, phi << 1.
-
-At n = 12, k = 3 the two differ by 28 %, 9 % and 7 % at phi = 0.01, 0.1 and 0.3; on the paper
-case (benchmarks/bench_mixture_optimizer.py) eq. 8 overstates P_t by 22 % with uniform weights
-and understates it by 3 % at the optimum, while the binomial form agrees with Monte Carlo to
-within its standard error (about 1 %).
-"""
+At the paper's n = 12 they differ (benchmarks/bench_mixture_optimizer.py compares both with
+Monte Carlo; docs/performance.md)."""
 
 KERNEL_SUBSAMPLES = 4
 """Sub-points per cell side used to compute the fraction of a cell inside a detection region."""
@@ -264,8 +260,8 @@ class CoverageModel:
             raise ScenarioError(f'track_detection: {error}') from None
 
     def with_sensor_count(self, sensor_count: int) -> CoverageModel:
-        """The same model for a fleet of another size n, e.g. after AUVs were lost (a replan,
-        issue 18). The kernels are shared: phi (eq. 7) does not depend on n, only P_t (eq. 8)
+        """The same model for a fleet of another size n, e.g. after AUVs were lost (a
+        replan). The kernels are shared: phi (eq. 7) does not depend on n, only P_t (eq. 8)
         does, so component_phi arrays computed with this model serve the other too.
 
         Raises:

@@ -403,7 +403,7 @@ class MixtureSchedule:
 
     def with_later_weights(self, time_s: float, later_weights: np.ndarray) -> MixtureSchedule:
         """This schedule with new weights (later_count(time_s), m) at the collocation times after
-        time_s, those at or before it kept bit for bit (a replan, issue 18: normalizing a row
+        time_s, those at or before it kept bit for bit (a replan: normalizing a row
         once more can move it by an ulp, and the snapshots published from it must not change).
         """
         kept = self.collocation_count - self.later_count(time_s)

@@ -100,7 +100,7 @@ def _replan_period(value: float | None, span: TimeSpan) -> float | None:
 
 
 def replan_times(span: TimeSpan, period_s: float | None) -> dict[int, float]:
-    """The receding-horizon replans (issue 18) as {step: time_s}: t_0 + j period for j >= 1,
+    """The receding-horizon replans as {step: time_s}: t_0 + j period for j >= 1,
     strictly before t_f (none without a period); the optimizer re-solves from the fleet state
     of each step, and the simulator gives the planners time to wait for it.
     """
@@ -407,8 +407,8 @@ def reachable_weights(coverage: CoverageModel, phis: list[np.ndarray], reachable
     """Solve the reachable NLP: max mean_k P_t(w_k) (eq. 10) over the schedules of reachable
     (the transport constraints, 11-12 and any coupling), by sequential linear programming.
 
-    SLSQP cannot take the transport plans (about 2,600 variables for m = 12, M = 18, n = 12:
-    its dense subproblem costs seconds per iteration) and an inner LP would make the constraint
+    SLSQP cannot take the transport plans (thousands of variables for the paper's m, M and n,
+    in a dense subproblem) and an inner LP would make the constraint
     non-smooth; the LP of reachable keeps them exact. P_t rewards packing the sensors on one
     component, so the candidate starts put as much mass as the fleet can carry, as early as it
     can, on one component each, or on the paper's solution paper_weights; the SLP (see
@@ -550,7 +550,7 @@ mission it swapped components at 6 h for a predicted 0.2 %, and back at 7 h)."""
 def replan_schedule(result: OptimizationResult, coverage: CoverageModel,
                     phis: Sequence[np.ndarray], start: FleetStart, *,
                     settings: OptimizerSettings) -> OptimizationResult:
-    """Receding-horizon replan (issue 18): the reachable NLP (or the mission objective's choice)
+    """Receding-horizon replan: the reachable NLP (or the mission objective's choice)
     solved again over the collocation times after start.time_s, from where the fleet is then;
     the weights at and before it kept.
 

@@ -328,9 +328,9 @@ def _repulsion_at(x: float, y: float, peers: np.ndarray, gain: float,
 class PeerIndex:
     """Positions of the other AUVs at one step, for radius queries.
 
-    The compiled terms scan every peer and skip those out of reach: a few nanoseconds per
-    peer, where a k-d tree that each planner would build for its own query of each step costs
-    70-180 us for 200-1000 peers (benchmarks/bench_scale.py measures the fleet).
+    The compiled terms scan every peer and skip those out of reach, which costs less than a
+    k-d tree that each planner would build for its own query of each step (docs/performance.md,
+    benchmarks/bench_scale.py).
     """
 
     def __init__(self, positions_m: np.ndarray) -> None:

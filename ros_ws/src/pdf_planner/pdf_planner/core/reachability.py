@@ -1,4 +1,4 @@
-"""A goal PDF the fleet can reach (issue 18): transport constraints on the mixing mass of eq. 9.
+"""A goal PDF the fleet can reach: transport constraints on the mixing mass of eq. 9.
 
 The mixing mass w_ik of component i sits at its mean mu_i(t_k). Taking the mixture at t_k to the
 one at t_k+1 costs the optimal-transport cost sum_il pi_il |mu_i(t_k) - mu_l(t_k+1)| of the best

@@ -47,7 +47,7 @@ class MixtureOptimizerNode(Node):
     simulated time; each is valid until the next. A solution is cached under the hash of the
     scenario sections it depends on (optimizer.cache_key), so a rerun starts at once.
 
-    With optimizer.replan_period_s (issue 18) the snapshot at each replan time t_r waits for the
+    With optimizer.replan_period_s the snapshot at each replan time t_r waits for the
     fleet state of t_r: the reachable NLP (and the mission objective's choice) is solved again
     from the active AUVs' positions over the later collocation times
     (core.optimizer.replan_schedule, in a worker thread), and that

@@ -42,7 +42,7 @@ REQUEST_TIMEOUT_S = 2.0
 """Wall seconds after which an unanswered current query is sent again (a lost response)."""
 
 CURRENT_TIMEOUT_S = 5.0
-"""Default wall seconds a step waits for its current window before the fallback is used."""
+"""Wall seconds a step waits for its current window before the fallback is used."""
 
 INPUT_WAIT_WARNING_S = 2.0
 """Wall seconds a step may wait for the goal PDF or the obstacle map before the wait is logged
@@ -153,23 +153,16 @@ class PlannerNode(Node):
         auv_id = self.declare_parameter(
             'auv_id', 0,
             ParameterDescriptor(description='id of the AUV this planner steers')).value
-        weights = {
-            name: self.declare_parameter(name, -1.0, ParameterDescriptor(
-                description=f'{label}; negative: the scenario planner.{name}')).value
-            for name, label in (('attraction_weight', 'w_f of eq. 21'),
-                                ('energy_weight', 'w_E of eq. 21'))}
-        self.current_timeout_s = self.declare_parameter(
-            'current_timeout_s', CURRENT_TIMEOUT_S, ParameterDescriptor(
-                description='[s] wall time a step waits for the current service before it uses '
-                            'the last cached window (or zero current), logged')).value
+        energy_weight = self.declare_parameter('energy_weight', -1.0, ParameterDescriptor(
+            description='w_E of eq. 21 for this AUV alone; negative: the scenario\'s '
+                        'planner.energy_weight')).value
         self.scenario = load_scenario(scenario_path)
         fleet_count = self.scenario.settings.fleet.count
         if not 0 <= auv_id < fleet_count:
             raise ScenarioError(f'auv_id: {auv_id} is not an AUV of fleet.count = {fleet_count}')
         self.auv_id = int(auv_id)
         self.fleet_count = fleet_count
-        self.weight_overrides = {name: (value if value >= 0.0 else None)
-                                 for name, value in weights.items()}
+        self.weight_overrides = {'energy_weight': energy_weight if energy_weight >= 0.0 else None}
         self.inputs = inputs or PlannerInputs(self, self.scenario, planners=lambda: [self],
                                               reject=self.reject)
         self.planner = AuvPlanner.from_scenario(self.scenario, auv_id=self.auv_id,
@@ -184,7 +177,7 @@ class PlannerNode(Node):
         self.current = CurrentWindowClient(
             self.planner.current, start_s=self.scenario.time.start_s,
             end_s=self.scenario.time.end_s, speed_mps=self.planner.params.speed_mps,
-            roi=self.scenario.roi, send=self.send, current_timeout_s=self.current_timeout_s,
+            roi=self.scenario.roi, send=self.send, current_timeout_s=CURRENT_TIMEOUT_S,
             request_timeout_s=REQUEST_TIMEOUT_S, clock=time.monotonic)
         self.out_of_mission = False
         self.input_wait: tuple[int, float] | None = None    # (step, wall time it began waiting)

@@ -22,7 +22,12 @@ from pdf_planner.nodes.executors import run_nodes, spin_in_bursts
 from pdf_planner.nodes.topics import SCENE
 from pdf_planner.nodes.visualizer import VisualizerNode
 
-DEFAULT_EXCLUDED = ['/rosout', '/parameter_events']
+EXCLUDED_TOPICS = frozenset({'/rosout', '/parameter_events'})
+"""Topics never recorded: ROS's own log and parameter traffic."""
+
+LOG_PERIOD_S = 10.0
+"""Wall seconds between the recorder's progress log lines."""
+
 STAMP_LEAD_LIMIT_NS = 3600 * 10**9   # a stamp this far ahead of the recorder's clock is wrong
 
 BURST_PERIOD_S = 0.01
@@ -67,8 +72,6 @@ class Recorder(Node):
             description="bag directory to create; '' for rosbag2_<date>-<time> here"))
         topics = self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
             description='topics to record; unset for every topic discovered'))
-        self.declare_parameter('exclude_topics', DEFAULT_EXCLUDED, ParameterDescriptor(
-            description='topics never recorded'))
         self.declare_parameter('discovery_period_s', 0.5, ParameterDescriptor(
             description='[s] wall time between topic discoveries'))
         self.declare_parameter('flush_period_s', 1.0, ParameterDescriptor(
@@ -79,21 +82,17 @@ class Recorder(Node):
             description=f'chunk compression: {" or ".join(sorted(COMPRESSIONS))}'))
         self.declare_parameter('queue_depth', 1000, ParameterDescriptor(
             description='keep-last depth of every subscription'))
-        self.declare_parameter('log_period_s', 10.0, ParameterDescriptor(
-            description='[s] wall time between progress log lines'))
         self.visualize = self.declare_parameter('visualize', False, ParameterDescriptor(
             description='also run the visualizer node in this process (its standard-type scene '
                         'topics are recorded; no other process reads every fleet state)')).value
         output = self.get_parameter('output_dir').value or time.strftime(
             'rosbag2_%Y_%m_%d-%H_%M_%S')
         self._wanted = set(topics.value or [])
-        self._excluded = set(self.get_parameter('exclude_topics').value)
         self._depth = int(self.get_parameter('queue_depth').value)
         if self._depth < 1:
             raise ValueError(f'queue_depth: must be >= 1, got {self._depth}')
         discovery_period_s = self._positive('discovery_period_s')
         flush_period_s = self._positive('flush_period_s')
-        self._log_period_s = self._positive('log_period_s')
         self.writer = BagWriter(
             Path(output), scenario_path=self.get_parameter('scenario').value,
             chunk_size_bytes=int(self.get_parameter('chunk_size_bytes').value),
@@ -109,7 +108,7 @@ class Recorder(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(discovery_period_s, self.discover, clock=steady)
         self.create_timer(flush_period_s, self._flush, clock=steady)
-        self.create_timer(self._log_period_s, self._log_progress, clock=steady)
+        self.create_timer(LOG_PERIOD_S, self._log_progress, clock=steady)
         self.get_logger().info(f'recording into {self.writer.path}')
         self.discover()
 
@@ -129,7 +128,7 @@ class Recorder(Node):
         if self._bag_closed:
             return
         for topic, types in self.get_topic_names_and_types():
-            if (topic in self._ignored or topic in self.writer.topics or topic in self._excluded
+            if (topic in self._ignored or topic in self.writer.topics or topic in EXCLUDED_TOPICS
                     or (self._wanted and topic not in self._wanted)):
                 continue
             publishers = self.get_publishers_info_by_topic(topic)
@@ -224,7 +223,7 @@ class Recorder(Node):
         count = self.message_count
         self.get_logger().info(
             f'recorded {count} messages on {len(self.writer.topics)} topics '
-            f'(+{count - self._logged_count} in {self._log_period_s:g} s)')
+            f'(+{count - self._logged_count} in {LOG_PERIOD_S:g} s)')
         self._logged_count = count
 
     def close(self) -> None:

@@ -28,6 +28,11 @@ from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, 
                                   HeadingCommand, ObstacleDetection, ObstacleMap)
 
 
+REPLAN_TIMEOUT_S = 300.0
+"""Wall seconds the planners may wait at a replan step (optimizer.replan_period_s) for the goal
+PDF the optimizer solves again, before step_deadline_s starts: bounds the wait on an optimizer
+that died."""
+
 COLLISION_KINDS = {OBSTACLE: CollisionEvent.KIND_OBSTACLE, AUV: CollisionEvent.KIND_VEHICLE,
                    BOUNDARY: CollisionEvent.KIND_BOUNDARY}
 
@@ -39,14 +44,8 @@ class SimulatorNode(Node):
         super().__init__('simulator', **kwargs)
         self.declare_parameter('scenario', str(default_scenario_path()), ParameterDescriptor(
             description='path of the scenario YAML'))
-        self.declare_parameter('end_time_s', -1.0, ParameterDescriptor(
-            description='[s] stop at this simulated time instead of the scenario\'s t_f (< 0)'))
         self.declare_parameter('step_deadline_s', 2.0, ParameterDescriptor(
             description='[s] wall time a planner may take for one step before it is marked stale'))
-        self.declare_parameter('replan_timeout_s', 300.0, ParameterDescriptor(
-            description='[s] wall time the planners may wait at a replan step '
-            '(optimizer.replan_period_s) for the goal PDF the optimizer solves again, before '
-            'step_deadline_s starts; bounds the wait on an optimizer that died'))
         self.declare_parameter('max_real_time_factor', 0.0, ParameterDescriptor(
             description='step at most this many times faster than real time, e.g. 1 to watch '
             'live (0: as fast as the planners answer)'))
@@ -70,14 +69,11 @@ class SimulatorNode(Node):
         if self.deployment.needs_goal_pdf and not wait_for_inputs:
             raise ScenarioError('fleet.initial_positions: sampled needs the goal PDF, but '
                                 'wait_for_inputs is false')
-        end_time_s = self.get_parameter('end_time_s').value
-        self.end_time_s = scenario.time.end_s if end_time_s < 0.0 else min(
-            end_time_s, scenario.time.end_s)
+        self.end_time_s = scenario.time.end_s
         self.step_s = scenario.time.step_s
         self.time_s = scenario.time.start_s
         self.step_index = 0
         self.step_deadline_s = self.get_parameter('step_deadline_s').value
-        self.replan_timeout_s = self.get_parameter('replan_timeout_s').value
         self.replan_steps = set(replan_times(
             scenario.time, OptimizerSettings.from_scenario(scenario).replan_period_s))
         self.startup_timeout_s = self.get_parameter('startup_timeout_s').value
@@ -147,7 +143,7 @@ class SimulatorNode(Node):
     def on_goal_pdf(self, msg: GaussianMixture) -> None:
         """Note the goal PDF as published; a sampled deployment draws the fleet from the
         first valid snapshot (f*(x, t_0)) before the mission starts; once started, the
-        snapshot of a replan step ends its long wait (replan_timeout_s).
+        snapshot of a replan step ends its long wait (REPLAN_TIMEOUT_S).
 
         Raises:
             ScenarioError: if the fleet cannot be placed from it (the node exits).
@@ -311,7 +307,7 @@ class SimulatorNode(Node):
 
         Args:
             deadline_s: wall seconds the planners get for this step (default: step_deadline_s;
-                replan_timeout_s at a replan step, until its snapshot is out: the planners wait
+                REPLAN_TIMEOUT_S at a replan step, until its snapshot is out: the planners wait
                 for the goal PDF the optimizer solves from this very state).
         """
         self.publish_due_s = None
@@ -321,7 +317,7 @@ class SimulatorNode(Node):
         if deadline_s is not None:
             allowed_s = deadline_s
         elif self.step_index in self.replan_steps:
-            allowed_s = self.replan_timeout_s
+            allowed_s = REPLAN_TIMEOUT_S
         else:
             allowed_s = self.step_deadline_s
         self.barrier.begin_step(self.step_index, deadline_s=time.monotonic() + allowed_s)

@@ -43,9 +43,8 @@ STEPPED_PUBLISHER = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """The publishers' side of STEPPED, with a deeper history: a sample a reader lost (a shared-memory
 queue overflowing while its process waits for a core) is repaired from it on the next heartbeat,
-0.1-0.15 s later under config/fastdds_lockstep.xml, when a fast mission (a 3-AUV one runs 600
-steps per second) may already be 100 samples on. Readers keep 100: a late joiner takes the last
-100 only."""
+at the next heartbeat of config/fastdds_lockstep.xml, when a fast mission of a few AUVs may
+already be 100 samples on. Readers keep 100: a late joiner takes the last 100 only."""
 
 SCENE = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=50,
