@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # P_t (paper eq. 8) of a scenario's Gaussian mixture as JSON; --optimize adds the optimized weights.
-# Usage: scripts/coverage.sh [--mixture FILE.yaml] [--n 12 --k 3 --r 5000 ...] [--optimize]
+# Usage: scripts/coverage.sh [--mixture FILE.yaml] [--set key=value ...] [--optimize]
 set -euo pipefail
 # shellcheck disable=SC1091
 source "$(dirname "$0")/env.sh"

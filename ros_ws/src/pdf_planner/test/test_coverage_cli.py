@@ -30,7 +30,8 @@ def run(capsys, *arguments) -> dict:
 
 
 def test_report_has_both_forms_per_collocation_time(small_scenario, capsys):
-    report = run(capsys, '--mixture', small_scenario, '--n', 20, '--k', 2, '--r', 4000)
+    report = run(capsys, '--mixture', small_scenario, '--set', 'fleet.count=20', '--set',
+                 'track_detection.required_detections=2', '--set', 'fleet.fov_radius_m=4000')
     assert (report['n'], report['k'], report['r_m']) == (20, 2, 4000.0)
     assert report['times_s'] == [16200.0, 32400.0]
     assert report['kernels'] == 16 and report['start_points'] == 20 * 18
@@ -39,7 +40,8 @@ def test_report_has_both_forms_per_collocation_time(small_scenario, capsys):
         assert report[f'{formula}_time_integrated'] == pytest.approx(np.mean(report[formula]))
     assert report['binomial'] != report['poisson']
     np.testing.assert_allclose(report['weights'], 1.0 / 3)
-    other = run(capsys, '--mixture', small_scenario, '--n', 20, '--k', 3, '--r', 4000)
+    other = run(capsys, '--mixture', small_scenario, '--set', 'fleet.count=20', '--set',
+                'track_detection.required_detections=3', '--set', 'fleet.fov_radius_m=4000')
     assert all(a > b for a, b in zip(report['binomial'], other['binomial']))
 
 
@@ -56,16 +58,30 @@ def test_optimize_and_monte_carlo(small_scenario, capsys):
 
 
 @pytest.mark.parametrize('arguments, message', [
-    (['--n', '0'], 'argument --n: must be >= 1, got 0'),
-    (['--r', '-5'], 'argument --r: must be > 0'),
-    (['--k', 'three'], "argument --k: expected int, got 'three'"),
-    (['--grid', '1', '40'], 'argument --grid: must be >= 2'),
-    (['--formula', 'gauss'], 'argument --formula: invalid choice'),
+    (['--time', '-5'], 'argument --time: must be >= 0'),
+    (['--monte-carlo', 'many'], "argument --monte-carlo: expected int, got 'many'"),
 ])
 def test_bad_arguments_are_refused_by_name(arguments, message, capsys):
     with pytest.raises(SystemExit) as stopped:
         main(arguments)
     assert stopped.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('assignment, message', [
+    ('fleet.count=0', 'fleet.count: must be >= 1, got 0'),
+    ('fleet.fov_radius_m=-5', 'fleet.fov_radius_m: must be > 0'),
+    ('track_detection.required_detections=three', 'track_detection.required_detections: '
+     "expected an integer, got 'three'"),
+    ('track_detection.grid_cells=[1, 40]', r'track_detection.grid_cells[0]: must be >= 2'),
+    ('track_detection.formula=gauss', 'track_detection.formula: expected one of'),
+    ('track_detection.formla=poisson', "no field 'formla'; did you mean 'formula'?"),
+])
+def test_bad_overrides_are_refused_naming_the_field_as_the_runner_does(
+        small_scenario, assignment, message, capsys):
+    with pytest.raises(SystemExit) as stopped:
+        main(['--mixture', str(small_scenario), '--set', assignment])
+    assert stopped.value.code == 1
     assert message in capsys.readouterr().err
 
 
