@@ -22,15 +22,15 @@ import numpy as np
 
 from bench_mission_floor import SNAPSHOT_PERIOD_S, closed_loop
 from pdf_planner.cache import cache_directory
-from pdf_planner.core.coverage import CoverageModel
-from pdf_planner.core.current_model import (CurrentModel, TrainbrOptions,
-                                            train_trainbr, training_cache_key, training_set)
-from pdf_planner.core.mission import MissionSetup
-from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.ocean import ocean_from_scenario
-from pdf_planner.core.optimizer import (OptimizerSettings, cache_key, load_result,
-                                        optimize_schedule, save_result)
-from pdf_planner.core.planner import AuvPlanner
+from pdf_planner.core.detection.coverage import CoverageModel
+from pdf_planner.core.ocean.network import (CurrentModel, TrainbrOptions, train_trainbr,
+                                            training_cache_key, training_set)
+from pdf_planner.core.simulation.mission import MissionSetup
+from pdf_planner.core.density.mixture import MixtureSchedule
+from pdf_planner.core.ocean.source import ocean_from_scenario
+from pdf_planner.core.detection.optimizer import (OptimizerSettings, cache_key, load_result,
+                                                  optimize_schedule, save_result)
+from pdf_planner.core.planning.planner import AuvPlanner
 from pdf_planner.core.scenario import (Scenario, apply_overrides, default_scenario_path,
                                        load_scenario, scenario_from_mapping)
 from pdf_planner.report import RunData, run_metrics, write_table

@@ -14,9 +14,9 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from pdf_planner.core.current_model import (TrainbrOptions, train_trainbr,
-                                            training_cache_key, training_set)
-from pdf_planner.core.ocean import ocean_from_scenario
+from pdf_planner.core.ocean.network import (TrainbrOptions, train_trainbr, training_cache_key,
+                                            training_set)
+from pdf_planner.core.ocean.source import ocean_from_scenario
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.current_field import CurrentFieldNode

@@ -1,10 +1,10 @@
 """Measured track detection of fixed formations of n sensors: what a fleet on station can reach.
 
-The report's measure (pdf_planner.core.metrics: Monte Carlo tracks from f_T, f_V, f_theta and
-Delta T of the scenario, k detections by distinct sensors within r) for static formations of the
-scenario's n sensors at the ROI's centre: one hexagonal cluster at several spacings, and groups
-of k co-located sensors (tight triangles) spread apart. It bounds what any goal PDF
-followed by a planner that keeps its AUVs a few km apart can give once on station.
+The report's measure (pdf_planner.core.evaluation.metrics: Monte Carlo tracks from f_T, f_V,
+f_theta and Delta T of the scenario, k detections by distinct sensors within r) for static
+formations of the scenario's n sensors at the ROI's centre: one hexagonal cluster at several
+spacings, and groups of k co-located sensors (tight triangles) spread apart. It bounds what any
+goal PDF followed by a planner that keeps its AUVs a few km apart can give once on station.
 Usage: python benchmarks/bench_formations.py [--tracks N]
 """
 from __future__ import annotations
@@ -13,8 +13,8 @@ import argparse
 
 import numpy as np
 
-from pdf_planner.core.coverage import parse_track_detection
-from pdf_planner.core.metrics import detection_counts, sample_tracks
+from pdf_planner.core.detection.coverage import parse_track_detection
+from pdf_planner.core.evaluation.metrics import detection_counts, sample_tracks
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 
 

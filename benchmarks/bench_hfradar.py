@@ -14,9 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pdf_planner.core.current_model import (TrainbrOptions, train_trainbr,
-                                            training_set)
-from pdf_planner.core.ocean import ocean_from_scenario
+from pdf_planner.core.ocean.network import TrainbrOptions, train_trainbr, training_set
+from pdf_planner.core.ocean.source import ocean_from_scenario
 from pdf_planner.core.scenario import default_scenario_path, load_scenario, scenario_from_mapping
 
 

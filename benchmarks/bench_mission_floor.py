@@ -12,15 +12,14 @@ import time
 
 import numpy as np
 
-from pdf_planner.core.coverage import CoverageModel
-from pdf_planner.core.current_model import (TrainbrOptions, train_trainbr,
-                                            training_set)
-from pdf_planner.core.mission import MissionSetup
-from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.ocean import ocean_from_scenario
-from pdf_planner.core.optimizer import OptimizerSettings, optimize_schedule
-from pdf_planner.core.planner import AuvPlanner
-from pdf_planner.core.potential import PeerIndex
+from pdf_planner.core.detection.coverage import CoverageModel
+from pdf_planner.core.ocean.network import TrainbrOptions, train_trainbr, training_set
+from pdf_planner.core.simulation.mission import MissionSetup
+from pdf_planner.core.density.mixture import MixtureSchedule
+from pdf_planner.core.ocean.source import ocean_from_scenario
+from pdf_planner.core.detection.optimizer import OptimizerSettings, optimize_schedule
+from pdf_planner.core.planning.planner import AuvPlanner
+from pdf_planner.core.planning.potential import PeerIndex
 from pdf_planner.core.scenario import default_scenario_path, load_scenario, scenario_from_mapping
 
 SNAPSHOT_PERIOD_S = 60.0

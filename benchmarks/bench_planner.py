@@ -10,9 +10,9 @@ import time
 
 import numpy as np
 
-from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.planner import AuvPlanner
-from pdf_planner.core.potential import PeerIndex
+from pdf_planner.core.density.mixture import MixtureSchedule
+from pdf_planner.core.planning.planner import AuvPlanner
+from pdf_planner.core.planning.potential import PeerIndex
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 
 TARGET_US = {12: 200.0, 1000: 2000.0}

@@ -16,9 +16,9 @@ import numpy as np
 import rclpy
 from rclpy.parameter import Parameter
 
-from pdf_planner.core.current_cache import CurrentWindow
-from pdf_planner.core.mission import MissionSetup
-from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.ocean.windows import CurrentWindow
+from pdf_planner.core.simulation.mission import MissionSetup
+from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.msgs.fleet import encode_fleet_state
 from pdf_planner.msgs.heading import decode_heading_command

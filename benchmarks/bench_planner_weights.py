@@ -17,11 +17,11 @@ import time
 
 import numpy as np
 
-from pdf_planner.core.geometry import ConvexPolygons
-from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.ocean import ocean_from_scenario
-from pdf_planner.core.planner import AuvPlanner
-from pdf_planner.core.potential import PeerIndex
+from pdf_planner.core.geometry.polygons import ConvexPolygons
+from pdf_planner.core.density.mixture import MixtureSchedule
+from pdf_planner.core.ocean.source import ocean_from_scenario
+from pdf_planner.core.planning.planner import AuvPlanner
+from pdf_planner.core.planning.potential import PeerIndex
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 
 CASES = [(1.0, 0.0, 'smooth'), (1.0, 1.0, 'smooth'), (1.0, 3.0, 'smooth'), (1.0, 10.0, 'smooth'),

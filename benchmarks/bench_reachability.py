@@ -16,10 +16,11 @@ import time
 
 import numpy as np
 
-from pdf_planner.core.coverage import CoverageModel
-from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.optimizer import OptimizationResult, OptimizerSettings, optimize_schedule
-from pdf_planner.core.reachability import FleetStart, ReachableSet, mission_probability
+from pdf_planner.core.detection.coverage import CoverageModel
+from pdf_planner.core.density.mixture import MixtureSchedule
+from pdf_planner.core.detection.optimizer import (OptimizationResult, OptimizerSettings,
+                                                  optimize_schedule)
+from pdf_planner.core.detection.reachability import FleetStart, ReachableSet, mission_probability
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 
 

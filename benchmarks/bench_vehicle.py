@@ -7,8 +7,8 @@ import time
 import numpy as np
 
 from pdf_planner.core.scenario import Scenario, default_scenario_path, load_scenario
-from pdf_planner.core.sensing import CollisionMonitor, ObstacleSensor
-from pdf_planner.core.vehicle import FleetDynamics, VehicleParameters
+from pdf_planner.core.vehicle.sensing import CollisionMonitor, ObstacleSensor
+from pdf_planner.core.vehicle.dynamics import FleetDynamics, VehicleParameters
 
 
 def microseconds_per_step(params: VehicleParameters, *, count: int, steps: int) -> float:

@@ -20,8 +20,8 @@ from rclpy.node import Node
 from interface_samples import fleet_state
 from mission_fixtures import small_scenario
 from pdf_planner.nodes import topics
-from pdf_planner_msgs.msg import (FleetState, GaussianMixture, HeadingCommand,
-                                  ObstacleDetection, ObstacleMap)
+from pdf_planner_msgs.msg import (FleetState, GaussianMixture, HeadingCommand, ObstacleDetection,
+                                  ObstacleMap)
 from pdf_planner_msgs.srv import CurrentVelocity
 from ros_helpers import ros_context
 

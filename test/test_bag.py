@@ -32,8 +32,7 @@ from pdf_planner.bag import (bag_metadata, BagError, BagWriter, message_definiti
 from pdf_planner.bag.definitions import (DEFINITION_DELIMITER, MESSAGE_RECORD_OVERHEAD_BYTES,
                                          stamp_offset)
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
-from pdf_planner.msgs.tf import (TF_MESSAGE_TYPE, TF_TOPIC, encode_tf_message,
-                                 tf_message_definition)
+from pdf_planner.msgs.tf import TF_MESSAGE_TYPE, TF_TOPIC, encode_tf_message, tf_message_definition
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1] / 'ros_ws' / 'src' / 'pdf_planner'
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,

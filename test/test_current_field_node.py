@@ -9,7 +9,7 @@ import rclpy
 import yaml
 from rclpy.parameter import Parameter
 
-from pdf_planner.core.current_model import CurrentModel, training_cache_key
+from pdf_planner.core.ocean.network import CurrentModel, training_cache_key
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.current_field import CurrentFieldNode

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-from pdf_planner.core.current_model import CurrentModel
+from pdf_planner.core.ocean.network import CurrentModel
 from pdf_planner.msgs.current import decode_current_model, encode_current_model
 from pdf_planner_msgs.msg import CurrentModelInfo
 

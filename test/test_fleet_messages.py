@@ -6,8 +6,8 @@ import pytest
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
 
-from pdf_planner.msgs.fleet import (FLOAT_FIELDS, LAYOUT, decode_fleet_arrays,
-                                    encode_fleet_state, decode_fleet_state)
+from pdf_planner.msgs.fleet import (FLOAT_FIELDS, LAYOUT, decode_fleet_arrays, encode_fleet_state,
+                                    decode_fleet_state)
 from pdf_planner_msgs.msg import FleetState
 
 COUNT = 4

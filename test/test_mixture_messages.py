@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
 
-from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.density.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi
 from pdf_planner.msgs.mixture import decode_mixture, encode_mixture
 

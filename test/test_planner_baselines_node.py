@@ -9,8 +9,8 @@ import yaml
 from builtin_interfaces.msg import Time
 from rclpy.parameter import Parameter
 
-from pdf_planner.core.baselines import LloydCoverage
-from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.evaluation.baselines import LloydCoverage
+from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.nodes import topics
 from pdf_planner.msgs.mixture import encode_mixture

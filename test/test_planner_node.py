@@ -10,7 +10,7 @@ import pytest
 from builtin_interfaces.msg import Time
 from rclpy.parameter import Parameter
 
-from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.scenario import ScenarioError
 from pdf_planner.nodes import topics
 from pdf_planner.msgs.mixture import encode_mixture

@@ -16,8 +16,7 @@ from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 
 from pdf_planner.bag import BagError, BagWriter
-from pdf_planner.msgs.tf import (TF_MESSAGE_TYPE, TF_TOPIC, encode_tf_message,
-                                 tf_message_definition)
+from pdf_planner.msgs.tf import TF_MESSAGE_TYPE, TF_TOPIC, encode_tf_message, tf_message_definition
 from pdf_planner.nodes.replay import Replay
 from pdf_planner.nodes.topics import CLOCK, FLEET_STATE, GOAL_PDF, LATCHED, STEPPED
 from ros_helpers import ros_context, spin_until, spinning

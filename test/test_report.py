@@ -13,11 +13,11 @@ import yaml
 from builtin_interfaces.msg import Time
 
 from pdf_planner.bag import BagWriter
-from pdf_planner.core.current_model import CurrentModel
-from pdf_planner.core.geodesy import GeoFrame
-from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.ocean.network import CurrentModel
+from pdf_planner.core.geometry.geodesy import GeoFrame
+from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.scenario import default_scenario_path, scenario_from_mapping
-from pdf_planner.core.settings import RoiSettings
+from pdf_planner.core.scenario.settings import RoiSettings
 from pdf_planner.msgs.current import encode_current_model
 from pdf_planner.msgs.fleet import encode_fleet_state
 from pdf_planner.msgs.mixture import encode_mixture

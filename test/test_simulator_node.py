@@ -12,14 +12,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from mission_fixtures import small_scenario
-from pdf_planner.core.deployment import Deployment
-from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.vehicle.deployment import Deployment
+from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.scenario import ScenarioError, load_scenario
 from pdf_planner.nodes import topics
 from pdf_planner.msgs.mixture import encode_mixture
 from pdf_planner.nodes.simulator import SimulatorNode
-from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState,
-                                  GaussianMixture, HeadingCommand, ObstacleMap)
+from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
+                                  HeadingCommand, ObstacleMap)
 from ros_helpers import ros_context, spin_until, spinning
 
 

@@ -19,8 +19,8 @@ from sensor_msgs.msg import NavSatFix
 from visualization_msgs.msg import MarkerArray
 
 from interface_samples import fleet_state
-from pdf_planner.core.geodesy import GeoFrame
-from pdf_planner.core.mixture import MixtureSchedule
+from pdf_planner.core.geometry.geodesy import GeoFrame
+from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.msgs.heading import encode_heading_command
 from pdf_planner.msgs.mixture import encode_mixture
 from pdf_planner.nodes import topics

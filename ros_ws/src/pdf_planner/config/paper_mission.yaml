@@ -7,7 +7,7 @@ seed: 7
 roi:
   length_x_m: 90000.0          # L1
   length_y_m: 82510.0          # L2
-  lon_west_deg: -74.1          # the south-west corner on the Earth (core/geodesy.py)
+  lon_west_deg: -74.1          # the south-west corner on the Earth (core/geometry/geodesy.py)
   lat_south_deg: 38.6
   lon_east_deg: -73.0589       # implied by the corner and the size, checked (the paper's box,
   lat_north_deg: 39.3420       # -74.1..-72.7 x 38.6..39.5, is 120.9 x 100.1 km: W is its SW part)
@@ -110,7 +110,7 @@ optimizer:                     # NLP 10-12 by SLSQP
   max_iterations: 100          # SLSQP iterations per start
   enabled: true                # false: keep mixture.weights (equal if absent), as Sec. V does
   reachability: false          # true: f*(t_1) reachable from the deployment and f*(t_k+1) from
-                               # f*(t_k) at fleet.speed_mps (mass transport, core/reachability.py)
+                               # f*(t_k) at fleet.speed_mps (mass transport, core/detection/)
   objective: paper             # paper: eq. 10, time-integrated P_t of f*; mission: of the fleet
                                # moving from its deployment to f* at fleet.speed_mps, choosing
                                # between the NLP's solution and each component held alone
@@ -127,7 +127,7 @@ current:                       # ocean current, ground truth and the NN model of
   init_seed: 0                 # initial NN weights (Nguyen-Widrow)
   query_margin_m: 10000.0      # the service refuses points farther than this outside W
   query_margin_s: 3600.0       # ... and times farther than this outside the training data
-  synthetic:                   # ground truth: shelf flow + M2 tide + eddies (ocean.py), scenario seed
+  synthetic:                   # ground truth: shelf flow + M2 tide + eddies (core/ocean/), scenario seed
     mean_speed_mps: 0.27       # along-shelf current at the ROI centre
     mean_heading_deg: 215.0    # flows toward the south-west, clockwise from north
     mean_shear_fraction: 0.15  # and strengthens offshore by up to this fraction
@@ -151,7 +151,7 @@ current:                       # ocean current, ground truth and the NN model of
                                # t_0 is time.start_utc, or the file's first time when that is null
 
 planner:                       # potential of eq. 21
-  mode: pdf                    # pdf (eqs. 13-22), or a baseline (pdf_planner.core.baselines):
+  mode: pdf                    # pdf (eqs. 13-22), or a baseline (core.evaluation.baselines):
                                # static (station keeping) or lloyd (density-weighted Voronoi)
   baseline_time_constant_s: 300.0  # baselines: speed = min(V, distance to goal / this)
   lloyd_cell_m: 1000.0         # lloyd: grid of the Voronoi cells and f*-weighted centroids
@@ -165,17 +165,17 @@ planner:                       # potential of eq. 21
                                # log_density: eq. 15 plus a pull along grad log pi beyond;
                                # goals: eq. 15 plus a pull to a goal picked from f* per AUV
   far_field_pull: 2.0          # pull of the far field (log_density, goals), U per km
-  goals:                       # goals attraction (pdf_planner.core.goals)
+  goals:                       # goals attraction (core.planning.goals)
     cell_m: 1000.0             # grid of the maxima of f*
     exclusion_m: 5000.0        # each goal cuts a disk of this radius out of f* (eq. 14)
     clearance_m: 5000.0        # goals keep this far from known obstacles and the ROI walls
     arrival_m: 1000.0          # the pull to the goal falls off linearly inside this
-  # Units (pdf_planner.core.potential): lengths in km, PDF x ROI area, current / fleet speed.
+  # Units (core.planning.potential): lengths in km, PDF x ROI area, current / fleet speed.
   cutout: smooth               # eq. 14 cut-out: hard (the paper's) or smooth (ramp beyond r)
   cutout_smoothing_m: 5000.0   # smooth: L ramps from 0 at r to 1 at r + this
   current_horizon_s: 600.0     # the current is fetched for this long ahead, on a space-time grid
   current_grid_points: 5       # per axis of that grid (the box is what the AUV can reach)
-  escape:                      # local minima (pdf_planner.core.local_minima)
+  escape:                      # local minima (core.planning.local_minima)
     window_steps: 600          # sliding window of the stuck detector [steps]
     progress_ratio: 0.25       # net displacement / path length below this: no progress
     opposition_ratio: 0.25     # obstacle force opposing the PDF pull, relative to it

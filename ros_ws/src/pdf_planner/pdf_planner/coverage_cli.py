@@ -8,9 +8,10 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from pdf_planner.core.coverage import FORMULAS, CoverageModel, monte_carlo_track_detection
-from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.optimizer import OptimizerSettings, optimize_schedule
+from pdf_planner.core.detection.coverage import (FORMULAS, CoverageModel,
+                                                 monte_carlo_track_detection)
+from pdf_planner.core.density.mixture import MixtureSchedule
+from pdf_planner.core.detection.optimizer import OptimizerSettings, optimize_schedule
 from pdf_planner.core.scenario import (apply_overrides, default_scenario_path, load_scenario,
                                        scenario_from_mapping)
 

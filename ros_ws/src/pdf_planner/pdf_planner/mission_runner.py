@@ -17,12 +17,12 @@ from pathlib import Path
 
 import yaml
 
-from pdf_planner.core.deployment import deploy_counted_fleet
-from pdf_planner.core.hfradar import anchored_paths
+from pdf_planner.core.vehicle.deployment import deploy_counted_fleet
+from pdf_planner.core.ocean.hfradar import anchored_paths
 from pdf_planner.core.scenario import (Scenario, ScenarioError, apply_overrides,
-                                       default_scenario_path, load_scenario,
-                                       package_config_path, scenario_from_mapping)
-from pdf_planner.core.validation import validate_mission
+                                       default_scenario_path, load_scenario, package_config_path,
+                                       scenario_from_mapping)
+from pdf_planner.core.simulation.validation import validate_mission
 from pdf_planner.domains import RUNNER_PID, DomainClaim, claim, refusal
 from pdf_planner.files import DISK_FULL_EXIT, write_json_atomically
 from pdf_planner.stack_dumps import STACK_DUMP_SIGNAL

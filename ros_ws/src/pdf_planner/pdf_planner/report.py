@@ -15,13 +15,15 @@ import numpy as np
 import yaml
 
 from pdf_planner.bag import bag_metadata, read_bag
-from pdf_planner.core.coverage import parse_track_detection
-from pdf_planner.core.current_model import CurrentModel
-from pdf_planner.core.metrics import (detection_counts, detection_probability_by_time,
-                                      following, min_obstacle_distance, min_pairwise_distance,
-                                      overlap_fraction, sample_tracks)
-from pdf_planner.core.mixture import GaussianMixture
-from pdf_planner.core.ocean import GriddedOcean, ocean_from_scenario
+from pdf_planner.core.detection.coverage import parse_track_detection
+from pdf_planner.core.ocean.network import CurrentModel
+from pdf_planner.core.evaluation.metrics import (detection_counts, detection_probability_by_time,
+                                                 following, min_obstacle_distance,
+                                                 min_pairwise_distance, overlap_fraction,
+                                                 sample_tracks)
+from pdf_planner.core.density.mixture import GaussianMixture
+from pdf_planner.core.ocean.field import GriddedOcean
+from pdf_planner.core.ocean.source import ocean_from_scenario
 from pdf_planner.core.scenario import Scenario, ScenarioError, scenario_from_mapping
 from pdf_planner.files import write_json_atomically
 from pdf_planner.msgs.current import decode_current_model

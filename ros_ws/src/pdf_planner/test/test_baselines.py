@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from scipy.stats import truncnorm
 
-from pdf_planner.core.baselines import (BaselineSettings, LloydCoverage, approach,
-                                        lloyd_steering)
-from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.evaluation.baselines import (BaselineSettings, LloydCoverage, approach,
+                                                   lloyd_steering)
+from pdf_planner.core.density.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi, ScenarioError, load_scenario, scenario_from_mapping
 
 ROI = Roi(length_x_m=60000.0, length_y_m=40000.0)
@@ -96,8 +96,8 @@ def test_mode_is_read_from_the_planner_section_and_validated():
 
 
 def test_the_baselines_answer_through_one_interface():
-    from pdf_planner.core.baselines import StationKeeping, baseline_of
-    from pdf_planner.core.potential import PlannerParams, PotentialField
+    from pdf_planner.core.evaluation.baselines import StationKeeping, baseline_of
+    from pdf_planner.core.planning.potential import PlannerParams, PotentialField
     field = PotentialField(PlannerParams(
         attraction_weight=1.0, energy_weight=1.0, repulsion_gain=200.0, auv_influence_m=1e4,
         obstacle_influence_m=5e3, auv_radius_m=50.0, fov_radius_m=5e3, speed_mps=2.0), ROI)

@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from pdf_planner.core.coverage import (
-    CoverageModel, TrackModel, detection_probability, detection_probability_and_derivative,
-    monte_carlo_track_detection, segment_distances)
-from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.detection.coverage import (CoverageModel, TrackModel, detection_probability,
+                                                 detection_probability_and_derivative,
+                                                 monte_carlo_track_detection, segment_distances)
+from pdf_planner.core.density.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi
 
 ROI = Roi(length_x_m=20000.0, length_y_m=16000.0)

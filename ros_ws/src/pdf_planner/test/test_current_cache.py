@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pdf_planner.core.current_cache import (
-    REACH_MARGIN, CurrentCacheSettings, CurrentWindowClient, plan_window, window_index)
-from pdf_planner.core.scenario import (
-    Roi, ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
+from pdf_planner.core.ocean.windows import (REACH_MARGIN, CurrentCacheSettings,
+                                            CurrentWindowClient, plan_window, window_index)
+from pdf_planner.core.scenario import (Roi, ScenarioError, default_scenario_path, load_scenario,
+                                       scenario_from_mapping)
 
 ROI = Roi(length_x_m=90000.0, length_y_m=82510.0)
 SETTINGS = CurrentCacheSettings(horizon_s=600.0, grid_points=4)

@@ -5,10 +5,9 @@ import numpy as np
 import pytest
 import yaml
 
-from pdf_planner.core.current_model import (CurrentModel, TrainbrOptions,
-                                            _Network, query_refusal, train_trainbr,
-                                            training_cache_key, training_set)
-from pdf_planner.core.ocean import ocean_from_scenario
+from pdf_planner.core.ocean.network import (CurrentModel, TrainbrOptions, _Network, query_refusal,
+                                            train_trainbr, training_cache_key, training_set)
+from pdf_planner.core.ocean.source import ocean_from_scenario
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, scenario_from_mapping
 
 L1, L2, TF = 90000.0, 82510.0, 32400.0

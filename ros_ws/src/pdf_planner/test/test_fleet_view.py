@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pdf_planner.core.fleet_view import NOT_FINITE, REPEATED_ID, UNKNOWN_ID, USED, split_fleet
+from pdf_planner.core.planning.fleet_view import (NOT_FINITE, REPEATED_ID, UNKNOWN_ID, USED,
+                                                  split_fleet)
 
 NAN = float('nan')
 

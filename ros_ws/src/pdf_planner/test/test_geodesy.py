@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from pdf_planner.core.geodesy import GeoFrame, scenario_anchoring
+from pdf_planner.core.geometry.geodesy import GeoFrame, scenario_anchoring
 from pdf_planner.core.scenario import (ScenarioError, default_scenario_path, load_scenario,
                                        scenario_from_mapping)
-from pdf_planner.core.settings import RoiSettings
-from pdf_planner.core.validation import validate_mission
+from pdf_planner.core.scenario.settings import RoiSettings
+from pdf_planner.core.simulation.validation import validate_mission
 
 SIZE = {'length_x_m': 90000.0, 'length_y_m': 82510.0}
 CORNER = {'lon_west_deg': -74.1, 'lat_south_deg': 38.6}

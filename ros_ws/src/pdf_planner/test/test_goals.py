@@ -6,11 +6,11 @@ import itertools
 import numpy as np
 import pytest
 
-from pdf_planner.core.geometry import polygon_distances
-from pdf_planner.core.goals import GoalAssignment, GoalSettings
-from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.geometry.polygons import polygon_distances
+from pdf_planner.core.planning.goals import GoalAssignment, GoalSettings
+from pdf_planner.core.density.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi, ScenarioError
-from pdf_planner.core.settings import build_section
+from pdf_planner.core.scenario.settings import build_section
 
 ROI = Roi(length_x_m=60000.0, length_y_m=40000.0)
 KM = 1000.0

@@ -13,12 +13,13 @@ import pytest
 import yaml
 
 from pdf_planner import mission_runner
-from pdf_planner.core.geodesy import GeoFrame
-from pdf_planner.core.hfradar import load_hfradar
-from pdf_planner.core.ocean import GriddedOcean, ocean_from_scenario
+from pdf_planner.core.geometry.geodesy import GeoFrame
+from pdf_planner.core.ocean.hfradar import load_hfradar
+from pdf_planner.core.ocean.field import GriddedOcean
+from pdf_planner.core.ocean.source import ocean_from_scenario
 from pdf_planner.core.scenario import (Roi, ScenarioError, default_scenario_path,
                                        scenario_from_mapping)
-from pdf_planner.core.settings import RoiSettings
+from pdf_planner.core.scenario.settings import RoiSettings
 
 L1, L2 = 90000.0, 82510.0
 ROI = Roi(L1, L2)

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pdf_planner.core.inputs import ObstacleMemory, SnapshotHistory
-from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.planning.inputs import ObstacleMemory, SnapshotHistory
+from pdf_planner.core.density.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi
 
 ROI = Roi(length_x_m=60000.0, length_y_m=40000.0)

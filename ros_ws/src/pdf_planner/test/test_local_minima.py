@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from pdf_planner.core.geometry import ConvexPolygons
-from pdf_planner.core.local_minima import EscapeParams, flood_exit
-from pdf_planner.core.mixture import GaussianMixture
-from pdf_planner.core.planner import AuvPlanner
-from pdf_planner.core.potential import PeerIndex, PlannerParams
+from pdf_planner.core.geometry.polygons import ConvexPolygons
+from pdf_planner.core.planning.local_minima import EscapeParams, flood_exit
+from pdf_planner.core.density.mixture import GaussianMixture
+from pdf_planner.core.planning.planner import AuvPlanner
+from pdf_planner.core.planning.potential import PeerIndex, PlannerParams
 from pdf_planner.core.scenario import Roi, ScenarioError
-from pdf_planner.core.settings import build_section
+from pdf_planner.core.scenario.settings import build_section
 
 ROI = Roi(length_x_m=90000.0, length_y_m=82510.0)
 KM = 1000.0

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from pdf_planner.core.lockstep import LockstepBarrier, StepPacer
+from pdf_planner.core.simulation.lockstep import LockstepBarrier, StepPacer
 
 
 def barrier(count: int = 3) -> LockstepBarrier:

@@ -6,13 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from pdf_planner.core.coverage import TrackModel
-from pdf_planner.core.metrics import (TrackSet, density_self_distance, detection_counts,
-                                      detection_probability_by_time, energy_distance, following,
-                                      min_obstacle_distance, min_pairwise_distance,
-                                      overlap_fraction, polygon_distances, sample_tracks,
-                                      union_mass)
-from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.detection.coverage import TrackModel
+from pdf_planner.core.evaluation.metrics import (TrackSet, density_self_distance, detection_counts,
+                                                 detection_probability_by_time, energy_distance,
+                                                 following, min_obstacle_distance,
+                                                 min_pairwise_distance, overlap_fraction,
+                                                 polygon_distances, sample_tracks, union_mass)
+from pdf_planner.core.density.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi
 
 ROI = Roi(length_x_m=100000.0, length_y_m=100000.0)

@@ -6,7 +6,7 @@ import math
 import numpy as np
 from scipy.spatial.distance import pdist, squareform
 
-from pdf_planner.core.mission import fold_nearest_separations
+from pdf_planner.core.simulation.mission import fold_nearest_separations
 
 
 def nearest_by_scipy(positions: np.ndarray) -> np.ndarray:

@@ -8,9 +8,9 @@ import pytest
 from scipy import integrate
 from scipy.stats import multivariate_normal
 
-from pdf_planner.core.mixture import GaussianMixture, MixtureSchedule, rectangle_masses
-from pdf_planner.core.scenario import (
-    Roi, ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
+from pdf_planner.core.density.mixture import GaussianMixture, MixtureSchedule, rectangle_masses
+from pdf_planner.core.scenario import (Roi, ScenarioError, default_scenario_path, load_scenario,
+                                       scenario_from_mapping)
 
 ROI = Roi(length_x_m=10.0, length_y_m=8.0)
 

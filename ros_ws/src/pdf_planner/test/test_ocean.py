@@ -4,10 +4,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pdf_planner.core.ocean import (ShelfFlowParams, SyntheticShelfOcean, ocean_from_scenario,
-                                    sample_grid)
+from pdf_planner.core.ocean.field import sample_grid
+from pdf_planner.core.ocean.source import ocean_from_scenario
+from pdf_planner.core.ocean.synthetic import SyntheticShelfOcean
+from pdf_planner.core.scenario.settings import ShelfFlowParams
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
-from pdf_planner.core.settings import build_section
+from pdf_planner.core.scenario.settings import build_section
 
 L1, L2 = 90000.0, 82510.0
 

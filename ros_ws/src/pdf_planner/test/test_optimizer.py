@@ -7,13 +7,14 @@ import itertools
 import numpy as np
 import pytest
 
-from pdf_planner.core.coverage import CoverageModel
-from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.optimizer import (
-    OptimizerSettings, cache_key, coupled_weights, load_result, optimize_schedule,
-    project_to_bounds_simplex, save_result, starting_points)
-from pdf_planner.core.scenario import (
-    ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
+from pdf_planner.core.detection.coverage import CoverageModel
+from pdf_planner.core.density.mixture import MixtureSchedule
+from pdf_planner.core.detection.optimizer import (OptimizerSettings, cache_key, coupled_weights,
+                                                  load_result, optimize_schedule,
+                                                  project_to_bounds_simplex, save_result,
+                                                  starting_points)
+from pdf_planner.core.scenario import (ScenarioError, default_scenario_path, load_scenario,
+                                       scenario_from_mapping)
 
 
 def small_raw(*, components=4, collocations=3, change=None, sensors=12) -> dict:

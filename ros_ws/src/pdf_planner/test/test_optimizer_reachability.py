@@ -10,12 +10,12 @@ import pytest
 from scipy.optimize import linprog
 from test_optimizer import small_raw, solve
 
-from pdf_planner.core.coverage import CoverageModel
-from pdf_planner.core.deployment import Deployment
-from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.optimizer import (OptimizerSettings, cache_key, collocation_phi,
-                                        replan_schedule, replan_times)
-from pdf_planner.core.reachability import FleetStart, ReachableSet
+from pdf_planner.core.detection.coverage import CoverageModel
+from pdf_planner.core.vehicle.deployment import Deployment
+from pdf_planner.core.density.mixture import MixtureSchedule
+from pdf_planner.core.detection.optimizer import (OptimizerSettings, cache_key, collocation_phi,
+                                                  replan_schedule, replan_times)
+from pdf_planner.core.detection.reachability import FleetStart, ReachableSet
 from pdf_planner.core.scenario import ScenarioError, scenario_from_mapping
 
 RELATIVE_TOLERANCE = 1e-6

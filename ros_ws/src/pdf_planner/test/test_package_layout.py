@@ -28,11 +28,36 @@ def imported_modules(path: Path) -> set[str]:
     return names
 
 
+LAYERS = ('scenario', 'geometry', 'density', 'ocean', 'vehicle', 'detection', 'planning',
+          'evaluation', 'simulation')
+"""The rooms of the core from the bottom up, as the paper builds on itself: the settings, the
+geometry of W, the goal PDF (eq. 9), the current (eq. 20), the vehicles (eqs. 1-3), track
+detection (eqs. 5-12), the potential and planners (eqs. 13-22), what runs are scored with, and
+the simulated mission that uses them all."""
+
+
 def test_core_never_imports_rclpy():
-    core_files = sorted(CORE_DIR.glob('*.py'))
-    assert core_files
+    core_files = sorted(CORE_DIR.rglob('*.py'))
+    assert len(core_files) > 30
     for path in core_files:
         assert not imported_modules(path) & {'rclpy', 'pdf_planner_msgs'}, path.name
+
+
+def test_each_core_room_imports_only_the_rooms_below_it():
+    rooms = sorted(path.name for path in CORE_DIR.iterdir()
+                   if path.is_dir() and (path / '__init__.py').is_file())
+    assert rooms == sorted(LAYERS), 'a room of core/ is missing from LAYERS, or LAYERS names one '\
+                                    'that is gone'
+    assert [path.name for path in CORE_DIR.glob('*.py')] == ['__init__.py'], \
+        'every module of the core lives in a room'
+    for path in CORE_DIR.glob('*/**/*.py'):
+        room = path.relative_to(CORE_DIR).parts[0]
+        allowed = {f'pdf_planner.core.{name}' for name in LAYERS[:LAYERS.index(room) + 1]}
+        for module in first_party_modules(path):
+            target = '.'.join(module.split('.')[:3])
+            assert module.startswith('pdf_planner.core.') and target in allowed, (
+                f'{path.relative_to(CORE_DIR)} imports {module}: {room} may import only '
+                f'{sorted(allowed)}')
 
 
 def first_party_modules(path: Path) -> set[str]:

@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from pdf_planner.core.geometry import ConvexPolygons, validate_convex_polygon
-from pdf_planner.core.mixture import GaussianMixture
-from pdf_planner.core.potential import (
-    PeerIndex, PlannerParams, PotentialField, repulsive_potential)
-from pdf_planner.core.scenario import (
-    Roi, ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
+from pdf_planner.core.geometry.polygons import ConvexPolygons, validate_convex_polygon
+from pdf_planner.core.density.mixture import GaussianMixture
+from pdf_planner.core.planning.potential import (PeerIndex, PlannerParams, PotentialField,
+                                                 repulsive_potential)
+from pdf_planner.core.scenario import (Roi, ScenarioError, default_scenario_path, load_scenario,
+                                       scenario_from_mapping)
 
 ROI = Roi(length_x_m=90000.0, length_y_m=82510.0)
 NOBODY = PeerIndex(np.zeros((0, 2)))

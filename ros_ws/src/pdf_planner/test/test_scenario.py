@@ -9,7 +9,7 @@ import yaml
 
 from pdf_planner.core.scenario import (ScenarioError, apply_overrides, default_scenario_path,
                                        load_scenario, scenario_from_mapping)
-from pdf_planner.core.settings import field_paths, reference_markdown
+from pdf_planner.core.scenario.settings import field_paths, reference_markdown
 
 
 def paper_raw() -> dict:
@@ -117,6 +117,7 @@ def test_the_start_time_is_taken_as_utc(given):
 def test_the_scenario_reference_in_docs_is_generated_from_the_tree():
     reference = Path(__file__).resolve().parents[4] / 'docs' / 'scenario.md'
     assert reference.read_text(encoding='utf-8') == reference_markdown(), (
-        'docs/scenario.md is stale: python -m pdf_planner.core.settings > docs/scenario.md')
+        'docs/scenario.md is stale: '
+        'python -m pdf_planner.core.scenario > docs/scenario.md')
     for dotted in field_paths():
         assert f'`{dotted.rpartition(".")[2]}`' in reference_markdown(), dotted

@@ -3,10 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.density.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi
-from pdf_planner.core.scene import (ACTIVE, INACTIVE, STALE, TrackHistory, auv_status, closed,
-                                    density_grid, outline_segments, roi_outline, segments)
+from pdf_planner.core.evaluation.scene import (ACTIVE, INACTIVE, STALE, TrackHistory, auv_status,
+                                               closed, density_grid, outline_segments, roi_outline,
+                                               segments)
 
 ROI = Roi(length_x_m=10000.0, length_y_m=6000.0)
 

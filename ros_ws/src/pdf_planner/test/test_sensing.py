@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from pdf_planner.core.scenario import Roi, default_scenario_path, load_scenario
-from pdf_planner.core.sensing import (AUV, BOUNDARY, OBSTACLE, CollisionEvent, CollisionMonitor,
-                                      ObstacleSensor)
+from pdf_planner.core.vehicle.sensing import (AUV, BOUNDARY, OBSTACLE, CollisionEvent,
+                                              CollisionMonitor, ObstacleSensor)
 
 ROI = Roi(length_x_m=100.0, length_y_m=100.0)
 SQUARE = np.array([[10.0, 10.0], [20.0, 10.0], [20.0, 20.0], [10.0, 20.0]])

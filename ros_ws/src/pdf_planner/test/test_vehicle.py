@@ -10,8 +10,8 @@ import yaml
 
 from pdf_planner.core.scenario import (ScenarioError, default_scenario_path, load_scenario,
                                        scenario_from_mapping)
-from pdf_planner.core.settings import VehicleSettings
-from pdf_planner.core.vehicle import FleetDynamics, VehicleParameters, wrap_angle
+from pdf_planner.core.scenario.settings import VehicleSettings
+from pdf_planner.core.vehicle.dynamics import FleetDynamics, VehicleParameters, wrap_angle
 
 PARAMS = VehicleParameters.from_scenario(load_scenario(default_scenario_path()))
 SPEED_MPS = 2.0

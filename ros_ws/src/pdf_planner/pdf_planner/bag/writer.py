@@ -16,13 +16,12 @@ from rclpy.serialization import serialize_message
 from pdf_planner.bag.definitions import (COMPRESSIONS, DEFAULT_CHUNK_SIZE_BYTES, METADATA_FILE,
                                          MESSAGE_RECORD_OVERHEAD_BYTES, PDF_PLANNER_METADATA,
                                          ROS_DISTRO, ROSBAG2_METADATA, ROSBAG2_VERSION,
-                                         SCENARIO_ATTACHMENT, TIME_MAPPING,
-                                         TYPE_NAME, BagError, stamp_offset,
-                                         message_definition, qos_to_dict, stamp_ns_from_cdr,
-                                         type_description_hash)
-from pdf_planner.core.geodesy import scenario_anchoring
+                                         SCENARIO_ATTACHMENT, TIME_MAPPING, TYPE_NAME, BagError,
+                                         stamp_offset, message_definition, qos_to_dict,
+                                         stamp_ns_from_cdr, type_description_hash)
+from pdf_planner.core.geometry.geodesy import scenario_anchoring
 from pdf_planner.core.scenario import load_scenario
-from pdf_planner.core.sensing import scenario_obstacles_m
+from pdf_planner.core.vehicle.sensing import scenario_obstacles_m
 from pdf_planner.files import write_text_atomically
 
 

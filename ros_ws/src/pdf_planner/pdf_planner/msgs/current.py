@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pdf_planner.core.current_model import ARRAYS, CurrentModel
+from pdf_planner.core.ocean.network import ARRAYS, CurrentModel
 from pdf_planner_msgs.msg import CurrentModelInfo
 
 

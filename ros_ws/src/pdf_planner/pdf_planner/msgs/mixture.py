@@ -6,7 +6,7 @@ import math
 import numpy as np
 from builtin_interfaces.msg import Time
 
-from pdf_planner.core.mixture import GaussianMixture
+from pdf_planner.core.density.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi
 from pdf_planner_msgs.msg import GaussianMixture as GaussianMixtureMsg
 

@@ -9,10 +9,10 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from pdf_planner.cache import cache_directory
-from pdf_planner.core.current_model import (CurrentModel, TrainbrOptions,
-                                            TrainingReport, query_refusal, train_trainbr,
-                                            training_cache_key, training_set)
-from pdf_planner.core.ocean import ocean_from_scenario
+from pdf_planner.core.ocean.network import (CurrentModel, TrainbrOptions, TrainingReport,
+                                            query_refusal, train_trainbr, training_cache_key,
+                                            training_set)
+from pdf_planner.core.ocean.source import ocean_from_scenario
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 from pdf_planner.msgs.current import encode_current_model
 from pdf_planner.nodes import topics

@@ -13,14 +13,14 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from pdf_planner.cache import cache_directory
-from pdf_planner.core.coverage import CoverageModel, parse_track_detection
-from pdf_planner.core.lockstep import StepTiming
-from pdf_planner.core.mixture import MixtureSchedule
-from pdf_planner.core.optimizer import (OptimizationResult, OptimizerSettings, cache_key,
-                                        collocation_phi, is_multiple, load_result,
-                                        optimize_schedule, replan_schedule, replan_times,
-                                        save_result)
-from pdf_planner.core.reachability import FleetStart, mission_probability
+from pdf_planner.core.detection.coverage import CoverageModel, parse_track_detection
+from pdf_planner.core.simulation.lockstep import StepTiming
+from pdf_planner.core.density.mixture import MixtureSchedule
+from pdf_planner.core.detection.optimizer import (OptimizationResult, OptimizerSettings, cache_key,
+                                                  collocation_phi, is_multiple, load_result,
+                                                  optimize_schedule, replan_schedule, replan_times,
+                                                  save_result)
+from pdf_planner.core.detection.reachability import FleetStart, mission_probability
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.msgs.fleet import decode_fleet_arrays, decode_fleet_state
 from pdf_planner.msgs.mixture import encode_mixture

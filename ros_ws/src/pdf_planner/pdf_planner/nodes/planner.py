@@ -10,18 +10,17 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from pdf_planner.core.baselines import BaselineSettings, baseline_of
-from pdf_planner.core.current_cache import CurrentWindowClient, WindowRequest
-from pdf_planner.core.fleet_view import REFUSALS, FleetView, split_fleet
-from pdf_planner.core.geometry import validate_convex_polygon
-from pdf_planner.core.goals import GoalAssignment
-from pdf_planner.core.inputs import ObstacleMemory, SnapshotHistory
-from pdf_planner.core.lockstep import StepTiming
-from pdf_planner.core.mixture import GaussianMixture
-from pdf_planner.core.planner import AuvPlanner, compile_kernels
-from pdf_planner.core.potential import PeerIndex, PlannerParams
-from pdf_planner.core.scenario import (Scenario, ScenarioError, default_scenario_path,
-                                       load_scenario)
+from pdf_planner.core.evaluation.baselines import BaselineSettings, baseline_of
+from pdf_planner.core.ocean.windows import CurrentWindowClient, WindowRequest
+from pdf_planner.core.planning.fleet_view import REFUSALS, FleetView, split_fleet
+from pdf_planner.core.geometry.polygons import validate_convex_polygon
+from pdf_planner.core.planning.goals import GoalAssignment
+from pdf_planner.core.planning.inputs import ObstacleMemory, SnapshotHistory
+from pdf_planner.core.simulation.lockstep import StepTiming
+from pdf_planner.core.density.mixture import GaussianMixture
+from pdf_planner.core.planning.planner import AuvPlanner, compile_kernels
+from pdf_planner.core.planning.potential import PeerIndex, PlannerParams
+from pdf_planner.core.scenario import Scenario, ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.msgs.fleet import FleetPayload, check_lengths, decode_fleet_state
 from pdf_planner.msgs.heading import encode_heading_command
 from pdf_planner.msgs.mixture import decode_mixture
@@ -407,7 +406,7 @@ class PlannerNode(Node):
 
     def answer_baseline(self, msg: FleetPayload, view: FleetView,
                         mixture: GaussianMixture) -> None:
-        """Publish a baseline's command (pdf_planner.core.baselines): station or Lloyd."""
+        """Publish a baseline's command (core.evaluation.baselines): station or Lloyd."""
         command = self.steering.command(self.auv_id, view.steered_by_id, mixture,
                                         self.planner.field, self.planner.last_heading_rad)
         self.planner.last_heading_rad = command.heading_rad

@@ -12,7 +12,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from pdf_planner.core.planner import compile_kernels
+from pdf_planner.core.planning.planner import compile_kernels
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes

@@ -11,12 +11,12 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 
-from pdf_planner.core.deployment import Deployment
-from pdf_planner.core.lockstep import STAMP_TOLERANCE, LockstepBarrier, StepPacer
-from pdf_planner.core.mission import MissionSetup, MissionStatistics, compile_kernels
-from pdf_planner.core.optimizer import OptimizerSettings, replan_times
+from pdf_planner.core.vehicle.deployment import Deployment
+from pdf_planner.core.simulation.lockstep import STAMP_TOLERANCE, LockstepBarrier, StepPacer
+from pdf_planner.core.simulation.mission import MissionSetup, MissionStatistics, compile_kernels
+from pdf_planner.core.detection.optimizer import OptimizerSettings, replan_times
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
-from pdf_planner.core.sensing import AUV, BOUNDARY, OBSTACLE
+from pdf_planner.core.vehicle.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.files import write_json_atomically
 from pdf_planner.msgs.fleet import encode_fleet_state
 from pdf_planner.msgs.heading import decode_heading_command

@@ -29,17 +29,17 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from pdf_planner.bag import message_type_name
-from pdf_planner.core.geodesy import GeoFrame
+from pdf_planner.core.geometry.geodesy import GeoFrame
 from pdf_planner.core.scenario import (ScenarioError, as_float, as_int, default_scenario_path,
                                        load_scenario)
-from pdf_planner.core.scene import (ACTIVE, INACTIVE, STALE, TrackHistory, auv_status, closed,
-                                    density_grid, outline_segments, roi_outline, segments)
-from pdf_planner.core.sensing import scenario_polygons
+from pdf_planner.core.evaluation.scene import (ACTIVE, INACTIVE, STALE, TrackHistory, auv_status,
+                                               closed, density_grid, outline_segments, roi_outline,
+                                               segments)
+from pdf_planner.core.vehicle.sensing import scenario_polygons
 from pdf_planner.msgs.fleet import check_lengths, decode_fleet_state
 from pdf_planner.msgs.heading import decode_heading_command
 from pdf_planner.msgs.mixture import decode_mixture
-from pdf_planner.msgs.tf import (TF_MESSAGE_TYPE, TF_TOPIC, encode_tf_message,
-                                 tf_message_definition)
+from pdf_planner.msgs.tf import TF_MESSAGE_TYPE, TF_TOPIC, encode_tf_message, tf_message_definition
 from pdf_planner.msgs.time import seconds_of, stamp_of
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes

@@ -1,0 +1,1 @@
+"""The goal PDF: the time-varying Gaussian mixture of eq. 9."""
