@@ -1,5 +1,5 @@
-"""Test-session isolation: a DDS domain of our own (claimed, see pdf_planner.domains), discovery on
-this host, no stray processes."""
+"""Test-session isolation: a DDS domain of our own (claimed, see pdf_planner.runner.domains),
+discovery on this host, no stray processes."""
 import os
 import signal
 import tempfile
@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from pdf_planner.domains import claim, claim_free, refusal
+from pdf_planner.runner.domains import claim, claim_free, refusal
 
 if 'PDF_PLANNER_TEST_DOMAIN_ID' in os.environ:
     DOMAIN = claim(int(os.environ['PDF_PLANNER_TEST_DOMAIN_ID']))

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from bench_mission_floor import SNAPSHOT_PERIOD_S, closed_loop
-from pdf_planner.cache import cache_directory
+from pdf_planner.support.cache import cache_directory
 from pdf_planner.core.detection.coverage import CoverageModel
 from pdf_planner.core.ocean.network import (CurrentModel, TrainbrOptions, train_trainbr,
                                             training_cache_key, training_set)

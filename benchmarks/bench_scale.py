@@ -92,7 +92,7 @@ def run_mission(scenario: Path, out: Path, *, per_process: str, record: bool,
                 environment: dict[str, str]) -> tuple[dict, float, float, int]:
     """One mission through the runner: its summary.json, start-up seconds, peak resident
     memory [MB] of its nodes and the most node processes seen at once."""
-    command = [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
+    command = [sys.executable, '-m', 'pdf_planner.runner', '--scenario', str(scenario),
                '--out', str(out), '--planners-per-process', per_process,
                '--step-deadline', '30']
     if not record:

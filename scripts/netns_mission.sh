@@ -79,7 +79,7 @@ start_planner "${SHORE}" 0
 for ((auv = 1; auv < AUVS; auv++)); do start_planner "${AUV}" "${auv}"; done
 
 status=0
-ip netns exec "${SHORE}" python -m pdf_planner.mission_runner --scenario "${SCENARIO}" \
+ip netns exec "${SHORE}" python -m pdf_planner.runner --scenario "${SCENARIO}" \
   --out "${OUT}" --external-planners --step-deadline 5 || status=$?
 echo "[netns] planners 1..$((AUVS - 1)) ran in namespace ${AUV}, the rest in ${SHORE}"
 ip -n "${AUV}" -s link show "${AUV_IF}" | sed -n '3,6p' | sed 's/^/[netns] veth auv side: /'

@@ -7,4 +7,4 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "${ROOT}/scripts/setup.sh"
 # shellcheck disable=SC1091
 source "${ROOT}/scripts/env.sh"
-exec python -m pdf_planner.mission_runner "$@"
+exec python -m pdf_planner.runner "$@"

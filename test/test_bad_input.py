@@ -101,7 +101,7 @@ def run_mission(scenario: Path, out: Path, environment: dict[str, str]) -> subpr
     out.mkdir(parents=True)
     log = (out.parent / f'{out.name}.runner.log').open('w', encoding='utf-8')
     return subprocess.Popen(
-        [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
+        [sys.executable, '-m', 'pdf_planner.runner', '--scenario', str(scenario),
          '--out', str(out), '--no-record', '--step-deadline', '30',
          '--max-real-time-factor', str(REAL_TIME_FACTOR)],
         stdout=log, stderr=subprocess.STDOUT, env=environment)

@@ -11,7 +11,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from pdf_planner.core.scenario import package_config_path
-from pdf_planner.mission_runner import DDS_PROFILES_FILE, DDS_PROFILES_VARIABLE
+from pdf_planner.runner.mission import DDS_PROFILES_FILE, DDS_PROFILES_VARIABLE
 from ros_helpers import ros_context, spin_until, spinning
 
 PUBLISH = '''

@@ -32,7 +32,7 @@ def small_disk(path: Path, size_mb: int) -> Iterator[Path]:
 
 def runner(scenario: Path, out: Path, cache: Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
+        [sys.executable, '-m', 'pdf_planner.runner', '--scenario', str(scenario),
          '--out', str(out), *extra],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         env={**os.environ, 'XDG_CACHE_HOME': str(cache)})

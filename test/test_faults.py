@@ -16,7 +16,8 @@ import yaml
 from rosbags.rosbag2 import Reader
 
 from mission_fixtures import small_scenario
-from pdf_planner import mission_runner
+from pdf_planner.runner import (cli as runner_cli, mission as runner_mission,
+                                supervision as runner_supervision)
 from pdf_planner.bag import read_bag, recover_bag
 
 KILLED_AUV = 1
@@ -39,7 +40,7 @@ def node_processes(out: Path) -> dict[str, tuple[int, list[str]]]:
                     for part in (entry / 'cmdline').read_bytes().split(b'\0') if part]
         except OSError:
             continue
-        if not any(str(out) in part for part in argv) or 'pdf_planner.mission_runner' in argv:
+        if not any(str(out) in part for part in argv) or 'pdf_planner.runner' in argv:
             continue
         program = next((Path(part).name for part in argv if '/lib/pdf_planner/' in part), None)
         if program == 'planner':
@@ -62,7 +63,7 @@ def start_runner(scenario: Path, out: Path, environment: dict[str, str],
                  *extra: str) -> subprocess.Popen:
     """The mission runner on scenario, output in out, its stdout piped."""
     return subprocess.Popen(
-        [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
+        [sys.executable, '-m', 'pdf_planner.runner', '--scenario', str(scenario),
          '--out', str(out), '--step-deadline', '2', *extra],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=environment)
 
@@ -272,24 +273,24 @@ def test_a_recorder_that_fails_at_start_up_stops_the_mission_with_its_reason(tmp
     (stand-in processes here: the recorder fails at once, the other nodes would wait forever)."""
     failing = "print('recorder: cannot create the bag'); raise SystemExit(1)"
     waiting = 'import time; time.sleep(120)'
-    started: list[mission_runner.NodeProcess] = []
+    started: list[runner_supervision.NodeProcess] = []
 
     def stand_in(name: str, executable: str, parameters: dict, *, log_dir: Path,
-                 keep_fds: tuple[int, ...], namespace: str = '') -> mission_runner.NodeProcess:
+                 keep_fds: tuple[int, ...], namespace: str = '') -> runner_supervision.NodeProcess:
         command = [sys.executable, '-c', failing if name == 'recorder' else waiting]
         log_path = log_dir / f'{name}.log'
-        started.append(mission_runner.NodeProcess(
-            name=name, process=mission_runner.launch(command, log_path, mode='w',
-                                                     keep_fds=keep_fds),
+        started.append(runner_supervision.NodeProcess(
+            name=name, process=runner_supervision.launch(command, log_path, mode='w',
+                                                         keep_fds=keep_fds),
             log_path=log_path, command=command))
         return started[-1]
 
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(mission_runner, 'start_node', stand_in)
+        patch.setattr(runner_mission, 'start_node', stand_in)
         errors = io.StringIO()
         patch.setattr(sys, 'stderr', errors)
         began = time.monotonic()
-        code = mission_runner.main(['--hours', '0.1', '--out', str(tmp_path / 'run')])
+        code = runner_cli.main(['--hours', '0.1', '--out', str(tmp_path / 'run')])
     assert code == 1, errors.getvalue()
     assert ('recorder exited (1) before the first step: recorder: cannot create the bag'
             in errors.getvalue())
@@ -301,7 +302,7 @@ def test_a_recorder_that_fails_at_start_up_stops_the_mission_with_its_reason(tmp
 def test_a_node_that_does_not_stop_writes_its_stacks_before_it_is_killed(tmp_path, capsys):
     """A node stuck at shutdown is killed after the grace period, and its log tells where."""
     stuck = ('import signal, time\n'
-             'from pdf_planner.stack_dumps import enable_stack_dumps\n'
+             'from pdf_planner.support.stack_dumps import enable_stack_dumps\n'
              'enable_stack_dumps()\n'
              'signal.signal(signal.SIGINT, signal.SIG_IGN)\n'
              'signal.signal(signal.SIGTERM, signal.SIG_IGN)\n'
@@ -311,13 +312,13 @@ def test_a_node_that_does_not_stop_writes_its_stacks_before_it_is_killed(tmp_pat
              'stuck_in_shutdown()\n')
     log_path = tmp_path / 'stuck.log'
     command = [sys.executable, '-c', stuck]
-    process = mission_runner.launch(command, log_path, mode='w', keep_fds=())
-    node = mission_runner.NodeProcess(name='stuck', log_path=log_path, command=command,
-                                      process=process)
+    process = runner_supervision.launch(command, log_path, mode='w', keep_fds=())
+    node = runner_supervision.NodeProcess(name='stuck', log_path=log_path, command=command,
+                                          process=process)
     deadline = time.monotonic() + 30.0
     while 'up' not in log_path.read_text(encoding='utf-8') and time.monotonic() < deadline:
         time.sleep(0.05)
-    mission_runner.stop_nodes([node], grace_s=1.0)
+    runner_supervision.stop_nodes([node], grace_s=1.0)
     assert node.process.returncode == -signal.SIGKILL
     assert 'stuck did not stop in time: killed' in capsys.readouterr().out
     assert 'in stuck_in_shutdown' in log_path.read_text(encoding='utf-8')

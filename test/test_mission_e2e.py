@@ -69,7 +69,7 @@ def mission(tmp_path_factory) -> Mission:
     out = tmp_path / 'run'
     environment = {**os.environ, 'XDG_CACHE_HOME': str(tmp_path / 'cache')}
     runner = subprocess.Popen(
-        [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
+        [sys.executable, '-m', 'pdf_planner.runner', '--scenario', str(scenario),
          '--out', str(out), '--step-deadline', '3', '--progress-period', '1'],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=environment)
     lines: list[str] = []

@@ -13,7 +13,7 @@ import pytest
 from rosbags.rosbag2 import Reader
 
 from mission_fixtures import small_scenario
-from pdf_planner.domains import CLAIMED, claim, claim_free
+from pdf_planner.runner.domains import CLAIMED, claim, claim_free
 from test_faults import node_processes, progress_times
 
 
@@ -37,7 +37,7 @@ def runner_on_own_domain(scenario: Path, out: Path, domain_id: int,
     environment = {key: value for key, value in os.environ.items() if key != CLAIMED}
     environment.update(XDG_CACHE_HOME=str(cache), ROS_DOMAIN_ID=str(domain_id))
     return subprocess.Popen(
-        [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
+        [sys.executable, '-m', 'pdf_planner.runner', '--scenario', str(scenario),
          '--out', str(out), '--max-real-time-factor', '50'],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=environment)
 

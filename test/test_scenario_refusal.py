@@ -11,7 +11,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pdf_planner import mission_runner
+from pdf_planner.runner import (cli as runner_cli, layout as runner_layout,
+                                mission as runner_mission, security as runner_security,
+                                supervision as runner_supervision)
 from pdf_planner.core.scenario import default_scenario_path
 
 BAD_FIELDS = [
@@ -56,11 +58,11 @@ def refused(tmp_path: Path, raw: object, *extra: str) -> str:
     out = tmp_path / 'run'
     with pytest.MonkeyPatch.context() as patch:
         started: list[str] = []
-        patch.setattr(mission_runner, 'start_node', lambda name, *_, **__: started.append(name))
+        patch.setattr(runner_mission, 'start_node', lambda name, *_, **__: started.append(name))
         errors = io.StringIO()
         patch.setattr(sys, 'stderr', errors)
-        code = mission_runner.main(['--scenario', str(write(tmp_path, raw)), '--out', str(out),
-                                    '--no-record', *extra])
+        code = runner_cli.main(['--scenario', str(write(tmp_path, raw)), '--out', str(out),
+                                '--no-record', *extra])
     assert code == 2, errors.getvalue()
     assert started == [] and not out.exists(), 'the runner went past validation'
     return errors.getvalue()
@@ -71,7 +73,7 @@ def test_refused_through_the_installed_command_line(tmp_path):
     raw['fleet']['fov_radius_m'] = -5000.0
     out = tmp_path / 'run'
     result = subprocess.run(
-        [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario',
+        [sys.executable, '-m', 'pdf_planner.runner', '--scenario',
          str(write(tmp_path, raw)), '--out', str(out)],
         capture_output=True, text=True, timeout=60, env=dict(os.environ))
     assert result.returncode == 2, result.stdout + result.stderr
@@ -112,20 +114,20 @@ def test_malformed_files_are_refused(tmp_path, raw, field):
 def test_bad_override_and_flags_are_refused(tmp_path):
     assert 'fleet.count' in refused(tmp_path, paper_raw(), '--set', 'fleet.count=0')
     result = subprocess.run(
-        [sys.executable, '-m', 'pdf_planner.mission_runner', '--planners-per-process', '0'],
+        [sys.executable, '-m', 'pdf_planner.runner', '--planners-per-process', '0'],
         capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and '--planners-per-process' in result.stderr
     result = subprocess.run(
-        [sys.executable, '-m', 'pdf_planner.mission_runner', '--live-view', '8765',
+        [sys.executable, '-m', 'pdf_planner.runner', '--live-view', '8765',
          '--no-record'], capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and "--live-view: the scene comes from the recorder's " \
         'process; drop --no-record' in result.stderr
     result = subprocess.run(
-        [sys.executable, '-m', 'pdf_planner.mission_runner', '--planners-per-process', 'many'],
+        [sys.executable, '-m', 'pdf_planner.runner', '--planners-per-process', 'many'],
         capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and "an integer >= 1 or 'auto', got 'many'" in result.stderr
     result = subprocess.run(
-        [sys.executable, '-m', 'pdf_planner.mission_runner', '--domain-id', '500'],
+        [sys.executable, '-m', 'pdf_planner.runner', '--domain-id', '500'],
         capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and '--domain-id: must be in 0..101' in result.stderr
 
@@ -133,10 +135,10 @@ def test_bad_override_and_flags_are_refused(tmp_path):
 @pytest.mark.parametrize('factor', ['-1', 'nan', 'inf'])
 def test_a_bad_real_time_factor_is_refused_before_anything_starts(factor, capsys):
     with pytest.raises(SystemExit) as stopped:
-        mission_runner.parse_arguments(['--max-real-time-factor', factor])
+        runner_cli.parse_arguments(['--max-real-time-factor', factor])
     assert stopped.value.code == 2
     assert '--max-real-time-factor: must be >= 0' in capsys.readouterr().err
-    assert mission_runner.parse_arguments(
+    assert runner_cli.parse_arguments(
         ['--max-real-time-factor', '1']).max_real_time_factor == 1.0
 
 
@@ -150,10 +152,10 @@ def test_an_output_that_is_not_new_is_refused_untouched(tmp_path, used):
         (out / 'summary.json').write_text('{"completed": true}', encoding='utf-8')
     with pytest.MonkeyPatch.context() as patch:
         started: list[str] = []
-        patch.setattr(mission_runner, 'start_node', lambda name, *_, **__: started.append(name))
+        patch.setattr(runner_mission, 'start_node', lambda name, *_, **__: started.append(name))
         errors = io.StringIO()
         patch.setattr(sys, 'stderr', errors)
-        code = mission_runner.main(['--out', str(out), '--hours', '0.1'])
+        code = runner_cli.main(['--out', str(out), '--hours', '0.1'])
     assert code == 2 and started == [], errors.getvalue()
     assert f'--out {out}: ' in errors.getvalue()
     if used == 'file':
@@ -171,10 +173,10 @@ def test_an_empty_output_directory_is_used(tmp_path):
         raise OSError(f'{name}: not started in this test')
 
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(mission_runner, 'start_node', refuse_to_start)
+        patch.setattr(runner_mission, 'start_node', refuse_to_start)
         errors = io.StringIO()
         patch.setattr(sys, 'stderr', errors)
-        code = mission_runner.main(['--out', str(out), '--hours', '0.1', '--no-record'])
+        code = runner_cli.main(['--out', str(out), '--hours', '0.1', '--no-record'])
     assert code == 2 and 'current_field: not started in this test' in errors.getvalue()
     assert (out / 'scenario.yaml').exists()
 
@@ -231,7 +233,7 @@ def test_a_binary_or_oversized_scenario_is_refused_naming_the_file(tmp_path):
         errors = io.StringIO()
         with pytest.MonkeyPatch.context() as patch:
             patch.setattr(sys, 'stderr', errors)
-            code = mission_runner.main(['--scenario', str(path), '--out', str(tmp_path / 'r')])
+            code = runner_cli.main(['--scenario', str(path), '--out', str(tmp_path / 'r')])
         assert code == 2 and str(path) in errors.getvalue() and message in errors.getvalue()
 
 
@@ -248,30 +250,30 @@ def test_with_a_keystore_every_node_starts_in_its_enclave(tmp_path, monkeypatch)
              'mixture_optimizer']
     for name in names:
         (keystore / 'enclaves' / 'pdf_planner' / name.replace('-', '_')).mkdir(parents=True)
-    arguments = mission_runner.parse_arguments(['--planners-per-process', '6'])
-    assert sorted(mission_runner.node_names(arguments, 12)) == sorted(names)
+    arguments = runner_cli.parse_arguments(['--planners-per-process', '6'])
+    assert sorted(runner_layout.node_names(arguments, 12)) == sorted(names)
     for variable in ('ROS_SECURITY_KEYSTORE', 'ROS_SECURITY_ENABLE', 'ROS_SECURITY_STRATEGY'):
         monkeypatch.setenv(variable, '')             # so that teardown takes them away again
-    mission_runner.use_keystore(keystore, names)
+    runner_security.use_keystore(keystore, names)
     assert os.environ['ROS_SECURITY_ENABLE'] == 'true'
     assert os.environ['ROS_SECURITY_STRATEGY'] == 'Enforce'
     commands = []
-    monkeypatch.setattr(mission_runner, 'launch', lambda command, *_, **__: commands.append(
+    monkeypatch.setattr(runner_supervision, 'launch', lambda command, *_, **__: commands.append(
         command))
-    mission_runner.start_node('planners_0-5', 'planner_group', {}, log_dir=tmp_path,
+    runner_mission.start_node('planners_0-5', 'planner_group', {}, log_dir=tmp_path,
                               keep_fds=())
     assert commands[0][-2:] == ['--enclave', '/pdf_planner/planners_0_5']
 
 
 def test_planners_share_processes_automatically_only_beyond_the_papers_fleet(monkeypatch):
-    assert mission_runner.parse_arguments([]).planners_per_process == 'auto'
-    assert mission_runner.group_size('auto', 12, cores=2) == 1
-    assert mission_runner.group_size('auto', 16, cores=2) == 1
-    assert mission_runner.group_size('auto', 200, cores=2) == 50
-    assert mission_runner.group_size('auto', 17, cores=None) == 9
-    assert mission_runner.group_size(3, 200, cores=2) == 3
-    monkeypatch.setattr(mission_runner.os, 'cpu_count', lambda: 2)
-    processes = mission_runner.planner_processes(mission_runner.parse_arguments([]), 202)
+    assert runner_cli.parse_arguments([]).planners_per_process == 'auto'
+    assert runner_layout.group_size('auto', 12, cores=2) == 1
+    assert runner_layout.group_size('auto', 16, cores=2) == 1
+    assert runner_layout.group_size('auto', 200, cores=2) == 50
+    assert runner_layout.group_size('auto', 17, cores=None) == 9
+    assert runner_layout.group_size(3, 200, cores=2) == 3
+    monkeypatch.setattr(runner_layout.os, 'cpu_count', lambda: 2)
+    processes = runner_layout.planner_processes(runner_cli.parse_arguments([]), 202)
     assert [name for name, _ in processes] == ['planners_0-50', 'planners_51-101',
                                                'planners_102-152', 'planners_153-201']
     assert sorted(auv for _, ids in processes for auv in ids) == list(range(202))

@@ -12,7 +12,8 @@ import yaml
 
 from pdf_planner.core.scenario import (ScenarioError, apply_overrides, default_scenario_path,
                                        scenario_from_mapping)
-from pdf_planner.mission_runner import claim_domain, group_size_argument
+from pdf_planner.runner.layout import group_size_argument
+from pdf_planner.runner.mission import claim_domain
 
 
 @dataclass(frozen=True)
@@ -68,7 +69,7 @@ def run_specs(energy_weights: list[float]) -> list[RunSpec]:
 
 def run_mission(spec: RunSpec, *, out: Path, scenario: Path, hours: float,
                 step_deadline_s: float, planners_per_process: int | str, common: list[str]) -> int:
-    """Run one mission through pdf_planner.mission_runner into out/spec.name. An earlier run
+    """Run one mission through pdf_planner.runner into out/spec.name. An earlier run
     there (the runner refuses a used directory) is moved to out/previous/, out of the report's
     sight but not lost."""
     earlier = out / spec.name
@@ -77,7 +78,7 @@ def run_mission(spec: RunSpec, *, out: Path, scenario: Path, hours: float,
         kept.parent.mkdir(exist_ok=True)
         earlier.rename(kept)
         print(f'[compare] {spec.name}: the earlier run there moved to {kept}', flush=True)
-    command = [sys.executable, '-m', 'pdf_planner.mission_runner', '--scenario', str(scenario),
+    command = [sys.executable, '-m', 'pdf_planner.runner', '--scenario', str(scenario),
                '--hours', f'{hours:g}', '--out', str(out / spec.name),
                '--step-deadline', f'{step_deadline_s:g}',
                '--planners-per-process', str(planners_per_process)]

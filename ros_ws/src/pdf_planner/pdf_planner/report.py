@@ -25,7 +25,7 @@ from pdf_planner.core.density.mixture import GaussianMixture
 from pdf_planner.core.ocean.field import GriddedOcean
 from pdf_planner.core.ocean.source import ocean_from_scenario
 from pdf_planner.core.scenario import Scenario, ScenarioError, scenario_from_mapping
-from pdf_planner.files import write_json_atomically
+from pdf_planner.support.files import write_json_atomically
 from pdf_planner.msgs.current import decode_current_model
 from pdf_planner.msgs.fleet import decode_fleet_arrays
 from pdf_planner.msgs.mixture import decode_mixture

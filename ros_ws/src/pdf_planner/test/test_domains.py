@@ -7,9 +7,10 @@ import sys
 
 import pytest
 
-from pdf_planner.domains import CLAIMED, claim, claim_free, refusal
+from pdf_planner.runner.domains import CLAIMED, claim, claim_free, refusal
 
-HOLD = ('import sys, time; from pdf_planner.domains import claim; held = claim(int(sys.argv[1])); '
+HOLD = ('import sys, time; from pdf_planner.runner.domains import claim; '
+        'held = claim(int(sys.argv[1])); '
         'assert held is not None; print("held", flush=True); time.sleep(60)')
 
 
@@ -45,7 +46,7 @@ def test_the_runner_refuses_a_held_domain_before_it_writes_anything(held_elsewhe
     domain_id, _ = held_elsewhere
     out = tmp_path / 'run'
     result = subprocess.run(
-        [sys.executable, '-m', 'pdf_planner.mission_runner', '--domain-id', str(domain_id),
+        [sys.executable, '-m', 'pdf_planner.runner', '--domain-id', str(domain_id),
          '--hours', '0.01', '--out', str(out)], capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
     assert f'ROS_DOMAIN_ID {domain_id} is in use' in result.stderr
@@ -56,7 +57,7 @@ def test_the_claim_does_not_depend_on_tmpdir(held_elsewhere, tmp_path):
     """Another TMPDIR is no other machine: the claim lives in one place for all."""
     domain_id, _ = held_elsewhere
     result = subprocess.run(
-        [sys.executable, '-c', 'import sys; from pdf_planner.domains import claim; '
+        [sys.executable, '-c', 'import sys; from pdf_planner.runner.domains import claim; '
          'print(claim(int(sys.argv[1])) is None)', str(domain_id)],
         capture_output=True, text=True, timeout=60,
         env={**os.environ, 'TMPDIR': str(tmp_path), CLAIMED: ''})

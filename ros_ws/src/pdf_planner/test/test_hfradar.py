@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from pdf_planner import mission_runner
+from pdf_planner.runner import cli as runner_cli, mission as runner_mission
 from pdf_planner.core.geometry.geodesy import GeoFrame
 from pdf_planner.core.ocean.hfradar import load_hfradar
 from pdf_planner.core.ocean.field import GriddedOcean
@@ -452,10 +452,10 @@ def _runner_refusal(tmp_path, path_spec, *extra):
     out = tmp_path / 'run'
     with pytest.MonkeyPatch.context() as patch:
         started = []
-        patch.setattr(mission_runner, 'start_node', lambda name, *_, **__: started.append(name))
+        patch.setattr(runner_mission, 'start_node', lambda name, *_, **__: started.append(name))
         errors = io.StringIO()
         patch.setattr(sys, 'stderr', errors)
-        code = mission_runner.main([
+        code = runner_cli.main([
             '--out', str(out), '--no-record', '--hours', '1', '--set', 'current.source=hfradar',
             '--set', f'current.hfradar.path={path_spec}', *extra])
     return code, errors.getvalue(), bool(started) or out.exists()
@@ -506,9 +506,9 @@ def test_the_runner_hands_its_nodes_the_data_by_absolute_path(tmp_path, monkeypa
     def start_node(*_, **__):
         raise stopped
 
-    monkeypatch.setattr(mission_runner, 'start_node', start_node)
+    monkeypatch.setattr(runner_mission, 'start_node', start_node)
     with pytest.raises(RuntimeError, match='stop after'):
-        mission_runner.run(mission_runner.parse_arguments(
+        runner_mission.run(runner_cli.parse_arguments(
             ['--scenario', str(scenario), '--out', str(tmp_path / 'run'), '--no-record',
              '--hours', '1']))
     written = yaml.safe_load((tmp_path / 'run' / 'scenario.yaml').read_text(encoding='utf-8'))

@@ -22,7 +22,7 @@ from pdf_planner.bag.definitions import (COMPRESSIONS, DEFAULT_CHUNK_SIZE_BYTES,
 from pdf_planner.core.geometry.geodesy import scenario_anchoring
 from pdf_planner.core.scenario import load_scenario
 from pdf_planner.core.vehicle.sensing import scenario_obstacles_m
-from pdf_planner.files import write_text_atomically
+from pdf_planner.support.files import write_text_atomically
 
 
 @dataclass

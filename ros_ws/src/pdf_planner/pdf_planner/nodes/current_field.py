@@ -8,7 +8,7 @@ import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
-from pdf_planner.cache import cache_directory
+from pdf_planner.support.cache import cache_directory
 from pdf_planner.core.ocean.network import (CurrentModel, TrainbrOptions, TrainingReport,
                                             query_refusal, train_trainbr, training_cache_key,
                                             training_set)

@@ -18,8 +18,8 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from pdf_planner.core.scenario import ScenarioError
-from pdf_planner.domains import RUNNER_PID
-from pdf_planner.stack_dumps import enable_stack_dumps
+from pdf_planner.runner.domains import RUNNER_PID
+from pdf_planner.support.stack_dumps import enable_stack_dumps
 
 POLL_PERIOD_S = 0.1
 """Longest wait inside the executor, so that Python sees signals and `until` at this rate."""

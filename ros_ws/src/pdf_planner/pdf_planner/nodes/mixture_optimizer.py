@@ -12,7 +12,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from pdf_planner.cache import cache_directory
+from pdf_planner.support.cache import cache_directory
 from pdf_planner.core.detection.coverage import CoverageModel, parse_track_detection
 from pdf_planner.core.simulation.lockstep import StepTiming
 from pdf_planner.core.density.mixture import MixtureSchedule

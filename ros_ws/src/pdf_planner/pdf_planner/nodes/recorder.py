@@ -17,7 +17,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from pdf_planner.bag import BagError, BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE_BYTES, \
     message_class
 from pdf_planner.core.scenario import default_scenario_path
-from pdf_planner.files import DISK_FULL_EXIT
+from pdf_planner.support.files import DISK_FULL_EXIT
 from pdf_planner.nodes.executors import run_nodes, spin_in_bursts
 from pdf_planner.nodes.topics import SCENE
 from pdf_planner.nodes.visualizer import VisualizerNode

@@ -17,7 +17,8 @@ from pdf_planner.core.simulation.mission import MissionSetup, MissionStatistics,
 from pdf_planner.core.detection.optimizer import OptimizerSettings, replan_times
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.core.vehicle.sensing import AUV, BOUNDARY, OBSTACLE
-from pdf_planner.files import write_json_atomically
+from pdf_planner.support.files import write_json_atomically
+from pdf_planner.support.progress import ProgressWriter, progress_line
 from pdf_planner.msgs.fleet import encode_fleet_state
 from pdf_planner.msgs.heading import decode_heading_command
 from pdf_planner.msgs.mixture import decode_mixture
@@ -60,6 +61,9 @@ class SimulatorNode(Node):
             description='[s] wall time between progress log lines'))
         self.declare_parameter('summary_path', '', ParameterDescriptor(
             description='write summary.json here when the mission ends (empty: do not)'))
+        self.declare_parameter('progress_path', '', ParameterDescriptor(
+            description='append the progress as JSON lines to this file, the stream the mission '
+                        'runner follows (empty: the log only)'))
 
         scenario = load_scenario(self.get_parameter('scenario').value)
         self.scenario = scenario
@@ -79,6 +83,8 @@ class SimulatorNode(Node):
         self.startup_timeout_s = self.get_parameter('startup_timeout_s').value
         self.progress_period_s = self.get_parameter('progress_period_s').value
         self.summary_path = self.get_parameter('summary_path').value
+        progress_path = self.get_parameter('progress_path').value
+        self.progress = ProgressWriter(Path(progress_path)) if progress_path else None
         self.min_subscribers = self.get_parameter('min_fleet_subscribers').value
         try:
             self.pacer = StepPacer(step_s=self.step_s, max_real_time_factor=float(
@@ -207,6 +213,8 @@ class SimulatorNode(Node):
                 return
             if ready or timed_out:
                 self.get_logger().info(f'starting with {present}/{self.auv_count} planners')
+                if self.progress is not None:
+                    self.progress.write('started', planners=present, auvs=self.auv_count)
                 self.started = True
                 self.run_wall_start_s = now_s
                 self.publish_step(deadline_s=self.startup_timeout_s)
@@ -228,11 +236,13 @@ class SimulatorNode(Node):
     def log_progress(self, now_s: float) -> None:
         """One progress line: simulated time, wall time, real-time factor, collisions."""
         wall_s = now_s - self.run_wall_start_s
-        factor = (self.time_s - self.setup.start_s) / wall_s if wall_s > 0 else 0.0
-        self.get_logger().info(
-            f'progress t_sim={self.time_s:.0f}/{self.end_time_s:.0f} s wall={wall_s:.1f} s '
-            f'rtf={factor:.0f} collisions={self.collision_count} '
-            f'stale={int(self.barrier.stale.sum())}')
+        record = {'time_s': self.time_s, 'end_s': self.end_time_s, 'wall_s': wall_s,
+                  'real_time_factor': ((self.time_s - self.setup.start_s) / wall_s
+                                       if wall_s > 0 else 0.0),
+                  'collisions': self.collision_count, 'stale': int(self.barrier.stale.sum())}
+        self.get_logger().info(f'progress {progress_line(record)}')
+        if self.progress is not None:
+            self.progress.write('progress', **record)
 
     def on_heading(self, data: bytes) -> None:
         """Take one planner's answer (its CDR payload, unpacked without a message object);

@@ -380,7 +380,8 @@ class OptimizerSection(Section):
 
 @section
 class ShelfFlowParams(Section):
-    """The synthetic shelf flow (core.ocean.synthetic): along-shelf mean current, M2 tide, drifting eddies."""
+    """The synthetic shelf flow (core.ocean.synthetic): along-shelf mean current, M2 tide,
+    drifting eddies."""
 
     mean_speed_mps: float = setting(0.27, doc='along-shelf current at the ROI centre',
                                     unit='m/s', minimum=0.0)
