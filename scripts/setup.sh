@@ -107,12 +107,14 @@ fi
 # The compiled kernels live in numba's cache beside the core sources: checked (imports, then a
 # compile or cache load) once per version of those sources and of the workspace.
 kernels_dir="${ROOT}/ros_ws/src/pdf_planner/pdf_planner/core"
-kernels_digest="$(cat "${kernels_dir}"/*.py "${stamp}" | digest)"
+kernels_digest="$(find "${kernels_dir}" -name '*.py' | LC_ALL=C sort \
+  | while read -r source; do cat "${source}"; done | cat - "${stamp}" | digest)"
 kernels_stamp="${kernels_dir}/__pycache__/kernels.sha256"
 if [ "$(cat "${kernels_stamp}" 2>/dev/null)" != "${kernels_digest}" ]; then
   python -c 'import rclpy, pdf_planner_msgs.msg, pdf_planner' \
     || fail "the workspace built but its packages do not import"
-  python -c 'from pdf_planner.core import mission, planner
+  python -c 'from pdf_planner.core.planning import planner
+from pdf_planner.core.simulation import mission
 planner.compile_kernels()
 mission.compile_kernels()' \
     || fail "numba could not compile the planner's and the simulator's kernels (see above)"
