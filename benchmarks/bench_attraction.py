@@ -28,8 +28,9 @@ from pdf_planner.core.ocean.network import (CurrentModel, TrainbrOptions, train_
 from pdf_planner.core.simulation.mission import MissionSetup
 from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.ocean.source import ocean_from_scenario
-from pdf_planner.core.detection.optimizer import (OptimizerSettings, cache_key, load_result,
-                                                  optimize_schedule, save_result)
+from pdf_planner.core.detection.optimizer import optimize_schedule
+from pdf_planner.core.detection.optimizer_settings import OptimizerSettings
+from pdf_planner.core.detection.results import cache_key, load_result, save_result
 from pdf_planner.core.planning.planner import AuvPlanner
 from pdf_planner.core.scenario import (Scenario, apply_overrides, default_scenario_path,
                                        load_scenario, scenario_from_mapping)

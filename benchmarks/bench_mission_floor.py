@@ -17,7 +17,8 @@ from pdf_planner.core.ocean.network import TrainbrOptions, train_trainbr, traini
 from pdf_planner.core.simulation.mission import MissionSetup
 from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.ocean.source import ocean_from_scenario
-from pdf_planner.core.detection.optimizer import OptimizerSettings, optimize_schedule
+from pdf_planner.core.detection.optimizer import optimize_schedule
+from pdf_planner.core.detection.optimizer_settings import OptimizerSettings
 from pdf_planner.core.planning.planner import AuvPlanner
 from pdf_planner.core.planning.potential import PeerIndex
 from pdf_planner.core.scenario import default_scenario_path, load_scenario, scenario_from_mapping

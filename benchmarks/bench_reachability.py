@@ -18,8 +18,9 @@ import numpy as np
 
 from pdf_planner.core.detection.coverage import CoverageModel
 from pdf_planner.core.density.mixture import MixtureSchedule
-from pdf_planner.core.detection.optimizer import (OptimizationResult, OptimizerSettings,
-                                                  optimize_schedule)
+from pdf_planner.core.detection.optimizer import optimize_schedule
+from pdf_planner.core.detection.optimizer_settings import OptimizerSettings
+from pdf_planner.core.detection.results import OptimizationResult
 from pdf_planner.core.detection.reachability import FleetStart, ReachableSet, mission_probability
 from pdf_planner.core.scenario import default_scenario_path, load_scenario
 

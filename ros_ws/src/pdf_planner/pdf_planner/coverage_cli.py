@@ -11,7 +11,8 @@ import numpy as np
 from pdf_planner.core.detection.coverage import (FORMULAS, CoverageModel,
                                                  monte_carlo_track_detection)
 from pdf_planner.core.density.mixture import MixtureSchedule
-from pdf_planner.core.detection.optimizer import OptimizerSettings, optimize_schedule
+from pdf_planner.core.detection.optimizer import optimize_schedule
+from pdf_planner.core.detection.optimizer_settings import OptimizerSettings
 from pdf_planner.core.scenario import (apply_overrides, default_scenario_path, load_scenario,
                                        scenario_from_mapping)
 

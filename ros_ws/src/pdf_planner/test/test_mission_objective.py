@@ -11,8 +11,9 @@ from test_optimizer_reachability import transport_cost_m
 
 from pdf_planner.core.detection.coverage import CoverageModel
 from pdf_planner.core.density.mixture import MixtureSchedule
-from pdf_planner.core.detection.optimizer import (OptimizerSettings, cache_key, optimize_schedule,
-                                                  replan_schedule)
+from pdf_planner.core.detection.optimizer import optimize_schedule, replan_schedule
+from pdf_planner.core.detection.optimizer_settings import OptimizerSettings
+from pdf_planner.core.detection.results import cache_key
 from pdf_planner.core.detection.reachability import (FleetStart, best_for_mission,
                                                      mission_probability, predicted_fleet)
 from pdf_planner.core.scenario import ScenarioError, scenario_from_mapping

@@ -9,10 +9,11 @@ import pytest
 
 from pdf_planner.core.detection.coverage import CoverageModel
 from pdf_planner.core.density.mixture import MixtureSchedule
-from pdf_planner.core.detection.optimizer import (OptimizerSettings, cache_key, coupled_weights,
-                                                  load_result, optimize_schedule,
-                                                  project_to_bounds_simplex, save_result,
-                                                  starting_points)
+from pdf_planner.core.detection.coupling import coupled_weights
+from pdf_planner.core.detection.optimizer import optimize_schedule
+from pdf_planner.core.detection.optimizer_settings import OptimizerSettings
+from pdf_planner.core.detection.results import cache_key, load_result, save_result
+from pdf_planner.core.detection.slsqp import project_to_bounds_simplex, starting_points
 from pdf_planner.core.scenario import (ScenarioError, default_scenario_path, load_scenario,
                                        scenario_from_mapping)
 

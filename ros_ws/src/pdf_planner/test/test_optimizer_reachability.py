@@ -13,8 +13,9 @@ from test_optimizer import small_raw, solve
 from pdf_planner.core.detection.coverage import CoverageModel
 from pdf_planner.core.vehicle.deployment import Deployment
 from pdf_planner.core.density.mixture import MixtureSchedule
-from pdf_planner.core.detection.optimizer import (OptimizerSettings, cache_key, collocation_phi,
-                                                  replan_schedule, replan_times)
+from pdf_planner.core.detection.optimizer import collocation_phi, replan_schedule
+from pdf_planner.core.detection.optimizer_settings import OptimizerSettings, replan_times
+from pdf_planner.core.detection.results import cache_key
 from pdf_planner.core.detection.reachability import FleetStart, ReachableSet
 from pdf_planner.core.scenario import ScenarioError, scenario_from_mapping
 

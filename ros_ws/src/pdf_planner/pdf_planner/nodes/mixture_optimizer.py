@@ -16,10 +16,12 @@ from pdf_planner.support.cache import cache_directory
 from pdf_planner.core.detection.coverage import CoverageModel, parse_track_detection
 from pdf_planner.core.simulation.lockstep import StepTiming
 from pdf_planner.core.density.mixture import MixtureSchedule
-from pdf_planner.core.detection.optimizer import (OptimizationResult, OptimizerSettings, cache_key,
-                                                  collocation_phi, is_multiple, load_result,
-                                                  optimize_schedule, replan_schedule, replan_times,
-                                                  save_result)
+from pdf_planner.core.detection.optimizer import (collocation_phi, optimize_schedule,
+                                                  replan_schedule)
+from pdf_planner.core.detection.optimizer_settings import (OptimizerSettings, is_multiple,
+                                                           replan_times)
+from pdf_planner.core.detection.results import (OptimizationResult, cache_key, load_result,
+                                                save_result)
 from pdf_planner.core.detection.reachability import FleetStart, mission_probability
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.msgs.fleet import decode_fleet_arrays, decode_fleet_state
@@ -45,7 +47,7 @@ class MixtureOptimizerNode(Node):
     Snapshots go to topics.GOAL_PDF (latched): one as soon as the optimization ends, at the
     latest /clock time (t_0 if none yet), then one at every multiple of snapshot_period_s of
     simulated time; each is valid until the next. A solution is cached under the hash of the
-    scenario sections it depends on (optimizer.cache_key), so a rerun starts at once.
+    scenario sections it depends on (core.detection.results.cache_key), so a rerun starts at once.
 
     With optimizer.replan_period_s the snapshot at each replan time t_r waits for the
     fleet state of t_r: the reachable NLP (and the mission objective's choice) is solved again

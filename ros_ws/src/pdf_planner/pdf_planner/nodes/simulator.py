@@ -14,7 +14,7 @@ from rosgraph_msgs.msg import Clock
 from pdf_planner.core.vehicle.deployment import Deployment
 from pdf_planner.core.simulation.lockstep import STAMP_TOLERANCE, LockstepBarrier, StepPacer
 from pdf_planner.core.simulation.mission import MissionSetup, MissionStatistics, compile_kernels
-from pdf_planner.core.detection.optimizer import OptimizerSettings, replan_times
+from pdf_planner.core.detection.optimizer_settings import OptimizerSettings, replan_times
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.core.vehicle.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.support.files import write_json_atomically

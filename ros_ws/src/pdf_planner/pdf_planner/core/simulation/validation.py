@@ -6,7 +6,7 @@ from pdf_planner.core.vehicle.deployment import Deployment
 from pdf_planner.core.geometry.geodesy import GeoFrame
 from pdf_planner.core.simulation.mission import MissionSetup
 from pdf_planner.core.density.mixture import MixtureSchedule
-from pdf_planner.core.detection.optimizer import OptimizerSettings
+from pdf_planner.core.detection.optimizer_settings import OptimizerSettings
 from pdf_planner.core.planning.planner import AuvPlanner
 from pdf_planner.core.scenario import Scenario, ScenarioError
 from pdf_planner.core.vehicle.dynamics import VehicleParameters
