@@ -8,10 +8,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
 
-from pdf_planner.core.scenario import (ScenarioError, apply_overrides, default_scenario_path,
-                                       scenario_from_mapping)
+from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.runner.layout import group_size_argument
 from pdf_planner.runner.mission import claim_domain
 
@@ -145,9 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f'[compare] ROS_DOMAIN_ID {domain.domain_id}, output in {out}', flush=True)
     only = {name for name in arguments.only.split(',') if name}
     try:
-        raw = apply_overrides(yaml.safe_load(arguments.scenario.read_text(encoding='utf-8')),
-                              arguments.assignments)
-        scenario_from_mapping(raw, source_path=arguments.scenario)
+        load_scenario(arguments.scenario, arguments.assignments)
         for spec in run_specs(weights):
             if only and spec.name not in only:
                 continue

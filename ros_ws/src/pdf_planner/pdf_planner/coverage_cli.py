@@ -13,8 +13,7 @@ from pdf_planner.core.detection.coverage import (FORMULAS, CoverageModel,
 from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.detection.optimizer import optimize_schedule
 from pdf_planner.core.detection.optimizer_settings import OptimizerSettings
-from pdf_planner.core.scenario import (apply_overrides, default_scenario_path, load_scenario,
-                                       scenario_from_mapping)
+from pdf_planner.core.scenario import default_scenario_path, load_scenario
 
 
 def _bounded(kind: Callable[[str], Any], *, minimum: float) -> Callable[[str], Any]:
@@ -54,9 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def evaluate(options: argparse.Namespace) -> dict[str, Any]:
     """Compute the report for parsed options."""
-    base = load_scenario(options.mixture)
-    scenario = scenario_from_mapping(apply_overrides(base.raw, options.assignments),
-                                     base.source_path)
+    scenario = load_scenario(options.mixture, options.assignments)
     schedule = MixtureSchedule.from_scenario(scenario)
     coverage = CoverageModel.from_scenario(scenario)
     times = [options.time] if options.time is not None else schedule.times_s.tolist()

@@ -7,13 +7,12 @@ import copy
 import numpy as np
 import pytest
 
-from pdf_planner.core.vehicle.deployment import (Deployment, deploy_counted_fleet,
-                                                 sample_positions, wall_distance)
+from pdf_planner.core.vehicle.deployment import Deployment, sample_positions, wall_distance
 from pdf_planner.core.geometry.polygons import polygon_distances
 from pdf_planner.core.simulation.mission import MissionSetup
 from pdf_planner.core.density.mixture import GaussianMixture, MixtureSchedule
-from pdf_planner.core.scenario import (Roi, ScenarioError, default_scenario_path, load_scenario,
-                                       scenario_from_mapping)
+from pdf_planner.core.scenario import (Roi, ScenarioError, default_scenario_path,
+                                       deploy_counted_fleet, load_scenario, scenario_from_mapping)
 from pdf_planner.core.simulation.validation import validate_mission
 
 ROI = Roi(length_x_m=60000.0, length_y_m=40000.0)

@@ -1,6 +1,7 @@
 """Scenario loading: the paper's mission loads, bad shared sections are refused by field name."""
 from __future__ import annotations
 
+import dataclasses
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -121,3 +122,15 @@ def test_the_scenario_reference_in_docs_is_generated_from_the_tree():
         'python -m pdf_planner.core.scenario > docs/scenario.md')
     for dotted in field_paths():
         assert f'`{dotted.rpartition(".")[2]}`' in reference_markdown(), dotted
+
+
+def test_one_function_loads_overrides_validates_and_freezes(tmp_path):
+    scenario = load_scenario(default_scenario_path(), ['fleet.count=200', 'planner.cutout=hard'])
+    assert scenario.settings.fleet.count == 200 and scenario.settings.planner.cutout == 'hard'
+    assert scenario.settings.fleet.initial_positions == 'grid'        # 12 positions listed
+    assert any('deploying on the grid' in note for note in scenario.notes)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        scenario.settings.fleet.count = 3
+    assert load_scenario(default_scenario_path()).notes == ()
+    with pytest.raises(ScenarioError, match='fleet.count: must be >= 1'):
+        load_scenario(default_scenario_path(), ['fleet.count=0'])

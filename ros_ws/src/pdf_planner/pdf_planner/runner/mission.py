@@ -12,10 +12,8 @@ from pathlib import Path
 import yaml
 
 from pdf_planner.core.ocean.hfradar import anchored_paths
-from pdf_planner.core.scenario import (apply_overrides, load_scenario, package_config_path,
-                                       scenario_from_mapping)
+from pdf_planner.core.scenario import load_scenario, package_config_path
 from pdf_planner.core.simulation.validation import validate_mission
-from pdf_planner.core.vehicle.deployment import deploy_counted_fleet
 from pdf_planner.runner.disk import (RESERVE_BYTES, RESERVE_FILE, check_free_space, disk_full,
                                      expected_bag_bytes, mend_bag, refuse_used_output)
 from pdf_planner.runner.domains import DomainClaim, claim, refusal
@@ -83,14 +81,14 @@ def claim_domain(domain_id: int | None) -> DomainClaim:
 
 def run(arguments: argparse.Namespace) -> int:
     """Run one mission; return the process exit code."""
-    raw = apply_overrides(load_scenario(arguments.scenario).raw, arguments.assignments)
-    redeployed = deploy_counted_fleet(raw, arguments.assignments)
-    if redeployed:
-        print(f'[mission] {redeployed}', flush=True)
-    scenario = scenario_from_mapping(raw, source_path=arguments.scenario)
+    scenario = load_scenario(arguments.scenario, arguments.assignments)
     if arguments.hours is not None:
-        raw['time'] = {**raw['time'], 'end_s': scenario.time.start_s + arguments.hours * 3600.0}
-        scenario = scenario_from_mapping(raw, source_path=arguments.scenario)
+        scenario = load_scenario(arguments.scenario, [
+            *arguments.assignments,
+            f'time.end_s={scenario.time.start_s + arguments.hours * 3600.0!r}'])
+    for note in scenario.notes:
+        print(f'[mission] {note}', flush=True)
+    raw = dict(scenario.raw)
     validate_mission(scenario)
     auv_count = scenario.settings.fleet.count
     if arguments.keystore is not None:

@@ -58,6 +58,7 @@ class Scenario:
     settings: ScenarioSettings
     raw: Mapping[str, Any]
     source_path: Path | None = None
+    notes: tuple[str, ...] = ()     # what loading changed beyond the assignments, to tell a user
 
     @property
     def name(self) -> str:
@@ -87,8 +88,17 @@ def scenario_from_mapping(raw: Mapping[str, Any], source_path: Path | None = Non
     return Scenario(settings=build_settings(raw), raw=raw, source_path=source_path)
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario YAML file (a text file of at most MAX_SCENARIO_BYTES)."""
+def load_scenario(path: str | Path, assignments: Sequence[str] = ()) -> Scenario:
+    """Read a scenario YAML file (a text file of at most MAX_SCENARIO_BYTES), apply the
+    `--set key=value` assignments, validate and freeze it: the one way every node, the runner,
+    the reports and the command lines load a scenario.
+
+    A `--set fleet.count=N` that leaves the listed positions of another size deploys the fleet
+    on the grid (deploy_counted_fleet), and the scenario's notes say so.
+
+    Raises:
+        ScenarioError: naming the file or the first offending field.
+    """
     path = Path(path)
     try:
         size = path.stat().st_size
@@ -106,7 +116,15 @@ def load_scenario(path: str | Path) -> Scenario:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as error:
         raise ScenarioError(f'{path}: not valid YAML ({error})') from None
-    return scenario_from_mapping(raw, source_path=path)
+    if not assignments:
+        return scenario_from_mapping(raw, source_path=path)
+    if not isinstance(raw, Mapping):
+        raise ScenarioError(f'scenario: expected a mapping at the top level, got '
+                            f'{type(raw).__name__}')
+    raw = apply_overrides(raw, assignments)
+    note = deploy_counted_fleet(raw, assignments)
+    return Scenario(settings=build_settings(raw), raw=raw, source_path=path,
+                    notes=(note,) if note else ())
 
 
 def apply_overrides(raw: Mapping[str, Any], assignments: Sequence[str]) -> dict[str, Any]:
@@ -138,6 +156,23 @@ def apply_overrides(raw: Mapping[str, Any], assignments: Sequence[str]) -> dict[
         except yaml.YAMLError as error:
             raise ScenarioError(f'--set {key}: the value is not YAML ({error})') from None
     return result
+
+
+def deploy_counted_fleet(raw: dict, assignments: Sequence[str]) -> str:
+    """Deploy on the grid when `--set fleet.count=N` resized a listed fleet and the command
+    line set no positions: so that a fleet of any size runs from the paper's scenario
+    directly. Changes raw in place; returns the line that says so ('' if nothing changed)."""
+    keys = {assignment.partition('=')[0] for assignment in assignments}
+    fleet = raw.get('fleet')
+    positions_set = keys & {'fleet.initial_positions', 'fleet.initial_positions_m'}
+    if ('fleet.count' not in keys or positions_set or not isinstance(fleet, dict)
+            or fleet.get('initial_positions', 'listed') != 'listed'
+            or not isinstance(fleet.get('initial_positions_m'), list)
+            or len(fleet['initial_positions_m']) == fleet.get('count')):
+        return ''
+    fleet['initial_positions'] = 'grid'
+    return (f"fleet.count = {fleet.get('count')} but {len(fleet['initial_positions_m'])} "
+            'positions listed: deploying on the grid (fleet.initial_positions: grid)')
 
 
 def default_scenario_path() -> Path:

@@ -164,23 +164,6 @@ class Deployment:
                                 separation_m=self.separation_m)
 
 
-def deploy_counted_fleet(raw: dict, assignments: Sequence[str]) -> str:
-    """Deploy on the grid when `--set fleet.count=N` resized a listed fleet and the command
-    line set no positions: so that a fleet of any size runs from the paper's scenario
-    directly. Changes raw in place; returns the line that says so ('' if nothing changed)."""
-    keys = {assignment.partition('=')[0] for assignment in assignments}
-    fleet = raw.get('fleet')
-    positions_set = keys & {'fleet.initial_positions', 'fleet.initial_positions_m'}
-    if ('fleet.count' not in keys or positions_set or not isinstance(fleet, dict)
-            or fleet.get('initial_positions', 'listed') != 'listed'
-            or not isinstance(fleet.get('initial_positions_m'), list)
-            or len(fleet['initial_positions_m']) == fleet.get('count')):
-        return ''
-    fleet['initial_positions'] = 'grid'
-    return (f"fleet.count = {fleet.get('count')} but {len(fleet['initial_positions_m'])} "
-            'positions listed: deploying on the grid (fleet.initial_positions: grid)')
-
-
 def check_positions(positions_m: np.ndarray, *, roi: Roi, polygons: Sequence[np.ndarray],
                     clearance_m: float, separation_m: float, field: str) -> None:
     """Raise ScenarioError naming field[i] for a start outside W, within clearance_m of an
