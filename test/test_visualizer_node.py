@@ -2,6 +2,7 @@
 time, in the map frame, anchored on the Earth; a bad fleet state is skipped."""
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import socket
@@ -149,9 +150,10 @@ def advertised_channels(client, wanted: set[str]) -> dict[str, dict]:
     return advertised
 
 
-def test_the_live_view_serves_the_scene_to_a_foxglove_websocket_client():
-    from rclpy.serialization import deserialize_message
-    from websockets.sync.client import connect
+@contextlib.contextmanager
+def live_visualizer():
+    """A visualizer serving its live view on a free port, fed by a harness, spinning, its first
+    scene (step 0) drawn: yields (harness, visualizer, executor)."""
     with ros_context() as context:
         harness = Harness(context)
         visualizer = VisualizerNode(context=context, parameter_overrides=[
@@ -160,24 +162,31 @@ def test_the_live_view_serves_the_scene_to_a_foxglove_websocket_client():
             assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0)
             harness.publish_step(0, obstacles_known=0)
             assert spin_until(executor, lambda: visualizer.scenes == 1)
-            with connect(f'ws://127.0.0.1:{visualizer.live.port}',
-                         subprotocols=['foxglove.sdk.v1'], open_timeout=10) as client:
-                advertised = advertised_channels(
-                    client, {'/viz/fleet', '/viz/markers', '/auv_0/fix', '/tf'})
-                fleet = advertised['/viz/fleet']
-                assert (fleet['encoding'], fleet['schemaEncoding'], fleet['schemaName']) == (
-                    'cdr', 'ros2msg', 'geometry_msgs/msg/PoseArray')
-                assert 'MSG: geometry_msgs/Pose' in fleet['schema']
-                assert advertised['/tf']['schemaName'] == 'tf2_msgs/msg/TFMessage'
-                client.send(json.dumps({'op': 'subscribe', 'subscriptions': [
-                    {'id': 7, 'channelId': fleet['id']}]}))
-                frame = b''
-                for step in range(10, 300, 10):     # until the subscription has been taken
-                    harness.publish_step(step, obstacles_known=0)
-                    assert spin_until(executor, lambda: visualizer.scenes == step // 10 + 1)
-                    frame = data_frame(client)
-                    if frame:
-                        break
+            yield harness, visualizer, executor
+
+
+def test_the_live_view_serves_the_scene_to_a_foxglove_websocket_client():
+    from rclpy.serialization import deserialize_message
+    from websockets.sync.client import connect
+    with live_visualizer() as (harness, visualizer, executor):
+        with connect(f'ws://127.0.0.1:{visualizer.live.port}',
+                     subprotocols=['foxglove.sdk.v1'], open_timeout=10) as client:
+            advertised = advertised_channels(
+                client, {'/viz/fleet', '/viz/markers', '/auv_0/fix', '/tf'})
+            fleet = advertised['/viz/fleet']
+            assert (fleet['encoding'], fleet['schemaEncoding'], fleet['schemaName']) == (
+                'cdr', 'ros2msg', 'geometry_msgs/msg/PoseArray')
+            assert 'MSG: geometry_msgs/Pose' in fleet['schema']
+            assert advertised['/tf']['schemaName'] == 'tf2_msgs/msg/TFMessage'
+            client.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+                {'id': 7, 'channelId': fleet['id']}]}))
+            frame = b''
+            for step in range(10, 300, 10):     # until the subscription has been taken
+                harness.publish_step(step, obstacles_known=0)
+                assert spin_until(executor, lambda: visualizer.scenes == step // 10 + 1)
+                frame = data_frame(client)
+                if frame:
+                    break
     subscription, log_time_ns = struct.unpack_from('<IQ', frame, 1)
     poses = deserialize_message(frame[13:], PoseArray)
     assert subscription == 7 and log_time_ns % (10 * 10**9) == 0
@@ -206,32 +215,25 @@ def test_a_late_subscriber_gets_the_latest_map_at_once_and_only_new_scenes():
     was published gets its latest message at once; /viz/markers only its next scene."""
     from rclpy.serialization import deserialize_message
     from websockets.sync.client import connect
-    with ros_context() as context:
-        harness = Harness(context)
-        visualizer = VisualizerNode(context=context, parameter_overrides=[
-            Parameter('live_port', value=0)])
-        with spinning(context, harness, visualizer) as executor:
-            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0)
-            harness.publish_step(0, obstacles_known=0)
-            assert spin_until(executor, lambda: visualizer.scenes == 1)
-            harness.obstacles.publish(ObstacleMap(stamp=Time(sec=5), obstacles=[
-                ObstacleDetection(stamp=Time(sec=5), obstacle_id=0, detected_by_auv_id=1,
-                                  vertices_x=[0.0, 1.0, 1.0], vertices_y=[0.0, 0.0, 1.0])]))
-            assert spin_until(executor, lambda: 0 in visualizer.sensed)
-            harness.publish_step(10, obstacles_known=1)     # the map again, obstacle 0 sensed
-            assert spin_until(executor, lambda: visualizer.scenes == 2)
-            with connect(f'ws://127.0.0.1:{visualizer.live.port}',
-                         subprotocols=['foxglove.sdk.v1'], open_timeout=10) as client:
-                advertised = advertised_channels(client, {'/viz/map', '/viz/markers'})
-                client.send(json.dumps({'op': 'subscribe', 'subscriptions': [
-                    {'id': 1, 'channelId': advertised['/viz/map']['id']},
-                    {'id': 2, 'channelId': advertised['/viz/markers']['id']}]}))
-                replayed = data_frame(client, timeout_s=10)
-                unlatched = data_frame(client)          # the scenes of 0 and 10 s: none
-                harness.publish_step(20, obstacles_known=1)
-                assert spin_until(executor, lambda: visualizer.scenes == 3)
-                scene = data_frame(client, timeout_s=10)
-                after = data_frame(client)              # the map is unchanged: not sent again
+    with live_visualizer() as (harness, visualizer, executor):
+        harness.obstacles.publish(ObstacleMap(stamp=Time(sec=5), obstacles=[
+            ObstacleDetection(stamp=Time(sec=5), obstacle_id=0, detected_by_auv_id=1,
+                              vertices_x=[0.0, 1.0, 1.0], vertices_y=[0.0, 0.0, 1.0])]))
+        assert spin_until(executor, lambda: 0 in visualizer.sensed)
+        harness.publish_step(10, obstacles_known=1)     # the map again, obstacle 0 sensed
+        assert spin_until(executor, lambda: visualizer.scenes == 2)
+        with connect(f'ws://127.0.0.1:{visualizer.live.port}',
+                     subprotocols=['foxglove.sdk.v1'], open_timeout=10) as client:
+            advertised = advertised_channels(client, {'/viz/map', '/viz/markers'})
+            client.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+                {'id': 1, 'channelId': advertised['/viz/map']['id']},
+                {'id': 2, 'channelId': advertised['/viz/markers']['id']}]}))
+            replayed = data_frame(client, timeout_s=10)
+            unlatched = data_frame(client)          # the scenes of 0 and 10 s: none
+            harness.publish_step(20, obstacles_known=1)
+            assert spin_until(executor, lambda: visualizer.scenes == 3)
+            scene = data_frame(client, timeout_s=10)
+            after = data_frame(client)              # the map is unchanged: not sent again
     assert unlatched == b'' and after == b''
     assert replayed and struct.unpack_from('<IQ', replayed, 1) == (1, 10 * 10**9)
     assert scene and struct.unpack_from('<IQ', scene, 1) == (2, 20 * 10**9)
