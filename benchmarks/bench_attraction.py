@@ -25,6 +25,7 @@ from pdf_planner.cache import cache_directory
 from pdf_planner.core.coverage import CoverageModel
 from pdf_planner.core.current_model import (CurrentModel, CurrentSettings, TrainbrOptions,
                                             train_trainbr, training_cache_key, training_set)
+from pdf_planner.core.metrics import TurnStatistics, turn_statistics
 from pdf_planner.core.mission import MissionSetup
 from pdf_planner.core.mixture import MixtureSchedule
 from pdf_planner.core.ocean import ocean_from_scenario
@@ -33,7 +34,7 @@ from pdf_planner.core.optimizer import (OptimizerSettings, cache_key, load_resul
 from pdf_planner.core.planner import AuvPlanner
 from pdf_planner.core.scenario import (Scenario, apply_overrides, default_scenario_path,
                                        load_scenario, scenario_from_mapping)
-from pdf_planner.report import RunData, run_metrics, write_table
+from pdf_planner.report import FINAL_WINDOW_S, RunData, run_metrics, write_table
 
 RECORD_EVERY_STEPS = 10
 """Fleet states kept for the metrics (the report interpolates between them)."""
@@ -66,19 +67,25 @@ def current_model(scenario: Scenario) -> CurrentModel:
     return model
 
 
-def run_variant(base: dict, assignments: list[str], *, source: Path) -> tuple[RunData, float]:
-    """The closed loop of one variant, as the report's RunData, and its wall seconds."""
+def run_variant(base: dict, assignments: list[str], *,
+                source: Path) -> tuple[RunData, TurnStatistics, float]:
+    """The closed loop of one variant, as the report's RunData, the turn statistics of its
+    last FINAL_WINDOW_S and its wall seconds."""
     scenario = scenario_from_mapping(apply_overrides(base, assignments), source_path=source)
     schedule = optimized_schedule(scenario)
     setup = MissionSetup.from_scenario(
         scenario, goal_pdf=schedule.at(scenario.time.start_s))
     planners = [AuvPlanner.from_scenario(scenario, auv_id=auv) for auv in range(setup.auv_count)]
     began = time.perf_counter()
-    record, collisions = closed_loop(setup, planners, schedule, current_model(scenario),
-                                     steps=scenario.time.step_count,
-                                     step_s=scenario.time.step_s,
-                                     record_every=RECORD_EVERY_STEPS)
+    steps = scenario.time.step_count
+    trace: list = []
+    record, collisions = closed_loop(
+        setup, planners, schedule, current_model(scenario), steps=steps,
+        step_s=scenario.time.step_s, record_every=RECORD_EVERY_STEPS, trace=trace,
+        trace_from_step=max(0, steps - int(round(FINAL_WINDOW_S / scenario.time.step_s))))
     wall_s = time.perf_counter() - began
+    turns = turn_statistics(*(np.array([entry[index] for entry in trace])
+                              for index in range(5)))
     times = np.array([entry[0] for entry in record])
     starts = np.arange(scenario.time.start_s, scenario.time.end_s, SNAPSHOT_PERIOD_S)
     snapshots = [(start, start + SNAPSHOT_PERIOD_S, schedule.at(start), math.nan)
@@ -92,7 +99,7 @@ def run_variant(base: dict, assignments: list[str], *, source: Path) -> tuple[Ru
                   active=np.array([entry[2] for entry in record]),
                   energy=np.array([entry[3] for entry in record]), snapshots=snapshots,
                   current_model=None)
-    return run, wall_s
+    return run, turns, wall_s
 
 
 def main() -> None:
@@ -109,16 +116,23 @@ def main() -> None:
     if arguments.hours is not None:
         base['time'] = {**base['time'],
                         'end_s': base['time']['start_s'] + arguments.hours * 3600.0}
-    rows = []
+    rows, lines = [], []
     for variant in arguments.variant or ['']:
-        run, wall_s = run_variant(base, variant.split(), source=arguments.scenario)
+        run, turns, wall_s = run_variant(base, variant.split(), source=arguments.scenario)
         rows.append(run_metrics(run, tracks_per_time=arguments.tracks_per_time,
                                 seed=run.scenario.seed))
         print(f'[bench] {run.name}: {wall_s:.1f} s for the closed loop', file=sys.stderr,
               flush=True)
+        lines.append(f'{run.name}: turn rate {turns.mean_turn_rate_deg_s:.2f} deg/s, '
+                     f'{100.0 * turns.fast_turn_fraction:.1f} % of steps > 10 deg/s, command '
+                     f'changes > 90 deg {100.0 * turns.command_flip_fraction:.2f} % of steps '
+                     f'({100.0 * turns.escaping_flip_fraction:.0f} % escaping), largest '
+                     f'{turns.max_command_change_deg:.1f} deg; energy '
+                     f'{rows[-1]["energy_total"]!r} m^2/s')
     out = Path('runs') / 'bench_attraction'
     out.mkdir(parents=True, exist_ok=True)
     print(write_table(rows, out))
+    print('\n'.join(lines))
 
 
 if __name__ == '__main__':

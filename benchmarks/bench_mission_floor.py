@@ -28,12 +28,15 @@ SNAPSHOT_PERIOD_S = 60.0
 
 
 def closed_loop(setup: MissionSetup, planners: list[AuvPlanner], schedule: MixtureSchedule,
-                model, *, steps: int, step_s: float, record_every: int = 0
+                model, *, steps: int, step_s: float, record_every: int = 0,
+                trace: list | None = None, trace_from_step: int = 0
                 ) -> tuple[list[tuple[float, np.ndarray, np.ndarray, np.ndarray]], int]:
     """Step the fleet `steps` times: plan every AUV, integrate, sense, as the nodes do.
 
     Returns (time, positions, active, energy) every record_every steps and at the end (none
-    if record_every is 0), and the number of collision onsets.
+    if record_every is 0), and the number of collision onsets. With a trace list, every step
+    from trace_from_step on appends (time, headings, commanded courses, escaping, active), as
+    a bag's FleetState and HeadingCommands of that step hold them.
     """
     collisions = 0
     record: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
@@ -52,12 +55,17 @@ def closed_loop(setup: MissionSetup, planners: list[AuvPlanner], schedule: Mixtu
                 planner.field.set_mixture(snapshot)
         currents = model.predict(positions, time_s)
         steered = np.where(setup.active[:, None], positions, np.nan)
+        escaping = np.zeros(setup.auv_count, dtype=bool)
         for auv, planner in enumerate(planners):
             others = np.delete(np.arange(setup.auv_count), auv)
             decision = planner.step(positions[auv], time_s, peers=PeerIndex(positions[others]),
                                     previous_peers=PeerIndex(previous[others]),
                                     current_mps=currents[auv], steered_by_id=steered)
             courses[auv] = decision.heading_rad
+            escaping[auv] = decision.escaping
+        if trace is not None and step >= trace_from_step:
+            trace.append((time_s, setup.dynamics.headings_rad, courses.copy(), escaping,
+                          setup.active.copy()))
         result = setup.integrate(course_cmd_rad=courses, speed_cmd_mps=speeds, time_s=time_s,
                                  dt_s=step_s)
         collisions += len(result.collisions)

@@ -11,7 +11,7 @@ from pdf_planner.core.metrics import (TrackSet, density_self_distance, detection
                                       detection_probability_by_time, energy_distance, following,
                                       min_obstacle_distance, min_pairwise_distance,
                                       overlap_fraction, polygon_distances, sample_tracks,
-                                      union_mass)
+                                      turn_statistics, union_mass)
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi
 
@@ -193,3 +193,31 @@ def test_following_compares_a_fleet_with_sampled_fleets_of_its_size():
     assert on.energy_distance_m < on.sampled_energy_distance_m < away.energy_distance_m
     assert 0.0 < on.sampled_fov_mass < 1.0
     assert away.sampled_fov_mass == pytest.approx(on.sampled_fov_mass, rel=0.3)
+
+
+def test_turn_statistics_of_a_known_record():
+    times = np.arange(5.0)
+    # AUV 0 turns 20 deg per step across the wrap; AUV 1 holds its heading, its command flips.
+    headings = np.radians([[170.0, 0.0], [-170.0, 0.0], [-150.0, 0.0], [-130.0, 0.0],
+                           [-110.0, 0.0]])
+    commands = np.radians([[0.0, 0.0], [0.0, 180.0], [0.0, 0.0], [0.0, 120.0], [0.0, 120.0]])
+    escaping = np.zeros((5, 2), dtype=bool)
+    escaping[3, 1] = True
+    stats = turn_statistics(times, headings, commands, escaping, np.ones((5, 2), dtype=bool),
+                            fast_deg_s=10.0)
+    np.testing.assert_allclose(stats.per_auv_turn_rate_deg_s, [20.0, 0.0], atol=1e-9)
+    assert stats.mean_turn_rate_deg_s == pytest.approx(10.0)
+    assert stats.fast_turn_fraction == pytest.approx(0.5)
+    assert stats.max_command_change_deg == pytest.approx(180.0)
+    assert stats.command_flip_fraction == pytest.approx(3 / 8)       # 180, 180 and 120 deg
+    assert stats.escaping_flip_fraction == pytest.approx(1 / 3)      # the one into the escape
+    # A step counts only while the AUV is active at both ends.
+    active = np.ones((5, 2), dtype=bool)
+    active[2:, 0] = False
+    partial = turn_statistics(times, headings, commands, escaping, active)
+    np.testing.assert_allclose(partial.per_auv_turn_rate_deg_s, [20.0, 0.0], atol=1e-9)
+    assert partial.mean_turn_rate_deg_s == pytest.approx(20.0 / 5)
+    with pytest.raises(ValueError, match='active: no step'):
+        turn_statistics(times, headings, commands, escaping, np.zeros((5, 2), dtype=bool))
+    with pytest.raises(ValueError, match='headings_rad and commands_rad'):
+        turn_statistics(times, headings, commands[:, :1], escaping, active)

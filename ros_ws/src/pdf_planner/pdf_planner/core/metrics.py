@@ -270,6 +270,65 @@ def min_pairwise_distance(positions_m: np.ndarray) -> np.ndarray:
     return distances.min(axis=(1, 2))
 
 
+@dataclass(frozen=True)
+class TurnStatistics:
+    """How hard a fleet turns over a record of consecutive steps."""
+
+    mean_turn_rate_deg_s: float         # |heading change| / step time, over AUVs and steps
+    per_auv_turn_rate_deg_s: np.ndarray  # (n,) the same per AUV
+    fast_turn_fraction: float           # share of AUV-steps turning faster than fast_deg_s
+    max_command_change_deg: float       # largest change of the commanded course in one step
+    command_flip_fraction: float        # share of AUV-steps whose command changes by > 90 deg
+    escaping_flip_fraction: float       # the share of those flips next to an escaping command
+
+
+def turn_statistics(times_s: np.ndarray, headings_rad: np.ndarray, commands_rad: np.ndarray,
+                    escaping: np.ndarray, active: np.ndarray, *,
+                    fast_deg_s: float = 10.0) -> TurnStatistics:
+    """Turn rates of the headings and the step-to-step changes of the commanded courses.
+
+    Args:
+        times_s: (K,) times of consecutive steps [s], strictly increasing, K >= 2.
+        headings_rad: (K, n) body headings at those times [rad].
+        commands_rad: (K, n) the course commanded at each of them [rad].
+        escaping: (K, n) bool, the command came from the local-minimum escape (a flip counts
+            as escaping when the command before or after it did).
+        active: (K, n) bool; a step counts when the AUV is active at both ends.
+        fast_deg_s: the turn rate above which a step is a fast turn [deg/s].
+    """
+    times_s = np.asarray(times_s, dtype=float)
+    if times_s.ndim != 1 or len(times_s) < 2 or np.any(np.diff(times_s) <= 0.0):
+        raise ValueError('times_s: need at least 2 strictly increasing times')
+    headings = np.asarray(headings_rad, dtype=float)
+    commands = np.asarray(commands_rad, dtype=float)
+    if headings.ndim != 2 or headings.shape[0] != len(times_s) or \
+            commands.shape != headings.shape:
+        raise ValueError(f'headings_rad and commands_rad: expected shape ({len(times_s)}, n), '
+                         f'got {headings.shape} and {commands.shape}')
+    alive = np.asarray(active, dtype=bool)
+    counted = alive[1:] & alive[:-1]
+    if not counted.any():
+        raise ValueError('active: no step with an active AUV')
+
+    def change_deg(angles: np.ndarray) -> np.ndarray:
+        return np.degrees(np.abs((np.diff(angles, axis=0) + math.pi) % (2.0 * math.pi)
+                                 - math.pi))
+
+    rates = change_deg(headings) / np.diff(times_s)[:, None]
+    steps = change_deg(commands)
+    flips = (steps > 90.0) & counted
+    escapes = np.asarray(escaping, dtype=bool)
+    per_auv = np.array([rates[counted[:, auv], auv].mean() if counted[:, auv].any()
+                        else math.nan for auv in range(headings.shape[1])])
+    return TurnStatistics(
+        mean_turn_rate_deg_s=float(rates[counted].mean()), per_auv_turn_rate_deg_s=per_auv,
+        fast_turn_fraction=float(np.mean(rates[counted] > fast_deg_s)),
+        max_command_change_deg=float(steps[counted].max()),
+        command_flip_fraction=float(np.mean(flips[counted])),
+        escaping_flip_fraction=(float(np.mean((escapes[1:] | escapes[:-1])[flips]))
+                                if flips.any() else 0.0))
+
+
 def min_obstacle_distance(positions_m: np.ndarray, polygons_m: Sequence[np.ndarray]) -> np.ndarray:
     """Smallest AUV-obstacle signed distance at each time: (T, n, 2) -> (T,) [m]."""
     positions = np.asarray(positions_m, dtype=float)
