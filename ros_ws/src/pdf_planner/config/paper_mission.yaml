@@ -210,3 +210,9 @@ vehicle:                       # 3-DOF AUV of eq. 1, REMUS-100-like (Prestero 20
   course_kd_s: 0.25                    # on the yaw rate [s]
   course_blend_speed_mps: 1.0          # below this surge the COG is blended to the heading
   max_substep_s: 0.5                   # internal sub-step: autopilot at 2 Hz, 2 per t_s
+  max_turn_rate_deg_s: 5.0             # the autopilot's yaw-rate limit (the rudder bounded to
+                                       # hold it): r_max of the REMUS 100 heading autopilot in
+                                       # Fossen's Python Vehicle Simulator (remus100.py, after
+                                       # his Handbook of Marine Craft Hydrodynamics and Motion
+                                       # Control, 2nd ed., 2021); null: the rudder limit alone
+                                       # (about 22 deg/s at 2 m/s)

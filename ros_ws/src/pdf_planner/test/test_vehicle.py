@@ -105,6 +105,54 @@ def test_turn_across_the_wrap_takes_the_short_way():
     assert np.all(np.abs(headings) > 2.5)
 
 
+def params_with_turn_rate(deg_s) -> VehicleParameters:
+    raw = paper_raw()
+    raw['vehicle']['max_turn_rate_deg_s'] = deg_s
+    return VehicleParameters.from_scenario(scenario_from_mapping(raw))
+
+
+def yaw_rates(fleet: FleetDynamics, *, seconds: int, course, current, speed=SPEED_MPS):
+    """Yaw rate after every sub-step's step of 1 s, and the headings, of a 1-AUV fleet."""
+    rates, headings = [], []
+    for _ in range(seconds):
+        fleet.step(course_cmd_rad=np.array([course]), speed_cmd_mps=np.array([speed]),
+                   current_mps=np.array([current]), dt_s=1.0, active=np.ones(1, dtype=bool))
+        rates.append(fleet.yaw_rate_radps[0])
+        headings.append(fleet.headings_rad[0])
+    return np.array(rates), np.array(headings)
+
+
+@pytest.mark.parametrize(('limit_deg_s', 'speed', 'current'), [
+    (5.0, SPEED_MPS, (0.0, 0.0)), (5.0, SPEED_MPS, (0.3, -0.2)), (5.0, 1.0, (0.0, 0.0)),
+    (10.0, SPEED_MPS, (-0.3, 0.0))])
+def test_a_reversal_turns_at_the_turn_rate_limit_and_no_faster(limit_deg_s, speed, current):
+    fleet = fleet_of(1, params=params_with_turn_rate(limit_deg_s))
+    yaw_rates(fleet, seconds=120, course=0.0, current=current, speed=speed)
+    start = fleet.headings_rad[0]
+    rates, headings = yaw_rates(fleet, seconds=200, course=math.pi - 0.05, current=current,
+                                speed=speed)
+    limit = math.radians(limit_deg_s)
+    assert np.abs(rates).max() <= limit * (1.0 + 1e-9)
+    assert np.abs(rates).max() > 0.99 * limit            # and it does turn that fast
+    turn = abs(wrap_angle(headings[-1] - start))
+    assert turn > 2.5
+    turned = np.flatnonzero(np.abs(wrap_angle(headings - headings[-1])) < 0.05)[0] + 1
+    assert turned >= (turn - 0.05) / limit              # no quicker than the limit allows
+    assert turned <= turn / limit + 20.0
+    assert abs(wrap_angle(cog(fly(fleet, seconds=60, course=math.pi - 0.05, current=current,
+                                  speed=speed))[-1, 0] - (math.pi - 0.05))) < 2e-3
+
+
+def test_without_a_turn_rate_limit_the_rudder_alone_bounds_the_turn():
+    unlimited = params_with_turn_rate(None)
+    assert unlimited.max_turn_rate_radps is None
+    fleet = fleet_of(1, params=unlimited)
+    yaw_rates(fleet, seconds=120, course=0.0, current=(0.0, 0.0))
+    rates, _ = yaw_rates(fleet, seconds=60, course=math.pi - 0.05, current=(0.0, 0.0))
+    assert np.abs(rates).max() > math.radians(15.0)     # the hard-over turn of the rudder limit
+    assert PARAMS.max_turn_rate_radps == pytest.approx(math.radians(5.0))
+
+
 def test_crab_angle_in_a_cross_current():
     cross = 0.4
     log = fly(fleet_of(1), seconds=400, course=0.0, current=(0.0, cross))
@@ -226,6 +274,8 @@ def paper_raw() -> dict:
      r'vehicle\.damping_sway_linear_nspm: must be >= 0'),
     ('vehicle', 'course_kp', float('nan'), r'vehicle\.course_kp: must be finite'),
     ('vehicle', 'max_substep_s', 0.0, r'vehicle\.max_substep_s: must be > 0'),
+    ('vehicle', 'max_turn_rate_deg_s', 0.0, r'vehicle\.max_turn_rate_deg_s: must be > 0'),
+    ('vehicle', 'max_turn_rate_deg_s', 'slow', r'vehicle\.max_turn_rate_deg_s: expected a num'),
     ('fleet', 'speed_mps', 3.5, r'fleet\.speed_mps: 3\.5 m/s is not below .* 3\.00\d m/s'),
 ])
 def test_bad_vehicle_parameters_are_refused_by_field(section, key, value, message):
@@ -239,6 +289,10 @@ def test_missing_vehicle_fields_are_named():
     raw = paper_raw()
     del raw['vehicle']['course_kd_s']
     with pytest.raises(ScenarioError, match=r'vehicle\.course_kd_s: missing'):
+        VehicleParameters.from_scenario(scenario_from_mapping(raw))
+    raw = paper_raw()
+    del raw['vehicle']['max_turn_rate_deg_s']
+    with pytest.raises(ScenarioError, match=r'vehicle\.max_turn_rate_deg_s: missing'):
         VehicleParameters.from_scenario(scenario_from_mapping(raw))
     raw = paper_raw()
     raw['vehicle']['damping_surge_linear_nspm'] = 0.0

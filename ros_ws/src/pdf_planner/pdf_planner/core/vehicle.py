@@ -45,6 +45,7 @@ class VehicleParameters:
     course_kd_s: float                       # rad rudder per rad/s of yaw rate
     course_blend_speed_mps: float            # below this surge the course fades to the heading
     max_substep_s: float                     # longest internal integration sub-step
+    max_turn_rate_radps: float | None = None  # the autopilot's yaw-rate limit; None: the rudder's
 
     @property
     def max_speed_through_water_mps(self) -> float:
@@ -61,11 +62,17 @@ class VehicleParameters:
         """Validate a `vehicle` mapping; refuse a speed reference the vehicle cannot reach.
 
         Args:
-            section: the raw `vehicle` section; rudder limit given as rudder_max_deg.
+            section: the raw `vehicle` section; rudder limit given as rudder_max_deg, yaw-rate
+                limit as max_turn_rate_deg_s (null: none but the rudder's).
             speed_reference_mps: the PID speed-over-ground reference (fleet.speed_mps) to check.
         """
-        values: dict[str, float] = {}
+        values: dict[str, float | None] = {}
+        turn_rate = require(section, 'max_turn_rate_deg_s', 'vehicle')
+        values['max_turn_rate_radps'] = None if turn_rate is None else math.radians(as_float(
+            turn_rate, 'vehicle.max_turn_rate_deg_s', strictly_positive=True))
         for item in fields(cls):
+            if item.name == 'max_turn_rate_radps':
+                continue
             key = 'rudder_max_deg' if item.name == 'rudder_max_rad' else item.name
             nonnegative = key.startswith(('damping_', 'speed_k', 'course_k'))
             number = as_float(require(section, key, 'vehicle'), f'vehicle.{key}',
@@ -115,18 +122,24 @@ def _integrate_fleet(position: np.ndarray, heading: np.ndarray, nu: np.ndarray,
                      rudder_gain: np.ndarray, kp: np.ndarray, ki: np.ndarray, kd: np.ndarray,
                      low: np.ndarray, high: np.ndarray, integral_low: np.ndarray,
                      integral_high: np.ndarray, blend: float, mass: float,
-                     energy_gain: float) -> None:
+                     energy_gain: float, max_turn_rate: float) -> None:
     """FleetDynamics.step's sub-steps for every active AUV, in place (compiled: the simulator
     runs them every step, between the planners' answers and the next FleetState).
 
-    Per sub-step of h: the PIDs (index 0 speed over ground, 1 course; anti-windup clamps),
-    then the implicit-damping update of nu = (u, v, r) (gain = h / inertia per axis), then
-    heading, position (complex x + i y) and the eq. 3 energy from the updated velocity.
+    Per sub-step of h: the PIDs (index 0 speed over ground, 1 course; anti-windup clamps; the
+    rudder also within the deflection that holds max_turn_rate [rad/s] at the surge of the
+    sub-step, none if inf), then the implicit-damping update of nu = (u, v, r) (gain = h /
+    inertia per axis), then heading, position (complex x + i y) and the eq. 3 energy from the
+    updated velocity.
     """
     error = np.empty(2)
     rate = np.empty(2)
     raw = np.empty(2)
     force = np.empty(3)
+    bound_low = low.copy()
+    bound_high = high.copy()
+    holding = ((linear[2] + quadratic[2] * max_turn_rate) * max_turn_rate
+               if max_turn_rate < math.inf else math.inf)
     for auv in range(len(heading)):
         if not active[auv]:
             continue
@@ -146,9 +159,13 @@ def _integrate_fleet(position: np.ndarray, heading: np.ndarray, nu: np.ndarray,
             error[1] = (course_cmd[auv] - psi - weight * crab + math.pi) % TWO_PI - math.pi
             rate[0] = (sog - sog_before) / h
             rate[1] = nu[2, auv]
+            authority = rudder_gain[2] * nu[0, auv] * abs(nu[0, auv])
+            if max_turn_rate < math.inf and authority > 0.0:
+                bound_high[1] = min(high[1], holding / authority)
+                bound_low[1] = -bound_high[1]
             for k in range(2):
                 raw[k] = kp[k] * error[k] + ki[k] * integral[k, auv] - kd[k] * rate[k]
-                command[k, auv] = min(max(raw[k], low[k]), high[k])
+                command[k, auv] = min(max(raw[k], bound_low[k]), bound_high[k])
                 step_error = h * error[k]
                 if raw[k] == command[k, auv] or step_error * (raw[k] - command[k, auv]) < 0.0:
                     integral[k, auv] += step_error
@@ -188,6 +205,10 @@ class FleetDynamics:
     Autopilot (paper Sec. IV-V): thrust T from a PID on the speed over ground |x'| (so the speed
     through the water makes up the current), rudder delta from a PID on the course over ground
     (wrapped error, derivative on the yaw rate); both clamp their integrators (anti-windup).
+    With max_turn_rate_radps the autopilot limits the yaw rate, as a survey AUV's does: the
+    rudder stays within (N_r + N_rr r_max) r_max / (c_L l u|u|), the deflection whose yaw moment
+    the damping balances at r_max, so that r, whose equation has no sway term here, approaches
+    r_max at most (from rest, a reversal is a turn at r_max, not at the rudder limit).
     Below course_blend_speed_mps of surge the measured course fades to the heading, where the
     course is the current's and the rudder has no authority.
 
@@ -322,4 +343,6 @@ class FleetDynamics:
             active, substeps, h, h / self._inertia, self._linear, self._quadratic,
             self._rudder_gain, self._kp, self._ki, self._kd, self._low, self._high,
             self._integral_low, self._integral_high, 1.0 / self.params.course_blend_speed_mps,
-            self.params.mass_kg, h * self.energy_weight)
+            self.params.mass_kg, h * self.energy_weight,
+            math.inf if self.params.max_turn_rate_radps is None
+            else self.params.max_turn_rate_radps)
