@@ -184,6 +184,13 @@ planner:                       # potential of eq. 21
     fill_radius_m: 30000.0     # half-width of that grid
     escape_gain: 2.0           # pull along the filling path, relative to the trap's PDF pull
     kick_steps: 120            # random-walk kick when no exit is found or grad U vanishes
+  max_course_change_deg: 90.0  # outside escapes the commanded course turns at most this much
+                               # from one step to the next; null: eq. 22's heading as it comes
+  loiter:                      # station keeping at constant speed (pdf_planner.core.loiter)
+    enabled: true              # false: eq. 22 on station too (the AUV circles the equilibrium)
+    radius_m: 500.0            # circle around the station point once the AUV holds station
+    centre_speed_mps: 0.25     # the station point follows eq. 21's equilibrium this fast
+    exit_distance_m: 2000.0    # farther than this from the station point: eq. 22 again
 
 vehicle:                       # 3-DOF AUV of eq. 1, REMUS-100-like (Prestero 2001), and its autopilot
   mass_kg: 30.5                # m (1.33 m long, 0.19 m diameter)

@@ -212,14 +212,28 @@ class LocalMinimumEscape:
         return (np.array(self._position_sum) / (size + 1), np.array(sums[:2]) / size,
                 np.array(sums[2:]) / size)
 
-    def _is_stuck(self, field: PotentialField) -> bool:
+    def _no_progress(self, field: PotentialField) -> bool:
+        """Whether the window is full and the AUV's net displacement over it is below
+        progress_ratio times its path length."""
         size = self.params.window_steps
         if self._count <= size or field.mixture is None:
             return False
         newest = self._positions[(self._count - 1) % (size + 1)]
         oldest = self._positions[self._count % (size + 1)]
         path = self._step_sum
-        if path <= 0.0 or math.dist(newest, oldest) >= self.params.progress_ratio * path:
+        return path > 0.0 and math.dist(newest, oldest) < self.params.progress_ratio * path
+
+    def holding(self, field: PotentialField) -> np.ndarray | None:
+        """The centroid [m] of the window when the AUV holds station there: no progress over
+        the window, the centroid on station (the loiter's station point, core.loiter); None
+        otherwise or while escaping."""
+        if self.escaping or not self._no_progress(field):
+            return None
+        centre = self._window_means()[0]
+        return centre if field.on_station(centre, self.params.station_tolerance) else None
+
+    def _is_stuck(self, field: PotentialField) -> bool:
+        if not self._no_progress(field):
             return False
         centre, attraction, obstacle = self._window_means()
         pull = float(attraction @ attraction)

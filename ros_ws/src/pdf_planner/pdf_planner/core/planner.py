@@ -1,6 +1,8 @@
-"""One AUV's planner: the eq.-22 heading from the eq.-21 potential, with local-minimum escape."""
+"""One AUV's planner: the eq.-22 heading from the eq.-21 potential, with local-minimum escape
+and, on station, a loiter (core.loiter)."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -11,9 +13,11 @@ from pdf_planner.core.current_cache import CurrentCacheSettings, CurrentWindow
 from pdf_planner.core.fleet_view import split_fleet
 from pdf_planner.core.goals import GoalAssignment, GoalSettings
 from pdf_planner.core.local_minima import EscapeParams, LocalMinimumEscape
+from pdf_planner.core.loiter import Loiter, LoiterParams
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.potential import PeerIndex, PlannerParams, PotentialField, PotentialTerms
-from pdf_planner.core.scenario import Roi, Scenario
+from pdf_planner.core.scenario import Roi, Scenario, as_float
+from pdf_planner.core.vehicle import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -23,16 +27,21 @@ class HeadingDecision:
     heading_rad: float             # commanded course, ENU (0 = +x, CCW positive)
     terms: PotentialTerms          # the eq.-21 terms at the AUV
     escaping: bool                 # the local-minimum escape bent the heading away from eq. 22
+    loitering: bool = False        # the AUV loiters around its station point (core.loiter)
 
 
 class AuvPlanner:
-    """Eqs. 21-22 for AUV auv_id, with the state it keeps between steps (escape, last heading)."""
+    """Eqs. 21-22 for AUV auv_id, with the state it keeps between steps (escape, loiter, last
+    heading)."""
 
     def __init__(self, params: PlannerParams, escape: EscapeParams, roi: Roi, *, seed: int,
                  auv_id: int, current: CurrentCacheSettings | None = None,
-                 goals: GoalAssignment | None = None) -> None:
+                 goals: GoalAssignment | None = None, loiter: LoiterParams | None = None,
+                 max_course_change_rad: float | None = None) -> None:
         """A planner with no PDF snapshot and no obstacle yet; goals: the goal assignment of the
-        `goals` attraction if shared with other planners (they compute the same goals)."""
+        `goals` attraction if shared with other planners (they compute the same goals); loiter:
+        how it keeps station (default LoiterParams()); max_course_change_rad: the most its
+        commanded course changes from one step to the next outside escapes (None: no limit)."""
         self.params = params
         self.current = current or CurrentCacheSettings()
         self.auv_id = auv_id
@@ -43,7 +52,11 @@ class AuvPlanner:
         self._goal: np.ndarray | None = None      # the goal the field heads for
         self.escape = LocalMinimumEscape(escape, fov_radius_m=params.fov_radius_m,
                                          speed_mps=params.speed_mps, seed=seed, auv_id=auv_id)
+        self.loiter = Loiter(loiter or LoiterParams())
+        self.max_course_change_rad = max_course_change_rad
         self.last_heading_rad = 0.0
+        self._previous_descent: tuple[np.ndarray, float | None] = (np.zeros(2), None)
+        self._decided = False                     # a heading has been commanded
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, *, auv_id: int,
@@ -53,9 +66,16 @@ class AuvPlanner:
         """Build from the `planner` and `fleet` sections; ScenarioError names a bad field."""
         params = PlannerParams.from_scenario(scenario, attraction_weight=attraction_weight,
                                              energy_weight=energy_weight)
-        escape = EscapeParams.from_section(scenario.section('planner').get('escape'))
-        return cls(params, escape, scenario.roi, seed=scenario.seed, auv_id=auv_id,
-                   current=CurrentCacheSettings.from_scenario(scenario), goals=goals)
+        section = scenario.section('planner')
+        change = section.get('max_course_change_deg')
+        if change is not None:
+            change = math.radians(as_float(change, 'planner.max_course_change_deg',
+                                           strictly_positive=True, maximum=180.0))
+        return cls(params, EscapeParams.from_section(section.get('escape')), scenario.roi,
+                   seed=scenario.seed, auv_id=auv_id,
+                   current=CurrentCacheSettings.from_scenario(scenario), goals=goals,
+                   loiter=LoiterParams.from_section(section.get('loiter')),
+                   max_course_change_rad=change)
 
     def set_obstacles(self, polygons: Sequence[np.ndarray]) -> None:
         """Use these known obstacles (convex CCW polygons [m]) from now on."""
@@ -94,14 +114,59 @@ class AuvPlanner:
             obstacle_gradient=terms.obstacle_gradient,
             repulsion_gradient=terms.repulsion_gradient, total_gradient=gradient,
             field=self.field)
+        loitering = False
         if action.heading_rad is not None:
+            self.loiter.stop()
             heading, escaping = action.heading_rad, True
         else:
             heading, escaping = terms.heading_rad, False
-            if heading is None:
+            loiter = self._loiter(position_m, time_s, heading, peers=peers,
+                                  previous_peers=previous_peers, current_mps=current_mps)
+            if loiter is not None:
+                heading, loitering = loiter, True
+            elif heading is None:
                 heading = self.last_heading_rad
+            if self.max_course_change_rad is not None and self._decided:
+                change = float(wrap_angle(heading - self.last_heading_rad))
+                if abs(change) > self.max_course_change_rad:
+                    heading = float(wrap_angle(self.last_heading_rad + math.copysign(
+                        self.max_course_change_rad, change)))
+        self._decided = True
         self.last_heading_rad = heading
-        return HeadingDecision(heading_rad=heading, terms=terms, escaping=escaping)
+        self._previous_descent = (position_m, terms.heading_rad)
+        return HeadingDecision(heading_rad=heading, terms=terms, escaping=escaping,
+                               loitering=loitering)
+
+    def _loiter(self, position_m: np.ndarray, time_s: float, descent_rad: float | None, *,
+                peers: PeerIndex, previous_peers: PeerIndex,
+                current_mps: np.ndarray) -> float | None:
+        """The loiter course when the AUV holds station, None when it follows eq. 22 (whose
+        heading now is descent_rad): core.loiter. It starts to hold station when, on station,
+        eq. 22 turns by more than 90 deg from one step to the next (the AUV has just passed
+        the equilibrium, between its last position and this one) or the local-minimum detector
+        finds it making no progress (core.local_minima.LocalMinimumEscape.holding)."""
+        loiter = self.loiter
+        if not loiter.params.enabled:
+            return None
+        tolerance = self.escape.params.station_tolerance
+        if loiter.active and not self.field.on_station(loiter.centre_m, tolerance):
+            loiter.stop()
+        if not loiter.active:
+            previous_m, previous_rad = self._previous_descent
+            centre = None
+            if (previous_rad is not None and descent_rad is not None
+                    and abs(wrap_angle(descent_rad - previous_rad)) > 0.5 * math.pi
+                    and self.field.on_station(position_m, tolerance)):
+                centre = 0.5 * (np.asarray(previous_m) + position_m)
+            else:
+                centre = self.escape.holding(self.field)
+            if centre is None:
+                return None
+            loiter.start(centre, position_m, self.last_heading_rad, time_s)
+        gradient = self.field.evaluate(loiter.centre_m, peers=peers,
+                                       previous_peers=previous_peers,
+                                       current_mps=current_mps).gradient
+        return loiter.heading(position_m, time_s, gradient)
 
 
 def compile_kernels() -> None:
