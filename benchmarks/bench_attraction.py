@@ -7,7 +7,9 @@ and energy distance to f* beside n samples of f*, energy, safety) for all of the
 optimized weights and the trained current come from the nodes' caches (computed if missing).
 A 9 h paper mission takes about 30 s here against about 3 minutes through the ROS system,
 whose figures (scripts/compare.sh) are the ones to report; the two agree closely.
-Usage: python benchmarks/bench_attraction.py [--hours H] [--tracks-per-time N]
+With --draws N every variant runs N times, with fleet.sampling_draw 0 .. N-1 (a sampled
+deployment's draws), and the table gives their mean and standard error (report.aggregate_draws).
+Usage: python benchmarks/bench_attraction.py [--hours H] [--tracks-per-time N] [--draws N]
        --variant 'planner.attraction=paper' --variant 'planner.attraction=goals' ...
 """
 from __future__ import annotations
@@ -67,8 +69,8 @@ def current_model(scenario: Scenario) -> CurrentModel:
     return model
 
 
-def run_variant(base: dict, assignments: list[str], *,
-                source: Path) -> tuple[RunData, TurnStatistics, float]:
+def run_variant(base: dict, assignments: list[str], *, source: Path,
+                name: str | None = None) -> tuple[RunData, TurnStatistics, float]:
     """The closed loop of one variant, as the report's RunData, the turn statistics of its
     last FINAL_WINDOW_S and its wall seconds."""
     scenario = scenario_from_mapping(apply_overrides(base, assignments), source_path=source)
@@ -90,7 +92,7 @@ def run_variant(base: dict, assignments: list[str], *,
     starts = np.arange(scenario.time.start_s, scenario.time.end_s, SNAPSHOT_PERIOD_S)
     snapshots = [(start, start + SNAPSHOT_PERIOD_S, schedule.at(start), math.nan)
                  for start in starts]
-    run = RunData(name=' '.join(assignments) or 'scenario as is', path=source,
+    run = RunData(name=name or ' '.join(assignments) or 'scenario as is', path=source,
                   scenario=scenario,
                   summary={'collision_count': collisions,
                            'real_time_factor': (times[-1] - times[0]) / wall_s},
@@ -111,16 +113,26 @@ def main() -> None:
     parser.add_argument('--tracks-per-time', type=int, default=2000)
     parser.add_argument('--variant', action='append', default=[], metavar='"KEY=VALUE ..."',
                         help='scenario overrides of one run, space-separated (repeatable)')
+    parser.add_argument('--draws', type=int, default=0,
+                        help='run each variant with fleet.sampling_draw 0 .. N-1 (default: once '
+                        'as it is)')
     arguments = parser.parse_args()
     base = dict(load_scenario(arguments.scenario).raw)
     if arguments.hours is not None:
         base['time'] = {**base['time'],
                         'end_s': base['time']['start_s'] + arguments.hours * 3600.0}
     rows, lines = [], []
-    for variant in arguments.variant or ['']:
-        run, turns, wall_s = run_variant(base, variant.split(), source=arguments.scenario)
+    baselines: dict = {}
+    runs = [(variant.split(), None) for variant in arguments.variant or ['']]
+    if arguments.draws:
+        runs = [(assignments + [f'fleet.sampling_draw={draw}'],
+                 f'{" ".join(assignments) or "scenario as is"}_d{draw:02d}')
+                for assignments, _ in runs for draw in range(arguments.draws)]
+    for assignments, name in runs:
+        run, turns, wall_s = run_variant(base, assignments, source=arguments.scenario,
+                                         name=name)
         rows.append(run_metrics(run, tracks_per_time=arguments.tracks_per_time,
-                                seed=run.scenario.seed))
+                                seed=run.scenario.seed, baselines=baselines))
         print(f'[bench] {run.name}: {wall_s:.1f} s for the closed loop', file=sys.stderr,
               flush=True)
         lines.append(f'{run.name}: turn rate {turns.mean_turn_rate_deg_s:.2f} deg/s, '

@@ -24,3 +24,19 @@ def test_an_earlier_run_of_a_spec_is_moved_aside_not_overwritten(tmp_path):
     assert [path.name.startswith('pdf-') for path in kept] == [True]
     assert (kept[0] / 'summary.json').read_text(encoding='utf-8') == '{"completed": false}'
     assert list(tmp_path.glob('*/summary.json')) == []       # what the report collects
+
+
+def test_a_sampled_deployment_runs_as_draws_that_the_report_makes_one_row():
+    from pdf_planner.report import DRAW_SUFFIX
+    specs = compare.run_specs([4.0], sampled_draws=20)
+    draws = [spec for spec in specs if spec.name.startswith('pdf_sampled')]
+    assert len(draws) == 20
+    assert {DRAW_SUFFIX.match(spec.name)['group'] for spec in draws} == {'pdf_sampled'}
+    assert [spec.assignments[-1] for spec in draws] == [f'fleet.sampling_draw={draw}'
+                                                        for draw in range(20)]
+    # Static sensors sampled from f* are computed by the report beside every run, not run.
+    assert not any('planner.mode=static' in spec.assignments
+                   and 'fleet.initial_positions=sampled' in spec.assignments for spec in specs)
+    assert len({spec.name for spec in specs}) == len(specs)
+    with pytest.raises(SystemExit):
+        compare.parse_arguments(['--sampled-draws', '-1'])

@@ -20,7 +20,9 @@ from pdf_planner.core.scenario import Roi, default_scenario_path, scenario_from_
 from pdf_planner.msgs.current import encode_current_model
 from pdf_planner.msgs.fleet import encode_fleet_state
 from pdf_planner.msgs.mixture import encode_mixture
-from pdf_planner.report import fig5_times, load_run, main, time_to_half_sampled
+from pdf_planner.core.metrics import mean_and_standard_error
+from pdf_planner.report import (STATIC_DRAWS, fig5_times, load_run, main, run_metrics,
+                                time_to_half_sampled, write_table)
 
 END_S = 4200.0
 STEP_S = 60.0
@@ -36,15 +38,21 @@ def network() -> CurrentModel:
                         target_min=[-0.3, -0.2], target_max=[0.3, 0.2])
 
 
-def write_run(directory: Path, *, current: dict | None = None, **planner: object) -> None:
-    """A run directory: scenario, summary.json and a bag of AUVs on straight eastward lines;
-    current: fields of the scenario's current section to change."""
+def write_run(directory: Path, *, current: dict | None = None, speed_mps: float = 2.0,
+              offset_m: float = 0.0, spacing_m: float = 20000.0, component: int | None = None,
+              **planner: object) -> None:
+    """A run directory: scenario, summary.json and a bag of AUVs on straight eastward lines at
+    speed_mps (0: they stay), spacing_m apart north-south from offset_m north; current: fields
+    of the scenario's current section to change; component: f* that one mixture component."""
     raw = yaml.safe_load(default_scenario_path().read_text(encoding='utf-8'))
     raw['time']['end_s'] = END_S
     raw['current'].update(current or {})
     raw['fleet']['count'] = AUV_COUNT
     raw['fleet']['initial_positions_m'] = raw['fleet']['initial_positions_m'][:AUV_COUNT]
     raw['planner'].update(planner)
+    if component is not None:
+        raw['mixture']['weights'] = [float(index == component)
+                                     for index in range(len(raw['mixture']['components']))]
     directory.mkdir(parents=True)
     scenario_path = directory / 'scenario.yaml'
     scenario_path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding='utf-8')
@@ -63,8 +71,8 @@ def write_run(directory: Path, *, current: dict | None = None, **planner: object
         for step, time_s in enumerate(np.arange(0.0, END_S + 1.0, STEP_S)):
             stamp = Time(sec=int(time_s))
             auvs = np.arange(AUV_COUNT)
-            positions = np.column_stack([np.full(AUV_COUNT, 10000.0 + 2.0 * time_s),
-                                         20000.0 * (auvs + 1)])
+            positions = np.column_stack([np.full(AUV_COUNT, 10000.0 + speed_mps * time_s),
+                                         spacing_m * (auvs + 1) + offset_m])
             writer.write('/fleet_state', encode_fleet_state(
                 stamp=stamp, step=step, obstacles_known=0, auv_ids=auvs[::-1],
                 positions_m=positions[::-1], ground_velocity_mps=np.zeros((AUV_COUNT, 2)),
@@ -110,6 +118,48 @@ def test_a_comparison_directory_gives_every_figure_and_the_table(tmp_path):
     assert metrics['energy_distance_final_m'] > metrics['sampled_energy_distance_final_m']
     header = (out / 'metrics.md').read_text(encoding='utf-8').splitlines()[0]
     assert 'P, tracks on station' in header and 'energy distance to f*' in header
+
+
+def test_draws_of_a_run_are_one_row_and_static_baselines_stand_beside_every_run(tmp_path):
+    for draw in range(3):
+        write_run(tmp_path / f'pdf_sampled_d{draw:02d}', offset_m=2000.0 * draw, component=5)
+    write_run(tmp_path / 'static', speed_mps=0.0, spacing_m=3000.0, offset_m=30000.0,
+              component=5)
+    names = ['pdf_sampled_d00', 'pdf_sampled_d01', 'pdf_sampled_d02', 'static']
+    baselines: dict = {}
+    rows = [run_metrics(load_run(tmp_path / name), tracks_per_time=200, seed=7,
+                        baselines=baselines) for name in names]
+    draws, static = rows[:3], rows[3]
+    # Sensors that never move: the baseline computed from their positions is the run itself.
+    assert static['static_start_detection'] == pytest.approx(static['track_detection_mean'],
+                                                             abs=1e-12)
+    assert static['track_detection_mean'] > 0.0
+    assert static['gain_over_static_start'] == pytest.approx(0.0, abs=1e-12)
+    # One f* and one fleet size: every run has the same static-sampled draws, computed once.
+    assert len(baselines) == 1
+    assert static['static_sampled_draws'] == STATIC_DRAWS >= 20
+    for row in draws:
+        for key in ('static_sampled_detection', 'static_sampled_detection_stderr',
+                    'static_sampled_fov_pdf_mass_final'):
+            assert row[key] == static[key], key
+    assert static['static_sampled_detection_stderr'] > 0.0
+    assert 0.0 < static['static_sampled_fov_pdf_mass_final'] < 1.0
+    out = tmp_path / 'report'
+    out.mkdir()
+    table = write_table(rows, out).splitlines()
+    assert sorted(row['run'] for row in csv.DictReader(
+        (out / 'metrics.csv').open(encoding='utf-8'))) == names
+    header = [cell.strip() for cell in table[0].strip('|').split('|')]
+    cells = {line.split('|')[1].strip(): [cell.strip() for cell in line.strip('|').split('|')]
+             for line in table[2:]}
+    assert sorted(cells) == ['pdf_sampled', 'static']
+    row = dict(zip(header, cells['pdf_sampled']))
+    mean, error = mean_and_standard_error([entry['track_detection_mean'] for entry in draws])
+    assert row['draws'] == '3'
+    assert row['mean P(track detected)'] == f'{mean:.3f}'
+    assert cells['pdf_sampled'][header.index('mean P(track detected)') + 1] == f'{error:.3f}'
+    gains = [entry['track_detection_mean'] - entry['static_start_detection'] for entry in draws]
+    assert row['gain over them'] == f'{np.mean(gains):+.3f}'
 
 
 def test_transit_ends_when_the_fov_mass_first_reaches_half_the_sampled_level():

@@ -25,6 +25,7 @@ fleet:
   fov_radius_m: 5000.0         # r
   clearance_m: 1000.0          # every start this far from the obstacles (sampled: the walls too)
   initial_positions: listed    # listed (below), grid (any n) or sampled: n draws of f*(x, t_0)
+  sampling_draw: 0             # sampled: which draw (seeded by seed and it; compare several)
   # "deployed at arbitrary positions" (Fig. 5a): a line off the coast, west side of the ROI.
   initial_positions_m:
     - [8000.0, 8000.0]

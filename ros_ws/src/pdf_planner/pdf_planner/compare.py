@@ -24,9 +24,11 @@ class RunSpec:
     assignments: list[str] = field(default_factory=list)
 
 
-def run_specs(energy_weights: list[float]) -> list[RunSpec]:
+def run_specs(energy_weights: list[float], sampled_draws: int = 20) -> list[RunSpec]:
     """The PDF planner with each attraction, on the paper's, the coupled and the reachable NLP,
-    the baselines and the w_E sweep (w_f = 1), in running order."""
+    the baselines, the w_E sweep (w_f = 1) and sampled_draws draws of the fleet deployed on
+    f*(x, t_0) (pdf_sampled_d<draw>, one row of the report), in running order. Static sensors
+    sampled from f*(x, t_0) need no mission: the report computes them beside every run."""
     specs = [
         RunSpec('pdf', 'PDF planner, the scenario\'s attraction (w_f = 1, w_E = 1)',
                 ['planner.mode=pdf']),
@@ -36,8 +38,6 @@ def run_specs(energy_weights: list[float]) -> list[RunSpec]:
                 ['planner.mode=pdf', 'planner.attraction=log_density']),
         RunSpec('lloyd', 'Lloyd / CVT coverage', ['planner.mode=lloyd']),
         RunSpec('static', 'static, initial positions', ['planner.mode=static']),
-        RunSpec('static_sampled', 'static, sampled from f*(x, 0)',
-                ['planner.mode=static', 'fleet.initial_positions=sampled']),
         RunSpec('wf0', 'PDF planner, w_f = 0', ['planner.mode=pdf',
                                                 'planner.attraction_weight=0']),
         RunSpec('pdf_coupled', 'PDF planner on the coupled NLP (|w_ik - w_i,k-1| <= 0.1)',
@@ -63,6 +63,11 @@ def run_specs(energy_weights: list[float]) -> list[RunSpec]:
     for weight in energy_weights:
         specs.append(RunSpec(f'we_{weight:g}', f'PDF planner, w_E = {weight:g}',
                              ['planner.mode=pdf', f'planner.energy_weight={weight:g}']))
+    for draw in range(sampled_draws):
+        specs.append(RunSpec(f'pdf_sampled_d{draw:02d}',
+                             f'PDF planner deployed on f*(x, 0), draw {draw}',
+                             ['planner.mode=pdf', 'fleet.initial_positions=sampled',
+                              f'fleet.sampling_draw={draw}']))
     return specs
 
 
@@ -105,6 +110,9 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
                         help='w_E of the energy sweep besides the pdf run\'s w_E = 1 '
                         '(comma-separated, default 0,4,16,64: the far field\'s pull is as '
                         'strong as the current\'s term at w_E ~ 70)')
+    parser.add_argument('--sampled-draws', type=int, default=20,
+                        help='draws of the fleet deployed on f*(x, 0) (pdf_sampled_d00, ...; '
+                        'default 20), reported as their mean with its standard error')
     parser.add_argument('--only', default='',
                         help='comma-separated run names to (re)run, e.g. pdf,lloyd')
     parser.add_argument('--step-deadline', type=float, default=120.0,
@@ -122,6 +130,8 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     arguments = parser.parse_args(argv)
     if not arguments.hours > 0.0:
         parser.error(f'--hours: must be > 0, got {arguments.hours}')
+    if arguments.sampled_draws < 0:
+        parser.error(f'--sampled-draws: must be >= 0, got {arguments.sampled_draws}')
     return arguments
 
 
@@ -147,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
         raw = apply_overrides(yaml.safe_load(arguments.scenario.read_text(encoding='utf-8')),
                               arguments.assignments)
         scenario_from_mapping(raw, source_path=arguments.scenario)
-        for spec in run_specs(weights):
+        for spec in run_specs(weights, arguments.sampled_draws):
             if only and spec.name not in only:
                 continue
             if arguments.skip_existing and (out / spec.name / 'summary.json').exists():

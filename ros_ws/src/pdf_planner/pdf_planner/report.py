@@ -3,8 +3,11 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
+import hashlib
 import json
 import math
+import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,9 +20,12 @@ import yaml
 from pdf_planner.bag import bag_metadata, read_bag
 from pdf_planner.core.coverage import parse_track_detection
 from pdf_planner.core.current_model import CurrentModel
-from pdf_planner.core.metrics import (detection_counts, detection_probability_by_time,
-                                      following, min_obstacle_distance, min_pairwise_distance,
-                                      overlap_fraction, sample_tracks)
+from pdf_planner.core.deployment import Deployment
+from pdf_planner.core.metrics import (FollowingGrid, TrackSet, detection_counts,
+                                      detection_probability_by_time, following,
+                                      mean_and_standard_error, min_obstacle_distance,
+                                      min_pairwise_distance, overlap_fraction, sample_tracks,
+                                      static_detection)
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.ocean import GriddedOcean, ocean_from_scenario
 from pdf_planner.core.scenario import Scenario, ScenarioError, scenario_from_mapping
@@ -42,9 +48,19 @@ SAMPLE_PERIOD_S = 600.0
 DENSITY_CELL_M = 1000.0
 """Grid of the goal-PDF mass inside the FOVs."""
 
-SAMPLED_FLEETS = 16
+SAMPLED_FLEETS = 32
 """Random fleets drawn from f* at each sample time for the sampled level of the FOV mass and
 of the energy distance."""
+
+STATIC_DRAWS = 32
+"""Fleets of n static sensors drawn from f*(x, t_0) by the sampled deployment's rule
+(core.deployment, fleet.sampling_draw 0, 1, ...) for each run's static-sampled baseline: the
+mean of their track detection, f* mass in the FOVs and energy distance, with its standard
+error. Static sensors need no mission: their detection follows from their positions."""
+
+DRAW_SUFFIX = re.compile(r'^(?P<group>.+)_d(?P<draw>\d+)$')
+"""Runs named <group>_d<draw> (scripts/compare.sh's sampled deployments) are draws of one
+comparison row: reported as their mean with its standard error."""
 
 FINAL_WINDOW_S = 7200.0
 """The figures "on station" are averaged over the run's last 2 h (the whole of a shorter run):
@@ -133,25 +149,83 @@ def sample_indices(run: RunData) -> np.ndarray:
     return np.unique(np.append(indices, len(run.times_s) - 1))
 
 
-def track_detection(run: RunData, *, tracks_per_time: int,
-                    seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """P(track detected by >= k sensors) by track start time, for the recorded network.
-
-    Start times every SAMPLE_PERIOD_S in [t_0, t_end - Delta T] (a track must end within the
-    record); f_T, f_V, f_theta, Delta T, r and k are the optimizer's (track_detection section).
-    The tracks depend only on seed and the start times: runs of equal length share them.
-    """
-    track, settings = parse_track_detection(run.scenario)
+def mission_tracks(run: RunData, *, tracks_per_time: int, seed: int) -> TrackSet | None:
+    """The Monte Carlo target tracks of a run: tracks_per_time for each start time every
+    SAMPLE_PERIOD_S in [t_0, t_end - Delta T] (a track must end within the record), from the
+    optimizer's f_T, f_V, f_theta and Delta T (track_detection section); None if the run is
+    shorter than Delta T. They depend only on seed and the start times: runs of equal length
+    share them (common random numbers)."""
+    track, _ = parse_track_detection(run.scenario)
     last = run.times_s[-1] - track.duration_s
     if last < run.times_s[0]:
-        return np.zeros(0), np.zeros(0), np.zeros(0)
+        return None
     starts = np.arange(run.times_s[0], last + 1e-6, SAMPLE_PERIOD_S)
-    tracks = sample_tracks(track, roi=run.scenario.roi, start_times_s=starts,
-                           tracks_per_time=tracks_per_time, rng=np.random.default_rng(seed))
+    return sample_tracks(track, roi=run.scenario.roi, start_times_s=starts,
+                         tracks_per_time=tracks_per_time, rng=np.random.default_rng(seed))
+
+
+def track_detection(run: RunData,
+                    tracks: TrackSet | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """P(track detected by >= k sensors) by track start time, for the recorded network (r and k
+    of the track_detection section)."""
+    if tracks is None:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    settings = parse_track_detection(run.scenario)[1]
     counts = detection_counts(tracks, times_s=run.times_s, positions_m=run.positions_m,
                               radius_m=settings['radius_m'], active=run.active)
     return detection_probability_by_time(counts, tracks.start_times_s,
                                          required=settings['required_detections'])
+
+
+def final_window(times_s: np.ndarray) -> np.ndarray:
+    """Which of these sample times lie in the run's last FINAL_WINDOW_S."""
+    return times_s >= times_s[-1] - FINAL_WINDOW_S
+
+
+def static_baselines(run: RunData, tracks: TrackSet | None, *,
+                     cache: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
+    """Static sensors beside the run, on its tracks: held at the run's own start, and STATIC_DRAWS
+    fleets drawn from its f*(x, t_0) as its scenario's sampled deployment would place them
+    (mean and standard error of the draws' track detection, f* mass in the FOVs and energy
+    distance over the last FINAL_WINDOW_S). Runs with the same f*, fleet and tracks share the
+    draws through cache."""
+    if tracks is None:
+        return {}
+    settings = parse_track_detection(run.scenario)[1]
+    radius, required = settings['radius_m'], settings['required_detections']
+
+    def detected(positions: np.ndarray) -> float:
+        return float(static_detection(tracks, positions, radius_m=radius,
+                                      required=required)[1].mean())
+
+    start = run.positions_m[0][run.active[0]]
+    sample_s = run.times_s[sample_indices(run)]
+    snapshots = [run.snapshot_at(time_s) for time_s in sample_s[final_window(sample_s)]]
+    goal_pdf = run.snapshot_at(run.times_s[0])
+    deployment = dataclasses.replace(Deployment.from_scenario(run.scenario), count=len(start))
+    digest = hashlib.sha256(repr((deployment.count, deployment.seed, deployment.clearance_m,
+                                  deployment.separation_m, radius, required)).encode())
+    for array in (*deployment.polygons, tracks.starts_m, tracks.velocities_mps,
+                  tracks.start_times_s, *(array for mixture in [goal_pdf, *snapshots]
+                                          for array in (mixture.means, mixture.covariances,
+                                                        mixture.weights))):
+        digest.update(np.ascontiguousarray(array).tobytes())
+    cache = {} if cache is None else cache
+    key = digest.hexdigest()
+    if key not in cache:
+        grids = [FollowingGrid(mixture, cell_m=DENSITY_CELL_M) for mixture in snapshots]
+        draws = [deployment.sampled(goal_pdf, draw) for draw in range(STATIC_DRAWS)]
+        values = np.array([(detected(fleet),
+                            np.mean([grid.fov_mass(fleet, radius) for grid in grids]),
+                            np.mean([grid.energy_distance(fleet) for grid in grids]))
+                           for fleet in draws])
+        cache[key] = {'static_sampled_draws': STATIC_DRAWS}
+        for column, name in enumerate(('static_sampled_detection',
+                                       'static_sampled_fov_pdf_mass_final',
+                                       'static_sampled_energy_distance_final_m')):
+            cache[key][name], cache[key][f'{name}_stderr'] = mean_and_standard_error(
+                values[:, column])
+    return {'static_start_detection': detected(start), **cache[key]}
 
 
 def coverage_series(run: RunData, *, seed: int) -> dict[str, np.ndarray]:
@@ -162,7 +236,7 @@ def coverage_series(run: RunData, *, seed: int) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(seed)
     indices = sample_indices(run)
     names = ('fov_mass', 'energy_distance_m', 'sampled_fov_mass', 'sampled_energy_distance_m',
-             'fov_overlap')
+             'sampled_fov_mass_stderr', 'sampled_energy_distance_m_stderr', 'fov_overlap')
     series: dict[str, list[float]] = {name: [] for name in names}
     for index in indices:
         alive = run.positions_m[index][run.active[index]]
@@ -172,11 +246,23 @@ def coverage_series(run: RunData, *, seed: int) -> dict[str, np.ndarray]:
             continue
         sample = following(run.snapshot_at(run.times_s[index]), alive, radius_m=radius,
                            cell_m=DENSITY_CELL_M, draws=SAMPLED_FLEETS, rng=rng)
-        for name in names[:-1]:
-            series[name].append(getattr(sample, name))
+        series['fov_mass'].append(sample.fov_mass)
+        series['energy_distance_m'].append(sample.energy_distance_m)
+        for name, draws in (('sampled_fov_mass', sample.sampled_fov_masses),
+                            ('sampled_energy_distance_m', sample.sampled_energy_distances_m)):
+            mean, error = mean_and_standard_error(draws)
+            series[name].append(mean)
+            series[f'{name}_stderr'].append(error)
         series['fov_overlap'].append(overlap_fraction(alive, radius))
     return {'sample_s': run.times_s[indices],
             **{name: np.array(values) for name, values in series.items()}}
+
+
+def _window_stderr(errors: np.ndarray) -> float | None:
+    """Standard error of the mean of independent sample means with these standard errors."""
+    finite = np.asarray(errors, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    return float(np.sqrt(np.sum(finite ** 2)) / len(finite)) if len(finite) else None
 
 
 def time_to_half_sampled(times_s: np.ndarray, masses: np.ndarray,
@@ -194,20 +280,27 @@ def _mean(values: np.ndarray) -> float | None:
     return float(finite.mean()) if len(finite) else None
 
 
-def run_metrics(run: RunData, *, tracks_per_time: int, seed: int) -> dict[str, Any]:
-    """Every metric of one run (JSON-ready), with the series the figures need."""
-    starts, probabilities, errors = track_detection(run, tracks_per_time=tracks_per_time,
-                                                    seed=seed)
+def run_metrics(run: RunData, *, tracks_per_time: int, seed: int,
+                baselines: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
+    """Every metric of one run (JSON-ready), with the series the figures need, and its static
+    baselines (static_baselines; baselines: their cache, shared by the runs of a report)."""
+    tracks = mission_tracks(run, tracks_per_time=tracks_per_time, seed=seed)
+    starts, probabilities, errors = track_detection(run, tracks)
     coverage = coverage_series(run, seed=seed)
     sample_s = coverage['sample_s']
-    final = sample_s >= sample_s[-1] - FINAL_WINDOW_S
+    final = final_window(sample_s)
     half_s = time_to_half_sampled(sample_s, coverage['fov_mass'], coverage['sampled_fov_mass'])
     on_station = starts >= (math.inf if half_s is None else half_s)
     final_energy = run.energy[-1] - run.energy[0]
     optimizer_pt = [entry[3] for entry in run.snapshots if math.isfinite(entry[3])]
     planner = run.scenario.section('planner')
+    fleet = run.scenario.section('fleet')
+    baseline = static_baselines(run, tracks, cache=baselines)
     return {
         'run': run.name,
+        'draws': 1,
+        'initial_positions': fleet.get('initial_positions', 'listed'),
+        'sampling_draw': fleet.get('sampling_draw', 0),
         'mode': planner.get('mode', 'pdf'),
         'attraction': (planner.get('attraction', 'paper') if planner.get('mode', 'pdf') == 'pdf'
                        else None),
@@ -224,8 +317,12 @@ def run_metrics(run: RunData, *, tracks_per_time: int, seed: int) -> dict[str, A
         'fov_pdf_mass_mean': _mean(coverage['fov_mass']),
         'fov_pdf_mass_final': _mean(coverage['fov_mass'][final]),
         'sampled_fov_pdf_mass_final': _mean(coverage['sampled_fov_mass'][final]),
+        'sampled_fov_pdf_mass_final_stderr': _window_stderr(
+            coverage['sampled_fov_mass_stderr'][final]),
         'energy_distance_final_m': _mean(coverage['energy_distance_m'][final]),
         'sampled_energy_distance_final_m': _mean(coverage['sampled_energy_distance_m'][final]),
+        'sampled_energy_distance_final_m_stderr': _window_stderr(
+            coverage['sampled_energy_distance_m_stderr'][final]),
         'fov_overlap_mean': _mean(coverage['fov_overlap']),
         'min_auv_separation_m': float(min_pairwise_distance(run.positions_m).min()),
         'min_obstacle_distance_m': float(min_obstacle_distance(run.positions_m,
@@ -235,6 +332,11 @@ def run_metrics(run: RunData, *, tracks_per_time: int, seed: int) -> dict[str, A
         'energy_per_auv': [float(value) for value in final_energy],
         'energy_total': float(final_energy.sum()),
         'real_time_factor': run.summary.get('real_time_factor'),
+        **baseline,
+        'gain_over_static_start': (None if not baseline or not len(probabilities) else
+                                   float(np.mean(probabilities))
+                                   - baseline['static_start_detection']),
+        'gain_over_static_start_stderr': None,
         'series': {
             'track_start_s': starts.tolist(), 'track_detection': probabilities.tolist(),
             'track_detection_stderr': errors.tolist(),
@@ -242,12 +344,58 @@ def run_metrics(run: RunData, *, tracks_per_time: int, seed: int) -> dict[str, A
     }
 
 
+def aggregate_draws(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows, each group of draws (runs named <group>_d<draw>, DRAW_SUFFIX) replaced by one
+    row, in the place of its first draw: every number the mean over the draws, the detection's
+    standard error that of the draws' mean, and the gain over the same sensors held static at
+    their start with the standard error of its mean (the draws are paired); no series."""
+    groups: dict[str, list[dict[str, Any]]] = {}
+    order: list[str | int] = []
+    for index, row in enumerate(rows):
+        match = DRAW_SUFFIX.match(str(row['run']))
+        if match is None:
+            order.append(index)
+            continue
+        if match['group'] not in groups:
+            order.append(match['group'])
+        groups.setdefault(match['group'], []).append(row)
+    result = []
+    for entry in order:
+        if isinstance(entry, int):
+            result.append(rows[entry])
+            continue
+        draws = groups[entry]
+        merged: dict[str, Any] = {}
+        for key, value in draws[0].items():
+            values = [row.get(key) for row in draws]
+            numbers = [value for value in values
+                       if isinstance(value, (int, float)) and not isinstance(value, bool)]
+            if key == 'series':
+                continue
+            merged[key] = (float(np.mean(numbers)) if numbers and len(numbers) == len(values)
+                           else value)
+        for key, spread in (('track_detection_mean', 'track_detection_stderr'),
+                            ('gain_over_static_start', 'gain_over_static_start_stderr')):
+            values = [row.get(key) for row in draws]
+            if all(value is not None for value in values):
+                merged[key], merged[spread] = mean_and_standard_error(values)
+        merged.update(run=entry, draws=len(draws), sampling_draw=None)
+        result.append(merged)
+    return result
+
+
 TABLE_COLUMNS = (
     ('run', 'run', '{}'),
+    ('draws', 'draws', '{:.0f}'),
     ('mode', 'mode', '{}'),
     ('attraction', 'attraction', '{}'),
     ('track_detection_mean', 'mean P(track detected)', '{:.3f}'),
     ('track_detection_stderr', '± s.e.', '{:.3f}'),
+    ('static_start_detection', 'P, static at its start', '{:.3f}'),
+    ('gain_over_static_start', 'gain over them', '{:+.3f}'),
+    ('gain_over_static_start_stderr', '± s.e.', '{:.3f}'),
+    ('static_sampled_detection', 'P, static sampled from its f*(x, t_0)', '{:.3f}'),
+    ('static_sampled_detection_stderr', '± s.e.', '{:.3f}'),
     ('track_detection_transit', 'P, tracks in transit', '{:.3f}'),
     ('track_detection_on_station', 'P, tracks on station', '{:.3f}'),
     ('time_to_half_sampled_h', 'to half the sampled f* mass [h]', '{:.2f}'),
@@ -255,8 +403,12 @@ TABLE_COLUMNS = (
     ('fov_pdf_mass_mean', 'f* mass in FOVs', '{:.3f}'),
     ('fov_pdf_mass_final', 'f* mass in FOVs, last 2 h', '{:.3f}'),
     ('sampled_fov_pdf_mass_final', 'same, n samples of f*', '{:.3f}'),
+    ('static_sampled_fov_pdf_mass_final', 'same, static sampled', '{:.3f}'),
+    ('static_sampled_fov_pdf_mass_final_stderr', '± s.e.', '{:.3f}'),
     ('energy_distance_final_m', 'energy distance to f*, last 2 h [km]', 'km'),
     ('sampled_energy_distance_final_m', 'same, n samples of f* [km]', 'km'),
+    ('static_sampled_energy_distance_final_m', 'same, static sampled [km]', 'km'),
+    ('static_sampled_energy_distance_final_m_stderr', '± s.e. [km]', 'km'),
     ('fov_overlap_mean', 'FOV overlap', '{:.3f}'),
     ('min_auv_separation_m', 'min AUV-AUV [km]', 'km'),
     ('min_obstacle_distance_m', 'min AUV-obstacle [km]', 'km'),
@@ -279,17 +431,19 @@ def _cell(value: Any, style: str) -> str:
 
 
 def write_table(rows: list[dict[str, Any]], out: Path) -> str:
-    """metrics.csv and metrics.md in out; returns the markdown table."""
+    """metrics.csv (every run, draws included) and metrics.md (each group of draws as one row,
+    aggregate_draws) in out; returns the markdown table."""
     with (out / 'metrics.csv').open('w', newline='', encoding='utf-8') as handle:
         writer = csv.writer(handle)
         writer.writerow([key for key, _, _ in TABLE_COLUMNS])
         for row in rows:
-            writer.writerow(['' if row[key] is None else row[key] for key, _, _ in TABLE_COLUMNS])
+            writer.writerow(['' if row.get(key) is None else row[key]
+                             for key, _, _ in TABLE_COLUMNS])
     lines = ['| ' + ' | '.join(title for _, title, _ in TABLE_COLUMNS) + ' |',
              '|' + '---|' * len(TABLE_COLUMNS)]
-    for row in rows:
-        lines.append('| ' + ' | '.join(_cell(row[key], style) for key, _, style in TABLE_COLUMNS)
-                     + ' |')
+    for row in aggregate_draws(rows):
+        lines.append('| ' + ' | '.join(_cell(row.get(key), style)
+                                       for key, _, style in TABLE_COLUMNS) + ' |')
     table = '\n'.join(lines) + '\n'
     (out / 'metrics.md').write_text(table, encoding='utf-8')
     return table
@@ -536,7 +690,7 @@ def figure_following(metrics: list[dict[str, Any]], out: Path) -> Path:
         axis.grid(alpha=0.3)
     left.legend(fontsize=7, ncol=2)
     figure.suptitle('Following the goal PDF: each run (solid) beside n sensors sampled from its '
-                    'f* (dashed, 16 draws)')
+                    f'f* (dashed, {SAMPLED_FLEETS} draws)')
     return _save(figure, out / 'fig_following.png')
 
 
@@ -559,9 +713,10 @@ def report(directory: Path, *, tracks_per_time: int, seed: int | None) -> Path:
     out = directory / 'report'
     out.mkdir(exist_ok=True)
     metrics = []
+    baselines: dict[str, dict[str, Any]] = {}
     for run in runs.values():
         row = run_metrics(run, tracks_per_time=tracks_per_time,
-                          seed=run.scenario.seed if seed is None else seed)
+                          seed=run.scenario.seed if seed is None else seed, baselines=baselines)
         write_json_atomically(run.path / 'metrics.json', row)
         metrics.append(row)
     table = write_table(metrics, out)
@@ -588,10 +743,17 @@ def report(directory: Path, *, tracks_per_time: int, seed: int | None) -> Path:
              and run.scenario.section('optimizer').get('enabled', True)]
     if len(sweep) > 1:
         figures.append(('Fig. 7: energy for a sweep of w_E', figure_energy(sweep, out)))
-    figures.append(('Track-detection probability over time',
-                    figure_detection(metrics, out)))
+    drawn: set[str] = set()
+    plotted = []
+    for row in metrics:
+        match = DRAW_SUFFIX.match(row['run'])
+        if match is None or match['group'] not in drawn:
+            plotted.append(row)
+            drawn |= set() if match is None else {match['group']}
+    figures.append(('Track-detection probability over time (of a group of draws, its first)',
+                    figure_detection(plotted, out)))
     figures.append(('Following the goal PDF: f* mass in the FOVs and energy distance to f*',
-                    figure_following(metrics, out)))
+                    figure_following(plotted, out)))
     lines = [f'# Mission report: {directory.name}', '',
              f'Runs: {", ".join(runs)}; {metrics[0]["simulated_h"]:.2f} simulated hours each; '
              f'{tracks_per_time} Monte Carlo tracks per start time.', '', table, '']

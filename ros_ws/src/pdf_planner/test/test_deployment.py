@@ -106,6 +106,30 @@ def test_a_sampled_fleet_is_drawn_from_the_goal_pdf_given_and_needs_one():
     validate_mission(scenario)                     # tried on the scenario's own mixture
 
 
+def test_sampled_draws_are_reproducible_distinct_and_draw_0_is_the_scenario_seed_s():
+    raw = with_fleet(initial_positions='sampled')
+    schedule = MixtureSchedule.from_scenario(scenario_from_mapping(raw))
+    goal_pdf = schedule.at(0.0)
+
+    def deployed(draw: int) -> np.ndarray:
+        raw['fleet']['sampling_draw'] = draw
+        return Deployment.from_scenario(scenario_from_mapping(raw)).positions(goal_pdf)
+
+    deployment = Deployment.from_scenario(scenario_from_mapping(raw))
+    # Draw 0 is the deployment the scenario seed drew before draws were numbered.
+    np.testing.assert_array_equal(deployed(0), sample_positions(
+        goal_pdf, count=12, seed=7, polygons=deployment.polygons,
+        clearance_m=deployment.clearance_m, separation_m=deployment.separation_m))
+    fleets = [deployed(draw) for draw in range(4)]
+    np.testing.assert_array_equal(fleets[3], deployed(3))
+    np.testing.assert_array_equal(fleets[2], deployment.sampled(goal_pdf, 2))
+    assert len({fleet.tobytes() for fleet in fleets}) == 4
+    for value, message in [(-1, 'must be >= 0'), (1.5, 'expected an integer')]:
+        raw['fleet']['sampling_draw'] = value
+        with pytest.raises(ScenarioError, match=rf'fleet\.sampling_draw: {message}'):
+            Deployment.from_scenario(scenario_from_mapping(raw))
+
+
 def test_validation_refuses_a_sampled_fleet_that_the_scenario_cannot_place():
     raw = with_fleet(initial_positions='sampled', clearance_m=30000.0)
     with pytest.raises(ScenarioError, match='could not place 12 AUVs'):

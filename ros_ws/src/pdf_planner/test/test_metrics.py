@@ -10,7 +10,8 @@ from pdf_planner.core.coverage import TrackModel
 from pdf_planner.core.metrics import (TrackSet, density_self_distance, detection_counts,
                                       detection_probability_by_time, energy_distance, following,
                                       min_obstacle_distance, min_pairwise_distance,
-                                      overlap_fraction, polygon_distances, sample_tracks,
+                                      mean_and_standard_error, overlap_fraction,
+                                      polygon_distances, sample_tracks, static_detection,
                                       turn_statistics, union_mass)
 from pdf_planner.core.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi
@@ -221,3 +222,30 @@ def test_turn_statistics_of_a_known_record():
         turn_statistics(times, headings, commands, escaping, np.zeros((5, 2), dtype=bool))
     with pytest.raises(ValueError, match='headings_rad and commands_rad'):
         turn_statistics(times, headings, commands[:, :1], escaping, active)
+
+
+def test_static_detection_is_the_fine_record_of_sensors_that_never_move():
+    track = TrackModel.create(duration_s=3600.0, speed_min_mps=1.0, speed_max_mps=5.0,
+                              speed_samples=4, heading_samples=36)
+    tracks = sample_tracks(track, roi=ROI, start_times_s=[0.0, 600.0, 1200.0],
+                           tracks_per_time=400, rng=np.random.default_rng(3))
+    sensors = np.array([[50000.0, 50000.0], [54000.0, 50000.0], [52000.0, 53000.0],
+                        [20000.0, 70000.0]])
+    starts, probabilities, errors = static_detection(tracks, sensors, radius_m=RADIUS_M,
+                                                     required=2)
+    times, positions = static_record(sensors.tolist(), end_s=4800.0)
+    counts = detection_counts(tracks, times_s=times, positions_m=positions, radius_m=RADIUS_M,
+                              resolution_s=10.0)
+    expected = detection_probability_by_time(counts, tracks.start_times_s, required=2)
+    np.testing.assert_array_equal(starts, expected[0])
+    np.testing.assert_allclose(probabilities, expected[1])
+    np.testing.assert_allclose(errors, expected[2])
+    assert 0.0 < probabilities.mean() < 1.0
+
+
+def test_mean_and_standard_error_of_draws():
+    assert mean_and_standard_error([1.0, 2.0, 3.0, 6.0]) == pytest.approx(
+        (3.0, math.sqrt(14.0 / 3.0) / 2.0))
+    assert mean_and_standard_error([0.25]) == (0.25, 0.0)
+    with pytest.raises(ValueError, match='no values'):
+        mean_and_standard_error([])

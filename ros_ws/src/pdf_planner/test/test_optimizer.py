@@ -170,6 +170,8 @@ def test_the_cache_key_follows_what_the_solution_depends_on():
     unrelated = copy.deepcopy(raw)
     unrelated['planner']['repulsion_gain'] = 1.0
     assert cache_key(scenario_from_mapping(unrelated)) == key
+    unrelated['fleet']['sampling_draw'] = 3          # a draw of a sampled deployment
+    assert cache_key(scenario_from_mapping(unrelated)) == key
     for edit in (lambda r: r['optimizer'].update(random_starts=5),
                  lambda r: r['track_detection'].update(start_stride=3),
                  lambda r: r['fleet'].update(fov_radius_m=4000.0),

@@ -4,10 +4,12 @@
   Fig. 5a ("deployed at arbitrary locations");
 * `grid`: n points of a lattice of cells over W, the cells' centres that lie clear of the
   obstacles, spread evenly over them (deterministic): a fleet of any size without a list;
-* `sampled`: n points drawn from the goal PDF at t_0, f*(x, t_0), seeded by the scenario seed,
-  "the other possibility" of Sec. V ("first place the sensors at a set of n initial positions
-  sampled from f(x, 0)"). The simulator draws them once the mixture_optimizer has published
-  the first snapshot, so they follow the optimized weights.
+* `sampled`: n points drawn from the goal PDF at t_0, f*(x, t_0), seeded by the scenario seed
+  and `fleet.sampling_draw` (draw_rng), "the other possibility" of Sec. V ("first place the
+  sensors at a set of n initial positions sampled from f(x, 0)"). The simulator draws them once
+  the mixture_optimizer has published the first snapshot, so they follow the optimized weights.
+  Draw d of one scenario is always the same fleet, and draws 0, 1, ... are independent: a
+  sampled deployment is compared as the mean over draws, not as one lucky or unlucky draw.
 
 Either way every position lies in W, clear of the obstacles by `fleet.clearance_m` (and at least
 planner.auv_radius_m, where a collision begins) and of the others by more than the collision
@@ -34,10 +36,16 @@ SAMPLING_ROUNDS = 1000
 """Rounds of redrawing before a sampled deployment gives up."""
 
 
+def draw_rng(seed: int, draw: int) -> np.random.Generator:
+    """The generator of sampled draw `draw` of a scenario seeded `seed`: numpy's default_rng of
+    the seed for draw 0 (the deployment before draws were numbered), of (seed, draw) after."""
+    return np.random.default_rng(seed if draw == 0 else (seed, draw))
+
+
 def sample_positions(mixture: GaussianMixture, *, count: int, seed: int,
                      polygons: Sequence[np.ndarray], clearance_m: float,
-                     separation_m: float) -> np.ndarray:
-    """count positions (count, 2) [m] drawn from mixture, deterministic from seed.
+                     separation_m: float, draw: int = 0) -> np.ndarray:
+    """count positions (count, 2) [m] drawn from mixture, deterministic from seed and draw.
 
     Draws within clearance_m of an obstacle or of the ROI walls, or within separation_m of an
     earlier draw, are redrawn.
@@ -45,7 +53,7 @@ def sample_positions(mixture: GaussianMixture, *, count: int, seed: int,
     Raises:
         ValueError: if SAMPLING_ROUNDS rounds of redrawing do not place every AUV.
     """
-    rng = np.random.default_rng(seed)
+    rng = draw_rng(seed, draw)
     roi = mixture.roi
     placed: list[np.ndarray] = []
     for _ in range(SAMPLING_ROUNDS):
@@ -103,6 +111,7 @@ class Deployment:
     rule: str
     count: int
     seed: int
+    draw: int                     # sampled: which draw of f*(x, t_0) (fleet.sampling_draw)
     clearance_m: float            # from obstacles (sampled: and the walls), >= the AUV radius
     separation_m: float           # AUVs start farther apart than this (collision distance)
     polygons: tuple[np.ndarray, ...]
@@ -136,6 +145,7 @@ class Deployment:
             polygons = tuple(scenario_polygons(scenario))
         except ValueError as error:
             raise ScenarioError(str(error)) from None
+        draw = as_int(fleet.get('sampling_draw', 0), 'fleet.sampling_draw', minimum=0)
         listed = None
         if rule == 'listed':
             listed = as_points(require(fleet, 'initial_positions_m', 'fleet'),
@@ -154,7 +164,7 @@ class Deployment:
                                         clearance_m=clearance, separation_m=separation)
             except ValueError as error:
                 raise ScenarioError(str(error)) from None
-        return cls(rule=rule, count=count, seed=scenario.seed, clearance_m=clearance,
+        return cls(rule=rule, count=count, seed=scenario.seed, draw=draw, clearance_m=clearance,
                    separation_m=separation, polygons=polygons, listed_m=listed)
 
     def positions(self, goal_pdf: GaussianMixture | None = None) -> np.ndarray:
@@ -167,9 +177,14 @@ class Deployment:
             return self.listed_m.copy()
         if goal_pdf is None:
             raise ValueError('fleet.initial_positions: sampled needs the goal PDF f*(x, t_0)')
+        return self.sampled(goal_pdf, self.draw)
+
+    def sampled(self, goal_pdf: GaussianMixture, draw: int) -> np.ndarray:
+        """(count, 2) positions of sampled draw `draw` from goal_pdf, whatever the rule: the
+        fleet `fleet.initial_positions: sampled` with `fleet.sampling_draw: draw` starts at."""
         return sample_positions(goal_pdf, count=self.count, seed=self.seed,
                                 polygons=self.polygons, clearance_m=self.clearance_m,
-                                separation_m=self.separation_m)
+                                separation_m=self.separation_m, draw=draw)
 
 
 def deploy_counted_fleet(raw: dict, assignments: Sequence[str]) -> str:

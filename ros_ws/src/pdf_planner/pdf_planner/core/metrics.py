@@ -192,48 +192,100 @@ def energy_distance(positions_m: np.ndarray, density: np.ndarray, points_m: np.n
     return float(2.0 * to_density.mean() - among.mean() - self_distance_m)
 
 
+class FollowingGrid:
+    """f*(., t) on a grid of about cell_m cells over W, to measure how closely fixed or moving
+    sensors follow it at t: the f* mass inside the union of their FOVs and their energy
+    distance to f* (the paper's Fig. 5 claim: the sensors' density reflects the goal PDF)."""
+
+    def __init__(self, mixture: GaussianMixture, *, cell_m: float) -> None:
+        """The grid over mixture.roi and f* on it, with its E|Y - Y'|."""
+        roi = mixture.roi
+        nx = max(2, int(round(roi.length_x_m / cell_m)))
+        ny = max(2, int(round(roi.length_y_m / cell_m)))
+        xs, ys, self.density = mixture.grid(nx, ny)
+        self.points = np.stack(np.meshgrid(xs, ys), axis=-1)
+        self.cell_m = (roi.length_x_m / nx, roi.length_y_m / ny)
+        self.self_distance_m = density_self_distance(self.density, self.cell_m)
+
+    def fov_mass(self, positions_m: np.ndarray, radius_m: float) -> float:
+        """f* mass inside the union of the FOV disks of radius_m at positions (n, 2) [m]."""
+        return union_mass(self.density, self.points, self.cell_m[0] * self.cell_m[1],
+                          positions_m, radius_m)
+
+    def energy_distance(self, positions_m: np.ndarray) -> float:
+        """Energy distance [m] from the n positions (n, 2) to f*."""
+        return energy_distance(positions_m, self.density, self.points,
+                               self_distance_m=self.self_distance_m)
+
+
 @dataclass(frozen=True)
 class FollowingSample:
     """How closely the fleet follows f* at one instant, beside n independent samples of f*."""
 
-    fov_mass: float               # f* mass inside the union of the FOVs
-    energy_distance_m: float      # energy distance from the fleet to f* [m]
-    sampled_fov_mass: float       # the same, averaged over draws of n samples of f*
-    sampled_energy_distance_m: float
+    fov_mass: float                     # f* mass inside the union of the FOVs
+    energy_distance_m: float            # energy distance from the fleet to f* [m]
+    sampled_fov_masses: np.ndarray      # (draws,) the same for each random fleet of n samples
+    sampled_energy_distances_m: np.ndarray
+
+    @property
+    def sampled_fov_mass(self) -> float:
+        """The sampled level: the random fleets' mean f* mass in the FOVs."""
+        return float(self.sampled_fov_masses.mean())
+
+    @property
+    def sampled_energy_distance_m(self) -> float:
+        """The random fleets' mean energy distance to f* [m]."""
+        return float(self.sampled_energy_distances_m.mean())
 
 
 def following(mixture: GaussianMixture, positions_m: np.ndarray, *, radius_m: float,
               cell_m: float, draws: int, rng: np.random.Generator) -> FollowingSample:
     """f* mass in the FOVs and energy distance to f* of the fleet and of `draws` random fleets
-    of its size drawn from f*, on a grid of about cell_m cells over W (the paper's Fig. 5 claim:
-    the sensors' density reflects the goal PDF).
+    of its size drawn from f* (FollowingGrid), the level of a random deployment of that size.
 
     Args:
         mixture: f*(., t).
         positions_m: (n, 2) the active sensors' positions [m], n >= 1.
         radius_m: FOV radius r [m].
         cell_m: grid cell size [m].
-        draws: random fleets averaged for the sampled level.
+        draws: random fleets drawn for the sampled level.
         rng: their generator.
     """
     sensors = np.asarray(positions_m, dtype=float).reshape(-1, 2)
-    roi = mixture.roi
-    nx = max(2, int(round(roi.length_x_m / cell_m)))
-    ny = max(2, int(round(roi.length_y_m / cell_m)))
-    xs, ys, density = mixture.grid(nx, ny)
-    points = np.stack(np.meshgrid(xs, ys), axis=-1)
-    cell = (roi.length_x_m / nx, roi.length_y_m / ny)
-    self_distance = density_self_distance(density, cell)
+    grid = FollowingGrid(mixture, cell_m=cell_m)
+    sampled = [mixture.sample(len(sensors), rng) for _ in range(draws)]
+    return FollowingSample(
+        fov_mass=grid.fov_mass(sensors, radius_m), energy_distance_m=grid.energy_distance(sensors),
+        sampled_fov_masses=np.array([grid.fov_mass(fleet, radius_m) for fleet in sampled]),
+        sampled_energy_distances_m=np.array([grid.energy_distance(fleet) for fleet in sampled]))
 
-    def measured(fleet: np.ndarray) -> tuple[float, float]:
-        return (union_mass(density, points, cell[0] * cell[1], fleet, radius_m),
-                energy_distance(fleet, density, points, self_distance_m=self_distance))
 
-    fov_mass, distance = measured(sensors)
-    sampled = np.array([measured(mixture.sample(len(sensors), rng)) for _ in range(draws)])
-    return FollowingSample(fov_mass=fov_mass, energy_distance_m=distance,
-                           sampled_fov_mass=float(sampled[:, 0].mean()),
-                           sampled_energy_distance_m=float(sampled[:, 1].mean()))
+def static_detection(tracks: TrackSet, positions_m: np.ndarray, *, radius_m: float,
+                     required: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """P(track detected by >= k sensors) by start time for sensors fixed at positions (n, 2).
+
+    detection_counts of a record that holds the positions from the first track's start to the
+    last one's end, each track one closest-approach interval: a target that moves linearly past
+    a fixed point, exact.
+
+    Returns:
+        as detection_probability_by_time: start times (S,), probabilities (S,), errors (S,).
+    """
+    positions = np.asarray(positions_m, dtype=float).reshape(-1, 2)
+    times = np.array([tracks.start_times_s.min(), tracks.start_times_s.max() + tracks.duration_s])
+    counts = detection_counts(tracks, times_s=times, positions_m=np.stack([positions] * 2),
+                              radius_m=radius_m, resolution_s=tracks.duration_s)
+    return detection_probability_by_time(counts, tracks.start_times_s, required=required)
+
+
+def mean_and_standard_error(values: Sequence[float]) -> tuple[float, float]:
+    """Mean of independent draws and its standard error (sample standard deviation over the
+    root of their number; 0 for a single draw)."""
+    array = np.asarray(values, dtype=float)
+    if not len(array):
+        raise ValueError('mean_and_standard_error: no values')
+    error = float(array.std(ddof=1) / math.sqrt(len(array))) if len(array) > 1 else 0.0
+    return float(array.mean()), error
 
 
 def _disk_lattice(radius_m: float, per_side: int) -> np.ndarray:

@@ -161,9 +161,10 @@ CACHE_FORMAT = 1
 CACHE_SECTIONS = ('roi', 'time', 'fleet', 'track_detection', 'mixture', 'optimizer')
 """The scenario sections a result depends on (with the seed), hashed into its cache key."""
 
-UNCACHED_FIELDS = ('replan_period_s',)
-"""Fields of the optimizer section the cached (initial) solution does not depend on: left out of
-its key, so a mission that replans shares the solution of one that does not."""
+UNCACHED_FIELDS = {'optimizer': ('replan_period_s',), 'fleet': ('sampling_draw',)}
+"""Fields the cached (initial) solution does not depend on, by section: left out of its key, so
+a mission that replans shares the solution of one that does not, and so do the draws of a
+sampled deployment (which the options that take the fleet's start refuse)."""
 
 
 def cache_key(scenario: Scenario) -> str:
@@ -175,8 +176,9 @@ def cache_key(scenario: Scenario) -> str:
     """
     key = {'format': CACHE_FORMAT, 'seed': scenario.seed,
            **{name: scenario.section(name) for name in CACHE_SECTIONS}}
-    key['optimizer'] = {field: value for field, value in key['optimizer'].items()
-                        if field not in UNCACHED_FIELDS}
+    for section, names in UNCACHED_FIELDS.items():
+        key[section] = {field: value for field, value in key[section].items()
+                        if field not in names}
     settings = OptimizerSettings.from_scenario(scenario)
     for name in ('reachable_from', 'mission_from'):
         start = getattr(settings, name)
