@@ -65,6 +65,10 @@ track_detection:               # P_t of eqs. 5-8
 
 mixture:                       # time-varying Gaussian mixture of eq. 9, m = 12 components
   collocation_count: 18        # M: every 30 min over 9 h
+  drift: none                  # none: components move between their key frames; current: each
+                               # mean drifts with the current from its first key frame (the
+                               # later frames give covariances only), pdf_planner.core.mixture
+  drift_step_s: 600.0          # current: the drifting means' key frames, one RK4 step apart
   components:
     - key_frames:
         - {time_s: 0.0, mean_m: [7100.0, 11600.0], covariance_m2: [[2.916e+07, -7.24e+05], [-7.24e+05, 4.489e+07]]}

@@ -9,6 +9,7 @@ from scipy import integrate
 from scipy.stats import multivariate_normal
 
 from pdf_planner.core.mixture import GaussianMixture, MixtureSchedule, rectangle_masses
+from pdf_planner.core.ocean import advect, ocean_from_scenario
 from pdf_planner.core.scenario import (
     Roi, ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
 
@@ -165,5 +166,85 @@ def test_scenario_weights_are_normalized():
 def test_scenario_validation_names_the_field(edit, message):
     raw = paper_raw()
     edit(raw['mixture'])
+    with pytest.raises(ScenarioError, match=message):
+        MixtureSchedule.from_scenario(scenario_from_mapping(raw))
+
+
+class UniformCurrent:
+    """A current of one velocity everywhere and always."""
+
+    def __init__(self, velocity_mps) -> None:
+        self.velocity_mps = np.asarray(velocity_mps, dtype=float)
+
+    def velocity(self, points, t):
+        return np.tile(self.velocity_mps, (len(points), 1))
+
+
+class Rotation:
+    """Solid-body rotation about a centre, one turn in period_s."""
+
+    def __init__(self, centre_m, period_s: float) -> None:
+        self.centre_m = np.asarray(centre_m, dtype=float)
+        self.rate = 2.0 * np.pi / period_s
+
+    def velocity(self, points, t):
+        offset = np.asarray(points) - self.centre_m
+        return self.rate * np.column_stack([-offset[:, 1], offset[:, 0]])
+
+
+def test_advection_carries_points_with_a_uniform_current_and_round_a_rotation():
+    times = np.arange(0.0, 32401.0, 600.0)
+    start = np.array([[10000.0, 20000.0], [50000.0, 40000.0]])
+    path = advect(UniformCurrent([0.3, -0.2]), start, times)
+    np.testing.assert_allclose(path, start + times[:, None, None] * [0.3, -0.2], atol=1e-6)
+    centre = np.array([45000.0, 40000.0])
+    turn = advect(Rotation(centre, period_s=32400.0), start, times)
+    radii = np.hypot(*(turn - centre).transpose(2, 0, 1))
+    np.testing.assert_allclose(radii, np.broadcast_to(radii[0], radii.shape), rtol=1e-5)
+    np.testing.assert_allclose(turn[-1], start, atol=1e-4 * radii[0].max())
+    np.testing.assert_allclose(turn[len(times) // 2], 2.0 * centre - start, atol=1.0)
+    with pytest.raises(ValueError, match='strictly increasing'):
+        advect(UniformCurrent([0.1, 0.0]), start, [0.0, 0.0])
+
+
+def drifting_raw(**mixture) -> dict:
+    raw = paper_raw()
+    raw['mixture'].update(drift='current', **mixture)
+    for component in raw['mixture']['components']:
+        for frame in component['key_frames'][1:]:
+            del frame['mean_m']
+    return raw
+
+
+def test_drifting_components_follow_the_scenario_current_and_keep_their_covariances():
+    raw = drifting_raw()
+    scenario = scenario_from_mapping(raw)
+    schedule = MixtureSchedule.from_scenario(scenario)
+    first = np.array([component['key_frames'][0]['mean_m']
+                      for component in raw['mixture']['components']])
+    fine = advect(ocean_from_scenario(scenario), first, np.arange(0.0, 32401.0, 60.0))
+    for time_s in (1800.0, 9000.0, 32400.0):
+        means, covariances = schedule.components_at(time_s)
+        np.testing.assert_allclose(means, fine[int(time_s / 60.0)], atol=5.0)
+        still = MixtureSchedule.from_scenario(scenario_from_mapping(paper_raw()))
+        np.testing.assert_allclose(covariances, still.components_at(time_s)[1])
+    drift_m = np.hypot(*(schedule.components_at(32400.0)[0] - first).T)
+    assert np.all(drift_m > 3000.0)           # the shelf current carries them kilometres
+    assert not np.allclose(schedule.components_at(32400.0)[0],
+                           still.components_at(32400.0)[0], atol=1000.0)
+
+
+@pytest.mark.parametrize(('edit', 'message'), [
+    (lambda raw: raw['mixture'].update(drift='wind'), r"mixture\.drift: expected one of"),
+    (lambda raw: raw['mixture'].update(drift_step_s=0.0),
+     r'mixture\.drift_step_s: must be > 0'),
+    (lambda raw: raw['mixture']['components'][2]['key_frames'][1].update(mean_m=[1.0, 2.0]),
+     r'mixture\.components\[2\]\.key_frames\[1\]\.mean_m: with mixture\.drift: current'),
+    (lambda raw: raw['mixture']['components'][0]['key_frames'][0].update(mean_m=[900.0, 900.0]),
+     r'mixture\.components\[0\]: the current carries its mean out of the ROI by t = '),
+])
+def test_drift_refuses_what_it_cannot_use_by_field(edit, message):
+    raw = drifting_raw()
+    edit(raw)
     with pytest.raises(ScenarioError, match=message):
         MixtureSchedule.from_scenario(scenario_from_mapping(raw))

@@ -1,4 +1,9 @@
-"""Time-varying Gaussian mixture of paper eq. 9, its components truncated to W and normalized."""
+"""Time-varying Gaussian mixture of paper eq. 9, its components truncated to W and normalized.
+
+Each component moves between key frames (its mean and covariance linear in time between them),
+or, with `mixture.drift: current`, drifts with the ocean: its mean is the first key frame's,
+carried by the scenario's current (core.ocean.advect) to key frames every `drift_step_s`, its
+covariance still the key frames' (a drifting target's growing uncertainty, say)."""
 from __future__ import annotations
 
 import math
@@ -9,6 +14,7 @@ import numpy as np
 from numba import njit
 from scipy.special import ndtr, owens_t
 
+from pdf_planner.core.ocean import OceanField, advect, ocean_from_scenario
 from pdf_planner.core.scenario import (
     Roi, Scenario, ScenarioError, as_float, as_int, as_points, require)
 
@@ -20,6 +26,9 @@ MIN_SAMPLING_MASS = 1e-4
 
 MIN_COMPONENT_MASS = 1e-12
 """A component with less probability than this inside W cannot be normalized there."""
+
+DRIFT_MODES = ('none', 'current')
+"""mixture.drift: the components move between their key frames, or with the current."""
 
 FAR_FIELD_MIN_WEIGHT = 1e-3
 """Components lighter than this do not steer the far-field attractions (core.potential's
@@ -381,8 +390,20 @@ class MixtureSchedule:
         raw_components = require(section, 'components', 'mixture')
         if not isinstance(raw_components, list) or not raw_components:
             raise ScenarioError('mixture.components: expected a non-empty list')
-        components = [_parse_component(raw, f'mixture.components[{index}]', scenario.roi)
+        drift = section.get('drift', 'none')
+        if drift not in DRIFT_MODES:
+            raise ScenarioError(f'mixture.drift: expected one of {DRIFT_MODES}, got {drift!r}')
+        components = [_parse_component(raw, f'mixture.components[{index}]', scenario.roi,
+                                       drifting=drift == 'current')
                       for index, raw in enumerate(raw_components)]
+        if drift == 'current':
+            step_s = as_float(section.get('drift_step_s', 600.0), 'mixture.drift_step_s',
+                              strictly_positive=True)
+            ocean = ocean_from_scenario(scenario)
+            components = [drift_component(component, ocean, end_s=scenario.time.end_s,
+                                          step_s=step_s, roi=scenario.roi,
+                                          where=f'mixture.components[{index}]')
+                          for index, component in enumerate(components)]
         weights = _parse_weights(section.get('weights'), count=count,
                                  component_count=len(components))
         return cls(roi=scenario.roi, components=components,
@@ -436,8 +457,33 @@ class MixtureSchedule:
         return self.snapshot(time_s, self.weights_at(time_s))
 
 
-def _parse_component(raw: Any, where: str, roi: Roi) -> ComponentKeyFrames:
-    """Validate one `mixture.components[i]` entry: its key frames, in time order."""
+def drift_component(component: ComponentKeyFrames, ocean: OceanField, *, end_s: float,
+                    step_s: float, roi: Roi, where: str) -> ComponentKeyFrames:
+    """The component carried by the current from its first key frame to end_s: key frames every
+    step_s (and at end_s), the mean advected (core.ocean.advect), the covariance the
+    component's own at that time; held before its first key frame and after end_s.
+
+    Raises:
+        ScenarioError: naming the component when the current carries its mean out of W.
+    """
+    start_s = float(component.times_s[0])
+    times = np.append(np.arange(start_s, end_s, step_s), end_s) if end_s > start_s \
+        else np.array([start_s])
+    means = advect(ocean, component.means_m[:1], times)[:, 0]
+    outside = np.flatnonzero(~roi.contains(means))
+    if len(outside):
+        index = int(outside[0])
+        raise ScenarioError(f'{where}: the current carries its mean out of the ROI by t = '
+                            f'{times[index]:g} s (to {np.round(means[index]).tolist()} m); '
+                            'move its first key frame upstream or shorten the mission')
+    covariances = np.array([component.at(time_s)[1] for time_s in times])
+    return ComponentKeyFrames(times_s=times, means_m=means, covariances_m2=covariances)
+
+
+def _parse_component(raw: Any, where: str, roi: Roi, *, drifting: bool) -> ComponentKeyFrames:
+    """Validate one `mixture.components[i]` entry: its key frames, in time order; drifting: the
+    frames after the first give covariances only (the current gives the mean, which those
+    frames hold at the first one's until drift_component replaces it)."""
     frames = require(raw, 'key_frames', where)
     if not isinstance(frames, list) or not frames:
         raise ScenarioError(f'{where}.key_frames: expected a non-empty list')
@@ -445,7 +491,14 @@ def _parse_component(raw: Any, where: str, roi: Roi) -> ComponentKeyFrames:
     for index, frame in enumerate(frames):
         field = f'{where}.key_frames[{index}]'
         time_s = as_float(require(frame, 'time_s', field), f'{field}.time_s')
-        mean = as_points([require(frame, 'mean_m', field)], f'{field}.mean_m', count=1)[0]
+        if drifting and index > 0:
+            if 'mean_m' in frame:
+                raise ScenarioError(f'{field}.mean_m: with mixture.drift: current the current '
+                                    'moves the mean after the first key frame; give '
+                                    'covariance_m2 alone')
+            mean = means[0]
+        else:
+            mean = as_points([require(frame, 'mean_m', field)], f'{field}.mean_m', count=1)[0]
         if not roi.contains(mean):
             raise ScenarioError(f'{field}.mean_m: {mean.tolist()} lies outside the ROI '
                                 f'[0, {roi.length_x_m:g}] x [0, {roi.length_y_m:g}]')

@@ -304,6 +304,36 @@ def ocean_from_scenario(scenario: Scenario) -> OceanField:
         raise ScenarioError(f'current.hfradar.path: {error}') from None
 
 
+def advect(field: OceanField, points_m: np.ndarray, times_s: np.ndarray) -> np.ndarray:
+    """Where the current carries points released at times_s[0]: the Lagrangian trajectories
+    dx/dt = v(x, t) by the classical fourth-order Runge-Kutta method, one step between each
+    pair of consecutive times.
+
+    Args:
+        field: the current.
+        points_m: (m, 2) positions at times_s[0] [m].
+        times_s: (K,) increasing times [s], K >= 1.
+
+    Returns:
+        (K, m, 2) positions at times_s [m].
+    """
+    points = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    times = np.asarray(times_s, dtype=float)
+    if times.ndim != 1 or not len(times) or np.any(np.diff(times) <= 0.0):
+        raise ValueError('times_s: expected at least one time, strictly increasing')
+    path = np.empty((len(times), len(points), 2))
+    path[0] = points
+    for index in range(1, len(times)):
+        start_s, step_s = times[index - 1], times[index] - times[index - 1]
+        here = path[index - 1]
+        k1 = field.velocity(here, start_s)
+        k2 = field.velocity(here + 0.5 * step_s * k1, start_s + 0.5 * step_s)
+        k3 = field.velocity(here + 0.5 * step_s * k2, start_s + 0.5 * step_s)
+        k4 = field.velocity(here + step_s * k3, start_s + step_s)
+        path[index] = here + step_s / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return path
+
+
 def sample_grid(field: OceanField, *, length_x_m: float, length_y_m: float,
                 grid: Sequence[int], times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Sample a field on a grid x times (a forecast): inputs (N, 3) [x, y, t], targets (N, 2)."""
