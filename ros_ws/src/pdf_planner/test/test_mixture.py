@@ -11,7 +11,9 @@ from scipy.stats import multivariate_normal
 from pdf_planner.core.mixture import GaussianMixture, MixtureSchedule, rectangle_masses
 from pdf_planner.core.ocean import advect, ocean_from_scenario
 from pdf_planner.core.scenario import (
-    Roi, ScenarioError, default_scenario_path, load_scenario, scenario_from_mapping)
+    Roi, ScenarioError, default_scenario_path, load_scenario, package_config_path,
+    scenario_from_mapping)
+from pdf_planner.core.validation import validate_mission
 
 ROI = Roi(length_x_m=10.0, length_y_m=8.0)
 
@@ -248,3 +250,14 @@ def test_drift_refuses_what_it_cannot_use_by_field(edit, message):
     edit(raw)
     with pytest.raises(ScenarioError, match=message):
         MixtureSchedule.from_scenario(scenario_from_mapping(raw))
+
+
+def test_the_drifting_search_scenario_is_valid_and_its_areas_drift_several_fov_radii():
+    scenario = load_scenario(package_config_path('drifting_search.yaml'))
+    validate_mission(scenario)
+    schedule = MixtureSchedule.from_scenario(scenario)
+    start, _ = schedule.components_at(scenario.time.start_s)
+    end, covariances = schedule.components_at(scenario.time.end_s)
+    radius = scenario.section('fleet')['fov_radius_m']
+    assert np.all(np.hypot(*(end - start).T) > 3.0 * radius)
+    assert np.all(covariances[:, 0, 0] > schedule.components_at(0.0)[1][:, 0, 0])
