@@ -25,6 +25,7 @@ fleet:
   fov_radius_m: 5000.0         # r
   clearance_m: 1000.0          # every start this far from the obstacles (sampled: the walls too)
   initial_positions: listed    # listed (below), grid (any n) or sampled: n draws of f*(x, t_0)
+  sampling_draw: 0             # sampled: which draw (seeded by seed and it; compare several)
   # "deployed at arbitrary positions" (Fig. 5a): a line off the coast, west side of the ROI.
   initial_positions_m:
     - [8000.0, 8000.0]
@@ -64,6 +65,10 @@ track_detection:               # P_t of eqs. 5-8
 
 mixture:                       # time-varying Gaussian mixture of eq. 9, m = 12 components
   collocation_count: 18        # M: every 30 min over 9 h
+  drift: none                  # none: components move between their key frames; current: each
+                               # mean drifts with the current from its first key frame (the
+                               # later frames give covariances only), pdf_planner.core.mixture
+  drift_step_s: 600.0          # current: the drifting means' key frames, one RK4 step apart
   components:
     - key_frames:
         - {time_s: 0.0, mean_m: [7100.0, 11600.0], covariance_m2: [[2.916e+07, -7.24e+05], [-7.24e+05, 4.489e+07]]}
@@ -184,6 +189,13 @@ planner:                       # potential of eq. 21
     fill_radius_m: 30000.0     # half-width of that grid
     escape_gain: 2.0           # pull along the filling path, relative to the trap's PDF pull
     kick_steps: 120            # random-walk kick when no exit is found or grad U vanishes
+  max_course_change_deg: 90.0  # outside escapes the commanded course turns at most this much
+                               # from one step to the next; null: eq. 22's heading as it comes
+  loiter:                      # station keeping at constant speed (pdf_planner.core.loiter)
+    enabled: true              # false: eq. 22 on station too (the AUV circles the equilibrium)
+    radius_m: 500.0            # circle around the station point once the AUV holds station
+    centre_speed_mps: 0.25     # the station point follows eq. 21's equilibrium this fast
+    exit_distance_m: 2000.0    # farther than this from the station point: eq. 22 again
 
 vehicle:                       # 3-DOF AUV of eq. 1, REMUS-100-like (Prestero 2001), and its autopilot
   mass_kg: 30.5                # m (1.33 m long, 0.19 m diameter)
@@ -210,3 +222,9 @@ vehicle:                       # 3-DOF AUV of eq. 1, REMUS-100-like (Prestero 20
   course_kd_s: 0.25                    # on the yaw rate [s]
   course_blend_speed_mps: 1.0          # below this surge the COG is blended to the heading
   max_substep_s: 0.5                   # internal sub-step: autopilot at 2 Hz, 2 per t_s
+  max_turn_rate_deg_s: 5.0             # the autopilot's yaw-rate limit (the rudder bounded to
+                                       # hold it): r_max of the REMUS 100 heading autopilot in
+                                       # Fossen's Python Vehicle Simulator (remus100.py, after
+                                       # his Handbook of Marine Craft Hydrodynamics and Motion
+                                       # Control, 2nd ed., 2021); null: the rudder limit alone
+                                       # (about 22 deg/s at 2 m/s)

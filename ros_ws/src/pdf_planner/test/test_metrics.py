@@ -10,8 +10,10 @@ from pdf_planner.core.detection.coverage import TrackModel
 from pdf_planner.core.evaluation.metrics import (TrackSet, density_self_distance, detection_counts,
                                                  detection_probability_by_time, energy_distance,
                                                  following, min_obstacle_distance,
-                                                 min_pairwise_distance, overlap_fraction,
-                                                 polygon_distances, sample_tracks, union_mass)
+                                                 min_pairwise_distance, mean_and_standard_error,
+                                                 overlap_fraction, polygon_distances,
+                                                 sample_tracks, static_detection, turn_statistics,
+                                                 union_mass)
 from pdf_planner.core.density.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi
 
@@ -193,3 +195,58 @@ def test_following_compares_a_fleet_with_sampled_fleets_of_its_size():
     assert on.energy_distance_m < on.sampled_energy_distance_m < away.energy_distance_m
     assert 0.0 < on.sampled_fov_mass < 1.0
     assert away.sampled_fov_mass == pytest.approx(on.sampled_fov_mass, rel=0.3)
+
+
+def test_turn_statistics_of_a_known_record():
+    times = np.arange(5.0)
+    # AUV 0 turns 20 deg per step across the wrap; AUV 1 holds its heading, its command flips.
+    headings = np.radians([[170.0, 0.0], [-170.0, 0.0], [-150.0, 0.0], [-130.0, 0.0],
+                           [-110.0, 0.0]])
+    commands = np.radians([[0.0, 0.0], [0.0, 180.0], [0.0, 0.0], [0.0, 120.0], [0.0, 120.0]])
+    escaping = np.zeros((5, 2), dtype=bool)
+    escaping[3, 1] = True
+    stats = turn_statistics(times, headings, commands, escaping, np.ones((5, 2), dtype=bool),
+                            fast_deg_s=10.0)
+    np.testing.assert_allclose(stats.per_auv_turn_rate_deg_s, [20.0, 0.0], atol=1e-9)
+    assert stats.mean_turn_rate_deg_s == pytest.approx(10.0)
+    assert stats.fast_turn_fraction == pytest.approx(0.5)
+    assert stats.max_command_change_deg == pytest.approx(180.0)
+    assert stats.command_flip_fraction == pytest.approx(3 / 8)       # 180, 180 and 120 deg
+    assert stats.escaping_flip_fraction == pytest.approx(1 / 3)      # the one into the escape
+    # A step counts only while the AUV is active at both ends.
+    active = np.ones((5, 2), dtype=bool)
+    active[2:, 0] = False
+    partial = turn_statistics(times, headings, commands, escaping, active)
+    np.testing.assert_allclose(partial.per_auv_turn_rate_deg_s, [20.0, 0.0], atol=1e-9)
+    assert partial.mean_turn_rate_deg_s == pytest.approx(20.0 / 5)
+    with pytest.raises(ValueError, match='active: no step'):
+        turn_statistics(times, headings, commands, escaping, np.zeros((5, 2), dtype=bool))
+    with pytest.raises(ValueError, match='headings_rad and commands_rad'):
+        turn_statistics(times, headings, commands[:, :1], escaping, active)
+
+
+def test_static_detection_is_the_fine_record_of_sensors_that_never_move():
+    track = TrackModel.create(duration_s=3600.0, speed_min_mps=1.0, speed_max_mps=5.0,
+                              speed_samples=4, heading_samples=36)
+    tracks = sample_tracks(track, roi=ROI, start_times_s=[0.0, 600.0, 1200.0],
+                           tracks_per_time=400, rng=np.random.default_rng(3))
+    sensors = np.array([[50000.0, 50000.0], [54000.0, 50000.0], [52000.0, 53000.0],
+                        [20000.0, 70000.0]])
+    starts, probabilities, errors = static_detection(tracks, sensors, radius_m=RADIUS_M,
+                                                     required=2)
+    times, positions = static_record(sensors.tolist(), end_s=4800.0)
+    counts = detection_counts(tracks, times_s=times, positions_m=positions, radius_m=RADIUS_M,
+                              resolution_s=10.0)
+    expected = detection_probability_by_time(counts, tracks.start_times_s, required=2)
+    np.testing.assert_array_equal(starts, expected[0])
+    np.testing.assert_allclose(probabilities, expected[1])
+    np.testing.assert_allclose(errors, expected[2])
+    assert 0.0 < probabilities.mean() < 1.0
+
+
+def test_mean_and_standard_error_of_draws():
+    assert mean_and_standard_error([1.0, 2.0, 3.0, 6.0]) == pytest.approx(
+        (3.0, math.sqrt(14.0 / 3.0) / 2.0))
+    assert mean_and_standard_error([0.25]) == (0.25, 0.0)
+    with pytest.raises(ValueError, match='no values'):
+        mean_and_standard_error([])

@@ -28,10 +28,11 @@ def imported_modules(path: Path) -> set[str]:
     return names
 
 
-LAYERS = ('scenario', 'geometry', 'density', 'ocean', 'vehicle', 'detection', 'planning',
+LAYERS = ('scenario', 'geometry', 'ocean', 'density', 'vehicle', 'detection', 'planning',
           'evaluation', 'simulation')
 """The rooms of the core from the bottom up, as the paper builds on itself: the settings, the
-geometry of W, the goal PDF (eq. 9), the current (eq. 20), the vehicles (eqs. 1-3), track
+geometry of W, the current (eq. 20), the goal PDF (eq. 9, whose components may drift with the
+current), the vehicles (eqs. 1-3), track
 detection (eqs. 5-12), the potential and planners (eqs. 13-22), what runs are scored with, and
 the simulated mission that uses them all."""
 

@@ -1,4 +1,9 @@
-"""Time-varying Gaussian mixture of paper eq. 9, its components truncated to W and normalized."""
+"""Time-varying Gaussian mixture of paper eq. 9, its components truncated to W and normalized.
+
+Each component moves between key frames (its mean and covariance linear in time between them),
+or, with `mixture.drift: current`, drifts with the ocean: its mean is the first key frame's,
+carried by the scenario's current (core.ocean.advect) to key frames every `drift_step_s`, its
+covariance still the key frames' (a drifting target's growing uncertainty, say)."""
 from __future__ import annotations
 
 import math
@@ -9,8 +14,10 @@ import numpy as np
 from numba import njit
 from scipy.special import ndtr, owens_t
 
+from pdf_planner.core.ocean.field import OceanField, advect
+from pdf_planner.core.ocean.source import ocean_from_scenario
 from pdf_planner.core.scenario import Roi, Scenario, ScenarioError
-from pdf_planner.core.scenario.settings import ComponentSettings
+from pdf_planner.core.scenario.settings import ComponentSettings, MixtureSettings, choices_of
 
 WEIGHT_SUM_TOLERANCE = 1e-6
 """How far from 1 the weights of a snapshot may sum before they are rejected."""
@@ -20,6 +27,9 @@ MIN_SAMPLING_MASS = 1e-4
 
 MIN_COMPONENT_MASS = 1e-12
 """A component with less probability than this inside W cannot be normalized there."""
+
+DRIFT_MODES = choices_of(MixtureSettings, 'drift')
+"""mixture.drift: the components move between their key frames, or with the current."""
 
 FAR_FIELD_MIN_WEIGHT = 1e-3
 """Components lighter than this do not steer the far-field attractions (core.potential's
@@ -379,8 +389,16 @@ class MixtureSchedule:
         count = section.collocation_count
         if not section.components:
             raise ScenarioError('mixture.components: expected a non-empty list')
-        components = [_parse_component(component, f'mixture.components[{index}]', scenario.roi)
+        drifting = section.drift == 'current'
+        components = [_parse_component(component, f'mixture.components[{index}]', scenario.roi,
+                                       drifting=drifting)
                       for index, component in enumerate(section.components)]
+        if drifting:
+            ocean = ocean_from_scenario(scenario)
+            components = [drift_component(component, ocean, end_s=scenario.time.end_s,
+                                          step_s=section.drift_step_s, roi=scenario.roi,
+                                          where=f'mixture.components[{index}]')
+                          for index, component in enumerate(components)]
         weights = _parse_weights(section.weights, count=count, component_count=len(components))
         return cls(roi=scenario.roi, components=components,
                    times_s=collocation_times(scenario.time.start_s, scenario.time.end_s, count),
@@ -433,16 +451,50 @@ class MixtureSchedule:
         return self.snapshot(time_s, self.weights_at(time_s))
 
 
-def _parse_component(component: ComponentSettings, where: str,
-                     roi: Roi) -> ComponentKeyFrames:
+def drift_component(component: ComponentKeyFrames, ocean: OceanField, *, end_s: float,
+                    step_s: float, roi: Roi, where: str) -> ComponentKeyFrames:
+    """The component carried by the current from its first key frame to end_s: key frames every
+    step_s (and at end_s), the mean advected (core.ocean.field.advect), the covariance the
+    component's own at that time; held before its first key frame and after end_s.
+
+    Raises:
+        ScenarioError: naming the component when the current carries its mean out of W.
+    """
+    start_s = float(component.times_s[0])
+    times = np.append(np.arange(start_s, end_s, step_s), end_s) if end_s > start_s \
+        else np.array([start_s])
+    means = advect(ocean, component.means_m[:1], times)[:, 0]
+    outside = np.flatnonzero(~roi.contains(means))
+    if len(outside):
+        index = int(outside[0])
+        raise ScenarioError(f'{where}: the current carries its mean out of the ROI by t = '
+                            f'{times[index]:g} s (to {np.round(means[index]).tolist()} m); '
+                            'move its first key frame upstream or shorten the mission')
+    covariances = np.array([component.at(time_s)[1] for time_s in times])
+    return ComponentKeyFrames(times_s=times, means_m=means, covariances_m2=covariances)
+
+
+def _parse_component(component: ComponentSettings, where: str, roi: Roi, *,
+                     drifting: bool) -> ComponentKeyFrames:
     """Check one `mixture.components[i]`: key frames in time order, means in W, positive
-    definite covariances, mass inside W."""
+    definite covariances, mass inside W; drifting: the frames after the first give covariances
+    only (the current gives the mean, which those frames hold at the first one's until
+    drift_component replaces it)."""
     if not component.key_frames:
         raise ScenarioError(f'{where}.key_frames: expected a non-empty list')
     times, means, covariances = [], [], []
     for index, frame in enumerate(component.key_frames):
         field = f'{where}.key_frames[{index}]'
-        mean = np.array(frame.mean_m, dtype=float)
+        if drifting and index > 0:
+            if frame.mean_m is not None:
+                raise ScenarioError(f'{field}.mean_m: with mixture.drift: current the current '
+                                    'moves the mean after the first key frame; give '
+                                    'covariance_m2 alone')
+            mean = means[0]
+        elif frame.mean_m is None:
+            raise ScenarioError(f'{field}.mean_m: missing')
+        else:
+            mean = np.array(frame.mean_m, dtype=float)
         if not roi.contains(mean):
             raise ScenarioError(f'{field}.mean_m: {mean.tolist()} lies outside the ROI '
                                 f'[0, {roi.length_x_m:g}] x [0, {roi.length_y_m:g}]')

@@ -147,6 +147,10 @@ def _pair(value: Any, name: str) -> tuple[float, float]:
     return float(points[0, 0]), float(points[0, 1])
 
 
+def _optional_pair(value: Any, name: str) -> tuple[float, float] | None:
+    return None if value is None else _pair(value, name)
+
+
 def _matrix(value: Any, name: str) -> tuple[tuple[float, float], tuple[float, float]]:
     rows = as_points(value, name, count=2)
     return (float(rows[0, 0]), float(rows[0, 1])), (float(rows[1, 0]), float(rows[1, 1]))
@@ -286,6 +290,8 @@ class FleetSettings(Section):
     initial_positions_m: tuple[tuple[float, float], ...] | None = setting(
         None, doc='the n starts [x, y] when listed', unit='m', parse=_optional_points,
         shown='null')
+    sampling_draw: int = setting(0, doc='sampled: which draw of n positions (seeded by seed and '
+                                 'it); compare several', minimum=0)
 
 
 @section
@@ -329,7 +335,9 @@ class KeyFrameSettings(Section):
     """A Gaussian component at one time (linear between key frames)."""
 
     time_s: float = setting(REQUIRED, doc='time of the key frame', unit='s')
-    mean_m: tuple[float, float] = setting(REQUIRED, doc='mean [x, y]', unit='m', parse=_pair)
+    mean_m: tuple[float, float] | None = setting(
+        None, doc='mean [x, y]: required, but left out after the first frame with mixture.drift: '
+        'current', unit='m', parse=_optional_pair)
     covariance_m2: tuple[tuple[float, float], tuple[float, float]] = setting(
         REQUIRED, doc='covariance [[xx, xy], [xy, yy]], positive definite', unit='m^2',
         parse=_matrix)
@@ -349,6 +357,11 @@ class MixtureSettings(Section):
 
     collocation_count: int = setting(18, doc='M, collocation times t_k = t_0 + k Delta t',
                                      minimum=1)
+    drift: str = setting('none', doc='none: components move between their key frames; current: '
+                         'each mean drifts with the current from its first key frame (the later '
+                         'frames give covariances only)', choices=('none', 'current'))
+    drift_step_s: float = setting(600.0, doc='current: the drifting means\' key frames, one RK4 '
+                                  'step apart', unit='s', above=0.0)
     components: tuple[ComponentSettings, ...] = setting((), doc='the m components (at least '
                                                         'one)', shown='[]')
     weights: tuple[float, ...] | tuple[tuple[float, ...], ...] | None = setting(
@@ -482,6 +495,27 @@ class EscapeParams(Section):
 
 
 @section
+class LoiterParams(Section):
+    """Station keeping at constant speed (core.planning.loiter): a circle round a station point
+    that follows eq. 21's equilibrium."""
+
+    enabled: bool = setting(True, doc='false: eq. 22 on station too (the AUV circles the '
+                            'equilibrium as tightly as it can turn)')
+    radius_m: float = setting(500.0, doc='R of the circle around the station point', unit='m',
+                              above=0.0)
+    centre_speed_mps: float = setting(0.25, doc='the station point follows eq. 21\'s '
+                                      'equilibrium this fast', unit='m/s', above=0.0)
+    exit_distance_m: float = setting(2000.0, doc='farther than this from the station point: '
+                                     'eq. 22 again (more than radius_m)', unit='m', above=0.0)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.exit_distance_m <= self.radius_m:
+            raise ScenarioError(f'exit_distance_m: must exceed radius_m ({self.radius_m:g}), '
+                                f'got {self.exit_distance_m:g}')
+
+
+@section
 class PlannerSettings(Section):
     """The potential of eq. 21 and its planner, or a baseline."""
 
@@ -515,6 +549,11 @@ class PlannerSettings(Section):
                                        'on a space-time grid', unit='s', above=0.0)
     current_grid_points: int = setting(5, doc='points per axis of that grid', minimum=2)
     escape: EscapeParams = setting(EscapeParams, doc='local minima')
+    max_course_change_deg: float | None = setting(
+        90.0, doc='outside escapes the commanded course turns at most this much from one step '
+        'to the next; null: eq. 22\'s heading as it comes', unit='deg', above=0.0,
+        maximum=180.0)
+    loiter: LoiterParams = setting(LoiterParams, doc='station keeping at constant speed')
 
 
 @section
@@ -558,6 +597,11 @@ class VehicleSettings(Section):
                                             'the heading', unit='m/s', above=0.0)
     max_substep_s: float = setting(0.5, doc='internal sub-step of the autopilot', unit='s',
                                    above=0.0)
+    max_turn_rate_deg_s: float | None = setting(
+        5.0, doc='the autopilot\'s yaw-rate limit (the rudder bounded to hold it): r_max of the '
+        'REMUS 100 heading autopilot in Fossen\'s Python Vehicle Simulator (remus100.py, after '
+        'his Handbook of Marine Craft Hydrodynamics and Motion Control, 2nd ed., 2021); null: '
+        'the rudder limit alone', unit='deg/s', above=0.0)
 
 
 @section
