@@ -3,6 +3,7 @@ and watched while the simulator steps, then stopped, the bag mended and the summ
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import os
 import sys
@@ -88,7 +89,7 @@ def run(arguments: argparse.Namespace) -> int:
             f'time.end_s={scenario.time.start_s + arguments.hours * 3600.0!r}'])
     for note in scenario.notes:
         print(f'[mission] {note}', flush=True)
-    raw = dict(scenario.raw)
+    raw = copy.deepcopy(dict(scenario.raw))      # the copy the run directory keeps
     validate_mission(scenario)
     auv_count = scenario.settings.fleet.count
     if arguments.keystore is not None:

@@ -129,8 +129,8 @@ def anchored_paths(spec: Any, base_dir: Path) -> Any:
     return str(path if path.is_absolute() else (base_dir / path).absolute())
 
 
-def read_totals(source: str, *, gdop_max: float | None = None,
-                max_uncertainty: float | None = None) -> Totals:
+def read_totals(source: str, *, gdop_max: float | None,
+                max_uncertainty: float | None) -> Totals:
     """Read one totals file (or URL) as published, with no edits by hand.
 
     u and v may have any singleton axis besides time, lat and lon (RU COOL's one-level depth
