@@ -103,7 +103,8 @@ def run_mission(scenario: Path, out: Path, environment: dict[str, str]) -> subpr
     return subprocess.Popen(
         [sys.executable, '-m', 'pdf_planner.runner', '--scenario', str(scenario),
          '--out', str(out), '--no-record', '--step-deadline', '30',
-         '--max-real-time-factor', str(REAL_TIME_FACTOR)],
+         '--max-real-time-factor', str(REAL_TIME_FACTOR),
+         '--planners-per-process', '1'],     # every fleet state and command crosses DDS
         stdout=log, stderr=subprocess.STDOUT, env=environment)
 
 

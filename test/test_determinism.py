@@ -2,10 +2,17 @@
 bit for bit."""
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import rclpy
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile
 
 from mission_fixtures import small_scenario
 from pdf_planner.nodes import topics
@@ -13,40 +20,54 @@ from pdf_planner.nodes.current_field import CurrentFieldNode
 from pdf_planner.nodes.mixture_optimizer import MixtureOptimizerNode
 from pdf_planner.nodes.planner import PlannerNode
 from pdf_planner.nodes.planner_group import create_group
-from pdf_planner.nodes.simulator import SimulatorNode
+from pdf_planner.nodes.simulator import create_simulator
 from pdf_planner_msgs.msg import FleetState
 from ros_helpers import ros_context, spin_until
 
 AUV_COUNT = 3
 
 
-def run_loop(scenario, cache_dir, executor_class, *, grouped: bool = False) -> np.ndarray:
-    """Run the closed loop in one process on executor_class, the planners as one planner_group
-    if grouped; return (steps, AUVs, 2) positions."""
+def run_loop(scenario, cache_dir, executor_class, *, layout: str = 'nodes') -> np.ndarray:
+    """Run the closed loop in one process on executor_class, the planners as nodes of their
+    own ('nodes'), as one planner_group ('group') or hosted by the simulator ('simulator', the
+    runner's default: commands and states handed over without DDS); return (steps, AUVs, 2)
+    positions."""
     states: list[FleetState] = []
     with ros_context() as context:
         common = [Parameter('scenario', value=str(scenario))]
+        planners = {
+            'nodes': lambda: [
+                PlannerNode(context=context, namespace=topics.auv_namespace(auv),
+                            parameter_overrides=common + [Parameter('auv_id', value=auv)])
+                for auv in range(AUV_COUNT)],
+            'group': lambda: create_group(context, common + [
+                Parameter('auv_ids', value=list(range(AUV_COUNT)))]),
+            'simulator': lambda: []}[layout]()
         nodes = [
             CurrentFieldNode(context=context, parameter_overrides=common + [
                 Parameter('cache_dir', value=str(cache_dir))]),
-            MixtureOptimizerNode(context=context, parameter_overrides=common),
-            *(create_group(context, common + [
-                Parameter('auv_ids', value=list(range(AUV_COUNT)))]) if grouped else
-              [PlannerNode(context=context, namespace=topics.auv_namespace(auv),
-                           parameter_overrides=common + [Parameter('auv_id', value=auv)])
-               for auv in range(AUV_COUNT)])]
-        simulator = SimulatorNode(context=context, parameter_overrides=common + [
-            Parameter('step_deadline_s', value=30.0)])
+            MixtureOptimizerNode(context=context, parameter_overrides=common), *planners]
+        hosted = [Parameter('planner_ids', value=list(range(AUV_COUNT)))]
+        simulator, *hosted_nodes = create_simulator(context, common + [
+            Parameter('step_deadline_s', value=30.0),
+            *(hosted if layout == 'simulator' else [])])
+        nodes += hosted_nodes
+        assert len(hosted_nodes) == (AUV_COUNT + 1 if layout == 'simulator' else 0)
         listener = rclpy.create_node('trajectory_listener', context=context)
+        # keep all: with the planners in the simulator's process, the steps come in bursts
+        # that this listener, on the same executor, takes only afterwards
         listener.create_subscription(FleetState, topics.FLEET_STATE, states.append,
-                                     topics.STEPPED)
+                                     QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                                                reliability=topics.STEPPED.reliability,
+                                                durability=topics.STEPPED.durability))
         executor = executor_class(context=context)
         for node in [*nodes, simulator, listener]:
             executor.add_node(node)
         try:
             # one reader of the fleet state per planner process (and the listener)
+            readers = {'nodes': AUV_COUNT, 'group': 1, 'simulator': 0}[layout] + 1
             assert spin_until(executor, lambda: simulator.fleet_publisher.get_subscription_count()
-                              == (1 if grouped else AUV_COUNT) + 1, timeout_s=10.0)
+                              == readers, timeout_s=10.0)
             assert spin_until(executor, lambda: simulator.finished, timeout_s=120.0)
             assert spin_until(executor, lambda: len(states) == simulator.step_index + 1,
                               timeout_s=10.0)
@@ -63,8 +84,36 @@ def test_trajectories_do_not_depend_on_the_executor(tmp_path):
                               track_detection={'grid_cells': [32, 32]})
     single = run_loop(scenario, tmp_path / 'cache', SingleThreadedExecutor)
     multi = run_loop(scenario, tmp_path / 'cache', MultiThreadedExecutor)
-    grouped = run_loop(scenario, tmp_path / 'cache', SingleThreadedExecutor, grouped=True)
+    grouped = run_loop(scenario, tmp_path / 'cache', SingleThreadedExecutor, layout='group')
+    hosted = run_loop(scenario, tmp_path / 'cache', SingleThreadedExecutor, layout='simulator')
     assert single.shape == (241, AUV_COUNT, 2)
     assert np.all(np.hypot(*(single[-1] - single[0]).T) > 200.0)
     np.testing.assert_array_equal(single, multi)
     np.testing.assert_array_equal(single, grouped)
+    np.testing.assert_array_equal(single, hosted)
+
+
+def run_runner(scenario: Path, out: Path, cache: Path, *layout: str) -> dict:
+    """One mission through the runner (no bag, a deadline no planner misses); its summary."""
+    result = subprocess.run(
+        [sys.executable, '-m', 'pdf_planner.runner', '--scenario', str(scenario), '--out',
+         str(out), '--no-record', '--step-deadline', '30', *layout],
+        capture_output=True, text=True, timeout=300,
+        env={**os.environ, 'XDG_CACHE_HOME': str(cache)})
+    assert result.returncode == 0, result.stdout + result.stderr
+    return json.loads((out / 'summary.json').read_text(encoding='utf-8'))
+
+
+def test_trajectories_do_not_depend_on_the_process_layout(tmp_path):
+    """Planners in the simulator's process (the default), one process each, or in groups."""
+    scenario = small_scenario(tmp_path, auv_count=AUV_COUNT, end_s=600.0,
+                              track_detection={'grid_cells': [32, 32]})
+    summaries = {layout: run_runner(scenario, tmp_path / f'run_{layout}', tmp_path / 'cache',
+                                    '--planners-per-process', layout)
+                 for layout in ('simulator', '1', '2')}
+    hosted = summaries['simulator']
+    assert hosted['completed'] and hosted['simulated_s'] == 600.0
+    assert min(hosted['energy_per_auv']) > 0.0
+    for layout in ('1', '2'):
+        for key in ('energy_per_auv', 'min_auv_separation_m', 'active_at_end'):
+            assert summaries[layout][key] == hosted[key], (layout, key)

@@ -87,7 +87,7 @@ def test_planner_current_field_and_recorder_killed_mission_goes_on(tmp_path, env
                               track_detection={'grid_cells': [32, 32]},
                               planner={'current_horizon_s': 60.0})
     out = tmp_path / 'run'
-    runner = start_runner(scenario, out, environment)
+    runner = start_runner(scenario, out, environment, '--planners-per-process', '1')
     lines: list[str] = []
     restarted: list[subprocess.Popen] = []
     marks: dict[str, float] = {}
@@ -220,7 +220,8 @@ def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_s
                               track_detection={'grid_cells': [32, 32]})
     out = tmp_path / 'run'
     runner = start_runner(scenario, out, environment, '--restart-planners',
-                          '--progress-period', '1', '--max-real-time-factor', '100')
+                          '--planners-per-process', '1', '--progress-period', '1',
+                          '--max-real-time-factor', '100')
     lines: list[str] = []
     stopped_at = killed_at = None
     simulator_log = out / 'logs' / 'simulator.log'
@@ -295,7 +296,7 @@ def test_a_recorder_that_fails_at_start_up_stops_the_mission_with_its_reason(tmp
     assert ('recorder exited (1) before the first step: recorder: cannot create the bag'
             in errors.getvalue())
     assert time.monotonic() - began < 30.0
-    assert {node.name for node in started} >= {'recorder', 'simulator', 'planner_0'}
+    assert {node.name for node in started} >= {'recorder', 'simulator'}
     assert all(node.process.poll() is not None for node in started)
 
 

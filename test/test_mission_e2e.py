@@ -70,7 +70,8 @@ def mission(tmp_path_factory) -> Mission:
     environment = {**os.environ, 'XDG_CACHE_HOME': str(tmp_path / 'cache')}
     runner = subprocess.Popen(
         [sys.executable, '-m', 'pdf_planner.runner', '--scenario', str(scenario),
-         '--out', str(out), '--step-deadline', '3', '--progress-period', '1'],
+         '--out', str(out), '--step-deadline', '3', '--progress-period', '1',
+         '--planners-per-process', '1'],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=environment)
     lines: list[str] = []
     killed_at_s = None

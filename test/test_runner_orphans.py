@@ -63,7 +63,7 @@ def test_kill_9_of_the_runner_ends_every_node_and_then_frees_the_domain(tmp_path
             if t_sim > 0.0:
                 break
         nodes = node_processes(out)
-        assert len(nodes) == 7, ''.join(lines)          # recorder, field, optimizer, 3, sim
+        assert len(nodes) == 4, ''.join(lines)    # recorder, field, optimizer, sim + planners
         runner.kill()
         runner.wait(timeout=10)
         assert claim(domain_id) is None                 # the nodes still hold it
@@ -116,7 +116,7 @@ def test_ctrl_c_while_the_nodes_start_leaves_no_traceback_and_no_node(tmp_path):
     try:
         assert runner.stdout is not None
         lines = [runner.stdout.readline()]                  # '[mission] ...: 3 AUVs, ...'
-        assert wait_until(lambda: len(node_processes(out)) == 7, 30.0), lines
+        assert wait_until(lambda: len(node_processes(out)) == 4, 30.0), lines
         runner.send_signal(signal.SIGINT)                   # the nodes are still importing
         code = runner.wait(timeout=30)
         lines.extend(runner.stdout)

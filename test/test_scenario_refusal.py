@@ -125,7 +125,8 @@ def test_bad_override_and_flags_are_refused(tmp_path):
     result = subprocess.run(
         [sys.executable, '-m', 'pdf_planner.runner', '--planners-per-process', 'many'],
         capture_output=True, text=True, timeout=60)
-    assert result.returncode == 2 and "an integer >= 1 or 'auto', got 'many'" in result.stderr
+    assert result.returncode == 2 and \
+        "an integer >= 1, 'auto' or 'simulator', got 'many'" in result.stderr
     result = subprocess.run(
         [sys.executable, '-m', 'pdf_planner.runner', '--domain-id', '500'],
         capture_output=True, text=True, timeout=60)
@@ -240,7 +241,9 @@ def test_a_binary_or_oversized_scenario_is_refused_naming_the_file(tmp_path):
 def test_a_keystore_without_the_run_s_enclaves_is_refused_with_the_commands(tmp_path):
     stderr = refused(tmp_path, paper_raw(), '--keystore', str(tmp_path / 'keys'))
     assert f'ros2 security create_keystore {tmp_path / "keys"}' in stderr
-    assert 'create_enclave' in stderr and '(16 in all)' in stderr   # no recorder: --no-record
+    # no recorder (--no-record): current_field, mixture_optimizer and the simulator with its
+    # planners, each its enclave
+    assert stderr.count('create_enclave') == 3 and '/pdf_planner/simulator' in stderr
 
 
 def test_with_a_keystore_every_node_starts_in_its_enclave(tmp_path, monkeypatch):
@@ -265,15 +268,26 @@ def test_with_a_keystore_every_node_starts_in_its_enclave(tmp_path, monkeypatch)
     assert commands[0][-2:] == ['--enclave', '/pdf_planner/planners_0_5']
 
 
-def test_planners_share_processes_automatically_only_beyond_the_papers_fleet(monkeypatch):
-    assert runner_cli.parse_arguments([]).planners_per_process == 'auto'
-    assert runner_layout.group_size('auto', 12, cores=2) == 1
-    assert runner_layout.group_size('auto', 16, cores=2) == 1
-    assert runner_layout.group_size('auto', 200, cores=2) == 50
-    assert runner_layout.group_size('auto', 17, cores=None) == 9
-    assert runner_layout.group_size(3, 200, cores=2) == 3
-    monkeypatch.setattr(runner_layout.os, 'cpu_count', lambda: 2)
-    processes = runner_layout.planner_processes(runner_cli.parse_arguments([]), 202)
+def test_planners_run_in_the_simulators_process_unless_told_otherwise():
+    default = runner_cli.parse_arguments([])
+    assert default.planners_per_process == 'auto'
+    assert runner_layout.group_size('auto') == runner_layout.WITH_SIMULATOR
+    assert runner_layout.hosted_planners(default, 12) == list(range(12))
+    assert runner_layout.planner_processes(default, 12) == []
+    assert runner_layout.fleet_readers(default, 12) == 2      # the recorder and the visualizer
+    assert runner_layout.node_names(default, 12) == [
+        'recorder', 'current_field', 'mixture_optimizer', 'simulator']
+    single = runner_cli.parse_arguments(['--planners-per-process', '1'])
+    assert runner_layout.hosted_planners(single, 3) == []
+    assert runner_layout.planner_processes(single, 3) == [
+        ('planner_0', [0]), ('planner_1', [1]), ('planner_2', [2])]
+    assert runner_layout.fleet_readers(single, 3) == 5
+    grouped = runner_cli.parse_arguments(['--planners-per-process', '51', '--no-record'])
+    processes = runner_layout.planner_processes(grouped, 202)
     assert [name for name, _ in processes] == ['planners_0-50', 'planners_51-101',
                                                'planners_102-152', 'planners_153-201']
     assert sorted(auv for _, ids in processes for auv in ids) == list(range(202))
+    assert runner_layout.fleet_readers(grouped, 202) == 4
+    external = runner_cli.parse_arguments(['--external-planners'])
+    assert runner_layout.hosted_planners(external, 12) == []
+    assert runner_layout.fleet_readers(external, 12) == 14

@@ -59,9 +59,10 @@ class PlannerInputs:
 
     def __init__(self, node: Node, scenario: Scenario, *,
                  planners: Callable[[], Sequence[PlannerNode]],
-                 reject: Callable[[str], None]) -> None:
-        """Subscribe node to the three topics; each message goes to every planner of planners()
-        (in that order), a refused one to reject(what) instead."""
+                 reject: Callable[[str], None], fleet_topic: bool = True) -> None:
+        """Subscribe node to the three topics (not to /fleet_state unless fleet_topic: the
+        simulator of this process hands each step to on_fleet itself); each message goes to
+        every planner of planners() (in that order), a refused one to reject(what) instead."""
         self.timing = StepTiming.from_scenario(scenario)
         self.snapshots = SnapshotHistory(scenario.roi, keep=SNAPSHOT_HISTORY)
         self.obstacles = ObstacleMemory()
@@ -70,8 +71,9 @@ class PlannerInputs:
                       if params.attraction == 'goals' else None)
         self.planners = planners
         self.reject = reject
-        node.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet, topics.STEPPED,
-                                 raw=True)
+        if fleet_topic:
+            node.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet,
+                                     topics.STEPPED, raw=True)
         self.pdf_subscription = node.create_subscription(
             GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf, topics.LATCHED_INPUT)
         self.obstacle_subscription = node.create_subscription(
@@ -81,7 +83,8 @@ class PlannerInputs:
         """A step (its CDR payload, read without rclpy's message object) for every planner.
 
         The message is checked as a whole before it changes anything: a step of the mission
-        (0 to the last, stamped at its time); each planner checks its rows for itself.
+        (0 to the last, stamped at its time) whose arrays have one length; each planner checks
+        its rows for itself.
         """
         try:
             msg = decode_fleet_state(data)
@@ -90,6 +93,11 @@ class PlannerInputs:
             return
         time_s = seconds_of(msg.stamp)
         problem = self.timing.refusal(msg.step, time_s)
+        if not problem:
+            try:
+                check_lengths(msg)
+            except ValueError as error:
+                problem = f'step {msg.step}: {error}, no answer'
         if problem:
             self.reject(f'a FleetState: {problem}')
             return
@@ -186,6 +194,9 @@ class PlannerNode(Node):
         self.last_step = -1
         self.publisher = self.create_publisher(HeadingCommand, topics.HEADING_COMMAND,
                                                topics.STEPPED_PUBLISHER)
+        self.command_readers: list[Callable[[int, int, float, float], None]] = []
+        """Called with (auv_id, step, heading_rad, speed_mps) of every command published: a
+        simulator in this process takes them without a DDS reader of its own."""
         self.client = self.create_client(CurrentVelocity, topics.CURRENT_VELOCITY,
                                          qos_profile=topics.SERVICE)
         self.create_timer(RETRY_PERIOD_S, self.retry_requests,
@@ -195,6 +206,18 @@ class PlannerNode(Node):
             f'AUV {self.auv_id}: mode {self.baseline.mode}, w_f = {params.attraction_weight:g}, '
             f'w_E = {params.energy_weight:g}, eta = {params.repulsion_gain:g}, cut-out '
             f'{params.cutout}')
+
+    def publish_command(self, msg: FleetPayload, *, heading_rad: float, speed_mps: float,
+                        **terms: Any) -> None:
+        """Answer step msg: publish the HeadingCommand on this AUV's topic (terms: the
+        gradients and escaping of encode_heading_command), and hand the command to the command
+        readers of this process (a simulator hosting this planner)."""
+        self.publisher.publish(encode_heading_command(
+            stamp=msg.stamp, auv_id=self.auv_id, step=msg.step, heading_rad=heading_rad,
+            speed_mps=speed_mps, **terms))
+        for reader in self.command_readers:
+            reader(self.auv_id, msg.step, heading_rad, speed_mps)
+        self.answered += 1
 
     def reject(self, what: str) -> None:
         """Log a dropped input; the last good state stays in use."""
@@ -243,12 +266,7 @@ class PlannerNode(Node):
                     previous_by_id: np.ndarray | None) -> FleetView | None:
         """The vehicles of a step as this planner uses them; None (logged) if any row is
         refused (an unknown or repeated id, a position that is not finite: no simulator sends
-        one) or our own AUV has no row."""
-        try:
-            check_lengths(msg)
-        except ValueError as error:
-            self.reject(f'step {msg.step}: {error}, no answer')
-            return None
+        one) or our own AUV has no row. Its arrays' lengths were checked (PlannerInputs)."""
         view = split_fleet(msg.auv_id, msg.x, msg.y, msg.active, msg.stale, own_id=self.auv_id,
                            fleet_count=self.fleet_count, previous_by_id=previous_by_id)
         if view.refused:
@@ -362,11 +380,8 @@ class PlannerNode(Node):
             self.out_of_mission = True
             self.get_logger().info(f'step {msg.step}: AUV {self.auv_id} is inactive, out of '
                                    'the mission: answering with speed 0, nothing planned')
-        self.publisher.publish(encode_heading_command(
-            stamp=msg.stamp, auv_id=self.auv_id, step=msg.step,
-            heading_rad=float(self.planner.last_heading_rad), speed_mps=0.0,
-            gradient=(0.0, 0.0)))
-        self.answered += 1
+        self.publish_command(msg, heading_rad=float(self.planner.last_heading_rad),
+                             speed_mps=0.0, gradient=(0.0, 0.0))
 
     def answer(self, msg: FleetPayload, time_s: float, view: FleetView,
                mixture: GaussianMixture, obstacles: list[np.ndarray],
@@ -394,15 +409,13 @@ class PlannerNode(Node):
             steered_by_id=view.steered_by_id)
         terms = decision.terms
         gradient = terms.gradient
-        self.publisher.publish(encode_heading_command(
-            stamp=msg.stamp, auv_id=self.auv_id, step=msg.step,
-            heading_rad=float(decision.heading_rad),
+        self.publish_command(
+            msg, heading_rad=float(decision.heading_rad),
             speed_mps=float(self.planner.params.speed_mps), gradient=gradient,
             attraction_gradient=terms.attraction_gradient,
             obstacle_gradient=terms.obstacle_gradient,
             repulsion_gradient=terms.repulsion_gradient, flow_gradient=terms.flow_gradient,
-            escaping=bool(decision.escaping)))
-        self.answered += 1
+            escaping=bool(decision.escaping))
 
     def answer_baseline(self, msg: FleetPayload, view: FleetView,
                         mixture: GaussianMixture) -> None:
@@ -410,13 +423,11 @@ class PlannerNode(Node):
         command = self.steering.command(self.auv_id, view.steered_by_id, mixture,
                                         self.planner.field, self.planner.last_heading_rad)
         self.planner.last_heading_rad = command.heading_rad
-        self.publisher.publish(encode_heading_command(
-            stamp=msg.stamp, auv_id=self.auv_id, step=msg.step,
-            heading_rad=float(command.heading_rad), speed_mps=float(command.speed_mps),
+        self.publish_command(
+            msg, heading_rad=float(command.heading_rad), speed_mps=float(command.speed_mps),
             gradient=-command.steering,
             attraction_gradient=-command.steering - command.obstacle_gradient,
-            obstacle_gradient=command.obstacle_gradient))
-        self.answered += 1
+            obstacle_gradient=command.obstacle_gradient)
 
 
 def create_planner() -> list[Node]:

@@ -32,9 +32,11 @@ def group_ids(node: Node) -> list[int]:
 
 
 def create_group(context: Context | None = None,
-                 parameter_overrides: list[Parameter] | None = None) -> list[Node]:
+                 parameter_overrides: list[Parameter] | None = None, *,
+                 fleet_topic: bool = True) -> list[Node]:
     """The group's own node (it holds auv_ids and the inputs) followed by its planners, one
-    PlannerNode per id in its /auv_<id> namespace; the other parameters apply to all."""
+    PlannerNode per id in its /auv_<id> namespace; the other parameters apply to all.
+    fleet_topic: whether the group reads /fleet_state (PlannerInputs)."""
     common = list(parameter_overrides or [])
     group = Node('planner_group', context=context, parameter_overrides=common)
     scenario_path = group.declare_parameter(
@@ -46,7 +48,7 @@ def create_group(context: Context | None = None,
         group.get_logger().warning(f'dropped {what}')
 
     inputs = PlannerInputs(group, load_scenario(scenario_path), planners=lambda: planners,
-                           reject=reject)
+                           reject=reject, fleet_topic=fleet_topic)
     planners.extend(
         PlannerNode(context=context, namespace=topics.auv_namespace(auv_id), inputs=inputs,
                     parameter_overrides=[*common, Parameter('auv_id', value=auv_id)])

@@ -4,10 +4,14 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
+from typing import Callable, Sequence
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock as SteadyClock, ClockType
+from rclpy.context import Context
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 
@@ -15,6 +19,7 @@ from pdf_planner.core.vehicle.deployment import Deployment
 from pdf_planner.core.simulation.lockstep import STAMP_TOLERANCE, LockstepBarrier, StepPacer
 from pdf_planner.core.simulation.mission import MissionSetup, MissionStatistics, compile_kernels
 from pdf_planner.core.detection.optimizer_settings import OptimizerSettings, replan_times
+from pdf_planner.core.planning.planner import compile_kernels as compile_planner_kernels
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.core.vehicle.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.support.files import write_json_atomically
@@ -25,6 +30,8 @@ from pdf_planner.msgs.mixture import decode_mixture
 from pdf_planner.msgs.time import Stamped, stamp_of
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
+from pdf_planner.nodes.planner import PlannerNode
+from pdf_planner.nodes.planner_group import create_group
 from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
                                   HeadingCommand, ObstacleDetection, ObstacleMap)
 
@@ -33,6 +40,10 @@ REPLAN_TIMEOUT_S = 300.0
 """Wall seconds the planners may wait at a replan step (optimizer.replan_period_s) for the goal
 PDF the optimizer solves again, before step_deadline_s starts: bounds the wait on an optimizer
 that died."""
+
+HAND_OVER_BURST_S = 0.05
+"""Longest run of steps handed to this process's planners before the executor gets its turn
+[s]."""
 
 COLLISION_KINDS = {OBSTACLE: CollisionEvent.KIND_OBSTACLE, AUV: CollisionEvent.KIND_VEHICLE,
                    BOUNDARY: CollisionEvent.KIND_BOUNDARY}
@@ -64,6 +75,11 @@ class SimulatorNode(Node):
         self.declare_parameter('progress_path', '', ParameterDescriptor(
             description='append the progress as JSON lines to this file, the stream the mission '
                         'runner follows (empty: the log only)'))
+        hosted = self.declare_parameter(
+            'planner_ids', Parameter.Type.INTEGER_ARRAY, ParameterDescriptor(
+                description='ids of the AUVs whose planners run in this process, each its own '
+                            'node and command topic, stepped without a DDS hop (unset: none)')
+        ).value
 
         scenario = load_scenario(self.get_parameter('scenario').value)
         self.scenario = scenario
@@ -73,6 +89,7 @@ class SimulatorNode(Node):
         if self.deployment.needs_goal_pdf and not wait_for_inputs:
             raise ScenarioError('fleet.initial_positions: sampled needs the goal PDF, but '
                                 'wait_for_inputs is false')
+        self.hosted_ids = hosted_planner_ids(list(hosted or []), self.auv_count)
         self.end_time_s = scenario.time.end_s
         self.step_s = scenario.time.step_s
         self.time_s = scenario.time.start_s
@@ -116,7 +133,14 @@ class SimulatorNode(Node):
             self.create_subscription(
                 HeadingCommand, f'{topics.auv_namespace(auv_id)}/{topics.HEADING_COMMAND}',
                 self.on_heading, topics.STEPPED, raw=True)
-            for auv_id in range(self.auv_count)]
+            for auv_id in range(self.auv_count) if auv_id not in self.hosted_ids]
+        self.hosted_planners: list[int] = []
+        self.fleet_readers: list[Callable[[bytes], None]] = []
+        self.handed_step: bytes | None = None      # the open step, for this process's planners
+        self.handing_over = False
+        self.resume_timer = self.create_timer(0.0, self.resume_hand_over,
+                                              clock=SteadyClock(clock_type=ClockType.STEADY_TIME))
+        self.resume_timer.cancel()
         self.inputs_seen: set[str] = set()
         if wait_for_inputs or self.replan_steps:
             self.create_subscription(GaussianMixture, topics.GOAL_PDF, self.on_goal_pdf,
@@ -138,6 +162,20 @@ class SimulatorNode(Node):
             f'scenario {scenario.name}: {self.auv_count} AUVs ({self.deployment.rule} '
             f'deployment), {len(self.deployment.polygons)} obstacles, until '
             f't = {self.end_time_s:g} s; waiting for the planners')
+
+    def host(self, planners: Sequence[PlannerNode]) -> None:
+        """Step these planners of this process (the AUVs of planner_ids) by direct hand-off:
+        each fleet state goes to their inputs' on_fleet and each command they publish to
+        on_heading, besides the topics, which every other reader still gets."""
+        ids = sorted(planner.auv_id for planner in planners)
+        if ids != sorted(self.hosted_ids):
+            raise ScenarioError(f'planner_ids: {sorted(self.hosted_ids)}, but the planners '
+                                f'given are of AUVs {ids}')
+        for planner in planners:
+            planner.command_readers.append(self.take_command)
+            if planner.inputs.on_fleet not in self.fleet_readers:
+                self.fleet_readers.append(planner.inputs.on_fleet)
+        self.hosted_planners = ids
 
     def place(self, setup: MissionSetup) -> None:
         """Take the fleet as deployed (its lockstep starts from the initial headings)."""
@@ -188,8 +226,9 @@ class SimulatorNode(Node):
         Matched endpoints, not the ROS graph: graph discovery can run ahead of the DDS
         matching, and a message sent before the match is lost.
         """
-        return sum(1 for subscription in self.heading_subscriptions
-                   if subscription.get_publisher_count() > 0)
+        return len(self.hosted_planners) + sum(
+            1 for subscription in self.heading_subscriptions
+            if subscription.get_publisher_count() > 0)
 
     def on_watchdog(self) -> None:
         """Start once planners are up; mark planners stale past the deadline; log progress."""
@@ -245,14 +284,19 @@ class SimulatorNode(Node):
             self.progress.write('progress', **record)
 
     def on_heading(self, data: bytes) -> None:
-        """Take one planner's answer (its CDR payload, unpacked without a message object);
-        integrate as soon as every live planner has answered."""
-        if not self.started or self.finished:
-            return
+        """Take one planner's answer from its topic (its CDR payload, unpacked without a
+        message object)."""
         try:
-            auv_id, step, course_rad, speed_mps = decode_heading_command(data)
+            command = decode_heading_command(data)
         except ValueError as error:
             self.get_logger().warning(f'dropped a HeadingCommand: {error}')
+            return
+        self.take_command(*command)
+
+    def take_command(self, auv_id: int, step: int, course_rad: float, speed_mps: float) -> None:
+        """Take one planner's command (from its topic, or from a planner of this process);
+        integrate as soon as every live planner has answered."""
+        if not self.started or self.finished:
             return
         answer = self.barrier.record(auv_id=auv_id, step=step, course_rad=course_rad,
                                      speed_mps=speed_mps)
@@ -323,7 +367,8 @@ class SimulatorNode(Node):
         self.publish_due_s = None
         stamp = stamp_of(self.time_s)
         self.clock_publisher.publish(Clock(clock=stamp))
-        self.fleet_publisher.publish(self.fleet_message(stamp))
+        payload = self.fleet_message(stamp)
+        self.fleet_publisher.publish(payload)
         if deadline_s is not None:
             allowed_s = deadline_s
         elif self.step_index in self.replan_steps:
@@ -331,6 +376,34 @@ class SimulatorNode(Node):
         else:
             allowed_s = self.step_deadline_s
         self.barrier.begin_step(self.step_index, deadline_s=time.monotonic() + allowed_s)
+        if self.fleet_readers:
+            self.handed_step = payload
+            if not self.handing_over:
+                self.hand_over()
+
+    def resume_hand_over(self) -> None:
+        """Go on handing steps over after the executor had its turn."""
+        self.resume_timer.cancel()
+        if not self.handing_over:
+            self.hand_over()
+
+    def hand_over(self) -> None:
+        """Give the open step to the planners of this process. Their answers (on_heading) may
+        complete it, integrate and open the next, which this loop then gives them in turn: the
+        steps follow one another here rather than nest. After HAND_OVER_BURST_S the loop yields
+        to the executor (signals, the other topics, the watchdog) and resumes on a timer."""
+        self.handing_over = True
+        try:
+            burst_end_s = time.monotonic() + HAND_OVER_BURST_S
+            while self.handed_step is not None:
+                if time.monotonic() > burst_end_s:
+                    self.resume_timer.reset()
+                    return
+                payload, self.handed_step = self.handed_step, None
+                for reader in self.fleet_readers:
+                    reader(payload)
+        finally:
+            self.handing_over = False
 
     def fleet_message(self, stamp: Stamped) -> bytes:
         """The FleetState payload of the current step."""
@@ -347,8 +420,13 @@ class SimulatorNode(Node):
         """Publish the final state, write the summary and stop stepping."""
         stamp = stamp_of(self.time_s)
         self.clock_publisher.publish(Clock(clock=stamp))
-        self.fleet_publisher.publish(self.fleet_message(stamp))
+        payload = self.fleet_message(stamp)
+        self.fleet_publisher.publish(payload)
         self.finished = True
+        if self.fleet_readers:      # the planners answer it, as those of other processes do
+            self.handed_step = payload
+            if not self.handing_over:
+                self.hand_over()
         self.log_progress(time.monotonic())
         summary = self.write_summary(completed=True)
         self.get_logger().info(
@@ -372,13 +450,39 @@ class SimulatorNode(Node):
         return summary
 
 
-def main(args: list[str] | None = None) -> None:
-    """Run the simulator until the mission ends; on Ctrl-C write the summary so far."""
-    nodes: list[SimulatorNode] = []
+def hosted_planner_ids(ids: list[int], auv_count: int) -> set[int]:
+    """The validated planner_ids parameter: distinct AUVs of the fleet."""
+    if len(set(ids)) != len(ids):
+        raise ScenarioError(f'planner_ids: ids listed twice in {ids}')
+    unknown = [auv_id for auv_id in ids if not 0 <= auv_id < auv_count]
+    if unknown:
+        raise ScenarioError(f'planner_ids: {unknown} are not AUVs of fleet.count = {auv_count}')
+    return set(ids)
 
-    def make_nodes() -> list[SimulatorNode]:
+
+def create_simulator(context: Context | None = None,
+                     parameter_overrides: list[Parameter] | None = None) -> list[Node]:
+    """The simulator node, then the planner_group of its planner_ids (if any) hosted by it."""
+    simulator = SimulatorNode(context=context, parameter_overrides=parameter_overrides)
+    if not simulator.hosted_ids:
+        return [simulator]
+    group = create_group(context, [
+        *(parameter_overrides or []),
+        Parameter('scenario', value=simulator.get_parameter('scenario').value),
+        Parameter('auv_ids', value=sorted(simulator.hosted_ids))], fleet_topic=False)
+    simulator.host(group[1:])
+    return [simulator, *group]
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the simulator (and the planners of planner_ids) until the mission ends; on Ctrl-C
+    write the summary so far."""
+    nodes: list[Node] = []
+
+    def make_nodes() -> list[Node]:
         compile_kernels()
-        nodes.append(SimulatorNode())
+        compile_planner_kernels()
+        nodes.extend(create_simulator())
         return nodes
 
     def interrupted() -> None:

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from pdf_planner.core.scenario import ScenarioError, default_scenario_path
-from pdf_planner.runner.layout import AUTO_PROCESSES_PER_CORE, AUTO_SINGLE_MAX, group_size_argument
+from pdf_planner.runner.layout import group_size_argument
 from pdf_planner.runner.mission import run
 from pdf_planner.runner.supervision import ESCALATED_GRACE_S, STOPPING
 
@@ -38,12 +38,12 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
                         help='serve the scene live to Foxglove (Open connection, Foxglove '
                         'WebSocket, ws://127.0.0.1:PORT); 0 for any free port, logged')
     parser.add_argument('--planners-per-process', type=group_size_argument, default='auto',
-                        metavar='N|auto',
-                        help='planners sharing one process (planner_group), which reads each '
-                        'fleet state, goal PDF and obstacle map once for them; 1: one '
-                        '`planner` process per AUV; auto (default): 1 up to '
-                        f'{AUTO_SINGLE_MAX} AUVs, beyond that {AUTO_PROCESSES_PER_CORE} '
-                        'processes per core')
+                        metavar='N|simulator|auto',
+                        help='where the planners run, each its own node and command topic '
+                        'whatever the layout: simulator (the default, auto): in the '
+                        "simulator's process, stepped without a DDS round trip; N: in planner "
+                        'processes of N (planner_group, which reads each fleet state, goal PDF '
+                        'and obstacle map once for them); 1: one `planner` process per AUV')
     parser.add_argument('--restart-planners', action='store_true',
                         help='start a planner process again when it dies before the mission '
                         'ends (it rejoins from the latched topics and the queued steps)')

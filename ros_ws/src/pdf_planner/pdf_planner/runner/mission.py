@@ -18,7 +18,8 @@ from pdf_planner.core.simulation.validation import validate_mission
 from pdf_planner.runner.disk import (RESERVE_BYTES, RESERVE_FILE, check_free_space, disk_full,
                                      expected_bag_bytes, mend_bag, refuse_used_output)
 from pdf_planner.runner.domains import DomainClaim, claim, refusal
-from pdf_planner.runner.layout import fleet_readers, node_names, planner_processes
+from pdf_planner.runner.layout import (fleet_readers, hosted_planners, node_names,
+                                       planner_processes)
 from pdf_planner.runner.security import use_keystore
 from pdf_planner.runner.supervision import (POLL_PERIOD_S, STOPPING, NodeProcess, report_exits,
                                             report_missing_summary, restart_dead, start_node,
@@ -50,6 +51,11 @@ def start_planners(arguments: argparse.Namespace, *, auv_count: int, common: dic
             start_node(name, 'planner_group', {**common, 'auv_ids': ids}, log_dir=log_dir,
                        keep_fds=keep_fds)
             for name, ids in planner_processes(arguments, auv_count)]
+
+
+def planner_ids(ids: list[int]) -> dict[str, object]:
+    """The simulator's planner_ids parameter for the planners it hosts (none: unset)."""
+    return {'planner_ids': ids} if ids else {}
 
 
 def follow_progress(progress: ProgressReader) -> bool:
@@ -143,7 +149,8 @@ def run(arguments: argparse.Namespace) -> int:
             **common, 'summary_path': summary_path, 'step_deadline_s': arguments.step_deadline,
             'progress_period_s': arguments.progress_period, 'progress_path': progress_path,
             'max_real_time_factor': arguments.max_real_time_factor,
-            'min_fleet_subscribers': fleet_readers(arguments, auv_count)},
+            'min_fleet_subscribers': fleet_readers(arguments, auv_count),
+            **planner_ids(hosted_planners(arguments, auv_count))},
             log_dir=log_dir, keep_fds=keep_fds)
         nodes.append(simulator)
         progress = ProgressReader(progress_path)

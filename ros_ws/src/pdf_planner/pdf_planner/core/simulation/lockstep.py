@@ -40,12 +40,16 @@ class LockstepBarrier:
         self.answered = np.zeros(auv_count, dtype=bool)
         self.step = -1
         self.deadline_s = math.inf
+        self._accepted = 0              # commands accepted for the open step
+        self._live: int | None = None   # AUVs waited for at the open step (None: to count)
 
     def begin_step(self, step: int, *, deadline_s: float) -> None:
         """Open step `step`; answers must arrive before wall time deadline_s."""
         self.step = step
         self.deadline_s = deadline_s
         self.answered[:] = False
+        self._accepted = 0
+        self._live = None
 
     def set_deadline(self, step: int, deadline_s: float) -> bool:
         """Move the deadline of step to wall time deadline_s if it is the open step (True), e.g.
@@ -66,6 +70,7 @@ class LockstepBarrier:
             return Answer(False, f'auv {auv_id}: invalid command ({course_rad}, {speed_mps})')
         if step == self.step - 1 and self.stale[auv_id]:
             self.stale[auv_id] = False
+            self._live = None
             return Answer(False, f'auv {auv_id}: planner back after being stale (answered step '
                                  f'{step}, waited for from open step {self.step})', rejoined=True)
         if step != self.step:
@@ -74,16 +79,28 @@ class LockstepBarrier:
         if self.answered[auv_id]:
             return Answer(False, f'auv {auv_id}: step {step} answered twice')
         self.answered[auv_id] = True
+        self._accepted += 1
         self.course_rad[auv_id] = course_rad
         self.speed_mps[auv_id] = speed_mps
         if self.stale[auv_id]:
             self.stale[auv_id] = False
+            self._live = None
             return Answer(True, f'auv {auv_id}: planner back after being stale')
         return Answer(True)
 
     def complete(self, active: np.ndarray) -> bool:
-        """True once every active AUV with a live planner has answered the open step."""
-        waiting = np.asarray(active, dtype=bool) & ~self.stale & ~self.answered
+        """True once every active AUV with a live planner has answered the open step (active
+        is the same within a step).
+
+        Checked by count first: with fewer commands accepted than planners waited for, the
+        step cannot be complete, and the arrays need not be looked at for each command.
+        """
+        active = np.asarray(active, dtype=bool)
+        if self._live is None:
+            self._live = int(np.count_nonzero(active & ~self.stale))
+        if self._accepted < self._live:
+            return False
+        waiting = active & ~self.stale & ~self.answered
         return not waiting.any()
 
     def expire(self, now_s: float, active: np.ndarray) -> list[int]:
@@ -92,6 +109,7 @@ class LockstepBarrier:
             return []
         late = np.asarray(active, dtype=bool) & ~self.stale & ~self.answered
         self.stale |= late
+        self._live = None
         return [int(index) for index in np.flatnonzero(late)]
 
 
