@@ -429,6 +429,8 @@ class SimulatorNode(Node):
                 self.hand_over()
         self.log_progress(time.monotonic())
         summary = self.write_summary(completed=True)
+        if self.progress is not None:
+            self.progress.write('finished')
         self.get_logger().info(
             f'mission finished at t={self.time_s:.0f} s in {summary["wall_s"]:.1f} s wall '
             f'(real-time factor {summary["real_time_factor"]:.0f}), '

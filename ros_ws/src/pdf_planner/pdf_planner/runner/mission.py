@@ -58,15 +58,15 @@ def planner_ids(ids: list[int]) -> dict[str, object]:
     return {'planner_ids': ids} if ids else {}
 
 
-def follow_progress(progress: ProgressReader) -> bool:
-    """Print the simulator's new progress records; whether they say that it started stepping."""
-    started = False
+def follow_progress(progress: ProgressReader) -> set[str]:
+    """Print the simulator's new progress records; the events they report ('started' when
+    stepping starts, 'finished' once the mission and its summary are done)."""
+    events = set()
     for record in progress.new_records():
-        if record.get('event') == 'started':
-            started = True
-        elif record.get('event') == 'progress':
+        events.add(record.get('event'))
+        if record.get('event') == 'progress':
             print(f'[mission] {progress_line(record)}', flush=True)
-    return started
+    return events
 
 
 def claim_domain(domain_id: int | None) -> DomainClaim:
@@ -158,11 +158,17 @@ def run(arguments: argparse.Namespace) -> int:
         reported: set[int] = set()
         while simulator.process.poll() is None:
             time.sleep(POLL_PERIOD_S)
-            started_now = follow_progress(progress)
-            if started_now and not stepping:
+            events = follow_progress(progress)
+            if 'started' in events and not stepping:
                 print(f'[mission] stepping after {time.monotonic() - wall_start:.1f} s of '
                       'start-up', flush=True)
-            stepping = stepping or started_now
+            stepping = stepping or 'started' in events
+            if 'finished' in events:
+                # the recorder stops while the simulator exits: it takes the last messages
+                # until they stop coming (nodes.recorder.record_until_drained)
+                for node in nodes:
+                    if node.name == 'recorder':
+                        node.request_stop()
             failure = disk_full(nodes) or ('' if stepping else startup_failure(nodes))
             if failure:
                 break
@@ -177,8 +183,12 @@ def run(arguments: argparse.Namespace) -> int:
         STOPPING.begun = True
         reserve.unlink(missing_ok=True)     # room for the summary and a bag to mend
         recorders = [node for node in nodes if node.name == 'recorder']
-        stop_nodes([node for node in nodes if node.name != 'recorder'])
-        stop_nodes(recorders)          # last, so that it records the others' final messages
+        others = [node for node in nodes if node.name != 'recorder']
+        if all(node.stop_requested for node in recorders):
+            stop_nodes(others + recorders)      # the mission is done: all at once
+        else:
+            stop_nodes(others)
+            stop_nodes(recorders)      # last, so that it records the others' final messages
         domain.release()
     wall_s = time.monotonic() - wall_start
     if failure:

@@ -55,6 +55,13 @@ class NodeProcess:
     keep_fds: tuple[int, ...] = ()     # descriptors it holds (the domain claim's lock)
     restarts: int = 0
     abandoned: bool = False        # died once more after MAX_RESTARTS: left stopped
+    stop_requested: bool = False   # sent SIGTERM once (a second one would cut its shutdown)
+
+    def request_stop(self) -> None:
+        """SIGTERM the node if it runs and was not sent one yet."""
+        if not self.stop_requested and self.process.poll() is None:
+            self.stop_requested = True
+            self.process.terminate()
 
     def restart(self) -> None:
         """Start the node again with the same command line, appending to its log."""
@@ -122,8 +129,7 @@ def stop_nodes(nodes: list[NodeProcess], *, grace_s: float = 15.0) -> None:
     the grace to ESCALATED_GRACE_S (see STOPPING).
     """
     for node in nodes:
-        if node.process.poll() is None:
-            node.process.terminate()
+        node.request_stop()
     deadline = time.monotonic() + grace_s
     while any(node.process.poll() is None for node in nodes):
         if STOPPING.hurry:
@@ -144,7 +150,7 @@ def stop_nodes(nodes: list[NodeProcess], *, grace_s: float = 15.0) -> None:
 def restart_dead(planners: list[NodeProcess], *, running: bool) -> None:
     """Start again every planner process that died while the mission runs (MAX_RESTARTS)."""
     for node in planners:
-        if not running or node.process.poll() is None or node.abandoned:
+        if not running or node.process.poll() is None or node.abandoned or node.stop_requested:
             continue
         code = node.process.returncode
         if node.restarts == MAX_RESTARTS:

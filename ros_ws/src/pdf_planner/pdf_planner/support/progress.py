@@ -1,5 +1,6 @@
 """The simulator's progress as a stream of JSON lines, which the mission runner follows: one
-record when stepping starts, one every progress period, one at the end."""
+record when stepping starts, one every progress period and at the end, and one once the mission
+and its summary are done."""
 from __future__ import annotations
 
 import json

@@ -2,6 +2,7 @@
 command-line overrides, refuse bad input early."""
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
@@ -19,6 +20,9 @@ __all__ = ['MAX_SCENARIO_BYTES', 'Roi', 'Scenario', 'ScenarioError', 'TimeSpan',
 
 MAX_SCENARIO_BYTES = 1 << 20
 """A scenario file may have at most this many bytes (the paper's has about 12,000)."""
+
+SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+"""yaml.safe_load's loader, in C where PyYAML was built with libyaml."""
 
 
 @dataclass(frozen=True)
@@ -53,7 +57,8 @@ class TimeSpan:
 @dataclass(frozen=True)
 class Scenario:
     """A validated mission: its settings tree, W and the time span as the math takes them, and
-    the mapping it was read from (which the bag and the run directory keep)."""
+    the mapping it was read from (which the bag and the run directory keep; shared by every
+    load of the same file in a process, so copy it to change it)."""
 
     settings: ScenarioSettings
     raw: Mapping[str, Any]
@@ -100,6 +105,14 @@ def load_scenario(path: str | Path, assignments: Sequence[str] = ()) -> Scenario
         ScenarioError: naming the file or the first offending field.
     """
     path = Path(path)
+    text = scenario_text(path)
+    if assignments:
+        return _load_scenario(path, text, tuple(assignments))
+    return _loaded_scenario(path, text)
+
+
+def scenario_text(path: Path) -> str:
+    """The text of a scenario file: UTF-8, at most MAX_SCENARIO_BYTES (ScenarioError if not)."""
     try:
         size = path.stat().st_size
         if size > MAX_SCENARIO_BYTES:
@@ -112,8 +125,21 @@ def load_scenario(path: str | Path, assignments: Sequence[str] = ()) -> Scenario
     except UnicodeDecodeError as error:
         raise ScenarioError(f'{path}: not a UTF-8 text file ({error.reason} at byte '
                             f'{error.start})') from None
+    return text
+
+
+@functools.lru_cache(maxsize=8)
+def _loaded_scenario(path: Path, text: str) -> Scenario:
+    """The scenario of this text, parsed and validated once per process: every planner node
+    of a process loads the same file, and the tree it gives is frozen."""
+    return _load_scenario(path, text, ())
+
+
+def _load_scenario(path: Path, text: str, assignments: tuple[str, ...]) -> Scenario:
+    """Parse text (libyaml's safe loader where PyYAML has it), apply the assignments,
+    validate."""
     try:
-        raw = yaml.safe_load(text)
+        raw = yaml.load(text, Loader=SAFE_LOADER)
     except yaml.YAMLError as error:
         raise ScenarioError(f'{path}: not valid YAML ({error})') from None
     if not assignments:

@@ -1,0 +1,100 @@
+"""The paper mission through the mission runner beside its in-process floor, in alternation.
+
+Each round runs the floor (benchmarks/bench_mission_floor.py: the same closed loop, core modules
+called in one process) and then the mission through the runner, recorded, for each process
+layout asked for (--planners-per-process values). Prints per round and layout: the floor's
+closed loop, the mission's stepping (summary.json wall_s), its start-up (until the first step)
+and shutdown, the whole command, and stepping / floor. The first mission of a fresh cache
+(--cold) trains the current model and optimizes the weights: its start-up is printed apart.
+Usage: python benchmarks/bench_mission_ratio.py [--hours H] [--rounds 2]
+       [--layouts simulator 1] [--cold]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+STARTUP = re.compile(r'stepping after ([\d.]+) s of start-up')
+FLOOR = re.compile(r'closed loop +([\d.]+) s')
+
+
+def floor_s(hours: float | None) -> float:
+    """Seconds of the floor's closed loop."""
+    command = [sys.executable, str(ROOT / 'benchmarks' / 'bench_mission_floor.py')]
+    if hours is not None:
+        command += ['--hours', f'{hours:g}']
+    result = subprocess.run(command, capture_output=True, text=True, check=True)
+    match = FLOOR.search(result.stdout)
+    if match is None:
+        raise RuntimeError(f'no closed-loop line in:\n{result.stdout}')
+    return float(match.group(1))
+
+
+def mission(out: Path, hours: float | None, layout: str,
+            environment: dict[str, str]) -> dict[str, float]:
+    """One recorded mission through the runner: stepping, start-up, shutdown, whole command [s]."""
+    command = [sys.executable, '-m', 'pdf_planner.runner', '--out', str(out),
+               '--planners-per-process', layout]
+    if hours is not None:
+        command += ['--hours', f'{hours:g}']
+    began = time.monotonic()
+    result = subprocess.run(command, capture_output=True, text=True, env=environment)
+    whole_s = time.monotonic() - began
+    if result.returncode != 0:
+        raise RuntimeError(f'mission failed ({result.returncode}):\n{result.stdout[-3000:]}')
+    match = STARTUP.search(result.stdout)
+    startup_s = float(match.group(1)) if match else float('nan')
+    summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
+    stepping_s = float(summary['wall_s'])
+    return {'stepping': stepping_s, 'startup': startup_s,
+            'shutdown': whole_s - startup_s - stepping_s, 'whole': whole_s,
+            'stale': len(summary['stale_planners_at_end'])}
+
+
+def main() -> None:
+    """Alternate the floor and the missions; print each round and the medians."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--hours', type=float, default=None,
+                        help="simulated hours (default: the scenario's 9)")
+    parser.add_argument('--rounds', type=int, default=2)
+    parser.add_argument('--layouts', nargs='+', default=['simulator'],
+                        help='--planners-per-process values to run, e.g. simulator 1')
+    parser.add_argument('--cold', action='store_true',
+                        help='start from an empty cache: the first mission trains and optimizes')
+    arguments = parser.parse_args()
+    work = Path(tempfile.mkdtemp(prefix='bench_mission_ratio_'))
+    environment = dict(os.environ)
+    if arguments.cold:
+        environment['XDG_CACHE_HOME'] = str(work / 'cache')
+    print(f'{os.cpu_count()} cores, {arguments.hours or "scenario"} h, layouts '
+          f'{arguments.layouts}, {arguments.rounds} rounds', flush=True)
+    print(f'{"round":>5} {"layout":>9} {"floor s":>8} {"stepping s":>10} {"ratio":>6} '
+          f'{"start-up s":>10} {"shutdown s":>10} {"whole s":>8} {"stale":>5}', flush=True)
+    ratios: dict[str, list[float]] = {layout: [] for layout in arguments.layouts}
+    for round_index in range(arguments.rounds):
+        for layout in arguments.layouts:
+            floor = floor_s(arguments.hours)
+            run = mission(work / f'run_{round_index}_{layout}', arguments.hours, layout,
+                          environment)
+            ratio = run['stepping'] / floor
+            ratios[layout].append(ratio)
+            cold = ' (cold: trained and optimized)' if arguments.cold and not (
+                round_index or layout != arguments.layouts[0]) else ''
+            print(f'{round_index:>5} {layout:>9} {floor:>8.1f} {run["stepping"]:>10.1f} '
+                  f'{ratio:>6.2f} {run["startup"]:>10.1f} {run["shutdown"]:>10.1f} '
+                  f'{run["whole"]:>8.1f} {run["stale"]:>5}{cold}', flush=True)
+    for layout, values in ratios.items():
+        print(f'median stepping / floor, layout {layout}: {statistics.median(values):.2f}')
+
+
+if __name__ == '__main__':
+    main()
