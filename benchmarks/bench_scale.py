@@ -124,12 +124,13 @@ def run_mission(scenario: Path, out: Path, *, per_process: str, record: bool,
 
 
 def bag_complete(bag: Path, steps: int) -> bool:
-    """Whether the bag opens and holds every step's fleet state."""
+    """Whether the bag opens and holds every step's fleet state, 0 to steps (the last, which no
+    command follows, included)."""
     try:
         fleet_states = sum(1 for _ in iter_raw_messages(bag, [topics.FLEET_STATE]))
     except (OSError, ValueError, McapError):
         return False
-    return fleet_states >= steps
+    return fleet_states >= steps + 1
 
 
 def floor_step_ms(scenario: Path) -> float:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from pdf_planner.core.planning.fleet_view import (NOT_FINITE, REPEATED_ID, UNKNOWN_ID, USED,
-                                                  split_fleet)
+                                                  split_fleet, split_fleet_for)
 
 NAN = float('nan')
 
@@ -62,3 +62,27 @@ def test_previous_peers_are_the_steered_peers_last_positions():
 def test_an_empty_state_has_no_rows():
     result = view([], [], [])
     assert result.own == -1 and result.rows.size == 0 and result.peers_m.shape == (0, 2)
+
+
+def test_the_views_of_several_planners_at_once_equal_their_views_one_by_one():
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        count = int(rng.integers(1, 9))
+        ids = rng.permutation(count + 2)[:count].astype(np.uint32)     # some ids unknown
+        ids[rng.random(count) < 0.1] = ids[0]                          # some repeated
+        xs, ys = rng.normal(size=(2, count)) * 1000.0
+        xs[rng.random(count) < 0.1] = NAN
+        active, stale = rng.random((2, count)) < [[0.8], [0.2]]
+        own_ids = rng.permutation(count + 1)[:int(rng.integers(1, count + 2))]
+        previous = [None if rng.random() < 0.3 else rng.normal(size=(count + 1, 2))
+                    for _ in own_ids]
+        together = split_fleet_for(ids, xs, ys, active, stale, own_ids=own_ids,
+                                   fleet_count=count + 1, previous_by_id=previous)
+        assert len(together) == len(own_ids)
+        for own_id, before, shared in zip(own_ids, previous, together):
+            alone = split_fleet(ids, xs, ys, active, stale, own_id=int(own_id),
+                                fleet_count=count + 1, previous_by_id=before)
+            assert shared.own == alone.own and shared.refused == alone.refused
+            for field in ('refusals', 'rows', 'peers_m', 'previous_peers_m', 'positions_by_id',
+                          'steered_by_id'):
+                np.testing.assert_array_equal(getattr(shared, field), getattr(alone, field))

@@ -12,7 +12,7 @@ from rclpy.node import Node
 
 from pdf_planner.core.evaluation.baselines import BaselineSettings, baseline_of
 from pdf_planner.core.ocean.windows import CurrentWindowClient, WindowRequest
-from pdf_planner.core.planning.fleet_view import REFUSALS, FleetView, split_fleet
+from pdf_planner.core.planning.fleet_view import REFUSALS, FleetView, split_fleet_for
 from pdf_planner.core.geometry.polygons import validate_convex_polygon
 from pdf_planner.core.planning.goals import GoalAssignment
 from pdf_planner.core.planning.inputs import ObstacleMemory, SnapshotHistory
@@ -64,6 +64,7 @@ class PlannerInputs:
         simulator of this process hands each step to on_fleet itself); each message goes to
         every planner of planners() (in that order), a refused one to reject(what) instead."""
         self.timing = StepTiming.from_scenario(scenario)
+        self.fleet_count = scenario.settings.fleet.count
         self.snapshots = SnapshotHistory(scenario.roi, keep=SNAPSHOT_HISTORY)
         self.obstacles = ObstacleMemory()
         params = PlannerParams.from_scenario(scenario)
@@ -101,8 +102,13 @@ class PlannerInputs:
         if problem:
             self.reject(f'a FleetState: {problem}')
             return
-        for planner in self.planners():
-            planner.take_fleet(msg, time_s)
+        planners = self.planners()
+        views = split_fleet_for(
+            msg.auv_id, msg.x, msg.y, msg.active, msg.stale,
+            own_ids=[planner.auv_id for planner in planners], fleet_count=self.fleet_count,
+            previous_by_id=[planner.fleet_history(msg) for planner in planners])
+        for planner, view in zip(planners, views):
+            planner.take_fleet(msg, time_s, view)
 
     def on_pdf(self, msg: GaussianMixtureMsg) -> None:
         """Keep a validated snapshot f*(., t) with its validity [time_s, valid_until_s)."""
@@ -224,17 +230,21 @@ class PlannerNode(Node):
         self.dropped += 1
         self.get_logger().warning(f'dropped {what}')
 
-    def take_fleet(self, msg: FleetPayload, time_s: float) -> None:
-        """Queue a step that PlannerInputs took; it is answered once its obstacles, PDF and
-        current are at hand.
+    def fleet_history(self, msg: FleetPayload) -> np.ndarray | None:
+        """The positions by id of the last step taken, against which msg's view is split (None
+        at the first step, and at step 0 again: a restarted simulator)."""
+        return None if msg.step == 0 and self.last_step > 0 else self.previous_positions
+
+    def take_fleet(self, msg: FleetPayload, time_s: float, view: FleetView) -> None:
+        """Queue a step that PlannerInputs took (view: its rows for this planner, split against
+        fleet_history); it is answered once its obstacles, PDF and current are at hand.
 
         Refused without changing anything: a row that is not valid, a step not later than the
         last one taken. Step 0 again, after later ones, is a restarted simulator: the planner
         starts over.
         """
         restart = msg.step == 0 and self.last_step > 0
-        view = self.parse_fleet(msg, None if restart else self.previous_positions)
-        if view is None:
+        if not self.usable(msg, view):
             return
         if msg.step <= self.last_step and not restart:
             self.reject(f'step {msg.step}: repeated or out of order (last step {self.last_step})')
@@ -262,23 +272,20 @@ class PlannerNode(Node):
         self.out_of_mission = False
         self.input_wait = None
 
-    def parse_fleet(self, msg: FleetPayload,
-                    previous_by_id: np.ndarray | None) -> FleetView | None:
-        """The vehicles of a step as this planner uses them; None (logged) if any row is
-        refused (an unknown or repeated id, a position that is not finite: no simulator sends
-        one) or our own AUV has no row. Its arrays' lengths were checked (PlannerInputs)."""
-        view = split_fleet(msg.auv_id, msg.x, msg.y, msg.active, msg.stale, own_id=self.auv_id,
-                           fleet_count=self.fleet_count, previous_by_id=previous_by_id)
+    def usable(self, msg: FleetPayload, view: FleetView) -> bool:
+        """Whether this planner answers the step of view; not (logged) if any row is refused
+        (an unknown or repeated id, a position that is not finite: no simulator sends one) or
+        our own AUV has no row. Its arrays' lengths were checked (PlannerInputs)."""
         if view.refused:
             reasons = [REFUSALS[int(view.refusals[row])].format(id=int(msg.auv_id[row]))
                        for row in np.flatnonzero(view.refusals).tolist()]
             self.reject(f'step {msg.step}: {", ".join(reasons)}: the whole state refused, no '
                         'answer')
-            return None
+            return False
         if view.own < 0:
             self.reject(f'step {msg.step}: no valid state of AUV {self.auv_id}, no answer')
-            return None
-        return view
+            return False
+        return True
 
     def current_at(self, point: np.ndarray, time_s: float) -> np.ndarray | None:
         """v(point, time_s) from the current windows, None (asked for) to wait; zero if the

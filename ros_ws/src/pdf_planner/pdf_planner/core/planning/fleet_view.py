@@ -4,11 +4,12 @@ A fleet state lists every vehicle (id, position, active, stale). The planner of 
 rows of valid ids with finite positions that are active, or its own; a peer repels at t_k
 (eq. 18) and, if its planner is steering it (not stale), cuts its FOV at t_(k-1) out of the PDF
 (eq. 14); the steered AUVs, its own included, are also whom the goals attraction assigns goals
-to. Compiled: it runs once per planner per step, on arrays read straight from the message.
+to. Compiled: it runs once per step for the planners of a process, on arrays read straight
+from the message.
 """
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, Sequence
 
 import numpy as np
 from numba import njit
@@ -45,23 +46,44 @@ def split_fleet(ids: np.ndarray, xs: np.ndarray, ys: np.ndarray, active: np.ndar
     positions in previous_by_id (the last step's positions_by_id; None at the first step,
     where the peers' positions now stand in).
     """
-    refusals, refused, rows, own, peers, before, by_id, steered = _split_fleet(
-        np.asarray(ids, dtype=np.int64), np.asarray(xs, dtype=np.float64),
-        np.asarray(ys, dtype=np.float64), np.asarray(active, dtype=np.bool_),
-        np.asarray(stale, dtype=np.bool_), own_id, fleet_count,
-        np.empty((0, 2)) if previous_by_id is None else previous_by_id)
-    return FleetView(refusals, refused, rows, own, peers, before, by_id, steered)
+    return split_fleet_for(ids, xs, ys, active, stale, own_ids=[own_id],
+                           fleet_count=fleet_count, previous_by_id=[previous_by_id])[0]
+
+
+def split_fleet_for(ids: np.ndarray, xs: np.ndarray, ys: np.ndarray, active: np.ndarray,
+                    stale: np.ndarray, *, own_ids: Sequence[int], fleet_count: int,
+                    previous_by_id: Sequence[np.ndarray | None]) -> list[FleetView]:
+    """split_fleet for the planners of several AUVs at once (those of one process), in one
+    compiled call: the views, in the order of own_ids, equal split_fleet's for each own_id
+    with its previous_by_id."""
+    planners = len(own_ids)
+    previous = np.full((planners, fleet_count, 2), np.nan)
+    first_step = np.zeros(planners, dtype=np.bool_)
+    for index, last in enumerate(previous_by_id):
+        if last is None:
+            first_step[index] = True
+        else:
+            previous[index] = last
+    refusals, refused, rows, used, own, peers, peer_counts, before, before_counts, by_id, \
+        steered = _split_fleet_for(
+            np.asarray(ids, dtype=np.int64), np.asarray(xs, dtype=np.float64),
+            np.asarray(ys, dtype=np.float64), np.asarray(active, dtype=np.bool_),
+            np.asarray(stale, dtype=np.bool_), np.asarray(own_ids, dtype=np.int64),
+            fleet_count, previous, first_step)
+    return [FleetView(refusals, refused, rows[index, :used[index]], int(own[index]),
+                      peers[index, :peer_counts[index]], before[index, :before_counts[index]],
+                      by_id[index], steered[index])
+            for index in range(planners)]
 
 
 @njit(cache=True)
-def _split_fleet(ids, xs, ys, active, stale, own_id, fleet_count, previous_by_id):
+def _split_fleet_for(ids, xs, ys, active, stale, own_ids, fleet_count, previous, first_step):
+    planners = len(own_ids)
     count = len(ids)
     refusals = np.zeros(count, dtype=np.int8)
     seen = np.zeros(fleet_count, dtype=np.bool_)
-    rows = np.empty(count, dtype=np.int64)
-    used = 0
+    valid = np.zeros(count, dtype=np.bool_)
     refused = 0
-    own = -1
     for row in range(count):
         auv = ids[row]
         if auv < 0 or auv >= fleet_count:
@@ -72,43 +94,49 @@ def _split_fleet(ids, xs, ys, active, stale, own_id, fleet_count, previous_by_id
             seen[auv] = True
             if not (np.isfinite(xs[row]) and np.isfinite(ys[row])):
                 refusals[row] = NOT_FINITE
-            elif active[row] or auv == own_id:
-                if auv == own_id:
-                    own = used
-                rows[used] = row
-                used += 1
+            else:
+                valid[row] = True
         if refusals[row] != USED:
             refused += 1
-    rows = rows[:used]
-    by_id = np.full((fleet_count, 2), np.nan)
-    steered = np.full((fleet_count, 2), np.nan)
-    peers = np.empty((used, 2))
-    before = np.empty((used, 2))
-    first_step = len(previous_by_id) == 0
-    peer_count = 0
-    before_count = 0
-    for index in range(used):
-        row = rows[index]
-        auv = ids[row]
-        by_id[auv, 0] = xs[row]
-        by_id[auv, 1] = ys[row]
-        if index == own or not stale[row]:
-            steered[auv, 0] = xs[row]
-            steered[auv, 1] = ys[row]
-        if index == own:
-            continue
-        peers[peer_count, 0] = xs[row]
-        peers[peer_count, 1] = ys[row]
-        peer_count += 1
-        if stale[row]:
-            continue
-        if first_step:
-            before[before_count, 0] = xs[row]
-            before[before_count, 1] = ys[row]
-            before_count += 1
-        elif not np.isnan(previous_by_id[auv, 0]):
-            before[before_count, 0] = previous_by_id[auv, 0]
-            before[before_count, 1] = previous_by_id[auv, 1]
-            before_count += 1
-    return (refusals, refused, rows, own, peers[:peer_count], before[:before_count], by_id,
+    rows = np.empty((planners, count), dtype=np.int64)
+    used = np.zeros(planners, dtype=np.int64)
+    own = np.full(planners, -1, dtype=np.int64)
+    peers = np.empty((planners, count, 2))
+    peer_counts = np.zeros(planners, dtype=np.int64)
+    before = np.empty((planners, count, 2))
+    before_counts = np.zeros(planners, dtype=np.int64)
+    by_id = np.full((planners, fleet_count, 2), np.nan)
+    steered = np.full((planners, fleet_count, 2), np.nan)
+    for planner in range(planners):
+        own_id = own_ids[planner]
+        for row in range(count):
+            if valid[row] and (active[row] or ids[row] == own_id):
+                if ids[row] == own_id:
+                    own[planner] = used[planner]
+                rows[planner, used[planner]] = row
+                used[planner] += 1
+        for index in range(used[planner]):
+            row = rows[planner, index]
+            auv = ids[row]
+            by_id[planner, auv, 0] = xs[row]
+            by_id[planner, auv, 1] = ys[row]
+            if index == own[planner] or not stale[row]:
+                steered[planner, auv, 0] = xs[row]
+                steered[planner, auv, 1] = ys[row]
+            if index == own[planner]:
+                continue
+            peers[planner, peer_counts[planner], 0] = xs[row]
+            peers[planner, peer_counts[planner], 1] = ys[row]
+            peer_counts[planner] += 1
+            if stale[row]:
+                continue
+            if first_step[planner]:
+                before[planner, before_counts[planner], 0] = xs[row]
+                before[planner, before_counts[planner], 1] = ys[row]
+                before_counts[planner] += 1
+            elif not np.isnan(previous[planner, auv, 0]):
+                before[planner, before_counts[planner], 0] = previous[planner, auv, 0]
+                before[planner, before_counts[planner], 1] = previous[planner, auv, 1]
+                before_counts[planner] += 1
+    return (refusals, refused, rows, used, own, peers, peer_counts, before, before_counts, by_id,
             steered)
