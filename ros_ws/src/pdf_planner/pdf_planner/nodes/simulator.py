@@ -41,9 +41,14 @@ REPLAN_TIMEOUT_S = 300.0
 PDF the optimizer solves again, before step_deadline_s starts: bounds the wait on an optimizer
 that died."""
 
-HAND_OVER_BURST_S = 0.05
+HAND_OVER_BURST_S = 0.2
 """Longest run of steps handed to this process's planners before the executor gets its turn
-[s]."""
+[s]: the other callbacks (a stop signal, the goal PDF, the current service) wait at most this
+long."""
+
+HAND_OVER_RESUME_S = 0.001
+"""The executor's turn after a burst [s], a timer's period: a timer of period 0 fires without
+end in rclpy's timer thread until its callback cancels it."""
 
 COLLISION_KINDS = {OBSTACLE: CollisionEvent.KIND_OBSTACLE, AUV: CollisionEvent.KIND_VEHICLE,
                    BOUNDARY: CollisionEvent.KIND_BOUNDARY}
@@ -138,7 +143,7 @@ class SimulatorNode(Node):
         self.fleet_readers: list[Callable[[bytes], None]] = []
         self.handed_step: bytes | None = None      # the open step, for this process's planners
         self.handing_over = False
-        self.resume_timer = self.create_timer(0.0, self.resume_hand_over,
+        self.resume_timer = self.create_timer(HAND_OVER_RESUME_S, self.resume_hand_over,
                                               clock=SteadyClock(clock_type=ClockType.STEADY_TIME))
         self.resume_timer.cancel()
         self.inputs_seen: set[str] = set()
