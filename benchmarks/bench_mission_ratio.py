@@ -4,7 +4,8 @@ Each round runs the floor (benchmarks/bench_mission_floor.py: the same closed lo
 called in one process) and then the mission through the runner, recorded, for each process
 layout asked for (--planners-per-process values). Prints per round and layout: the floor's
 closed loop, the mission's stepping (summary.json wall_s), its start-up (until the first step)
-and shutdown, the whole command, and stepping / floor. The first mission of a fresh cache
+and shutdown, the whole command, and stepping / floor; then the energy (eq. 3) and when each
+node process logged first and each start-up milestone came. The first mission of a fresh cache
 (--cold) trains the current model and optimizes the weights: its start-up is printed apart.
 Usage: python benchmarks/bench_mission_ratio.py [--hours H] [--rounds 2]
        [--layouts simulator 1] [--cold]
@@ -24,6 +25,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 STARTUP = re.compile(r'stepping after ([\d.]+) s of start-up')
+LOG_LINE = re.compile(r'\[\w+\] \[(\d+\.\d+)\] \[([\w.]+)\]: (.*)')
+MILESTONES = {'current model': 'serving current model', 'goal PDF': 'mixture_optimizer]: loaded',
+              'planners built': 'planners in this process', 'step 0': 'starting with'}
+"""Start-up phases, as the first log line (of the run's logs) that contains the text."""
 FLOOR = re.compile(r'closed loop +([\d.]+) s')
 
 
@@ -40,13 +45,15 @@ def floor_s(hours: float | None) -> float:
 
 
 def mission(out: Path, hours: float | None, layout: str,
-            environment: dict[str, str]) -> dict[str, float]:
-    """One recorded mission through the runner: stepping, start-up, shutdown, whole command [s]."""
+            environment: dict[str, str]) -> dict[str, object]:
+    """One recorded mission through the runner: stepping, start-up, shutdown, whole command [s],
+    stale planners, energy and the start-up phases."""
     command = [sys.executable, '-m', 'pdf_planner.runner', '--out', str(out),
                '--planners-per-process', layout]
     if hours is not None:
         command += ['--hours', f'{hours:g}']
     began = time.monotonic()
+    began_wall_s = time.time()
     result = subprocess.run(command, capture_output=True, text=True, env=environment)
     whole_s = time.monotonic() - began
     if result.returncode != 0:
@@ -57,7 +64,30 @@ def mission(out: Path, hours: float | None, layout: str,
     stepping_s = float(summary['wall_s'])
     return {'stepping': stepping_s, 'startup': startup_s,
             'shutdown': whole_s - startup_s - stepping_s, 'whole': whole_s,
-            'stale': len(summary['stale_planners_at_end'])}
+            'stale': len(summary['stale_planners_at_end']), 'energy': summary['energy_total'],
+            'phases': startup_phases(out / 'logs', began_wall_s)}
+
+
+def startup_phases(logs: Path, began_s: float) -> str:
+    """When each node process logged first, and the start-up milestones, in seconds after the
+    command began (wall clock, as the nodes' log stamps)."""
+    first: dict[str, float] = {}
+    milestones: dict[str, float] = {}
+    for path in sorted(logs.glob('*.log')):
+        for line in path.read_text(encoding='utf-8', errors='replace').splitlines():
+            match = LOG_LINE.match(line)
+            if match is None:
+                continue
+            at_s = float(match.group(1)) - began_s
+            first.setdefault(path.stem, at_s)
+            for name, text in MILESTONES.items():
+                if text in f'{match.group(2)}]: {match.group(3)}':
+                    milestones[name] = min(milestones.get(name, at_s), at_s)
+    ordered = sorted(first.items(), key=lambda item: item[1])
+    nodes = ', '.join(f'{name} {at_s:.1f}' for name, at_s in ordered)
+    marks = ', '.join(f'{name} {milestones[name]:.1f}' for name in MILESTONES
+                      if name in milestones)
+    return f'first log line [s]: {nodes}; then {marks}'
 
 
 def main() -> None:
@@ -92,6 +122,7 @@ def main() -> None:
             print(f'{round_index:>5} {layout:>9} {floor:>8.1f} {run["stepping"]:>10.1f} '
                   f'{ratio:>6.2f} {run["startup"]:>10.1f} {run["shutdown"]:>10.1f} '
                   f'{run["whole"]:>8.1f} {run["stale"]:>5}{cold}', flush=True)
+            print(f'      energy {run["energy"]!r} m^2/s; start-up {run["phases"]}', flush=True)
     for layout, values in ratios.items():
         print(f'median stepping / floor, layout {layout}: {statistics.median(values):.2f}')
 

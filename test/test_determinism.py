@@ -15,6 +15,9 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile
 
 from mission_fixtures import small_scenario
+from pdf_planner.bag import iter_raw_messages
+from pdf_planner.msgs.fleet import decode_fleet_state
+from pdf_planner.msgs.heading import LAYOUT as HEADING_LAYOUT
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.current_field import CurrentFieldNode
 from pdf_planner.nodes.mixture_optimizer import MixtureOptimizerNode
@@ -93,11 +96,11 @@ def test_trajectories_do_not_depend_on_the_executor(tmp_path):
     np.testing.assert_array_equal(single, hosted)
 
 
-def run_runner(scenario: Path, out: Path, cache: Path, *layout: str) -> dict:
-    """One mission through the runner (no bag, a deadline no planner misses); its summary."""
+def run_runner(scenario: Path, out: Path, cache: Path, *options: str) -> dict:
+    """One mission through the runner (a deadline no planner misses); its summary."""
     result = subprocess.run(
         [sys.executable, '-m', 'pdf_planner.runner', '--scenario', str(scenario), '--out',
-         str(out), '--no-record', '--step-deadline', '30', *layout],
+         str(out), '--step-deadline', '30', *options],
         capture_output=True, text=True, timeout=300,
         env={**os.environ, 'XDG_CACHE_HOME': str(cache)})
     assert result.returncode == 0, result.stdout + result.stderr
@@ -109,7 +112,7 @@ def test_trajectories_do_not_depend_on_the_process_layout(tmp_path):
     scenario = small_scenario(tmp_path, auv_count=AUV_COUNT, end_s=600.0,
                               track_detection={'grid_cells': [32, 32]})
     summaries = {layout: run_runner(scenario, tmp_path / f'run_{layout}', tmp_path / 'cache',
-                                    '--planners-per-process', layout)
+                                    '--planners-per-process', layout, '--no-record')
                  for layout in ('simulator', '1', '2')}
     hosted = summaries['simulator']
     assert hosted['completed'] and hosted['simulated_s'] == 600.0
@@ -117,3 +120,44 @@ def test_trajectories_do_not_depend_on_the_process_layout(tmp_path):
     for layout in ('1', '2'):
         for key in ('energy_per_auv', 'min_auv_separation_m', 'active_at_end'):
             assert summaries[layout][key] == hosted[key], (layout, key)
+
+
+def recorded_commands(bag: Path) -> dict[str, list[tuple]]:
+    """The values of every heading command and fleet state in a bag, by topic, as (step, the
+    message's values with its arrays as bytes) in step order."""
+    found: dict[str, list[tuple]] = {}
+    for message in iter_raw_messages(bag):
+        if message.topic == topics.FLEET_STATE:
+            values = decode_fleet_state(message.data)
+            step = values.step
+        elif message.topic.endswith(topics.HEADING_COMMAND):
+            values = HEADING_LAYOUT.decode(message.data)
+            step = values[HEADING_LAYOUT.index('step')]
+        else:
+            continue
+        found.setdefault(message.topic, []).append((step, tuple(
+            value.tobytes() if isinstance(value, np.ndarray) else value for value in values)))
+    return {topic: sorted(rows) for topic, rows in found.items()}
+
+
+def test_the_bag_holds_the_same_states_and_commands_in_every_layout(tmp_path):
+    """The commands of the planners in the simulator's process reach the bag through one batch
+    a step, on their own topics, as those of planner processes do through theirs."""
+    end_s = 120.0
+    scenario = small_scenario(tmp_path, auv_count=AUV_COUNT, end_s=end_s,
+                              track_detection={'grid_cells': [32, 32]})
+    bags = {}
+    for layout in ('simulator', '1'):
+        summary = run_runner(scenario, tmp_path / f'run_{layout}', tmp_path / 'cache',
+                             '--planners-per-process', layout)
+        bags[layout] = recorded_commands(Path(summary['bag']))
+    hosted, separate = bags['simulator'], bags['1']
+    assert topics.HEADING_COMMANDS not in hosted
+    steps = int(end_s) + 1                          # 0 to the last, answered too
+    assert [step for step, _ in hosted[topics.FLEET_STATE]] == list(range(steps))
+    for auv in range(AUV_COUNT):
+        topic = f'{topics.auv_namespace(auv)}/{topics.HEADING_COMMAND}'
+        assert [step for step, _ in hosted[topic]] == list(range(steps)), topic
+    assert hosted.keys() == separate.keys()
+    for topic in hosted:
+        assert hosted[topic] == separate[topic], topic

@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ObstacleDetection.msg"
   "msg/ObstacleMap.msg"
   "msg/HeadingCommand.msg"
+  "msg/HeadingCommandBatch.msg"
   "msg/FleetState.msg"
   "msg/CollisionEvent.msg"
   "msg/CurrentModelInfo.msg"

@@ -1,12 +1,15 @@
-"""HeadingCommand payloads <-> values, without a Python message object per step (nodes.cdr)."""
+"""HeadingCommand payloads <-> values, and their batches, without a Python message object per
+step (nodes.cdr)."""
 from __future__ import annotations
 
 from operator import itemgetter
+from typing import Sequence
 
+import numpy as np
 from builtin_interfaces.msg import Time
 
 from pdf_planner.msgs.cdr import MessageLayout
-from pdf_planner_msgs.msg import HeadingCommand
+from pdf_planner_msgs.msg import HeadingCommand, HeadingCommandBatch
 
 LAYOUT = MessageLayout(HeadingCommand)
 
@@ -47,3 +50,32 @@ def decode_heading_command(data: bytes) -> tuple[int, int, float, float]:
     """
     values = LAYOUT.decode(data)
     return tuple(values[index] for index in _COMMAND)
+
+
+BATCH_LAYOUT = MessageLayout(HeadingCommandBatch)
+
+
+def encode_command_batch(*, stamp: Time, step: int, auv_ids: Sequence[int],
+                         payloads: Sequence[bytes]) -> bytes:
+    """The CDR payload of a HeadingCommandBatch: the HeadingCommand payloads of one step, back
+    to back, with the AUV and the end of each."""
+    ends = np.cumsum([len(payload) for payload in payloads], dtype=np.int64)
+    return BATCH_LAYOUT.encode((stamp.sec, stamp.nanosec, step,
+                                np.asarray(auv_ids, dtype=np.uint32), ends.astype(np.uint32),
+                                np.frombuffer(b''.join(payloads), dtype=np.uint8)))
+
+
+def decode_command_batch(data: bytes) -> list[tuple[int, bytes]]:
+    """(auv_id, HeadingCommand payload) of each command of a HeadingCommandBatch payload.
+
+    Raises:
+        ValueError: if data is not such a payload, or its ends do not divide its payloads.
+    """
+    *_, auv_ids, ends, payloads = BATCH_LAYOUT.decode(data)
+    if len(ends) != len(auv_ids) or np.any(np.diff(ends.astype(np.int64), prepend=0) < 0) \
+            or (len(ends) and int(ends[-1]) != len(payloads)):
+        raise ValueError(f'HeadingCommandBatch: {len(auv_ids)} AUVs, payload ends '
+                         f'{ends.tolist()} for {len(payloads)} bytes')
+    starts = [0, *ends[:-1].tolist()]
+    return [(int(auv_id), payloads[start:end].tobytes())
+            for auv_id, start, end in zip(auv_ids.tolist(), starts, ends.tolist())]

@@ -200,9 +200,9 @@ class PlannerNode(Node):
         self.last_step = -1
         self.publisher = self.create_publisher(HeadingCommand, topics.HEADING_COMMAND,
                                                topics.STEPPED_PUBLISHER)
-        self.command_readers: list[Callable[[int, int, float, float], None]] = []
-        """Called with (auv_id, step, heading_rad, speed_mps) of every command published: a
-        simulator in this process takes them without a DDS reader of its own."""
+        self.command_readers: list[Callable[[int, int, float, float, bytes], None]] = []
+        """Called with (auv_id, step, heading_rad, speed_mps, payload) of every command
+        published: a simulator in this process takes them without a DDS reader of its own."""
         self.client = self.create_client(CurrentVelocity, topics.CURRENT_VELOCITY,
                                          qos_profile=topics.SERVICE)
         self.create_timer(RETRY_PERIOD_S, self.retry_requests,
@@ -218,11 +218,12 @@ class PlannerNode(Node):
         """Answer step msg: publish the HeadingCommand on this AUV's topic (terms: the
         gradients and escaping of encode_heading_command), and hand the command to the command
         readers of this process (a simulator hosting this planner)."""
-        self.publisher.publish(encode_heading_command(
+        payload = encode_heading_command(
             stamp=msg.stamp, auv_id=self.auv_id, step=msg.step, heading_rad=heading_rad,
-            speed_mps=speed_mps, **terms))
+            speed_mps=speed_mps, **terms)
+        self.publisher.publish(payload)
         for reader in self.command_readers:
-            reader(self.auv_id, msg.step, heading_rad, speed_mps)
+            reader(self.auv_id, msg.step, heading_rad, speed_mps, payload)
         self.answered += 1
 
     def reject(self, what: str) -> None:

@@ -19,11 +19,16 @@ from pdf_planner.bag import BagError, BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZ
 from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.support.files import DISK_FULL_EXIT
 from pdf_planner.nodes.executors import run_nodes, spin_in_bursts
-from pdf_planner.nodes.topics import SCENE
+from pdf_planner.msgs.heading import decode_command_batch
+from pdf_planner.nodes.topics import (HEADING_COMMAND, HEADING_COMMANDS, SCENE, STEPPED_PUBLISHER,
+                                      auv_namespace)
+from pdf_planner_msgs.msg import HeadingCommandBatch
 from pdf_planner.nodes.visualizer import VisualizerNode
 
 EXCLUDED_TOPICS = frozenset({'/rosout', '/parameter_events'})
 """Topics never recorded: ROS's own log and parameter traffic."""
+
+HEADING_COMMAND_TYPE = 'pdf_planner_msgs/msg/HeadingCommand'
 
 LOG_PERIOD_S = 10.0
 """Wall seconds between the recorder's progress log lines."""
@@ -82,12 +87,19 @@ class Recorder(Node):
             description=f'chunk compression: {" or ".join(sorted(COMPRESSIONS))}'))
         self.declare_parameter('queue_depth', 1000, ParameterDescriptor(
             description='keep-last depth of every subscription'))
+        batched = self.declare_parameter(
+            'batched_commands', Parameter.Type.INTEGER_ARRAY, ParameterDescriptor(
+                description=f'AUVs whose heading commands come in {HEADING_COMMANDS} '
+                            "batches (from the planners in the simulator's process): recorded "
+                            'from there on their /auv_<id>/heading_command topics, which are '
+                            'then not subscribed to; unset: none')).value
         self.visualize = self.declare_parameter('visualize', False, ParameterDescriptor(
             description='also run the visualizer node in this process (its standard-type scene '
                         'topics are recorded; no other process reads every fleet state)')).value
         output = self.get_parameter('output_dir').value or time.strftime(
             'rosbag2_%Y_%m_%d-%H_%M_%S')
         self._wanted = set(topics.value or [])
+        self._batched = {f'{auv_namespace(auv_id)}/{HEADING_COMMAND}' for auv_id in batched or []}
         self._depth = int(self.get_parameter('queue_depth').value)
         if self._depth < 1:
             raise ValueError(f'queue_depth: must be >= 1, got {self._depth}')
@@ -98,6 +110,7 @@ class Recorder(Node):
             chunk_size_bytes=int(self.get_parameter('chunk_size_bytes').value),
             compression=self.get_parameter('compression').value)
         self._ignored: set[str] = set()
+        self._batch_topics: set[str] = set()
         self._bag_closed = False
         self.failure: OSError | None = None
         self._last_record_s = time.monotonic()
@@ -129,7 +142,17 @@ class Recorder(Node):
             return
         for topic, types in self.get_topic_names_and_types():
             if (topic in self._ignored or topic in self.writer.topics or topic in EXCLUDED_TOPICS
+                    or topic in self._batched or topic in self._batch_topics
                     or (self._wanted and topic not in self._wanted)):
+                continue
+            if self._batched and topic == HEADING_COMMANDS:
+                self._batch_topics.add(topic)
+                self.create_subscription(HeadingCommandBatch, topic, self._record_batch,
+                                         subscription_qos(
+                                             [info.qos_profile for info in
+                                              self.get_publishers_info_by_topic(topic)],
+                                             depth=self._depth), raw=True)
+                self.get_logger().info(f'recording the heading commands in {topic}')
                 continue
             publishers = self.get_publishers_info_by_topic(topic)
             if not publishers:
@@ -168,6 +191,29 @@ class Recorder(Node):
         if stamp_ns is None or not 0 <= stamp_ns <= now_ns + STAMP_LEAD_LIMIT_NS:
             return now_ns
         return stamp_ns
+
+    def _record_batch(self, data: bytes) -> None:
+        """Record each command of a HeadingCommandBatch on its AUV's topic, as its planner
+        published it there."""
+        try:
+            commands = decode_command_batch(data)
+        except ValueError as error:
+            self.get_logger().warning(f'dropped a {HEADING_COMMANDS} batch: {error}')
+            return
+        for auv_id, payload in commands:
+            topic = f'{auv_namespace(auv_id)}/{HEADING_COMMAND}'
+            if topic not in self._batched:
+                self.get_logger().warning(f'dropped a batched command of AUV {auv_id}: not in '
+                                          'batched_commands', throttle_duration_sec=10.0)
+                continue
+            if topic not in self.writer.topics and not self._bag_closed:
+                try:
+                    self.writer.add_topic(topic, HEADING_COMMAND_TYPE,
+                                          offered_qos=[STEPPED_PUBLISHER])
+                except BagError as error:
+                    self._ignore(topic, str(error))
+                    continue
+            self._record(topic, payload)
 
     def _record(self, topic: str, data: bytes) -> None:
         self._last_record_s = time.monotonic()

@@ -25,7 +25,7 @@ from pdf_planner.core.vehicle.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.support.files import write_json_atomically
 from pdf_planner.support.progress import ProgressWriter, progress_line
 from pdf_planner.msgs.fleet import encode_fleet_state
-from pdf_planner.msgs.heading import decode_heading_command
+from pdf_planner.msgs.heading import decode_heading_command, encode_command_batch
 from pdf_planner.msgs.mixture import decode_mixture
 from pdf_planner.msgs.time import Stamped, stamp_of
 from pdf_planner.nodes import topics
@@ -33,7 +33,8 @@ from pdf_planner.nodes.executors import run_nodes
 from pdf_planner.nodes.planner import PlannerNode
 from pdf_planner.nodes.planner_group import create_group
 from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
-                                  HeadingCommand, ObstacleDetection, ObstacleMap)
+                                  HeadingCommand, HeadingCommandBatch, ObstacleDetection,
+                                  ObstacleMap)
 
 
 REPLAN_TIMEOUT_S = 300.0
@@ -114,7 +115,10 @@ class SimulatorNode(Node):
         except ValueError as error:
             raise ScenarioError(str(error)) from error
         self.publish_due_s: float | None = None    # wall time the integrated step goes out
-        self.finished = False
+        self.finished = False           # stepped to the end
+        self.concluded = False          # and the last answers, the summary and 'finished' out
+        self.final_deadline_s = math.inf
+        self.run_wall_end_s = math.nan
         self.started = False
         self.collision_count = 0
         self.out_of_step_commands = 0
@@ -140,6 +144,8 @@ class SimulatorNode(Node):
                 self.on_heading, topics.STEPPED, raw=True)
             for auv_id in range(self.auv_count) if auv_id not in self.hosted_ids]
         self.hosted_planners: list[int] = []
+        self.batch: list[tuple[int, bytes]] = []       # (auv_id, payload) since the last batch
+        self.batch_publisher = None
         self.fleet_readers: list[Callable[[bytes], None]] = []
         self.handed_step: bytes | None = None      # the open step, for this process's planners
         self.handing_over = False
@@ -177,10 +183,32 @@ class SimulatorNode(Node):
             raise ScenarioError(f'planner_ids: {sorted(self.hosted_ids)}, but the planners '
                                 f'given are of AUVs {ids}')
         for planner in planners:
-            planner.command_readers.append(self.take_command)
+            planner.command_readers.append(self.take_hosted_command)
             if planner.inputs.on_fleet not in self.fleet_readers:
                 self.fleet_readers.append(planner.inputs.on_fleet)
         self.hosted_planners = ids
+        self.batch_publisher = self.create_publisher(HeadingCommandBatch, topics.HEADING_COMMANDS,
+                                                     topics.STEPPED_PUBLISHER)
+
+    def take_hosted_command(self, auv_id: int, step: int, course_rad: float, speed_mps: float,
+                            payload: bytes) -> None:
+        """A command of a planner of this process: into the step's batch for the recorder (as
+        published, taken or not), then to the barrier (take_command)."""
+        self.batch.append((auv_id, payload))
+        if self.finished:
+            self.conclude_when_answered()
+        else:
+            self.take_command(auv_id, step, course_rad, speed_mps)
+
+    def publish_batch(self, stamp: Stamped) -> None:
+        """Publish the commands this process's planners gave since the last batch, as one
+        HeadingCommandBatch stamped with the step they answered (none: nothing)."""
+        if not self.batch:
+            return
+        ids, payloads = zip(*self.batch)
+        self.batch = []
+        self.batch_publisher.publish(encode_command_batch(
+            stamp=stamp, step=self.step_index, auv_ids=ids, payloads=payloads))
 
     def place(self, setup: MissionSetup) -> None:
         """Take the fleet as deployed (its lockstep starts from the initial headings)."""
@@ -239,6 +267,7 @@ class SimulatorNode(Node):
         """Start once planners are up; mark planners stale past the deadline; log progress."""
         now_s = time.monotonic()
         if self.finished:
+            self.conclude_when_answered()
             return
         if not self.started:
             if self.setup is None:
@@ -321,6 +350,7 @@ class SimulatorNode(Node):
 
     def advance(self) -> None:
         """Integrate one step with the commands gathered, sense, detect collisions, go on."""
+        self.publish_batch(stamp_of(self.time_s))
         step_result = self.setup.integrate(
             course_cmd_rad=self.barrier.course_rad, speed_cmd_mps=self.barrier.speed_mps,
             time_s=self.time_s, dt_s=self.step_s)
@@ -422,16 +452,29 @@ class SimulatorNode(Node):
             stale=self.barrier.stale)
 
     def finish(self) -> None:
-        """Publish the final state, write the summary and stop stepping."""
+        """Publish the final state and stop stepping; conclude once the planners of this
+        process have answered it (conclude_when_answered)."""
         stamp = stamp_of(self.time_s)
         self.clock_publisher.publish(Clock(clock=stamp))
         payload = self.fleet_message(stamp)
         self.fleet_publisher.publish(payload)
         self.finished = True
-        if self.fleet_readers:      # the planners answer it, as those of other processes do
-            self.handed_step = payload
-            if not self.handing_over:
-                self.hand_over()
+        self.run_wall_end_s = time.monotonic()
+        self.final_deadline_s = self.run_wall_end_s + self.step_deadline_s
+        self.handed_step = None
+        for reader in self.fleet_readers:   # they answer it, as planners of other processes do
+            reader(payload)
+        self.conclude_when_answered()
+
+    def conclude_when_answered(self) -> None:
+        """Once every planner of this process has answered the final state (it may wait for
+        the snapshot of that time), or step_deadline_s after it: publish their last batch, then
+        write the summary and report 'finished', on which the runner stops the recorder."""
+        if self.concluded or (len(self.batch) < len(self.hosted_planners)
+                              and time.monotonic() < self.final_deadline_s):
+            return
+        self.publish_batch(stamp_of(self.time_s))
+        self.concluded = True
         self.log_progress(time.monotonic())
         summary = self.write_summary(completed=True)
         if self.progress is not None:
@@ -448,7 +491,8 @@ class SimulatorNode(Node):
         """
         if self.setup is None or self.barrier is None:
             return {'completed': False}
-        wall_s = time.monotonic() - self.run_wall_start_s if self.started else 0.0
+        end_s = self.run_wall_end_s if self.finished else time.monotonic()
+        wall_s = end_s - self.run_wall_start_s if self.started else 0.0
         summary = self.statistics.summary(setup=self.setup, simulated_s=self.time_s,
                                           wall_s=wall_s, stale=self.barrier.stale)
         summary['completed'] = completed
@@ -493,11 +537,11 @@ def main(args: list[str] | None = None) -> None:
         return nodes
 
     def interrupted() -> None:
-        if nodes and not nodes[0].finished:
-            nodes[0].write_summary(completed=False)
+        if nodes and not nodes[0].concluded:
+            nodes[0].write_summary(completed=nodes[0].finished)
 
     run_nodes('simulator', make_nodes, args=args,
-              until=lambda: bool(nodes) and nodes[0].finished, on_interrupt=interrupted)
+              until=lambda: bool(nodes) and nodes[0].concluded, on_interrupt=interrupted)
 
 
 if __name__ == '__main__':

@@ -6,6 +6,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 CLOCK = '/clock'                        # rosgraph_msgs/Clock, owned by the simulator
 FLEET_STATE = '/fleet_state'            # FleetState, one per simulation step
 HEADING_COMMAND = 'heading_command'     # HeadingCommand, relative: /auv_<id>/heading_command
+HEADING_COMMANDS = '/heading_commands'  # HeadingCommandBatch: those of the simulator's planners
 GOAL_PDF = '/goal_pdf'                  # GaussianMixture snapshots, latched
 OBSTACLES = '/obstacles'                # ObstacleMap of every obstacle sensed so far, latched
 COLLISIONS = '/collisions'              # CollisionEvent

@@ -53,6 +53,12 @@ def start_planners(arguments: argparse.Namespace, *, auv_count: int, common: dic
             for name, ids in planner_processes(arguments, auv_count)]
 
 
+def batched_commands(ids: list[int]) -> dict[str, object]:
+    """The recorder's batched_commands parameter: the commands of the planners the simulator
+    hosts come in its batches (none: unset)."""
+    return {'batched_commands': ids} if ids else {}
+
+
 def planner_ids(ids: list[int]) -> dict[str, object]:
     """The simulator's planner_ids parameter for the planners it hosts (none: unset)."""
     return {'planner_ids': ids} if ids else {}
@@ -136,7 +142,8 @@ def run(arguments: argparse.Namespace) -> int:
             nodes.append(start_node('recorder', 'recorder', {
                 **common, 'output_dir': (out / 'bag').resolve(), 'use_sim_time': True,
                 'visualize': True,
-                'live_port': -1 if arguments.live_view is None else arguments.live_view},
+                'live_port': -1 if arguments.live_view is None else arguments.live_view,
+                **batched_commands(hosted_planners(arguments, auv_count))},
                 log_dir=log_dir, keep_fds=keep_fds))
         nodes.append(start_node('current_field', 'current_field', common, log_dir=log_dir,
                                 keep_fds=keep_fds))
