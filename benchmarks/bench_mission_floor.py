@@ -41,10 +41,13 @@ def closed_loop(setup: MissionSetup, planners: list[AuvPlanner], schedule: Mixtu
     collisions = 0
     record: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
     positions = setup.dynamics.positions_m.copy()
-    previous = positions.copy()
     courses = np.zeros(setup.auv_count)
     speeds = np.full(setup.auv_count, setup.speed_mps)
     time_s = setup.start_s
+    # each AUV's peers: the others in id order, as core.planning.fleet_view gives them
+    others = np.array([[peer for peer in range(setup.auv_count) if peer != auv]
+                       for auv in range(setup.auv_count)], dtype=int)
+    previous_peers = [PeerIndex(row) for row in positions[others]]
     for step in range(steps):
         if record_every and step % record_every == 0:
             record.append((time_s, positions.copy(), setup.active.copy(),
@@ -56,10 +59,10 @@ def closed_loop(setup: MissionSetup, planners: list[AuvPlanner], schedule: Mixtu
         currents = model.predict(positions, time_s)
         steered = np.where(setup.active[:, None], positions, np.nan)
         escaping = np.zeros(setup.auv_count, dtype=bool)
+        peers = [PeerIndex(row) for row in positions[others]]
         for auv, planner in enumerate(planners):
-            others = np.delete(np.arange(setup.auv_count), auv)
-            decision = planner.step(positions[auv], time_s, peers=PeerIndex(positions[others]),
-                                    previous_peers=PeerIndex(previous[others]),
+            decision = planner.step(positions[auv], time_s, peers=peers[auv],
+                                    previous_peers=previous_peers[auv],
                                     current_mps=currents[auv], steered_by_id=steered)
             courses[auv] = decision.heading_rad
             escaping[auv] = decision.escaping
@@ -73,7 +76,7 @@ def closed_loop(setup: MissionSetup, planners: list[AuvPlanner], schedule: Mixtu
             polygons = [setup.obstacle_polygons[i] for i in np.flatnonzero(setup.sensor.known)]
             for planner in planners:
                 planner.set_obstacles(polygons)
-        previous = positions
+        previous_peers = peers
         positions = setup.dynamics.positions_m.copy()
         time_s += step_s
     if record_every:
