@@ -114,6 +114,42 @@ def test_total_gradient_is_the_sum_and_heading_is_its_descent():
     np.testing.assert_allclose(heading, -total / np.linalg.norm(total))
 
 
+@pytest.mark.parametrize('attraction', ['paper', 'log_density', 'goals'])
+def test_evaluate_equals_the_term_by_term_methods_bit_for_bit(attraction):
+    """The compiled evaluate gives exactly the terms of the separate methods and their sum in
+    the order attraction, obstacle, repulsion, flow (the trajectories must not change)."""
+    field = field_with(attraction=attraction)
+    field.set_goal(np.array([31000.0, 41000.0]))
+    peers = PeerIndex(np.array([[36000.0, 20000.0], [45000.0, 26000.0]]))
+    previous = PeerIndex(np.array([[35000.0, 21000.0], [44000.0, 27000.0]]))
+    current = np.array([0.3, -0.1])
+    for point in (np.array([38500.0, 22000.0]), np.array([45000.0, 25000.0]),
+                  np.array([1000.0, 81000.0])):
+        terms = field.evaluate(point, peers=peers, previous_peers=previous, current_mps=current)
+        attraction_value, attraction_gradient = field.attraction(point, previous)
+        obstacle_value, obstacle_gradient = field.obstacle(point)
+        repulsion_value, repulsion_gradient = field.repulsion(point, peers)
+        flow_gradient = field.flow_gradient(current)
+        assert (terms.attraction, terms.obstacle, terms.repulsion) == (
+            attraction_value, obstacle_value, repulsion_value)
+        for got, expected in ((terms.attraction_gradient, attraction_gradient),
+                              (terms.obstacle_gradient, obstacle_gradient),
+                              (terms.repulsion_gradient, repulsion_gradient),
+                              (terms.flow_gradient, flow_gradient),
+                              (terms.gradient, attraction_gradient + obstacle_gradient
+                               + repulsion_gradient + flow_gradient)):
+            np.testing.assert_array_equal(got, expected)
+        assert terms.heading_rad == math.atan2(-terms.gradient[1], -terms.gradient[0])
+
+
+def test_heading_is_none_where_the_gradient_vanishes():
+    field = PotentialField(params(energy_weight=0.0), Roi(length_x_m=40000.0,
+                                                          length_y_m=40000.0))
+    terms = field.evaluate(np.array([20000.0, 20000.0]), peers=NOBODY, previous_peers=NOBODY,
+                           current_mps=np.zeros(2))
+    assert not np.any(terms.gradient) and terms.heading_rad is None
+
+
 def test_repulsive_potential_vanishes_at_the_influence_distance():
     value, slope = np.array([repulsive_potential(distance, 200.0, 5000.0)
                              for distance in (4999.0, 5000.0, 5001.0, 2000.0)]).T

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
 from typing import NamedTuple, Sequence
 
 import numpy as np
@@ -343,9 +342,9 @@ class PeerIndex:
         return self.positions_m
 
 
-@dataclass(frozen=True)
-class PotentialTerms:
-    """Values and gradients [1/m] of the terms of eq. 21 at one AUV position."""
+class PotentialTerms(NamedTuple):
+    """Values and gradients [1/m] of the terms of eq. 21 at one AUV position (a named tuple:
+    the planners build one per step)."""
 
     attraction: float              # w_f U_att = -w_f pi~ (eqs. 13-15)
     obstacle: float                # U_obs, obstacles and ROI walls (eqs. 16-17)
@@ -354,20 +353,9 @@ class PotentialTerms:
     obstacle_gradient: np.ndarray
     repulsion_gradient: np.ndarray
     flow_gradient: np.ndarray      # grad (w_E phi~) = -w_E v / (V r)
-
-    @cached_property
-    def gradient(self) -> np.ndarray:
-        """grad U of eq. 21 [1/m]."""
-        return (self.attraction_gradient + self.obstacle_gradient + self.repulsion_gradient
-                + self.flow_gradient)
-
-    @property
-    def heading_rad(self) -> float | None:
-        """Eq. 22: direction of -grad U (ENU, 0 = +x), None where the gradient vanishes."""
-        gradient = self.gradient
-        if not (gradient[0] or gradient[1]):
-            return None
-        return math.atan2(-gradient[1], -gradient[0])
+    gradient: np.ndarray           # grad U of eq. 21: the sum of the four
+    heading_rad: float | None      # eq. 22: direction of -grad U (ENU, 0 = +x), None where
+    #                                the gradient vanishes
 
 
 class PotentialField:
@@ -512,31 +500,41 @@ class PotentialField:
             current_mps: (2,) current velocity v(x_j, t_k) [m/s] (eq. 20).
         """
         point = np.asarray(point, dtype=float)
-        mixture, obstacles, goal, _ = self._terms_inputs
+        mixture, obstacles, goal, inputs = self._terms_inputs
         if mixture is not self.mixture or obstacles is not self.obstacles or goal != self.goal:
-            self._terms_inputs = (self.mixture, self.obstacles, self.goal, (
-                *self._mixture_arrays(), self.area_m2, *self._cutout(), *self._far_field(),
-                *self._obstacle_arrays(), self.params.auv_influence_m))
-        terms = _terms_at(
+            params = self.params
+            inputs = (-params.energy_weight / (params.speed_mps * params.fov_radius_m),
+                      *self._mixture_arrays(), self.area_m2, *self._cutout(),
+                      *self._far_field(), *self._obstacle_arrays(), params.auv_influence_m)
+            self._terms_inputs = (self.mixture, self.obstacles, self.goal, inputs)
+        attraction, obstacle, repulsion, gradients = _terms_at(
             point[0], point[1], previous_peers.around(point, self._cutout_reach_m),
-            peers.around(point, self.params.auv_influence_m), *self._terms_inputs[3])
-        return PotentialTerms(
-            attraction=terms[0], obstacle=terms[1], repulsion=terms[2],
-            attraction_gradient=np.array(terms[3:5]), obstacle_gradient=np.array(terms[5:7]),
-            repulsion_gradient=np.array(terms[7:9]), flow_gradient=self.flow_gradient(current_mps))
+            peers.around(point, self.params.auv_influence_m), float(current_mps[0]),
+            float(current_mps[1]), *inputs)
+        attraction_gradient, obstacle_gradient, repulsion_gradient, flow_gradient, gradient = \
+            gradients
+        gradient_x, gradient_y = gradient.tolist()
+        heading = (math.atan2(-gradient_y, -gradient_x) if gradient_x or gradient_y
+                   else None)
+        return PotentialTerms(attraction, obstacle, repulsion, attraction_gradient,
+                              obstacle_gradient, repulsion_gradient, flow_gradient, gradient,
+                              heading)
 
 
 @njit(cache=True)
-def _terms_at(x: float, y: float, previous: np.ndarray, peers: np.ndarray, weight: float,
-              means: np.ndarray, precisions: np.ndarray, scales: np.ndarray,
-              weights: np.ndarray, area_m2: float, fov_radius_m: float, smoothing_m: float,
-              hard: bool, mode: int, pull: float, goal_x: float, goal_y: float,
-              arrival_m: float, starts: np.ndarray, edges: np.ndarray, lengths2: np.ndarray,
-              normals: np.ndarray, bounds: np.ndarray, centres: np.ndarray, radii: np.ndarray,
-              length_x_m: float, length_y_m: float, gain: float, obstacle_influence_m: float,
-              auv_radius_m: float, auv_influence_m: float) -> tuple:
-    """PotentialField.evaluate's attraction, obstacle and repulsion terms: values, then
-    gradients (x, y each), in one compiled call."""
+def _terms_at(x: float, y: float, previous: np.ndarray, peers: np.ndarray, current_x: float,
+              current_y: float, flow_scale: float, weight: float, means: np.ndarray,
+              precisions: np.ndarray, scales: np.ndarray, weights: np.ndarray, area_m2: float,
+              fov_radius_m: float, smoothing_m: float, hard: bool, mode: int, pull: float,
+              goal_x: float, goal_y: float, arrival_m: float, starts: np.ndarray,
+              edges: np.ndarray, lengths2: np.ndarray, normals: np.ndarray, bounds: np.ndarray,
+              centres: np.ndarray, radii: np.ndarray, length_x_m: float, length_y_m: float,
+              gain: float, obstacle_influence_m: float, auv_radius_m: float,
+              auv_influence_m: float) -> tuple:
+    """PotentialField.evaluate's terms in one compiled call: the attraction, obstacle and
+    repulsion values, then a (5, 2) array of the attraction, obstacle, repulsion and flow
+    gradients (flow_scale times the current) and their sum, added in that order as
+    PotentialField's term-by-term methods would."""
     attraction, attraction_x, attraction_y = _attraction_at(
         x, y, previous, weight, area_m2, means, precisions, scales, weights, length_x_m,
         length_y_m, fov_radius_m, smoothing_m, hard, mode, pull, goal_x, goal_y, arrival_m)
@@ -544,8 +542,15 @@ def _terms_at(x: float, y: float, previous: np.ndarray, peers: np.ndarray, weigh
         x, y, starts, edges, lengths2, normals, bounds, centres, radii, length_x_m, length_y_m,
         gain, obstacle_influence_m, auv_radius_m)
     repulsion, repulsion_x, repulsion_y = _repulsion_at(x, y, peers, gain, auv_influence_m)
-    return (attraction, obstacle, repulsion, attraction_x, attraction_y, obstacle_x,
-            obstacle_y, repulsion_x, repulsion_y)
+    gradients = np.empty((5, 2))
+    gradients[0, 0], gradients[0, 1] = attraction_x, attraction_y
+    gradients[1, 0], gradients[1, 1] = obstacle_x, obstacle_y
+    gradients[2, 0], gradients[2, 1] = repulsion_x, repulsion_y
+    gradients[3, 0], gradients[3, 1] = flow_scale * current_x, flow_scale * current_y
+    for axis in range(2):
+        gradients[4, axis] = (gradients[0, axis] + gradients[1, axis] + gradients[2, axis]
+                              + gradients[3, axis])
+    return attraction, obstacle, repulsion, gradients
 
 
 def compile_kernels() -> None:
