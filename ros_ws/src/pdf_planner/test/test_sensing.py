@@ -7,9 +7,13 @@ import math
 import numpy as np
 import pytest
 
+from scipy.spatial import cKDTree
+
+from pdf_planner.core.geometry.polygons import ConvexPolygons
 from pdf_planner.core.scenario import Roi, default_scenario_path, load_scenario
 from pdf_planner.core.vehicle.sensing import (AUV, BOUNDARY, OBSTACLE, CollisionEvent,
-                                              CollisionMonitor, ObstacleSensor)
+                                              CollisionMonitor, ObstacleSensor, _near_boxes,
+                                              _near_pairs)
 
 ROI = Roi(length_x_m=100.0, length_y_m=100.0)
 SQUARE = np.array([[10.0, 10.0], [20.0, 10.0], [20.0, 20.0], [10.0, 20.0]])
@@ -104,6 +108,73 @@ def test_events_are_frozen():
     event = CollisionEvent(kind=AUV, auv=0, other=1, distance_m=1.0)
     with pytest.raises(dataclasses.FrozenInstanceError):
         event.auv = 3
+
+
+def reference_found(positions, active, polygons, roi, collision_distance_m, auv_radius_m):
+    """CollisionMonitor.check's conditions as plain numpy: every polygon, pair and AUV."""
+    shapes = ConvexPolygons(polygons)
+    indices = np.flatnonzero(active)
+    points = positions[indices]
+    found = {}
+    for row, point in enumerate(points):
+        if len(polygons):
+            signed = shapes.signed_distances(point)[0]
+            for obstacle in np.flatnonzero(signed < auv_radius_m):
+                found[(OBSTACLE, int(indices[row]), int(obstacle))] = float(signed[obstacle])
+    if len(points) > 1:
+        for first, second in cKDTree(points).query_pairs(collision_distance_m):
+            gap = float(np.hypot(*(points[first] - points[second])))
+            if gap < collision_distance_m:
+                found[(AUV, int(indices[min(first, second)]),
+                       int(indices[max(first, second)]))] = gap
+    limit = np.array([roi.length_x_m, roi.length_y_m])
+    outside = np.maximum(np.maximum(-points, points - limit), 0.0)
+    for row in np.flatnonzero(~roi.contains(points)):
+        found[(BOUNDARY, int(indices[row]), -1)] = float(np.hypot(*outside[row]))
+    return found
+
+
+def test_the_screened_check_reports_exactly_what_the_plain_conditions_give():
+    """Random walks through obstacles, the walls and each other: the same onsets and the same
+    distances, bit for bit, as the conditions evaluated everywhere."""
+    rng = np.random.default_rng(3)
+    monitor = CollisionMonitor([SQUARE, DIAMOND], ROI, collision_distance_m=6.0,
+                               auv_radius_m=2.0)
+    positions = rng.uniform(-5.0, 105.0, size=(8, 2))
+    ongoing = set()
+    onsets = 0
+    for _ in range(400):
+        positions = positions + rng.normal(0.0, 3.0, size=positions.shape)
+        positions = np.clip(positions, -10.0, 110.0)
+        active = rng.uniform(size=len(positions)) < 0.9
+        found = reference_found(positions, active, [SQUARE, DIAMOND], ROI, 6.0, 2.0)
+        expected = [CollisionEvent(kind=kind, auv=auv, other=other, distance_m=distance)
+                    for (kind, auv, other), distance in sorted(found.items())
+                    if (kind, auv, other) not in ongoing]
+        ongoing = set(found)
+        events = monitor.check(positions, active)
+        assert events == expected
+        onsets += len(events)
+    assert onsets > 50
+
+
+def test_the_screens_pass_every_case_within_range_and_none_well_beyond():
+    low, high = np.array([[10.0, 10.0]]), np.array([[20.0, 20.0]])
+    every = np.ones(1, dtype=bool)
+    one = np.ones(1, dtype=bool)
+    for offset in (0.0, 3.0, 5.0, 5.0 * (1.0 + 1e-9)):
+        assert _near_boxes(np.array([[20.0 + offset, 15.0]]), one, low, high, every, 5.0) == (
+            offset <= 5.0 * (1.0 + 1e-9))
+        corner = 20.0 + offset / math.sqrt(2.0)
+        assert _near_boxes(np.array([[corner, corner]]), one, low, high, every, 5.0)
+    assert not _near_boxes(np.array([[25.001, 15.0]]), one, low, high, every, 5.0)
+    assert not _near_boxes(np.array([[15.0, 15.0]]), np.zeros(1, dtype=bool), low, high, every,
+                           5.0)
+    assert not _near_boxes(np.array([[15.0, 15.0]]), one, low, high, ~every, 5.0)
+    pair = np.array([[0.0, 0.0], [3.0, 4.0]])
+    assert _near_pairs(pair, np.ones(2, dtype=bool), 5.0)
+    assert not _near_pairs(pair, np.ones(2, dtype=bool), 4.999)
+    assert not _near_pairs(pair, np.array([True, False]), 5.0)
 
 
 def test_the_paper_monitor_loads_and_sees_the_start_line_clear():

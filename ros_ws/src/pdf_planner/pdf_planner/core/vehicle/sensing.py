@@ -5,6 +5,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 from pdf_planner.core.geometry.polygons import ConvexPolygons, validate_convex_polygon
@@ -16,6 +17,10 @@ AUV = 'auv'
 """Event kind: two AUVs closer than the collision distance."""
 BOUNDARY = 'boundary'
 """Event kind: an AUV outside the ROI W."""
+
+SCREEN_MARGIN = 1e-6
+"""The compiled screens (_near_boxes, _near_pairs) widen their ranges by this fraction, so that
+they pass every case the exact numpy tests could accept, whatever their rounding."""
 
 
 @dataclass(frozen=True)
@@ -68,12 +73,72 @@ class _Obstacles:
         self.shapes = ConvexPolygons(checked)
         self._low = np.array([p.min(axis=0) for p in checked]).reshape(-1, 2)
         self._high = np.array([p.max(axis=0) for p in checked]).reshape(-1, 2)
+        self.every = np.ones(self.count, dtype=bool)
+
+    def near(self, positions: np.ndarray, rows: np.ndarray, columns: np.ndarray,
+             range_m: float) -> bool:
+        """Whether a position of the rows (True) may lie within range_m of the bounding box of
+        one of the columns (True): _near_boxes."""
+        return _near_boxes(positions, rows, self._low, self._high, columns, range_m)
 
     def box_distances(self, positions: np.ndarray) -> np.ndarray:
         """(n, P) distances [m] from each position to each polygon's bounding box (<= true)."""
         outside = np.maximum(np.maximum(self._low[None] - positions[:, None],
                                         positions[:, None] - self._high[None]), 0.0)
         return np.hypot(outside[..., 0], outside[..., 1])
+
+
+@njit(cache=True)
+def _near_boxes(positions: np.ndarray, rows: np.ndarray, low: np.ndarray, high: np.ndarray,
+                columns: np.ndarray, range_m: float) -> bool:
+    """Whether a position of the rows (True) may lie within range_m of a bounding box of the
+    columns (True): a compiled screen before _Obstacles.box_distances, squared distances
+    against a range widened by SCREEN_MARGIN (no square root, no (n, P) temporaries)."""
+    reach = range_m * (1.0 + SCREEN_MARGIN)
+    for row in range(positions.shape[0]):
+        if not rows[row]:
+            continue
+        for box in range(low.shape[0]):
+            if not columns[box]:
+                continue
+            outside_x = max(max(low[box, 0] - positions[row, 0],
+                                positions[row, 0] - high[box, 0]), 0.0)
+            outside_y = max(max(low[box, 1] - positions[row, 1],
+                                positions[row, 1] - high[box, 1]), 0.0)
+            if outside_x * outside_x + outside_y * outside_y <= reach * reach:
+                return True
+    return False
+
+
+@njit(cache=True)
+def _near_pairs(positions: np.ndarray, rows: np.ndarray, range_m: float) -> bool:
+    """Whether two positions of the rows (True) may be within range_m of each other: a compiled
+    screen before the k-d tree's pair query, with SCREEN_MARGIN as in _near_boxes."""
+    reach = range_m * (1.0 + SCREEN_MARGIN)
+    count = positions.shape[0]
+    for first in range(count):
+        if not rows[first]:
+            continue
+        for second in range(first + 1, count):
+            if not rows[second]:
+                continue
+            offset_x = positions[first, 0] - positions[second, 0]
+            offset_y = positions[first, 1] - positions[second, 1]
+            if offset_x * offset_x + offset_y * offset_y <= reach * reach:
+                return True
+    return False
+
+
+@njit(cache=True)
+def _any_outside(positions: np.ndarray, rows: np.ndarray, length_x_m: float,
+                 length_y_m: float) -> bool:
+    """Whether a position of the rows (True) lies outside W = [0, L1] x [0, L2] (the complement
+    of Roi.contains)."""
+    for row in range(positions.shape[0]):
+        if rows[row] and not (positions[row, 0] >= 0.0 and positions[row, 0] <= length_x_m
+                              and positions[row, 1] >= 0.0 and positions[row, 1] <= length_y_m):
+            return True
+    return False
 
 
 def _positions(positions: np.ndarray) -> np.ndarray:
@@ -119,6 +184,9 @@ class ObstacleSensor:
         positions = _positions(positions)
         unknown = np.flatnonzero(~self._known)
         if len(unknown) == 0 or len(positions) == 0:
+            return []
+        if not self._obstacles.near(positions, np.ones(len(positions), dtype=bool), ~self._known,
+                                    self.sensing_range_m):
             return []
         near = self._obstacles.box_distances(positions)[:, unknown] <= self.sensing_range_m
         candidates = np.flatnonzero(near.any(axis=1))
@@ -167,27 +235,35 @@ class CollisionMonitor:
             active: (n,) bool; inactive AUVs are ignored (a condition of theirs ends).
         """
         positions = _positions(positions)
-        indices = np.flatnonzero(np.asarray(active, dtype=bool))
-        points = positions[indices]
+        active = np.asarray(active, dtype=bool)
+        obstacles, roi = self._obstacles, self.roi
+        obstacle_near = obstacles.near(positions, active, obstacles.every, self.auv_radius_m)
+        auv_near = _near_pairs(positions, active, self.collision_distance_m)
+        outside = _any_outside(positions, active, roi.length_x_m, roi.length_y_m)
+        if not (obstacle_near or auv_near or outside or self._ongoing):
+            return []
         found: dict[tuple[str, int, int], float] = {}
-        if self._obstacles.count and len(points):
-            near = self._obstacles.box_distances(points) <= self.auv_radius_m
+        indices = np.flatnonzero(active)
+        points = positions[indices]
+        if obstacle_near and len(points):
+            near = obstacles.box_distances(points) <= self.auv_radius_m
             for row in np.flatnonzero(near.any(axis=1)):
-                signed = self._obstacles.shapes.signed_distances(points[row])[0]
+                signed = obstacles.shapes.signed_distances(points[row])[0]
                 for obstacle in np.flatnonzero(signed < self.auv_radius_m):
                     found[(OBSTACLE, int(indices[row]), int(obstacle))] = float(signed[obstacle])
-        if len(points) > 1:
+        if auv_near and len(points) > 1:
             pairs = cKDTree(points).query_pairs(self.collision_distance_m, output_type='ndarray')
             for first, second in pairs:
                 gap = float(np.hypot(*(points[first] - points[second])))
                 if gap < self.collision_distance_m:
                     found[(AUV, int(indices[min(first, second)]),
                            int(indices[max(first, second)]))] = gap
-        limit = np.array([self.roi.length_x_m, self.roi.length_y_m])
-        outside = np.maximum(np.maximum(-points, points - limit), 0.0)
-        excess = np.hypot(outside[:, 0], outside[:, 1])
-        for row in np.flatnonzero(~self.roi.contains(points)):
-            found[(BOUNDARY, int(indices[row]), -1)] = float(excess[row])
+        if outside:
+            limit = np.array([roi.length_x_m, roi.length_y_m])
+            outside_by = np.maximum(np.maximum(-points, points - limit), 0.0)
+            excess = np.hypot(outside_by[:, 0], outside_by[:, 1])
+            for row in np.flatnonzero(~roi.contains(points)):
+                found[(BOUNDARY, int(indices[row]), -1)] = float(excess[row])
         events = [CollisionEvent(kind=kind, auv=auv, other=other, distance_m=distance)
                   for (kind, auv, other), distance in sorted(found.items())
                   if (kind, auv, other) not in self._ongoing]
