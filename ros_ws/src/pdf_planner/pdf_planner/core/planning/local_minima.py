@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -82,9 +82,8 @@ def flood_exit(values: np.ndarray, start: tuple[int, int], *,
     return None
 
 
-@dataclass(frozen=True)
-class EscapeAction:
-    """What the escape decides at one step."""
+class EscapeAction(NamedTuple):
+    """What the escape decides at one step (a named tuple: built at every step)."""
 
     heading_rad: float | None      # heading overriding eq. 22, None to follow -grad U
     stuck: bool                    # a local minimum was detected at this step
@@ -154,6 +153,7 @@ class LocalMinimumEscape:
         self._step_sum = 0.0
         self._gradient_sums = (0.0, 0.0, 0.0, 0.0)     # attraction x, y, obstacle x, y
         self._count = 0
+        self._means: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _record(self, point: np.ndarray, attraction: np.ndarray, obstacle: np.ndarray) -> None:
         size = self.params.window_steps
@@ -176,14 +176,20 @@ class LocalMinimumEscape:
         self._positions[count % (size + 1)] = (x, y)
         self._samples[count % size] = (step, ax, ay, ox, oy)
         self._count += 1
+        self._means = None
 
     def _window_means(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Centroid of the window's positions and means of its attraction and obstacle
-        gradients."""
-        size = self.params.window_steps
-        sums = self._gradient_sums
-        return (np.array(self._position_sum) / (size + 1), np.array(sums[:2]) / size,
-                np.array(sums[2:]) / size)
+        gradients, kept until the next sample (the stuck test and the loiter's holding test
+        both read them at a step)."""
+        if self._means is None:
+            size = self.params.window_steps
+            sum_x, sum_y = self._position_sum
+            sum_ax, sum_ay, sum_ox, sum_oy = self._gradient_sums
+            self._means = (np.array((sum_x / (size + 1), sum_y / (size + 1))),
+                           np.array((sum_ax / size, sum_ay / size)),
+                           np.array((sum_ox / size, sum_oy / size)))
+        return self._means
 
     def _no_progress(self, field: PotentialField) -> bool:
         """Whether the window is full and the AUV's net displacement over it is below

@@ -3,8 +3,7 @@ and, on station, a loiter (core.loiter)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import numpy as np
 
@@ -21,9 +20,8 @@ from pdf_planner.core.scenario import Roi, Scenario
 from pdf_planner.core.vehicle.dynamics import wrap_angle
 
 
-@dataclass(frozen=True)
-class HeadingDecision:
-    """The planner's answer at one step."""
+class HeadingDecision(NamedTuple):
+    """The planner's answer at one step (a named tuple: built at every step)."""
 
     heading_rad: float             # commanded course, ENU (0 = +x, CCW positive)
     terms: PotentialTerms          # the eq.-21 terms at the AUV

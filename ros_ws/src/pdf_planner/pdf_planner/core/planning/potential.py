@@ -507,24 +507,22 @@ class PotentialField:
                       *self._mixture_arrays(), self.area_m2, *self._cutout(),
                       *self._far_field(), *self._obstacle_arrays(), params.auv_influence_m)
             self._terms_inputs = (self.mixture, self.obstacles, self.goal, inputs)
-        attraction, obstacle, repulsion, gradients = _terms_at(
+        gradients = np.empty((5, 2))
+        attraction, obstacle, repulsion, gradient_x, gradient_y = _terms_at(
             point[0], point[1], previous_peers.around(point, self._cutout_reach_m),
             peers.around(point, self.params.auv_influence_m), float(current_mps[0]),
-            float(current_mps[1]), *inputs)
-        attraction_gradient, obstacle_gradient, repulsion_gradient, flow_gradient, gradient = \
-            gradients
-        gradient_x, gradient_y = gradient.tolist()
+            float(current_mps[1]), gradients, *inputs)
         heading = (math.atan2(-gradient_y, -gradient_x) if gradient_x or gradient_y
                    else None)
-        return PotentialTerms(attraction, obstacle, repulsion, attraction_gradient,
-                              obstacle_gradient, repulsion_gradient, flow_gradient, gradient,
-                              heading)
+        return PotentialTerms(attraction, obstacle, repulsion, gradients[0], gradients[1],
+                              gradients[2], gradients[3], gradients[4], heading)
 
 
 @njit(cache=True)
 def _terms_at(x: float, y: float, previous: np.ndarray, peers: np.ndarray, current_x: float,
-              current_y: float, flow_scale: float, weight: float, means: np.ndarray,
-              precisions: np.ndarray, scales: np.ndarray, weights: np.ndarray, area_m2: float,
+              current_y: float, gradients: np.ndarray, flow_scale: float, weight: float,
+              means: np.ndarray, precisions: np.ndarray, scales: np.ndarray,
+              weights: np.ndarray, area_m2: float,
               fov_radius_m: float, smoothing_m: float, hard: bool, mode: int, pull: float,
               goal_x: float, goal_y: float, arrival_m: float, starts: np.ndarray,
               edges: np.ndarray, lengths2: np.ndarray, normals: np.ndarray, bounds: np.ndarray,
@@ -532,9 +530,10 @@ def _terms_at(x: float, y: float, previous: np.ndarray, peers: np.ndarray, curre
               gain: float, obstacle_influence_m: float, auv_radius_m: float,
               auv_influence_m: float) -> tuple:
     """PotentialField.evaluate's terms in one compiled call: the attraction, obstacle and
-    repulsion values, then a (5, 2) array of the attraction, obstacle, repulsion and flow
-    gradients (flow_scale times the current) and their sum, added in that order as
-    PotentialField's term-by-term methods would."""
+    repulsion values and the total gradient (x, y) returned; the rows of gradients (5, 2)
+    filled with the attraction, obstacle, repulsion and flow gradients (flow_scale times the
+    current) and their sum, added in that order as PotentialField's term-by-term methods
+    would."""
     attraction, attraction_x, attraction_y = _attraction_at(
         x, y, previous, weight, area_m2, means, precisions, scales, weights, length_x_m,
         length_y_m, fov_radius_m, smoothing_m, hard, mode, pull, goal_x, goal_y, arrival_m)
@@ -542,7 +541,6 @@ def _terms_at(x: float, y: float, previous: np.ndarray, peers: np.ndarray, curre
         x, y, starts, edges, lengths2, normals, bounds, centres, radii, length_x_m, length_y_m,
         gain, obstacle_influence_m, auv_radius_m)
     repulsion, repulsion_x, repulsion_y = _repulsion_at(x, y, peers, gain, auv_influence_m)
-    gradients = np.empty((5, 2))
     gradients[0, 0], gradients[0, 1] = attraction_x, attraction_y
     gradients[1, 0], gradients[1, 1] = obstacle_x, obstacle_y
     gradients[2, 0], gradients[2, 1] = repulsion_x, repulsion_y
@@ -550,7 +548,7 @@ def _terms_at(x: float, y: float, previous: np.ndarray, peers: np.ndarray, curre
     for axis in range(2):
         gradients[4, axis] = (gradients[0, axis] + gradients[1, axis] + gradients[2, axis]
                               + gradients[3, axis])
-    return attraction, obstacle, repulsion, gradients
+    return attraction, obstacle, repulsion, gradients[4, 0], gradients[4, 1]
 
 
 def compile_kernels() -> None:
