@@ -14,6 +14,8 @@ import numpy as np
 
 from pdf_planner.core.detection.coverage import CoverageModel
 from pdf_planner.core.ocean.network import TrainbrOptions, train_trainbr, training_set
+from pdf_planner.core.planning import planner as planner_kernels
+from pdf_planner.core.simulation import mission as mission_kernels
 from pdf_planner.core.simulation.mission import MissionSetup
 from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.ocean.source import ocean_from_scenario
@@ -113,6 +115,11 @@ def main() -> None:
                              seed=settings.init_seed, data_source='floor benchmark')
     trained_s = time.perf_counter() - began
 
+    began = time.perf_counter()
+    planner_kernels.compile_kernels()       # as the planner and simulator nodes before a step
+    mission_kernels.compile_kernels()
+    kernels_s = time.perf_counter() - began
+
     setup = MissionSetup.from_scenario(scenario)
     first = AuvPlanner.from_scenario(scenario, auv_id=0)     # its goals serve every planner
     planners = [first] + [AuvPlanner.from_scenario(scenario, auv_id=auv, goals=first.goals)
@@ -130,9 +137,10 @@ def main() -> None:
     print(f'scenario {scenario.name}: {setup.auv_count} AUVs, {steps} steps')
     print(f'optimization           {optimized_s:8.2f} s')
     print(f'current-model training {trained_s:8.2f} s')
+    print(f'kernel loading         {kernels_s:8.2f} s')
     print(f'closed loop            {loop_s:8.2f} s  ({1e6 * loop_s / steps:.0f} us/step, '
           f'real-time factor {simulated_s / loop_s:.0f})')
-    print(f'total                  {optimized_s + trained_s + loop_s:8.2f} s')
+    print(f'total                  {optimized_s + trained_s + kernels_s + loop_s:8.2f} s')
     print(f'energy total           {setup.dynamics.energy.sum():.4g} m^2/s, '
           f'{int(setup.sensor.known.sum())} obstacles sensed')
     if profiler:
