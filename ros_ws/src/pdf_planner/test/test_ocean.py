@@ -1,6 +1,8 @@
 """Tests of the synthetic ground-truth ocean (the shelf flow) and of how a scenario names it."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -49,6 +51,37 @@ def test_scalar_and_array_times_agree_and_tide_has_m2_period():
     period = ShelfFlowParams().tide_period_s
     np.testing.assert_allclose(ocean.velocity(points, 1000.0 + period), at_array, atol=1e-12)
     assert np.abs(ocean.velocity(points, 1000.0 + period / 2) - at_array).max() > 0.1
+
+
+def numpy_velocity_at(ocean: SyntheticShelfOcean, points: np.ndarray, time_s: float) -> np.ndarray:
+    """The shelf flow at one time in plain numpy, term by term (the compiled path's
+    reference)."""
+    p = ocean.params
+    offshore = (points - ocean._centre) @ ocean._cross
+    speed = p.mean_speed_mps * (1.0 + p.mean_shear_fraction * np.tanh(
+        offshore * ocean._inv_half_width))
+    result = speed[:, None] * ocean._along
+    phase = ocean._omega * np.asarray(time_s) - ocean._tide_phase
+    result += math.cos(phase) * ocean._tide_major + math.sin(phase) * ocean._tide_minor
+    offset = points[:, None, :] - (ocean._eddy_start + time_s * ocean._eddy_drift)
+    weight = ocean._eddy_gain * np.exp(
+        0.5 - (offset * offset).sum(axis=2) * ocean._eddy_half_inv_r2)
+    swirl = np.einsum('nk,nki->ni', weight, offset)
+    result[:, 0] -= swirl[:, 1]
+    result[:, 1] += swirl[:, 0]
+    return result
+
+
+@pytest.mark.parametrize('eddies', [0, 1, 3, 6])
+def test_the_compiled_flow_at_one_time_equals_numpy_bit_for_bit(eddies):
+    ocean = SyntheticShelfOcean(length_x_m=L1, length_y_m=L2, seed=eddies,
+                                params=ShelfFlowParams(eddy_count=eddies))
+    rng = np.random.default_rng(eddies)
+    for time_s in (0.0, 1234.5, 32400.0):
+        for count in (1, 12, 400):
+            points = rng.uniform([-5000.0, -5000.0], [L1 + 5000.0, L2 + 5000.0], (count, 2))
+            np.testing.assert_array_equal(ocean.velocity(points, time_s),
+                                          numpy_velocity_at(ocean, points, time_s))
 
 
 def test_synthetic_flow_is_divergence_free():

@@ -6,6 +6,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from pdf_planner.core.ocean.field import points_and_times
 from pdf_planner.core.scenario.settings import ShelfFlowParams
@@ -77,21 +78,28 @@ class SyntheticShelfOcean:
         return {'source': 'synthetic', 'description': self.describe()}
 
     def velocity(self, points: np.ndarray, t: float | np.ndarray) -> np.ndarray:
-        """Current [m/s] (N, 2) at points (N, 2) [m] at times t [s], scalar or (N,)."""
+        """Current [m/s] (N, 2) at points (N, 2) [m] at times t [s], scalar or (N,).
+
+        At one time (the simulator's every step) the mean current's shear and the tide are
+        evaluated here and the rest by _flow_at_time; at per-point times all in numpy."""
         points, times = points_and_times(points, t)
         p = self.params
         offshore = (points - self._centre) @ self._cross
-        speed = p.mean_speed_mps * (
-            1.0 + p.mean_shear_fraction * np.tanh(offshore * self._inv_half_width))
-        result = speed[:, None] * self._along
+        shear = np.tanh(offshore * self._inv_half_width)
         phase = self._omega * times - self._tide_phase
         if times.ndim == 0:
-            result += math.cos(phase) * self._tide_major + math.sin(phase) * self._tide_minor
-            centres = self._eddy_start + float(times) * self._eddy_drift
-        else:
-            result += (np.cos(phase)[:, None] * self._tide_major
-                       + np.sin(phase)[:, None] * self._tide_minor)
-            centres = self._eddy_start + times[:, None, None] * self._eddy_drift
+            cosine, sine = math.cos(phase), math.sin(phase)
+            major, minor = self._tide_major, self._tide_minor
+            return _flow_at_time(points, shear, p.mean_speed_mps, p.mean_shear_fraction,
+                                 self._along, cosine * major[0] + sine * minor[0],
+                                 cosine * major[1] + sine * minor[1], self._eddy_start,
+                                 float(times), self._eddy_drift, self._eddy_gain,
+                                 self._eddy_half_inv_r2)
+        speed = p.mean_speed_mps * (1.0 + p.mean_shear_fraction * shear)
+        result = speed[:, None] * self._along
+        result += (np.cos(phase)[:, None] * self._tide_major
+                   + np.sin(phase)[:, None] * self._tide_minor)
+        centres = self._eddy_start + times[:, None, None] * self._eddy_drift
         offset = points[:, None, :] - centres                          # (N, K, 2)
         weight = self._eddy_gain * np.exp(
             0.5 - (offset * offset).sum(axis=2) * self._eddy_half_inv_r2)
@@ -99,3 +107,27 @@ class SyntheticShelfOcean:
         result[:, 0] -= swirl[:, 1]
         result[:, 1] += swirl[:, 0]
         return result
+
+
+@njit(cache=True)
+def _flow_at_time(points: np.ndarray, shear: np.ndarray, mean_speed_mps: float,
+                  shear_fraction: float, along: np.ndarray, tide_x: float, tide_y: float,
+                  eddy_start: np.ndarray, time_s: float, eddy_drift: np.ndarray,
+                  eddy_gain: np.ndarray, eddy_half_inv_r2: np.ndarray) -> np.ndarray:
+    """SyntheticShelfOcean.velocity at one time, compiled: the sheared mean current (shear the
+    tanh of the offshore distance), the tide (tide_x, tide_y) and the eddies, each operation
+    in the order of the numpy form (the eddy swirl summed from 0 over the eddies in turn)."""
+    result = np.empty((points.shape[0], 2))
+    for point in range(points.shape[0]):
+        speed = mean_speed_mps * (1.0 + shear_fraction * shear[point])
+        swirl_x = swirl_y = 0.0
+        for eddy in range(eddy_gain.shape[0]):
+            offset_x = points[point, 0] - (eddy_start[eddy, 0] + time_s * eddy_drift[0])
+            offset_y = points[point, 1] - (eddy_start[eddy, 1] + time_s * eddy_drift[1])
+            weight = eddy_gain[eddy] * math.exp(
+                0.5 - (offset_x * offset_x + offset_y * offset_y) * eddy_half_inv_r2[eddy])
+            swirl_x += weight * offset_x
+            swirl_y += weight * offset_y
+        result[point, 0] = (speed * along[0] + tide_x) - swirl_y
+        result[point, 1] = (speed * along[1] + tide_y) + swirl_x
+    return result
