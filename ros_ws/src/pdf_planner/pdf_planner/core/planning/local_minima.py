@@ -136,11 +136,11 @@ class LocalMinimumEscape:
                 self._escape(point, time_s, field)
         if self._kick_left > 0:
             self._kick_left -= 1
-            return EscapeAction(heading_rad=self._kick_heading, stuck=stuck)
+            return EscapeAction(self._kick_heading, stuck)
         if not len(self._waypoints):
-            return EscapeAction(heading_rad=None, stuck=stuck)
-        return EscapeAction(heading_rad=self._follow(point, time_s, obstacle_gradient
-                                                     + repulsion_gradient), stuck=stuck)
+            return EscapeAction(None, stuck)
+        return EscapeAction(self._follow(point, time_s, obstacle_gradient + repulsion_gradient),
+                            stuck)
 
     def _reset_window(self) -> None:
         """Empty the sliding window: ring buffers (Python floats: a step records one sample)

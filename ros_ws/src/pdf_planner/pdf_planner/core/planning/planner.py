@@ -129,8 +129,7 @@ class AuvPlanner:
         self._decided = True
         self.last_heading_rad = heading
         self._previous_descent = (position_m, terms.heading_rad)
-        return HeadingDecision(heading_rad=heading, terms=terms, escaping=escaping,
-                               loitering=loitering)
+        return HeadingDecision(heading, terms, escaping, loitering)
 
     def _loiter(self, position_m: np.ndarray, time_s: float, descent_rad: float | None, *,
                 peers: PeerIndex, previous_peers: PeerIndex,
