@@ -182,12 +182,10 @@ class ObstacleSensor:
             credited to the closest AUV.
         """
         positions = _positions(positions)
-        unknown = np.flatnonzero(~self._known)
-        if len(unknown) == 0 or len(positions) == 0:
-            return []
         if not self._obstacles.near(positions, np.ones(len(positions), dtype=bool), ~self._known,
                                     self.sensing_range_m):
-            return []
+            return []           # no position, no unknown obstacle or none within range
+        unknown = np.flatnonzero(~self._known)
         near = self._obstacles.box_distances(positions)[:, unknown] <= self.sensing_range_m
         candidates = np.flatnonzero(near.any(axis=1))
         if len(candidates) == 0:
