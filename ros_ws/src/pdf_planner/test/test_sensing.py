@@ -104,6 +104,12 @@ def test_inactive_auvs_are_not_checked():
                                                                 (OBSTACLE, 0, 0)]
 
 
+def test_an_active_mask_of_another_length_is_refused():
+    monitor = CollisionMonitor([SQUARE], ROI, collision_distance_m=3.0, auv_radius_m=1.0)
+    with pytest.raises(ValueError, match=r'active: expected shape \(3,\)'):
+        monitor.check(np.zeros((3, 2)), np.ones(2, dtype=bool))
+
+
 def test_events_are_frozen():
     event = CollisionEvent(kind=AUV, auv=0, other=1, distance_m=1.0)
     with pytest.raises(dataclasses.FrozenInstanceError):

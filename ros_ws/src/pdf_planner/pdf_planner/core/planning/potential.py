@@ -354,8 +354,7 @@ class PotentialTerms(NamedTuple):
     repulsion_gradient: np.ndarray
     flow_gradient: np.ndarray      # grad (w_E phi~) = -w_E v / (V r)
     gradient: np.ndarray           # grad U of eq. 21: the sum of the four
-    heading_rad: float | None      # eq. 22: direction of -grad U (ENU, 0 = +x), None where
-    #                                the gradient vanishes
+    heading_rad: float | None      # eq. 22: direction of -grad U (ENU), None if it vanishes
 
 
 class PotentialField:

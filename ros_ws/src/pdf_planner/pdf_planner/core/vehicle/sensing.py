@@ -234,6 +234,8 @@ class CollisionMonitor:
         """
         positions = _positions(positions)
         active = np.asarray(active, dtype=bool)
+        if active.shape != (len(positions),):
+            raise ValueError(f'active: expected shape ({len(positions)},), got {active.shape}')
         obstacles, roi = self._obstacles, self.roi
         obstacle_near = obstacles.near(positions, active, obstacles.every, self.auv_radius_m)
         auv_near = _near_pairs(positions, active, self.collision_distance_m)
