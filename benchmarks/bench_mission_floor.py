@@ -14,6 +14,8 @@ import numpy as np
 
 from pdf_planner.core.detection.coverage import CoverageModel
 from pdf_planner.core.ocean.network import TrainbrOptions, train_trainbr, training_set
+from pdf_planner.core.planning import planner as planner_kernels
+from pdf_planner.core.simulation import mission as mission_kernels
 from pdf_planner.core.simulation.mission import MissionSetup
 from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.ocean.source import ocean_from_scenario
@@ -41,10 +43,13 @@ def closed_loop(setup: MissionSetup, planners: list[AuvPlanner], schedule: Mixtu
     collisions = 0
     record: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
     positions = setup.dynamics.positions_m.copy()
-    previous = positions.copy()
     courses = np.zeros(setup.auv_count)
     speeds = np.full(setup.auv_count, setup.speed_mps)
     time_s = setup.start_s
+    # each AUV's peers: the others in id order, as core.planning.fleet_view gives them
+    others = np.array([[peer for peer in range(setup.auv_count) if peer != auv]
+                       for auv in range(setup.auv_count)], dtype=int)
+    previous_peers = [PeerIndex(row) for row in positions[others]]
     for step in range(steps):
         if record_every and step % record_every == 0:
             record.append((time_s, positions.copy(), setup.active.copy(),
@@ -56,10 +61,10 @@ def closed_loop(setup: MissionSetup, planners: list[AuvPlanner], schedule: Mixtu
         currents = model.predict(positions, time_s)
         steered = np.where(setup.active[:, None], positions, np.nan)
         escaping = np.zeros(setup.auv_count, dtype=bool)
+        peers = [PeerIndex(row) for row in positions[others]]
         for auv, planner in enumerate(planners):
-            others = np.delete(np.arange(setup.auv_count), auv)
-            decision = planner.step(positions[auv], time_s, peers=PeerIndex(positions[others]),
-                                    previous_peers=PeerIndex(previous[others]),
+            decision = planner.step(positions[auv], time_s, peers=peers[auv],
+                                    previous_peers=previous_peers[auv],
                                     current_mps=currents[auv], steered_by_id=steered)
             courses[auv] = decision.heading_rad
             escaping[auv] = decision.escaping
@@ -73,7 +78,7 @@ def closed_loop(setup: MissionSetup, planners: list[AuvPlanner], schedule: Mixtu
             polygons = [setup.obstacle_polygons[i] for i in np.flatnonzero(setup.sensor.known)]
             for planner in planners:
                 planner.set_obstacles(polygons)
-        previous = positions
+        previous_peers = peers
         positions = setup.dynamics.positions_m.copy()
         time_s += step_s
     if record_every:
@@ -110,6 +115,11 @@ def main() -> None:
                              seed=settings.init_seed, data_source='floor benchmark')
     trained_s = time.perf_counter() - began
 
+    began = time.perf_counter()
+    planner_kernels.compile_kernels()       # as the planner and simulator nodes before a step
+    mission_kernels.compile_kernels()
+    kernels_s = time.perf_counter() - began
+
     setup = MissionSetup.from_scenario(scenario)
     first = AuvPlanner.from_scenario(scenario, auv_id=0)     # its goals serve every planner
     planners = [first] + [AuvPlanner.from_scenario(scenario, auv_id=auv, goals=first.goals)
@@ -127,9 +137,10 @@ def main() -> None:
     print(f'scenario {scenario.name}: {setup.auv_count} AUVs, {steps} steps')
     print(f'optimization           {optimized_s:8.2f} s')
     print(f'current-model training {trained_s:8.2f} s')
+    print(f'kernel loading         {kernels_s:8.2f} s')
     print(f'closed loop            {loop_s:8.2f} s  ({1e6 * loop_s / steps:.0f} us/step, '
           f'real-time factor {simulated_s / loop_s:.0f})')
-    print(f'total                  {optimized_s + trained_s + loop_s:8.2f} s')
+    print(f'total                  {optimized_s + trained_s + kernels_s + loop_s:8.2f} s')
     print(f'energy total           {setup.dynamics.energy.sum():.4g} m^2/s, '
           f'{int(setup.sensor.known.sum())} obstacles sensed')
     if profiler:
