@@ -1,8 +1,8 @@
 """Closed-loop scale: the whole ROS system for n = 12 ... 200 AUVs beside its in-process floor.
 
 For each n, the paper's scenario with `fleet.count = n` deployed on the grid rule runs through
-the mission runner (every node a process, planners grouped by --planners-per-process, auto by
-default; recording on unless --no-record), while the resident memory of all its node
+the mission runner (the planners where --planners-per-process puts them, by default in the
+simulator's process; recording on unless --no-record), while the resident memory of all its node
 processes is sampled. Then the same scenario's closed loop runs in one process
 (benchmarks/bench_mission_floor.py). Prints, per n: wall ms per simulated step, real-time
 factor, start-up, peak resident memory, stale planners, whether the bag is complete, the floor's

@@ -9,8 +9,9 @@ from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
 
 from pdf_planner.msgs.cdr import MessageLayout
-from pdf_planner.msgs.heading import LAYOUT, decode_heading_command, encode_heading_command
-from pdf_planner_msgs.msg import HeadingCommand, ObstacleMap
+from pdf_planner.msgs.heading import (LAYOUT, decode_command_batch, decode_heading_command,
+                                      encode_command_batch, encode_heading_command)
+from pdf_planner_msgs.msg import HeadingCommand, HeadingCommandBatch, ObstacleMap
 
 
 def random_command(rng: np.random.Generator) -> HeadingCommand:
@@ -73,3 +74,27 @@ def test_a_message_with_a_sequence_of_messages_has_no_layout():
     with pytest.raises(TypeError, match=r'ObstacleMap.obstacles: UnboundedSequence is not a '
                                         r'primitive or a sequence of primitives'):
         MessageLayout(ObstacleMap)
+
+
+def test_a_batch_holds_each_command_payload_as_published_and_rclpy_reads_it():
+    rng = np.random.default_rng(3)
+    commands = [random_command(rng) for _ in range(5)]
+    payloads = [serialize_message(command) for command in commands]
+    data = encode_command_batch(stamp=Time(sec=7, nanosec=5), step=42,
+                                auv_ids=[4, 0, 9, 2, 7], payloads=payloads)
+    assert decode_command_batch(data) == list(zip([4, 0, 9, 2, 7], payloads))
+    batch = deserialize_message(data, HeadingCommandBatch)
+    assert (batch.stamp.sec, batch.stamp.nanosec, batch.step) == (7, 5, 42)
+    assert list(batch.payload_ends) == np.cumsum([len(p) for p in payloads]).tolist()
+    assert bytes(batch.payloads) == b''.join(payloads)
+    assert decode_command_batch(encode_command_batch(stamp=Time(), step=0, auv_ids=[],
+                                                     payloads=[])) == []
+
+
+def test_a_batch_whose_ends_do_not_fit_its_payloads_is_refused():
+    message = HeadingCommandBatch(auv_ids=[1, 2], payload_ends=[8, 4], payloads=bytes(8))
+    with pytest.raises(ValueError, match='payload ends'):
+        decode_command_batch(serialize_message(message))
+    message = HeadingCommandBatch(auv_ids=[1], payload_ends=[9], payloads=bytes(8))
+    with pytest.raises(ValueError, match='payload ends'):
+        decode_command_batch(serialize_message(message))

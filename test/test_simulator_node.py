@@ -17,7 +17,7 @@ from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.scenario import ScenarioError, load_scenario
 from pdf_planner.nodes import topics
 from pdf_planner.msgs.mixture import encode_mixture
-from pdf_planner.nodes.simulator import SimulatorNode
+from pdf_planner.nodes.simulator import SimulatorNode, create_simulator
 from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
                                   HeadingCommand, ObstacleMap)
 from ros_helpers import ros_context, spin_until, spinning
@@ -244,3 +244,11 @@ def test_a_replan_step_waits_for_its_goal_pdf_beyond_the_step_deadline(tmp_path)
             assert spin_until(executor, lambda: sim.finished, timeout_s=30.0)
     assert [state.step for state in planners.states[:11]] == list(range(11))
     assert not any(any(state.stale) for state in planners.states[:11])
+
+
+def test_planner_ids_name_distinct_auvs_of_the_fleet(tmp_path):
+    scenario = small_scenario(tmp_path, auv_count=3)
+    for ids, message in (([0, 0], 'listed twice'), ([1, 5], 'not AUVs of fleet.count = 3')):
+        with ros_context() as context, pytest.raises(ScenarioError, match=message):
+            create_simulator(context, [Parameter('scenario', value=str(scenario)),
+                                       Parameter('planner_ids', value=ids)])

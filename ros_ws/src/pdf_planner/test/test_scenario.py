@@ -134,3 +134,16 @@ def test_one_function_loads_overrides_validates_and_freezes(tmp_path):
     assert load_scenario(default_scenario_path()).notes == ()
     with pytest.raises(ScenarioError, match='fleet.count: must be >= 1'):
         load_scenario(default_scenario_path(), ['fleet.count=0'])
+
+
+def test_a_file_is_parsed_once_per_process_until_its_text_changes(tmp_path):
+    path = tmp_path / 'mission.yaml'
+    raw = yaml.safe_load(default_scenario_path().read_text(encoding='utf-8'))
+    path.write_text(yaml.safe_dump(raw), encoding='utf-8')
+    first = load_scenario(path)
+    assert load_scenario(path) is first                 # the planners of a process share it
+    raw['fleet']['speed_mps'] = 1.5
+    path.write_text(yaml.safe_dump(raw), encoding='utf-8')
+    changed = load_scenario(path)
+    assert changed is not first and changed.settings.fleet.speed_mps == 1.5
+    assert load_scenario(path, ['fleet.speed_mps=1.0']).settings.fleet.speed_mps == 1.0
