@@ -24,7 +24,7 @@ from pdf_planner.nodes.mixture_optimizer import MixtureOptimizerNode
 from pdf_planner.nodes.planner import PlannerNode
 from pdf_planner.nodes.planner_group import create_group
 from pdf_planner.nodes.simulator import create_simulator
-from pdf_planner_msgs.msg import FleetState
+from pdf_planner_msgs.msg import FleetState, HeadingCommand
 from ros_helpers import ros_context, spin_until
 
 AUV_COUNT = 3
@@ -63,6 +63,12 @@ def run_loop(scenario, cache_dir, executor_class, *, layout: str = 'nodes') -> n
                                      QoSProfile(history=HistoryPolicy.KEEP_ALL,
                                                 reliability=topics.STEPPED.reliability,
                                                 durability=topics.STEPPED.durability))
+        commands: list[HeadingCommand] = []     # a tool on a hosted planner's topic
+        listener.create_subscription(
+            HeadingCommand, f'{topics.auv_namespace(0)}/{topics.HEADING_COMMAND}',
+            commands.append, QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                                        reliability=topics.STEPPED.reliability,
+                                        durability=topics.STEPPED.durability))
         executor = executor_class(context=context)
         for node in [*nodes, simulator, listener]:
             executor.add_node(node)
@@ -79,6 +85,11 @@ def run_loop(scenario, cache_dir, executor_class, *, layout: str = 'nodes') -> n
             for node in [*nodes, simulator, listener]:
                 node.destroy_node()
     assert not simulator.barrier.stale.any()
+    # every step's command, from the first steps on (the last may come after the listener
+    # stopped listening)
+    steps = [command.step for command in commands]
+    assert steps == list(range(steps[0], steps[-1] + 1)), steps
+    assert steps[0] <= 5 and steps[-1] >= simulator.step_index - 1, steps
     return np.array([np.column_stack([state.x, state.y]) for state in states])
 
 

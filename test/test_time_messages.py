@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import pytest
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
 
-from pdf_planner.msgs.time import seconds_of, stamp_of, stamp_of_ns
+from pdf_planner.msgs.time import encode_clock, seconds_of, stamp_of, stamp_of_ns
 
 
 @pytest.mark.parametrize('time_s, sec, nanosec', [
@@ -21,3 +23,9 @@ def test_nanoseconds_and_seconds_agree():
     stamp = stamp_of_ns(32_400_000_000_123)
     assert (stamp.sec, stamp.nanosec) == (32400, 123)
     assert stamp_of_ns(0) == stamp_of(0.0)
+
+
+@pytest.mark.parametrize('time_s', [0.0, 1.5, 32400.0, 1e9 + 0.25])
+def test_a_clock_payload_is_the_one_rclpy_serializes(time_s):
+    stamp = stamp_of(time_s)
+    assert encode_clock(stamp) == serialize_message(Clock(clock=stamp))

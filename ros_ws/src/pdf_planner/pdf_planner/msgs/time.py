@@ -5,8 +5,13 @@ import math
 from typing import Protocol
 
 from builtin_interfaces.msg import Time
+from rosgraph_msgs.msg import Clock
+
+from pdf_planner.msgs.cdr import MessageLayout
 
 NANOSECONDS = 1_000_000_000
+
+CLOCK_LAYOUT = MessageLayout(Clock)
 
 
 class Stamped(Protocol):
@@ -35,3 +40,9 @@ def stamp_of_ns(nanoseconds: int) -> Time:
 def seconds_of(stamp: Stamped) -> float:
     """A Time (or anything stamped like one) in seconds."""
     return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def encode_clock(stamp: Stamped) -> bytes:
+    """The CDR payload of a rosgraph_msgs/Clock at stamp, for Publisher.publish (the simulator's
+    every step, without a message object)."""
+    return CLOCK_LAYOUT.encode((stamp.sec, stamp.nanosec))

@@ -217,11 +217,14 @@ class PlannerNode(Node):
                         **terms: Any) -> None:
         """Answer step msg: publish the HeadingCommand on this AUV's topic (terms: the
         gradients and escaping of encode_heading_command), and hand the command to the command
-        readers of this process (a simulator hosting this planner)."""
+        readers of this process (a simulator hosting this planner). A planner with command
+        readers publishes only while a reader is matched (a tool that subscribes): the
+        simulator takes its commands directly and the recorder in the simulator's batch."""
         payload = encode_heading_command(
             stamp=msg.stamp, auv_id=self.auv_id, step=msg.step, heading_rad=heading_rad,
             speed_mps=speed_mps, **terms)
-        self.publisher.publish(payload)
+        if not self.command_readers or self.publisher.get_subscription_count():
+            self.publisher.publish(payload)
         for reader in self.command_readers:
             reader(self.auv_id, msg.step, heading_rad, speed_mps, payload)
         self.answered += 1

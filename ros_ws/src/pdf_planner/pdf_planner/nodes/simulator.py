@@ -27,7 +27,7 @@ from pdf_planner.support.progress import ProgressWriter, progress_line
 from pdf_planner.msgs.fleet import encode_fleet_state
 from pdf_planner.msgs.heading import decode_heading_command, encode_command_batch
 from pdf_planner.msgs.mixture import decode_mixture
-from pdf_planner.msgs.time import Stamped, stamp_of
+from pdf_planner.msgs.time import Stamped, encode_clock, stamp_of
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
 from pdf_planner.nodes.planner import PlannerNode
@@ -167,7 +167,7 @@ class SimulatorNode(Node):
         self.last_progress_s = self.wall_start_s
         self.run_wall_start_s = math.nan
         self.obstacle_publisher.publish(ObstacleMap(stamp=stamp_of(self.time_s)))
-        self.clock_publisher.publish(Clock(clock=stamp_of(self.time_s)))
+        self.clock_publisher.publish(encode_clock(stamp_of(self.time_s)))
         self.watchdog = self.create_timer(0.01, self.on_watchdog)
         self.get_logger().info(
             f'scenario {scenario.name}: {self.auv_count} AUVs ({self.deployment.rule} '
@@ -401,7 +401,7 @@ class SimulatorNode(Node):
         """
         self.publish_due_s = None
         stamp = stamp_of(self.time_s)
-        self.clock_publisher.publish(Clock(clock=stamp))
+        self.clock_publisher.publish(encode_clock(stamp))
         payload = self.fleet_message(stamp)
         self.fleet_publisher.publish(payload)
         if deadline_s is not None:
@@ -455,7 +455,7 @@ class SimulatorNode(Node):
         """Publish the final state and stop stepping; conclude once the planners of this
         process have answered it (conclude_when_answered)."""
         stamp = stamp_of(self.time_s)
-        self.clock_publisher.publish(Clock(clock=stamp))
+        self.clock_publisher.publish(encode_clock(stamp))
         payload = self.fleet_message(stamp)
         self.fleet_publisher.publish(payload)
         self.finished = True
