@@ -323,3 +323,43 @@ def test_a_node_that_does_not_stop_writes_its_stacks_before_it_is_killed(tmp_pat
     assert node.process.returncode == -signal.SIGKILL
     assert 'stuck did not stop in time: killed' in capsys.readouterr().out
     assert 'in stuck_in_shutdown' in log_path.read_text(encoding='utf-8')
+
+
+def test_a_simulator_slow_to_exit_after_its_summary_is_stopped(tmp_path, capsys):
+    """A thousand planner nodes take minutes to destroy: once the summary is written and the
+    mission reported finished, the runner waits SIMULATOR_EXIT_S for the simulator, then stops
+    it, and the run counts as done (stand-in processes)."""
+    started: list[runner_supervision.NodeProcess] = []
+
+    def stand_in(name: str, executable: str, parameters: dict, *, log_dir: Path,
+                 keep_fds: tuple[int, ...], namespace: str = '') -> runner_supervision.NodeProcess:
+        script = 'import time; time.sleep(120)'
+        if name == 'simulator':
+            summary = {'completed': True, 'real_time_factor': 100.0, 'collision_count': 0}
+            script = (
+                'import json, pathlib, time\n'
+                f'pathlib.Path({str(parameters["summary_path"])!r}).write_text('
+                f'{json.dumps(summary)!r})\n'
+                f'pathlib.Path({str(parameters["progress_path"])!r}).write_text('
+                '\'{"event": "started"}\\n{"event": "finished"}\\n\')\n'
+                'time.sleep(120)\n')
+        command = [sys.executable, '-c', script]
+        log_path = log_dir / f'{name}.log'
+        started.append(runner_supervision.NodeProcess(
+            name=name, process=runner_supervision.launch(command, log_path, mode='w',
+                                                         keep_fds=keep_fds),
+            log_path=log_path, command=command))
+        return started[-1]
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(runner_mission, 'start_node', stand_in)
+        patch.setattr(runner_mission, 'SIMULATOR_EXIT_S', 1.0)
+        began = time.monotonic()
+        code = runner_cli.main(['--hours', '0.1', '--no-record', '--out', str(tmp_path / 'run')])
+    output = capsys.readouterr().out
+    assert code == 0, output
+    assert 'still exiting 1 s after its summary' in output and '[mission] done in' in output
+    assert time.monotonic() - began < 20.0
+    assert all(node.process.poll() is not None for node in started)
+    summary = json.loads((tmp_path / 'run' / 'summary.json').read_text(encoding='utf-8'))
+    assert summary['completed'] and summary['total_wall_s'] < 20.0

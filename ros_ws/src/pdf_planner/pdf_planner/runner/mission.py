@@ -28,6 +28,10 @@ from pdf_planner.support.files import write_json_atomically
 from pdf_planner.support.progress import ProgressReader, progress_line
 
 
+SIMULATOR_EXIT_S = 10.0
+"""How long the simulator may take to exit once its summary is written [s]; then it is stopped
+(its work is done: a thousand planner nodes take minutes to destroy)."""
+
 DDS_PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 DDS_PROFILES_FILE = 'fastdds_lockstep.xml'
 """Fast DDS profile of every node, unless the environment names one (see the file)."""
@@ -162,6 +166,7 @@ def run(arguments: argparse.Namespace) -> int:
         nodes.append(simulator)
         progress = ProgressReader(progress_path)
         stepping = False
+        finished_at_s: float | None = None
         reported: set[int] = set()
         while simulator.process.poll() is None:
             time.sleep(POLL_PERIOD_S)
@@ -173,9 +178,15 @@ def run(arguments: argparse.Namespace) -> int:
             if 'finished' in events:
                 # the recorder stops while the simulator exits: it takes the last messages
                 # until they stop coming (nodes.recorder.record_until_drained)
+                finished_at_s = time.monotonic()
                 for node in nodes:
                     if node.name == 'recorder':
                         node.request_stop()
+            if (finished_at_s is not None
+                    and time.monotonic() - finished_at_s > SIMULATOR_EXIT_S):
+                print(f'[mission] the simulator is still exiting {SIMULATOR_EXIT_S:g} s after '
+                      'its summary (destroying its nodes): stopping it', flush=True)
+                break
             failure = disk_full(nodes) or ('' if stepping else startup_failure(nodes))
             if failure:
                 break
