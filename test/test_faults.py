@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Callable
 
 import pytest
 import yaml
@@ -269,22 +270,32 @@ def test_runner_restarts_a_killed_planner_which_the_others_stop_counting_while_s
     assert late and late <= answered                     # (its AUV may have left W blind)
 
 
-def test_a_recorder_that_fails_at_start_up_stops_the_mission_with_its_reason(tmp_path):
-    """The user asked for a recorded run: the runner stops everything rather than step unrecorded
-    (stand-in processes here: the recorder fails at once, the other nodes would wait forever)."""
-    failing = "print('recorder: cannot create the bag'); raise SystemExit(1)"
-    waiting = 'import time; time.sleep(120)'
-    started: list[runner_supervision.NodeProcess] = []
+WAITING = 'import time; time.sleep(120)'
+"""A stand-in node that would wait forever."""
 
+
+def stand_in_nodes(started: list[runner_supervision.NodeProcess],
+                   script_of: Callable[[str, dict], str]) -> Callable[..., object]:
+    """A start_node for the runner that starts `python -c script_of(name, parameters)` in each
+    node's place and appends it to started."""
     def stand_in(name: str, executable: str, parameters: dict, *, log_dir: Path,
                  keep_fds: tuple[int, ...], namespace: str = '') -> runner_supervision.NodeProcess:
-        command = [sys.executable, '-c', failing if name == 'recorder' else waiting]
+        command = [sys.executable, '-c', script_of(name, parameters)]
         log_path = log_dir / f'{name}.log'
         started.append(runner_supervision.NodeProcess(
             name=name, process=runner_supervision.launch(command, log_path, mode='w',
                                                          keep_fds=keep_fds),
             log_path=log_path, command=command))
         return started[-1]
+    return stand_in
+
+
+def test_a_recorder_that_fails_at_start_up_stops_the_mission_with_its_reason(tmp_path):
+    """The user asked for a recorded run: the runner stops everything rather than step unrecorded
+    (stand-in processes here: the recorder fails at once, the other nodes would wait forever)."""
+    failing = "print('recorder: cannot create the bag'); raise SystemExit(1)"
+    started: list[runner_supervision.NodeProcess] = []
+    stand_in = stand_in_nodes(started, lambda name, _: failing if name == 'recorder' else WAITING)
 
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(runner_mission, 'start_node', stand_in)
@@ -331,25 +342,18 @@ def test_a_simulator_slow_to_exit_after_its_summary_is_stopped(tmp_path, capsys)
     it, and the run counts as done (stand-in processes)."""
     started: list[runner_supervision.NodeProcess] = []
 
-    def stand_in(name: str, executable: str, parameters: dict, *, log_dir: Path,
-                 keep_fds: tuple[int, ...], namespace: str = '') -> runner_supervision.NodeProcess:
-        script = 'import time; time.sleep(120)'
-        if name == 'simulator':
-            summary = {'completed': True, 'real_time_factor': 100.0, 'collision_count': 0}
-            script = (
-                'import json, pathlib, time\n'
+    def script(name: str, parameters: dict) -> str:
+        if name != 'simulator':
+            return WAITING
+        summary = {'completed': True, 'real_time_factor': 100.0, 'collision_count': 0}
+        return ('import json, pathlib, time\n'
                 f'pathlib.Path({str(parameters["summary_path"])!r}).write_text('
                 f'{json.dumps(summary)!r})\n'
                 f'pathlib.Path({str(parameters["progress_path"])!r}).write_text('
                 '\'{"event": "started"}\\n{"event": "finished"}\\n\')\n'
                 'time.sleep(120)\n')
-        command = [sys.executable, '-c', script]
-        log_path = log_dir / f'{name}.log'
-        started.append(runner_supervision.NodeProcess(
-            name=name, process=runner_supervision.launch(command, log_path, mode='w',
-                                                         keep_fds=keep_fds),
-            log_path=log_path, command=command))
-        return started[-1]
+
+    stand_in = stand_in_nodes(started, script)
 
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(runner_mission, 'start_node', stand_in)
