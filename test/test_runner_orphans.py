@@ -71,9 +71,12 @@ def test_kill_9_of_the_runner_ends_every_node_and_then_frees_the_domain(tmp_path
     finally:
         for pid, _ in node_processes(out).values():
             os.kill(pid, signal.SIGKILL)
-    held = claim(domain_id)
-    assert held is not None, 'the domain stayed claimed after every node exited'
-    held.release()
+    # a process leaves /proc's command lines (its memory released) before its descriptors,
+    # the claim's lock among them, are closed: the claim is free a moment later
+    claims: list = []
+    assert wait_until(lambda: claims.append(claim(domain_id)) or claims[-1] is not None, 5.0), \
+        'the domain stayed claimed after every node exited'
+    claims[-1].release()
     assert (out / 'bag' / 'metadata.yaml').is_file()   # SIGTERM: the recorder finished it
     with Reader(out / 'bag') as reader:
         assert reader.message_count > 0

@@ -176,8 +176,9 @@ class SimulatorNode(Node):
 
     def host(self, planners: Sequence[PlannerNode]) -> None:
         """Step these planners of this process (the AUVs of planner_ids) by direct hand-off:
-        each fleet state goes to their inputs' on_fleet and each command they publish to
-        on_heading, besides the topics, which every other reader still gets."""
+        each fleet state goes to their inputs' on_fleet (besides /fleet_state) and each command
+        they give to take_hosted_command, and on to the recorder in one HeadingCommandBatch a
+        step."""
         ids = sorted(planner.auv_id for planner in planners)
         if ids != sorted(self.hosted_ids):
             raise ScenarioError(f'planner_ids: {sorted(self.hosted_ids)}, but the planners '
@@ -423,10 +424,11 @@ class SimulatorNode(Node):
             self.hand_over()
 
     def hand_over(self) -> None:
-        """Give the open step to the planners of this process. Their answers (on_heading) may
-        complete it, integrate and open the next, which this loop then gives them in turn: the
-        steps follow one another here rather than nest. After HAND_OVER_BURST_S the loop yields
-        to the executor (signals, the other topics, the watchdog) and resumes on a timer."""
+        """Give the open step to the planners of this process. Their answers
+        (take_hosted_command) may complete it, integrate and open the next, which this loop
+        then gives them in turn: the steps follow one another here rather than nest. After
+        HAND_OVER_BURST_S the loop yields to the executor (signals, the other topics, the
+        watchdog) and resumes on a timer."""
         self.handing_over = True
         try:
             burst_end_s = time.monotonic() + HAND_OVER_BURST_S
