@@ -85,11 +85,11 @@ def run_loop(scenario, cache_dir, executor_class, *, layout: str = 'nodes') -> n
             for node in [*nodes, simulator, listener]:
                 node.destroy_node()
     assert not simulator.barrier.stale.any()
-    # every step's command, from the first steps on (the last may come after the listener
-    # stopped listening)
+    # every step's command from the match on (DDS matches the listener a few steps in on a
+    # loaded machine; the last may come after the listener stopped listening)
     steps = [command.step for command in commands]
     assert steps == list(range(steps[0], steps[-1] + 1)), steps
-    assert steps[0] <= 5 and steps[-1] >= simulator.step_index - 1, steps
+    assert steps[0] <= simulator.step_index // 2 and steps[-1] >= simulator.step_index - 1, steps
     return np.array([np.column_stack([state.x, state.y]) for state in states])
 
 

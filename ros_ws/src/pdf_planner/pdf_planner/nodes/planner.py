@@ -237,7 +237,11 @@ class PlannerNode(Node):
     def fleet_history(self, msg: FleetPayload) -> np.ndarray | None:
         """The positions by id of the last step taken, against which msg's view is split (None
         at the first step, and at step 0 again: a restarted simulator)."""
-        return None if msg.step == 0 and self.last_step > 0 else self.previous_positions
+        return None if self.restarted(msg) else self.previous_positions
+
+    def restarted(self, msg: FleetPayload) -> bool:
+        """Whether msg is step 0 again after later steps: a restarted simulator."""
+        return msg.step == 0 and self.last_step > 0
 
     def take_fleet(self, msg: FleetPayload, time_s: float, view: FleetView) -> None:
         """Queue a step that PlannerInputs took (view: its rows for this planner, split against
@@ -247,7 +251,7 @@ class PlannerNode(Node):
         last one taken. Step 0 again, after later ones, is a restarted simulator: the planner
         starts over.
         """
-        restart = msg.step == 0 and self.last_step > 0
+        restart = self.restarted(msg)
         if not self.usable(msg, view):
             return
         if msg.step <= self.last_step and not restart:

@@ -15,20 +15,21 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from pdf_planner.bag import BagError, BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE_BYTES, \
-    message_class
+    message_class, message_type_name
 from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.support.files import DISK_FULL_EXIT
 from pdf_planner.nodes.executors import run_nodes, spin_in_bursts
 from pdf_planner.msgs.heading import decode_command_batch
 from pdf_planner.nodes.topics import (HEADING_COMMAND, HEADING_COMMANDS, SCENE, STEPPED_PUBLISHER,
                                       auv_namespace)
-from pdf_planner_msgs.msg import HeadingCommandBatch
+from pdf_planner_msgs.msg import HeadingCommand, HeadingCommandBatch
 from pdf_planner.nodes.visualizer import VisualizerNode
 
 EXCLUDED_TOPICS = frozenset({'/rosout', '/parameter_events'})
 """Topics never recorded: ROS's own log and parameter traffic."""
 
-HEADING_COMMAND_TYPE = 'pdf_planner_msgs/msg/HeadingCommand'
+HEADING_COMMAND_TYPE = message_type_name(HeadingCommand())
+"""The type of the per-AUV topics the commands of a HeadingCommandBatch are recorded on."""
 
 LOG_PERIOD_S = 10.0
 """Wall seconds between the recorder's progress log lines."""
