@@ -52,3 +52,16 @@ def test_obstacles_are_given_once_a_map_holds_as_many_as_the_step_knows_and_by_t
     assert [polygon[0, 0] for polygon in memory.at(2, 100.0)] == [0.0, 5000.0]   # by id
     memory.map_held(1)                                   # a shorter map undoes nothing
     assert memory.entries == 2 and memory.version == 2
+
+
+def test_obstacles_asked_again_for_a_step_are_the_same_until_one_is_taken():
+    memory = ObstacleMemory()
+    memory.add(0, sensed_s=10.0, vertices=SQUARE)
+    memory.map_held(1)
+    first = memory.at(1, 30.0)
+    assert memory.at(1, 30.0) is first                  # the next planner of the process
+    assert memory.at(0, 5.0) == []                      # another time: asked afresh
+    memory.add(2, sensed_s=20.0, vertices=SQUARE + 9000.0)
+    memory.map_held(2)
+    again = memory.at(2, 30.0)
+    assert again is not first and [polygon[0, 0] for polygon in again] == [0.0, 9000.0]

@@ -28,7 +28,8 @@ LITTLE_ENDIAN_HEADER = b'\x00\x01\x00\x00'   # CDR_LE, options 0
 
 
 MAX_CACHED_SHAPES = 64
-"""Sequence shapes a MessageLayout remembers (by byte order and payload size)."""
+"""Sequence shapes a MessageLayout remembers (by byte order and payload size; to encode, by the
+sequences' counts)."""
 
 
 class _SequenceShape(NamedTuple):
@@ -38,6 +39,14 @@ class _SequenceShape(NamedTuple):
     counts: tuple[int, ...]
     count_words: struct.Struct                  # unpacks the count words from the payload
     arrays: list[tuple[np.dtype, int, int]]     # (item dtype, count, byte offset) each
+
+
+class _EncodePlan(NamedTuple):
+    """A payload's bytes but its values, for the sequence counts it was made for: encoding
+    copies it and writes the values in."""
+
+    template: bytes                             # header, count words, padding; values zero
+    arrays: list[tuple[np.dtype, int, int]]     # (item dtype, first byte, end byte) each
 
 
 def _message_class(namespaced: NamespacedType) -> type:
@@ -91,6 +100,8 @@ class MessageLayout:
         self._big = struct.Struct('>' + body)
         self.payload_bytes = HEADER_BYTES + self._little.size
         self._shapes: dict[tuple[bool, int], _SequenceShape] = {}
+        self._plans: dict[tuple[int, ...], _EncodePlan] = {}
+        self._fixed_count = len(self.names) - len(self._sequences)
         self._end_padding = bytes(-self._little.size % 4)
 
     def index(self, name: str) -> int:
@@ -98,22 +109,39 @@ class MessageLayout:
         return self.names.index(name)
 
     def encode(self, values: tuple[Any, ...]) -> bytes:
-        """A little-endian CDR payload of values; struct.error if one does not fit its type."""
+        """A little-endian CDR payload of values; struct.error if one does not fit its type
+        (a sequence: numpy's error), ValueError for a sequence that is not 1-D."""
         if not self._sequences:
             return LITTLE_ENDIAN_HEADER + self._little.pack(*values) + self._end_padding
-        fixed = len(self.names) - len(self._sequences)
-        parts = [LITTLE_ENDIAN_HEADER, self._little.pack(*values[:fixed])]
-        offset = self._little.size
-        for (code, size), value in zip(self._sequences, values[fixed:]):
-            items = np.ascontiguousarray(value, dtype='<' + code).tobytes()
-            length_padding = -offset % 4
-            offset += length_padding + 4
-            item_padding = -offset % size if items else 0
-            parts += [bytes(length_padding), struct.pack('<I', len(items) // size),
-                      bytes(item_padding), items]
-            offset += item_padding + len(items)
-        parts.append(bytes(-offset % 4))
-        return b''.join(parts)
+        sequences = values[self._fixed_count:]
+        counts = tuple(len(value) for value in sequences)
+        plan = self._plans.get(counts)
+        if plan is None:
+            plan = self._encode_plan(counts)
+        payload = bytearray(plan.template)
+        self._little.pack_into(payload, HEADER_BYTES, *values[:self._fixed_count])
+        for (dtype, offset, end), value in zip(plan.arrays, sequences):
+            if end > offset:
+                payload[offset:end] = np.asarray(value, dtype).tobytes()
+        return bytes(payload)
+
+    def _encode_plan(self, counts: tuple[int, ...]) -> _EncodePlan:
+        """Header, count words and padding of a payload whose sequences have these counts, and
+        where their items go (remembered for the next payload of these counts)."""
+        template = bytearray(LITTLE_ENDIAN_HEADER) + bytes(self._little.size)
+        arrays: list[tuple[np.dtype, int, int]] = []
+        for (code, size), count in zip(self._sequences, counts):
+            template += bytes(-(len(template) - HEADER_BYTES) % 4) + struct.pack('<I', count)
+            if count:
+                template += bytes(-(len(template) - HEADER_BYTES) % size)
+            arrays.append((np.dtype('<' + code), len(template), len(template) + count * size))
+            template += bytes(count * size)
+        template += bytes(-(len(template) - HEADER_BYTES) % 4)
+        plan = _EncodePlan(bytes(template), arrays)
+        if len(self._plans) >= MAX_CACHED_SHAPES:
+            self._plans.clear()
+        self._plans[counts] = plan
+        return plan
 
     def decode(self, data: bytes) -> tuple[Any, ...]:
         """The values of a CDR payload of either byte order (its end padding optional: an

@@ -2,6 +2,7 @@
 step (nodes.cdr)."""
 from __future__ import annotations
 
+from itertools import accumulate
 from operator import itemgetter
 from typing import Sequence
 
@@ -35,11 +36,9 @@ def encode_heading_command(*, stamp: Time, auv_id: int, step: int, heading_rad: 
     anything with sec and nanosec)."""
     return LAYOUT.encode(_IN_LAYOUT_ORDER((
         stamp.sec, stamp.nanosec, auv_id, step, heading_rad, speed_mps,
-        float(gradient[0]), float(gradient[1]),
-        float(attraction_gradient[0]), float(attraction_gradient[1]),
-        float(obstacle_gradient[0]), float(obstacle_gradient[1]),
-        float(repulsion_gradient[0]), float(repulsion_gradient[1]),
-        float(flow_gradient[0]), float(flow_gradient[1]), escaping)))
+        gradient[0], gradient[1], attraction_gradient[0], attraction_gradient[1],
+        obstacle_gradient[0], obstacle_gradient[1], repulsion_gradient[0], repulsion_gradient[1],
+        flow_gradient[0], flow_gradient[1], escaping)))
 
 
 def decode_heading_command(data: bytes) -> tuple[int, int, float, float]:
@@ -59,9 +58,8 @@ def encode_command_batch(*, stamp: Time, step: int, auv_ids: Sequence[int],
                          payloads: Sequence[bytes]) -> bytes:
     """The CDR payload of a HeadingCommandBatch: the HeadingCommand payloads of one step, back
     to back, with the AUV and the end of each."""
-    ends = np.cumsum([len(payload) for payload in payloads], dtype=np.int64)
-    return BATCH_LAYOUT.encode((stamp.sec, stamp.nanosec, step,
-                                np.asarray(auv_ids, dtype=np.uint32), ends.astype(np.uint32),
+    return BATCH_LAYOUT.encode((stamp.sec, stamp.nanosec, step, auv_ids,
+                                list(accumulate(map(len, payloads))),
                                 np.frombuffer(b''.join(payloads), dtype=np.uint8)))
 
 

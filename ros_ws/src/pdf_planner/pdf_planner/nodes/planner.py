@@ -8,6 +8,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks, QoSPublisherMatchedInfo
 from rclpy.node import Node
 
 from pdf_planner.core.evaluation.baselines import BaselineSettings, baseline_of
@@ -198,8 +199,11 @@ class PlannerNode(Node):
         self.answered = 0
         self.dropped = 0
         self.last_step = -1
-        self.publisher = self.create_publisher(HeadingCommand, topics.HEADING_COMMAND,
-                                               topics.STEPPED_PUBLISHER)
+        self.command_subscribers = 0
+        """Readers matched with this planner's command topic (its publisher's matched event)."""
+        self.publisher = self.create_publisher(
+            HeadingCommand, topics.HEADING_COMMAND, topics.STEPPED_PUBLISHER,
+            event_callbacks=PublisherEventCallbacks(matched=self.on_command_matched))
         self.command_readers: list[Callable[[int, int, float, float, bytes], None]] = []
         """Called with (auv_id, step, heading_rad, speed_mps, payload) of every command
         published: a simulator in this process takes them without a DDS reader of its own."""
@@ -223,11 +227,16 @@ class PlannerNode(Node):
         payload = encode_heading_command(
             stamp=msg.stamp, auv_id=self.auv_id, step=msg.step, heading_rad=heading_rad,
             speed_mps=speed_mps, **terms)
-        if not self.command_readers or self.publisher.get_subscription_count():
+        if not self.command_readers or self.command_subscribers:
             self.publisher.publish(payload)
         for reader in self.command_readers:
             reader(self.auv_id, msg.step, heading_rad, speed_mps, payload)
         self.answered += 1
+
+    def on_command_matched(self, info: QoSPublisherMatchedInfo) -> None:
+        """Keep the count of readers of the command topic, which a planner with command
+        readers publishes to only while it is not 0 (a count it need not ask for each step)."""
+        self.command_subscribers = info.current_count
 
     def reject(self, what: str) -> None:
         """Log a dropped input; the last good state stays in use."""

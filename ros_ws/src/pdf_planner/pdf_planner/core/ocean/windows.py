@@ -48,18 +48,23 @@ class CurrentWindow:
     u: np.ndarray                  # (nt, ny, nx) [m/s] east
     v: np.ndarray                  # (nt, ny, nx) [m/s] north
     _grids: tuple = field(init=False, repr=False, compare=False)
+    _box: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        """Keep the grid as contiguous float arrays for the compiled interpolation."""
+        """Keep the grid as contiguous float arrays for the compiled interpolation, and its box
+        with covers' tolerance (1 ms, 1 m) as floats (asked of every planner at every step)."""
         object.__setattr__(self, '_grids', tuple(
             np.ascontiguousarray(values, dtype=np.float64)
             for values in (self.ts, self.ys, self.xs, self.u, self.v)))
+        ts, ys, xs = (values.tolist() for values in self._grids[:3])
+        object.__setattr__(self, '_box', (ts[0] - 1e-3, ts[-1] + 1e-3, xs[0] - 1.0,
+                                          xs[-1] + 1.0, ys[0] - 1.0, ys[-1] + 1.0))
 
     def covers(self, point: np.ndarray, time_s: float) -> bool:
         """True if (point, time_s) lies in the grid's box (tolerance 1 m, 1 ms)."""
-        return (self.ts[0] - 1e-3 <= time_s <= self.ts[-1] + 1e-3
-                and self.xs[0] - 1.0 <= point[0] <= self.xs[-1] + 1.0
-                and self.ys[0] - 1.0 <= point[1] <= self.ys[-1] + 1.0)
+        t_low, t_high, x_low, x_high, y_low, y_high = self._box
+        x, y = point.tolist()
+        return t_low <= time_s <= t_high and x_low <= x <= x_high and y_low <= y <= y_high
 
     def at(self, point: np.ndarray, time_s: float) -> np.ndarray:
         """(2,) current [m/s] at point and time_s, clamped to the grid's box."""

@@ -70,10 +70,13 @@ def split_fleet_for(ids: np.ndarray, xs: np.ndarray, ys: np.ndarray, active: np.
             np.asarray(ys, dtype=np.float64), np.asarray(active, dtype=np.bool_),
             np.asarray(stale, dtype=np.bool_), np.asarray(own_ids, dtype=np.int64),
             fleet_count, previous, first_step)
-    return [FleetView(refusals, refused, rows[index, :used[index]], int(own[index]),
-                      peers[index, :peer_counts[index]], before[index, :before_counts[index]],
-                      by_id[index], steered[index])
-            for index in range(planners)]
+    return [FleetView(refusals, refused, planner_rows[:row_count], own_row,
+                      planner_peers[:peer_count], planner_before[:before_count], by_id_row,
+                      steered_row)
+            for planner_rows, row_count, own_row, planner_peers, peer_count, planner_before,
+            before_count, by_id_row, steered_row in zip(
+                rows, used.tolist(), own.tolist(), peers, peer_counts.tolist(), before,
+                before_counts.tolist(), by_id, steered)]
 
 
 @njit(cache=True)

@@ -58,6 +58,7 @@ class ObstacleMemory:
         self.polygons: dict[int, tuple[float, np.ndarray]] = {}
         self.entries = 0          # the most valid obstacles one map has held
         self.version = 0          # bumped by every obstacle taken
+        self._last: tuple[int, float, list[np.ndarray]] | None = None   # (version, time, at)
 
     def add(self, obstacle_id: int, *, sensed_s: float, vertices: np.ndarray) -> None:
         """Keep (or replace) an obstacle, validated by the caller."""
@@ -70,8 +71,15 @@ class ObstacleMemory:
 
     def at(self, known: int, time_s: float) -> list[np.ndarray] | None:
         """The obstacles sensed by time_s in id order, None to wait: a step that knows of more
-        obstacles than a map has brought so far."""
+        obstacles than a map has brought so far.
+
+        The last answer is kept: the planners of a process ask for the same step in turn.
+        """
         if self.entries < known:
             return None
-        return [vertices for _, (sensed_s, vertices) in sorted(self.polygons.items())
-                if sensed_s <= time_s + 1e-9]
+        if self._last is not None and self._last[:2] == (self.version, time_s):
+            return self._last[2]
+        sensed = [vertices for _, (sensed_s, vertices) in sorted(self.polygons.items())
+                  if sensed_s <= time_s + 1e-9]
+        self._last = (self.version, time_s, sensed)
+        return sensed

@@ -3,20 +3,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from pdf_planner.core.scenario import Scenario
 
 
-@dataclass(frozen=True)
-class Answer:
-    """Why a heading command was accepted or dropped by the barrier."""
+class Answer(NamedTuple):
+    """Why a heading command was accepted or dropped by the barrier (a NamedTuple: one per
+    command of every step)."""
 
     accepted: bool
     reason: str = ''
     rejoined: bool = False      # a stale planner is back, though this command came too late
     out_of_step: bool = False   # for a step other than the open one (a planner catching up)
+
+
+ACCEPTED = Answer(True)
+"""The answer to a command taken for the open step, the common case."""
 
 
 class LockstepBarrier:
@@ -86,7 +91,7 @@ class LockstepBarrier:
             self.stale[auv_id] = False
             self._live = None
             return Answer(True, f'auv {auv_id}: planner back after being stale')
-        return Answer(True)
+        return ACCEPTED
 
     def complete(self, active: np.ndarray) -> bool:
         """True once every active AUV with a live planner has answered the open step (active
@@ -95,11 +100,11 @@ class LockstepBarrier:
         Checked by count first: with fewer commands accepted than planners waited for, the
         step cannot be complete, and the arrays need not be looked at for each command.
         """
-        active = np.asarray(active, dtype=bool)
         if self._live is None:
-            self._live = int(np.count_nonzero(active & ~self.stale))
+            self._live = int(np.count_nonzero(np.asarray(active, dtype=bool) & ~self.stale))
         if self._accepted < self._live:
             return False
+        active = np.asarray(active, dtype=bool)
         waiting = active & ~self.stale & ~self.answered
         return not waiting.any()
 
