@@ -64,8 +64,9 @@ def test_a_payload_read_without_rclpy_gives_the_same_arrays():
 
 
 def test_the_layout_writes_what_rclpy_reads_for_any_fleet_size():
+    """Sizes in turn and again: each payload from the plan its counts made (and kept)."""
     rng = np.random.default_rng(8)
-    for count in (0, 1, 2, 3, 12, 100):
+    for count in (0, 1, 2, 3, 12, 100, 3, 0):
         values = {name: rng.normal(size=count) for name in FLOAT_FIELDS}
         values.update({'stamp.sec': 4, 'stamp.nanosec': 2, 'step': 2**40, 'obstacles_known': 1,
                        'auv_id': np.arange(count), 'active': rng.integers(0, 2, count) > 0,
