@@ -80,6 +80,9 @@ def run_loop(scenario, cache_dir, executor_class, *, layout: str = 'nodes') -> n
             assert spin_until(executor, lambda: simulator.finished, timeout_s=120.0)
             assert spin_until(executor, lambda: len(states) == simulator.step_index + 1,
                               timeout_s=10.0)
+            # the tool's last commands may still wait in its queue behind the states
+            spin_until(executor, lambda: bool(commands)
+                       and commands[-1].step >= simulator.step_index - 1, timeout_s=10.0)
         finally:
             executor.shutdown()
             for node in [*nodes, simulator, listener]:
