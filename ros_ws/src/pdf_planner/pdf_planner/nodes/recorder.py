@@ -181,14 +181,16 @@ class Recorder(Node):
         """True if no message was recorded in the last `seconds` of wall time."""
         return time.monotonic() - self._last_record_s >= seconds
 
-    def log_time_ns(self, stamp_ns: int | None) -> int:
-        """The message's own simulated stamp where it has one, else the recorder's clock.
+    def log_time_ns(self, stamp_ns: int | None, now_ns: int | None = None) -> int:
+        """The message's own simulated stamp where it has one, else the recorder's clock
+        (now_ns: its reading, if the caller took one for several messages).
 
         The recorder's /clock runs behind the simulator's (seconds of simulated time in a fast
         mission), so a stamped message is logged at its stamp, where a player puts it. A stamp
         below 0 or more than STAMP_LEAD_LIMIT_NS ahead of the clock is not trusted.
         """
-        now_ns = self.get_clock().now().nanoseconds
+        if now_ns is None:
+            now_ns = self.get_clock().now().nanoseconds
         if stamp_ns is None or not 0 <= stamp_ns <= now_ns + STAMP_LEAD_LIMIT_NS:
             return now_ns
         return stamp_ns
@@ -201,6 +203,7 @@ class Recorder(Node):
         except ValueError as error:
             self.get_logger().warning(f'dropped a {HEADING_COMMANDS} batch: {error}')
             return
+        now_ns = self.get_clock().now().nanoseconds       # one reading for the batch
         for auv_id, payload in commands:
             topic = f'{auv_namespace(auv_id)}/{HEADING_COMMAND}'
             if topic not in self._batched:
@@ -214,14 +217,14 @@ class Recorder(Node):
                 except BagError as error:
                     self._ignore(topic, str(error))
                     continue
-            self._record(topic, payload)
+            self._record(topic, payload, now_ns)
 
-    def _record(self, topic: str, data: bytes) -> None:
+    def _record(self, topic: str, data: bytes, now_ns: int | None = None) -> None:
         self._last_record_s = time.monotonic()
         if not self._bag_closed:
             try:
                 stamp_ns = self.writer.stamp_ns(topic, data)     # parsed once per message
-                self.writer.write(topic, data, log_time_ns=self.log_time_ns(stamp_ns),
+                self.writer.write(topic, data, log_time_ns=self.log_time_ns(stamp_ns, now_ns),
                                   publish_time_ns=stamp_ns)
             except OSError as error:
                 self._write_failed(error)
