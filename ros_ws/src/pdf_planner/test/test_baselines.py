@@ -8,7 +8,7 @@ import pytest
 from scipy.stats import truncnorm
 
 from pdf_planner.core.evaluation.baselines import (BaselineSettings, LloydCoverage, approach,
-                                                   lloyd_steering)
+                                                   lloyd_steering, nearest_site)
 from pdf_planner.core.density.mixture import GaussianMixture
 from pdf_planner.core.scenario import Roi, ScenarioError, load_scenario, scenario_from_mapping
 
@@ -116,3 +116,13 @@ def test_the_baselines_answer_through_one_interface():
     assert alone.speed_mps == 2.0
     assert lloyd.coverage.centroid(0, fleet, mixture)[0] < 25000.0   # shared: its west part
     assert baseline_of(BaselineSettings(mode='pdf'), ROI, speed_max_mps=2.0) is None
+
+
+def test_the_voronoi_labels_are_those_of_argmin_ties_and_nan_included():
+    rng = np.random.default_rng(4)
+    points = rng.uniform(0.0, 1000.0, (500, 2))
+    for sites in (rng.uniform(0.0, 1000.0, (7, 2)),
+                  np.repeat(rng.uniform(0.0, 1000.0, (3, 2)), 2, axis=0),   # equal sites
+                  np.array([[0.0, 0.0], [np.nan, 1.0], [500.0, 500.0], [np.nan, 2.0]])):
+        squared = ((points[:, None, :] - sites[None, :, :]) ** 2).sum(axis=-1)
+        np.testing.assert_array_equal(nearest_site(points, sites), np.argmin(squared, axis=1))

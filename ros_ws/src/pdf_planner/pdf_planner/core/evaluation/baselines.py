@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+from numba import njit
 
 from pdf_planner.core.geometry.polygons import polygon_distances
 from pdf_planner.core.density.mixture import GaussianMixture
@@ -67,34 +68,62 @@ class LloydCoverage:
         ys = (np.arange(self.ny) + 0.5) * roi.length_y_m / self.ny
         self.all_points = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
         self.free = np.ones(len(self.all_points), dtype=bool)
+        self.points = self.all_points.copy()            # the free ones
         self._mixture: GaussianMixture | None = None
         self._density = np.zeros(len(self.all_points))
+        self._weights = self._density.copy()            # f* at the free points
+        nearest_site(self.points[:1], self.points[:1])  # compiled (or loaded) before a step
 
     def set_obstacles(self, polygons: Sequence[np.ndarray]) -> None:
         """Drop the grid points inside these (known) obstacles from every cell."""
         self.free = np.ones(len(self.all_points), dtype=bool)
         for polygon in polygons:
             self.free &= polygon_distances(self.all_points, polygon) > 0.0
+        self.points = self.all_points[self.free]
+        self._weights = self._density[self.free]
 
     def density(self, mixture: GaussianMixture) -> np.ndarray:
         """f* at the grid points, cached per snapshot."""
         if mixture is not self._mixture:
             self._density = mixture.density(self.all_points)
+            self._weights = self._density[self.free]
             self._mixture = mixture
         return self._density
 
     def centroid(self, index: int, positions_m: np.ndarray,
                  mixture: GaussianMixture) -> np.ndarray:
         """The f*-weighted centroid of AUV index's Voronoi cell among positions (n, 2) [m]."""
-        positions = np.asarray(positions_m, dtype=float).reshape(-1, 2)
-        points = self.all_points[self.free]
-        weights = self.density(mixture)[self.free]
-        squared = ((points[:, None, :] - positions[None, :, :]) ** 2).sum(axis=-1)
-        mine = np.argmin(squared, axis=1) == index
-        mass = float(weights[mine].sum())
+        positions = np.ascontiguousarray(positions_m, dtype=float).reshape(-1, 2)
+        self.density(mixture)
+        mine = nearest_site(self.points, positions) == index
+        weights = self._weights[mine]
+        mass = float(weights.sum())
         if mass <= 0.0:
             return positions[index].copy()
-        return weights[mine] @ points[mine] / mass
+        return weights @ self.points[mine] / mass
+
+
+@njit(cache=True)
+def nearest_site(points: np.ndarray, sites: np.ndarray) -> np.ndarray:
+    """The index of each point's nearest site by squared distance, as np.argmin gives it: the
+    first of equals, the first NaN if there is one (the Voronoi labels of a grid, one pass
+    instead of a points x sites array)."""
+    labels = np.empty(len(points), dtype=np.int64)
+    for point in range(len(points)):
+        best = np.inf
+        label = 0
+        for site in range(len(sites)):
+            dx = points[point, 0] - sites[site, 0]
+            dy = points[point, 1] - sites[site, 1]
+            squared = dx ** 2 + dy ** 2
+            if squared != squared:
+                label = site
+                break
+            if squared < best:
+                best = squared
+                label = site
+        labels[point] = label
+    return labels
 
 
 def lloyd_steering(position_m: np.ndarray, centroid_m: np.ndarray,
