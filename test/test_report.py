@@ -86,13 +86,17 @@ def write_run(directory: Path, *, current: dict | None = None, speed_mps: float 
         {'collision_count': 0, 'real_time_factor': 42.0}), encoding='utf-8')
 
 
-def test_a_comparison_directory_gives_every_figure_and_the_table(tmp_path):
+def test_a_comparison_directory_gives_every_figure_and_the_table(tmp_path, capsys):
     write_run(tmp_path / 'pdf')
     write_run(tmp_path / 'wf0', attraction_weight=0.0)
     write_run(tmp_path / 'pdf_equal_weights')
     write_run(tmp_path / 'wf0_equal_weights', attraction_weight=0.0)
     write_run(tmp_path / 'we_4', energy_weight=4.0)
     assert main([str(tmp_path), '--tracks-per-time', '200']) == 0
+    progress = [line.split(' (')[0] for line in capsys.readouterr().out.splitlines()]
+    assert progress[:5] == [f'[report] metrics {index}/5: {name}' for index, name in enumerate(
+        ['pdf', 'pdf_equal_weights', 'we_4', 'wf0', 'wf0_equal_weights'], start=1)]
+    assert progress[5] == '[report] the table and figures'
     out = tmp_path / 'report'
     for name in ('fig3_current.png', 'fig4_pdf.png', 'fig5_positions.png',
                  'fig6_trajectories_wf0.png', 'fig6_trajectories_wf0_equal_weights.png',

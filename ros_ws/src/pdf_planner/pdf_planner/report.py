@@ -9,6 +9,7 @@ import json
 import math
 import re
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -715,11 +716,15 @@ def report(directory: Path, *, tracks_per_time: int, seed: int | None) -> Path:
     out.mkdir(exist_ok=True)
     metrics = []
     baselines: dict[str, dict[str, Any]] = {}
-    for run in runs.values():
+    began = time.monotonic()
+    for index, run in enumerate(runs.values(), start=1):
+        print(f'[report] metrics {index}/{len(runs)}: {run.name} '
+              f'({time.monotonic() - began:.0f} s)', flush=True)
         row = run_metrics(run, tracks_per_time=tracks_per_time,
                           seed=run.scenario.seed if seed is None else seed, baselines=baselines)
         write_json_atomically(run.path / 'metrics.json', row)
         metrics.append(row)
+    print(f'[report] the table and figures ({time.monotonic() - began:.0f} s)', flush=True)
     table = write_table(metrics, out)
     main_run = runs.get('pdf', next(iter(runs.values())))
     current_figure, fit_errors = figure_current(main_run, out)
