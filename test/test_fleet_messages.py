@@ -129,3 +129,11 @@ def test_the_simulators_payload_carries_every_array_it_is_given():
         np.testing.assert_array_equal(getattr(received, name), values)
     assert list(received.active) == [True, True, False, True]
     assert list(received.stale) == [False, True, False, False]
+
+
+def test_a_sequence_that_is_not_one_dimensional_is_refused_not_packed():
+    values = {name: np.zeros(3) for name in LAYOUT.names}
+    values.update({'stamp.sec': 1, 'stamp.nanosec': 0, 'step': 1, 'obstacles_known': 0,
+                   'x': np.zeros((3, 2))})
+    with pytest.raises(ValueError, match=r'FleetState: a sequence of shape \(3, 2\), not 1-D'):
+        LAYOUT.encode(tuple(values[name] for name in LAYOUT.names))

@@ -122,7 +122,11 @@ class MessageLayout:
         self._little.pack_into(payload, HEADER_BYTES, *values[:self._fixed_count])
         for (dtype, offset, end), value in zip(plan.arrays, sequences):
             if end > offset:
-                payload[offset:end] = np.asarray(value, dtype).tobytes()
+                items = np.asarray(value, dtype).tobytes()
+                if len(items) != end - offset:      # a slice of another size would resize
+                    raise ValueError(f'{self.message_class.__name__}: a sequence of shape '
+                                     f'{np.shape(value)}, not 1-D')
+                payload[offset:end] = items
         return bytes(payload)
 
     def _encode_plan(self, counts: tuple[int, ...]) -> _EncodePlan:
