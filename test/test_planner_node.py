@@ -11,10 +11,12 @@ from builtin_interfaces.msg import Time
 from rclpy.parameter import Parameter
 
 from pdf_planner.core.density.mixture import MixtureSchedule
+from pdf_planner.core.ocean.windows import CurrentCacheSettings, plan_window
 from pdf_planner.core.scenario import ScenarioError
 from pdf_planner.nodes import topics
 from pdf_planner.msgs.mixture import encode_mixture
-from pdf_planner.nodes.planner import PlannerNode
+from pdf_planner.nodes.planner import SERVICE_CHECK_PERIOD_S, PlannerNode
+from pdf_planner.nodes.planner_group import create_group
 from pdf_planner_msgs.msg import (GaussianMixture as GaussianMixtureMsg, ObstacleDetection,
                                   ObstacleMap)
 from interface_samples import fleet_state
@@ -246,3 +248,30 @@ def test_a_restarted_simulator_is_followed_from_its_step_0():
     assert [heading.step for heading in harness.headings] == [0, 1, 2, 0, 1]
     assert harness.headings[0].obstacle_gradient_x > 0.0
     assert harness.headings[3].obstacle_gradient_x == 0.0   # the old mission's block forgotten
+
+
+def test_the_planners_of_a_process_look_for_the_current_service_once_a_period(monkeypatch):
+    """The graph lookup costs time that grows with the graph: with every planner asking at a
+    window's start, one look stands for all of them for SERVICE_CHECK_PERIOD_S."""
+    with ros_context() as context:
+        group = create_group(context, [Parameter('auv_ids', value=[0, 1, 2])],
+                             fleet_topic=False)
+        planners = group[1:]
+        inputs = planners[0].inputs
+        now_s, looks, ready = [100.0], [], [False]
+        inputs.clock = lambda: now_s[0]
+        for planner in planners:
+            monkeypatch.setattr(planner.client, 'service_is_ready',
+                                lambda: looks.append(now_s[0]) or ready[0])
+        plan = plan_window(0, np.array([5000.0, 5000.0]), 0.0, start_s=0.0,
+                           settings=CurrentCacheSettings(), speed_mps=2.0, roi=SCENARIO.roi)
+        assert [planner.send(plan) for planner in planners] == [False] * 3
+        assert looks == [100.0]
+        now_s[0] += 0.5 * SERVICE_CHECK_PERIOD_S
+        ready[0] = True
+        assert not planners[0].send(plan) and looks == [100.0]
+        now_s[0] += SERVICE_CHECK_PERIOD_S
+        assert [planner.send(plan) for planner in planners] == [True] * 3
+        assert looks == [100.0, now_s[0]]
+        for node in group:
+            node.destroy_node()

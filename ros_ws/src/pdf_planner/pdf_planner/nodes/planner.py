@@ -1,12 +1,14 @@
 """planner node, one per AUV: answers every FleetState step with the eq.-22 HeadingCommand."""
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 from typing import Any, Callable, Sequence
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.client import Client
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, QoSPublisherMatchedInfo
 from rclpy.node import Node
@@ -38,6 +40,11 @@ SNAPSHOT_HISTORY = 4
 RETRY_PERIOD_S = 0.5
 """Wall seconds between retries of a current query the service could not take."""
 
+SERVICE_CHECK_PERIOD_S = RETRY_PERIOD_S
+"""Wall seconds for which one look at the graph for the current service stands for every
+planner of the process: the look costs time that grows with the graph (tens of milliseconds
+with 1000 planner nodes in the process), and at a window's start every planner asks."""
+
 REQUEST_TIMEOUT_S = 2.0
 """Wall seconds after which an unanswered current query is sent again (a lost response)."""
 
@@ -46,7 +53,12 @@ CURRENT_TIMEOUT_S = 5.0
 
 INPUT_WAIT_WARNING_S = 2.0
 """Wall seconds a step may wait for the goal PDF or the obstacle map before the wait is logged
-(every 5 s): a step normally waits milliseconds, for the snapshot published at its own time."""
+(every INPUT_WAIT_LOG_PERIOD_S): a step normally waits milliseconds, for the snapshot
+published at its own time."""
+
+INPUT_WAIT_LOG_PERIOD_S = 5.0
+"""Wall seconds between a planner's lines about the same wait (each asks the graph for the
+publishers, which a wait of every planner of a large fleet must not do at every call)."""
 
 
 class PlannerInputs:
@@ -73,6 +85,9 @@ class PlannerInputs:
                       if params.attraction == 'goals' else None)
         self.planners = planners
         self.reject = reject
+        self.service_known: tuple[bool, float] = (False, -math.inf)   # (ready, until wall s)
+        self.clock: Callable[[], float] = time.monotonic
+        """Wall seconds for service_ready's period."""
         if fleet_topic:
             node.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet,
                                      topics.STEPPED, raw=True)
@@ -144,6 +159,18 @@ class PlannerInputs:
         for planner in self.planners():
             planner.process()
 
+    def service_ready(self, client: Client) -> bool:
+        """Whether the current service is up, as client sees it, looked up at most once per
+        SERVICE_CHECK_PERIOD_S for all planners of the process. A client that is not matched
+        yet while another is loses its request, which retry sends again after
+        REQUEST_TIMEOUT_S."""
+        ready, until_s = self.service_known
+        now_s = self.clock()
+        if now_s >= until_s:
+            ready = client.service_is_ready()
+            self.service_known = (ready, now_s + SERVICE_CHECK_PERIOD_S)
+        return ready
+
     def start_over(self) -> None:
         """Forget the obstacles sensed and the goals (a restarted simulator's step 0): the
         same for every planner of the process, so that calls for the same step after the
@@ -194,7 +221,8 @@ class PlannerNode(Node):
             roi=self.scenario.roi, send=self.send, current_timeout_s=CURRENT_TIMEOUT_S,
             request_timeout_s=REQUEST_TIMEOUT_S, clock=time.monotonic)
         self.out_of_mission = False
-        self.input_wait: tuple[int, float] | None = None    # (step, wall time it began waiting)
+        self.input_wait: tuple[int, float, float] | None = None
+        """(step, wall time it began waiting, wall time its next line is due)."""
         self.previous_positions: np.ndarray | None = None    # last queued step, by id
         self.answered = 0
         self.dropped = 0
@@ -313,7 +341,7 @@ class PlannerNode(Node):
 
     def send(self, plan: WindowRequest) -> bool:
         """Call the service for one window now; False (retried) if it is not up."""
-        if not self.client.service_is_ready():
+        if not self.inputs.service_ready(self.client):
             self.get_logger().warning(
                 f'current service {topics.CURRENT_VELOCITY} not ready; retrying',
                 throttle_duration_sec=10.0)
@@ -378,11 +406,13 @@ class PlannerNode(Node):
         or the obstacle map, with the publishers matched: none (discovery) or some (delivery)."""
         now_s = time.monotonic()
         if self.input_wait is None or self.input_wait[0] != msg.step:
-            self.input_wait = (msg.step, now_s)
+            self.input_wait = (msg.step, now_s, now_s + INPUT_WAIT_WARNING_S)
             return
-        waited_s = now_s - self.input_wait[1]
-        if waited_s < INPUT_WAIT_WARNING_S:
+        step, began_s, log_due_s = self.input_wait
+        if now_s < log_due_s:
             return
+        self.input_wait = (step, began_s, now_s + INPUT_WAIT_LOG_PERIOD_S)
+        waited_s = now_s - began_s
         missing = []
         inputs = self.inputs
         if pdf_missing:
@@ -393,7 +423,7 @@ class PlannerNode(Node):
                            f'{msg.obstacles_known} obstacles, publishers: '
                            f'{inputs.obstacle_subscription.get_publisher_count()})')
         self.get_logger().warning(f'step {msg.step} has waited {waited_s:.1f} s for '
-                                  + ' and '.join(missing), throttle_duration_sec=5.0)
+                                  + ' and '.join(missing))
 
     def answer_inactive(self, msg: FleetPayload) -> None:
         """Answer a step in which our AUV is inactive (it left W or hit an obstacle; the
