@@ -95,6 +95,15 @@ class PlannerInputs:
             GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf, topics.LATCHED_INPUT)
         self.obstacle_subscription = node.create_subscription(
             ObstacleMap, topics.OBSTACLES, self.on_obstacles, topics.LATCHED_INPUT)
+        node.create_timer(RETRY_PERIOD_S, self.retry_requests,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def retry_requests(self) -> None:
+        """Every RETRY_PERIOD_S, each planner resends its windows that never got an answer and
+        goes on with its steps: one timer for the planners of the process (a timer each cost
+        the executor 400 events a second with 200 planners)."""
+        for planner in self.planners():
+            planner.retry_requests()
 
     def on_fleet(self, data: bytes) -> None:
         """A step (its CDR payload, read without rclpy's message object) for every planner.
@@ -237,8 +246,6 @@ class PlannerNode(Node):
         published: a simulator in this process takes them without a DDS reader of its own."""
         self.client = self.create_client(CurrentVelocity, topics.CURRENT_VELOCITY,
                                          qos_profile=topics.SERVICE)
-        self.create_timer(RETRY_PERIOD_S, self.retry_requests,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         params = self.planner.params
         self.get_logger().info(
             f'AUV {self.auv_id}: mode {self.baseline.mode}, w_f = {params.attraction_weight:g}, '
@@ -353,7 +360,8 @@ class PlannerNode(Node):
         return True
 
     def retry_requests(self) -> None:
-        """Resend the windows that never got an answer; go on with the steps."""
+        """Resend the windows that never got an answer; go on with the steps (PlannerInputs'
+        timer)."""
         self.current.retry()
         self.process()
 
