@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 
 from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.ocean.windows import CurrentCacheSettings, plan_window
@@ -57,7 +58,7 @@ def running_planner(**overrides):
         planner = make_planner(context, **overrides)
         with spinning(context, harness, planner) as executor:
             assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0 and (
-                not planner.needs_current or planner.client.service_is_ready()), 10.0)
+                not planner.needs_current or planner.inputs.client.service_is_ready()), 10.0)
             yield context, harness, planner, executor
 
 
@@ -250,28 +251,36 @@ def test_a_restarted_simulator_is_followed_from_its_step_0():
     assert harness.headings[3].obstacle_gradient_x == 0.0   # the old mission's block forgotten
 
 
-def test_the_planners_of_a_process_look_for_the_current_service_once_a_period(monkeypatch):
-    """The graph lookup costs time that grows with the graph: with every planner asking at a
-    window's start, one look stands for all of them for SERVICE_CHECK_PERIOD_S."""
+def test_the_planners_of_a_process_share_one_client_that_looks_for_the_service_once_a_period(
+        monkeypatch):
+    """A response reaches every client of the process, and the graph lookup costs time that
+    grows with the graph: the planners of a process share one client, and with every planner
+    asking at a window's start, one look stands for all of them for SERVICE_CHECK_PERIOD_S."""
     with ros_context() as context:
         group = create_group(context, [Parameter('auv_ids', value=[0, 1, 2])],
                              fleet_topic=False)
         planners = group[1:]
         inputs = planners[0].inputs
+        assert all(planner.inputs is inputs for planner in planners)
+        assert [planner.get_client_names_and_types_by_node(planner.get_name(),
+                                                           planner.get_namespace())
+                for planner in planners] == [[]] * 3
         now_s, looks, ready = [100.0], [], [False]
         inputs.clock = lambda: now_s[0]
-        for planner in planners:
-            monkeypatch.setattr(planner.client, 'service_is_ready',
-                                lambda: looks.append(now_s[0]) or ready[0])
+        monkeypatch.setattr(inputs.client, 'service_is_ready',
+                            lambda: looks.append(now_s[0]) or ready[0])
+        sent = []
+        monkeypatch.setattr(inputs.client, 'call_async', lambda request: sent.append(request)
+                            or Future())
         plan = plan_window(0, np.array([5000.0, 5000.0]), 0.0, start_s=0.0,
                            settings=CurrentCacheSettings(), speed_mps=2.0, roi=SCENARIO.roi)
         assert [planner.send(plan) for planner in planners] == [False] * 3
-        assert looks == [100.0]
+        assert looks == [100.0] and not sent
         now_s[0] += 0.5 * SERVICE_CHECK_PERIOD_S
         ready[0] = True
         assert not planners[0].send(plan) and looks == [100.0]
         now_s[0] += SERVICE_CHECK_PERIOD_S
         assert [planner.send(plan) for planner in planners] == [True] * 3
-        assert looks == [100.0, now_s[0]]
+        assert looks == [100.0, now_s[0]] and len(sent) == 3
         for node in group:
             node.destroy_node()

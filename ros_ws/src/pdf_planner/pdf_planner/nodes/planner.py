@@ -8,7 +8,6 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.client import Client
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, QoSPublisherMatchedInfo
 from rclpy.node import Node
@@ -64,7 +63,8 @@ publishers, which a wait of every planner of a large fleet must not do at every 
 class PlannerInputs:
     """What the planners of one process take from /fleet_state, /goal_pdf and /obstacles: each
     message decoded and checked once for all of them, and the goals they all assign (the
-    same for all: one computation per snapshot, not one per planner).
+    same for all: one computation per snapshot, not one per planner); and their client of the
+    current service, with its retry timer.
 
     A planner process holds one for its own planner; a planner_group one for all its planners,
     whose own nodes then subscribe to none of these topics.
@@ -95,6 +95,11 @@ class PlannerInputs:
             GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf, topics.LATCHED_INPUT)
         self.obstacle_subscription = node.create_subscription(
             ObstacleMap, topics.OBSTACLES, self.on_obstacles, topics.LATCHED_INPUT)
+        self.client = node.create_client(CurrentVelocity, topics.CURRENT_VELOCITY,
+                                         qos_profile=topics.SERVICE)
+        """The current service's client for every planner of the process: a response reaches
+        the reader of every client in the process, and a client per planner made the 200
+        answers of a window for 200 planners 40,000 deliveries."""
         node.create_timer(RETRY_PERIOD_S, self.retry_requests,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -168,15 +173,13 @@ class PlannerInputs:
         for planner in self.planners():
             planner.process()
 
-    def service_ready(self, client: Client) -> bool:
-        """Whether the current service is up, as client sees it, looked up at most once per
-        SERVICE_CHECK_PERIOD_S for all planners of the process. A client that is not matched
-        yet while another is loses its request, which retry sends again after
-        REQUEST_TIMEOUT_S."""
+    def service_ready(self) -> bool:
+        """Whether the current service is up, looked up at most once per SERVICE_CHECK_PERIOD_S
+        for all planners of the process."""
         ready, until_s = self.service_known
         now_s = self.clock()
         if now_s >= until_s:
-            ready = client.service_is_ready()
+            ready = self.client.service_is_ready()
             self.service_known = (ready, now_s + SERVICE_CHECK_PERIOD_S)
         return ready
 
@@ -244,8 +247,6 @@ class PlannerNode(Node):
         self.command_readers: list[Callable[[int, int, float, float, bytes], None]] = []
         """Called with (auv_id, step, heading_rad, speed_mps, payload) of every command
         published: a simulator in this process takes them without a DDS reader of its own."""
-        self.client = self.create_client(CurrentVelocity, topics.CURRENT_VELOCITY,
-                                         qos_profile=topics.SERVICE)
         params = self.planner.params
         self.get_logger().info(
             f'AUV {self.auv_id}: mode {self.baseline.mode}, w_f = {params.attraction_weight:g}, '
@@ -348,14 +349,14 @@ class PlannerNode(Node):
 
     def send(self, plan: WindowRequest) -> bool:
         """Call the service for one window now; False (retried) if it is not up."""
-        if not self.inputs.service_ready(self.client):
+        if not self.inputs.service_ready():
             self.get_logger().warning(
                 f'current service {topics.CURRENT_VELOCITY} not ready; retrying',
                 throttle_duration_sec=10.0)
             return False
         x, y, t = plan.query_points()
         request = CurrentVelocity.Request(x=x.tolist(), y=y.tolist(), t=t.tolist())
-        self.client.call_async(request).add_done_callback(
+        self.inputs.client.call_async(request).add_done_callback(
             lambda future, plan=plan: self.on_current(plan, future))
         return True
 

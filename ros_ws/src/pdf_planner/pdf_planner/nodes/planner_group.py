@@ -1,8 +1,9 @@
 """planner_group node set: the planners of several AUVs in one process, on one executor.
 
-Each planner is its own node in its AUV's namespace (its command topic, its current queries);
-the fleet state, the goal PDF and the obstacles come in once per process, on the group's own
-node (PlannerInputs), and go to every planner.
+Each planner is its own node in its AUV's namespace (its parameters, its command topic); the
+fleet state, the goal PDF and the obstacles come in once per process, on the group's own node
+(PlannerInputs), and go to every planner, whose current queries go out through that node's
+client of the service.
 """
 from __future__ import annotations
 
