@@ -16,7 +16,7 @@ from pdf_planner.core.ocean.windows import CurrentCacheSettings, plan_window
 from pdf_planner.core.scenario import ScenarioError
 from pdf_planner.nodes import topics
 from pdf_planner.msgs.mixture import encode_mixture
-from pdf_planner.nodes.planner import SERVICE_CHECK_PERIOD_S, PlannerNode
+from pdf_planner.nodes.planner import GRAPH_LOOK_PERIOD_S, PlannerNode
 from pdf_planner.nodes.planner_group import create_group
 from pdf_planner_msgs.msg import (GaussianMixture as GaussianMixtureMsg, ObstacleDetection,
                                   ObstacleMap)
@@ -255,7 +255,7 @@ def test_the_planners_of_a_process_share_one_client_that_looks_for_the_service_o
         monkeypatch):
     """A response reaches every client of the process, and the graph lookup costs time that
     grows with the graph: the planners of a process share one client, and with every planner
-    asking at a window's start, one look stands for all of them for SERVICE_CHECK_PERIOD_S."""
+    asking at a window's start, one look stands for all of them for GRAPH_LOOK_PERIOD_S."""
     with ros_context() as context:
         group = create_group(context, [Parameter('auv_ids', value=[0, 1, 2])],
                              fleet_topic=False)
@@ -266,7 +266,7 @@ def test_the_planners_of_a_process_share_one_client_that_looks_for_the_service_o
                                                            planner.get_namespace())
                 for planner in planners] == [[]] * 3
         now_s, looks, ready = [100.0], [], [False]
-        inputs.clock = lambda: now_s[0]
+        inputs.service_ready.clock = lambda: now_s[0]
         monkeypatch.setattr(inputs.client, 'service_is_ready',
                             lambda: looks.append(now_s[0]) or ready[0])
         sent = []
@@ -276,10 +276,10 @@ def test_the_planners_of_a_process_share_one_client_that_looks_for_the_service_o
                            settings=CurrentCacheSettings(), speed_mps=2.0, roi=SCENARIO.roi)
         assert [planner.send(plan) for planner in planners] == [False] * 3
         assert looks == [100.0] and not sent
-        now_s[0] += 0.5 * SERVICE_CHECK_PERIOD_S
+        now_s[0] += 0.5 * GRAPH_LOOK_PERIOD_S
         ready[0] = True
         assert not planners[0].send(plan) and looks == [100.0]
-        now_s[0] += SERVICE_CHECK_PERIOD_S
+        now_s[0] += GRAPH_LOOK_PERIOD_S
         assert [planner.send(plan) for planner in planners] == [True] * 3
         assert looks == [100.0, now_s[0]] and len(sent) == 3
         for node in group:

@@ -39,10 +39,11 @@ SNAPSHOT_HISTORY = 4
 RETRY_PERIOD_S = 0.5
 """Wall seconds between retries of a current query the service could not take."""
 
-SERVICE_CHECK_PERIOD_S = RETRY_PERIOD_S
-"""Wall seconds for which one look at the graph for the current service stands for every
-planner of the process: the look costs time that grows with the graph (tens of milliseconds
-with 1000 planner nodes in the process), and at a window's start every planner asks."""
+GRAPH_LOOK_PERIOD_S = RETRY_PERIOD_S
+"""Wall seconds for which one look at the graph (is the current service up, who publishes the
+goal PDF and the obstacles) stands for every planner of the process: a look costs time that
+grows with the graph (tens of milliseconds with 1000 planner nodes in the process), and every
+planner asks the same at a window's start or in a wait."""
 
 REQUEST_TIMEOUT_S = 2.0
 """Wall seconds after which an unanswered current query is sent again (a lost response)."""
@@ -56,8 +57,28 @@ INPUT_WAIT_WARNING_S = 2.0
 published at its own time."""
 
 INPUT_WAIT_LOG_PERIOD_S = 5.0
-"""Wall seconds between a planner's lines about the same wait (each asks the graph for the
-publishers, which a wait of every planner of a large fleet must not do at every call)."""
+"""Wall seconds between a planner's lines about the same wait."""
+
+
+class GraphLook:
+    """A graph query's answer, asked again only once period_s of clock() has passed since the
+    last time (GRAPH_LOOK_PERIOD_S)."""
+
+    def __init__(self, query: Callable[[], Any], *, period_s: float,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.query = query
+        self.period_s = period_s
+        self.clock = clock
+        self.answer: Any = None
+        self.until_s = -math.inf
+
+    def __call__(self) -> Any:
+        """The last answer, or a new one if it is older than period_s."""
+        now_s = self.clock()
+        if now_s >= self.until_s:
+            self.answer = self.query()
+            self.until_s = now_s + self.period_s
+        return self.answer
 
 
 class PlannerInputs:
@@ -85,9 +106,6 @@ class PlannerInputs:
                       if params.attraction == 'goals' else None)
         self.planners = planners
         self.reject = reject
-        self.service_known: tuple[bool, float] = (False, -math.inf)   # (ready, until wall s)
-        self.clock: Callable[[], float] = time.monotonic
-        """Wall seconds for service_ready's period."""
         if fleet_topic:
             node.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet,
                                      topics.STEPPED, raw=True)
@@ -102,6 +120,14 @@ class PlannerInputs:
         answers of a window for 200 planners 40,000 deliveries."""
         node.create_timer(RETRY_PERIOD_S, self.retry_requests,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.service_ready = GraphLook(lambda: self.client.service_is_ready(),
+                                       period_s=GRAPH_LOOK_PERIOD_S)
+        """Whether the current service is up."""
+        self.input_publishers = GraphLook(
+            lambda: (self.pdf_subscription.get_publisher_count(),
+                     self.obstacle_subscription.get_publisher_count()),
+            period_s=GRAPH_LOOK_PERIOD_S)
+        """The publishers matched with the goal PDF's and the obstacles' subscriptions."""
 
     def retry_requests(self) -> None:
         """Every RETRY_PERIOD_S, each planner resends its windows that never got an answer and
@@ -172,16 +198,6 @@ class PlannerInputs:
         self.obstacles.map_held(valid)
         for planner in self.planners():
             planner.process()
-
-    def service_ready(self) -> bool:
-        """Whether the current service is up, looked up at most once per SERVICE_CHECK_PERIOD_S
-        for all planners of the process."""
-        ready, until_s = self.service_known
-        now_s = self.clock()
-        if now_s >= until_s:
-            ready = self.client.service_is_ready()
-            self.service_known = (ready, now_s + SERVICE_CHECK_PERIOD_S)
-        return ready
 
     def start_over(self) -> None:
         """Forget the obstacles sensed and the goals (a restarted simulator's step 0): the
@@ -424,13 +440,14 @@ class PlannerNode(Node):
         waited_s = now_s - began_s
         missing = []
         inputs = self.inputs
+        pdf_publishers, obstacle_publishers = inputs.input_publishers()
         if pdf_missing:
             missing.append(f'{topics.GOAL_PDF} (snapshots held: {len(inputs.snapshots)}, '
-                           f'publishers: {inputs.pdf_subscription.get_publisher_count()})')
+                           f'publishers: {pdf_publishers})')
         if obstacles_missing:
             missing.append(f'{topics.OBSTACLES} ({inputs.obstacles.entries} of '
                            f'{msg.obstacles_known} obstacles, publishers: '
-                           f'{inputs.obstacle_subscription.get_publisher_count()})')
+                           f'{obstacle_publishers})')
         self.get_logger().warning(f'step {msg.step} has waited {waited_s:.1f} s for '
                                   + ' and '.join(missing))
 
