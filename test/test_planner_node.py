@@ -265,6 +265,7 @@ def test_the_planners_of_a_process_share_one_client_that_looks_for_the_service_o
         assert [planner.get_client_names_and_types_by_node(planner.get_name(),
                                                            planner.get_namespace())
                 for planner in planners] == [[]] * 3
+        assert [len(list(node.timers)) for node in group] == [1, 0, 0, 0]   # one retry timer
         now_s, looks, ready = [100.0], [], [False]
         inputs.service_ready.clock = lambda: now_s[0]
         monkeypatch.setattr(inputs.client, 'service_is_ready',
