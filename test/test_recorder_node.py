@@ -20,10 +20,14 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
 
 from pdf_planner.bag import bag_metadata, BagError, iter_raw_messages, read_bag
-from pdf_planner.nodes.recorder import Recorder
-from pdf_planner.nodes.topics import CLOCK, FLEET_STATE, GOAL_PDF, LATCHED, OBSTACLES, STEPPED
+from interface_samples import fleet_state
+from pdf_planner.core.scenario import default_scenario_path
+from pdf_planner.nodes.recorder import Recorder, create_recording
+from pdf_planner.nodes.topics import (CLOCK, FLEET_STATE, GOAL_PDF, LATCHED, OBSTACLES, STEPPED,
+                                      VIZ_FLEET)
 from ros_helpers import ros_context, spin_until, spinning
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -76,6 +80,50 @@ def test_recorder_records_latched_topics_from_before_it_started_at_simulated_tim
     assert '/rosout' not in info.topics and info.scenario_text
     with Reader(bag) as reader:
         assert reader.message_count == 6
+
+
+def test_a_recording_reads_each_clock_and_fleet_state_once_for_its_clock_and_visualizer(
+        tmp_path):
+    bag = tmp_path / 'run'
+    with ros_context() as context:
+        source = Node('source', context=context)
+        clock = source.create_publisher(Clock, CLOCK, STEPPED)
+        states = source.create_publisher(FleetState, FLEET_STATE, STEPPED)
+        note = source.create_publisher(String, '/note', LATCHED)
+        note.publish(String(data='before any /clock'))     # a type without a stamp
+        recorder, visualizer = create_recording(context, [
+            Parameter('output_dir', value=str(bag)), Parameter('discovery_period_s', value=0.05),
+            Parameter('recorded_clock', value=True), Parameter('visualize', value=True),
+            Parameter('scenario', value=str(default_scenario_path()))])
+        assert FLEET_STATE not in {sub.topic_name for sub in visualizer.subscriptions}
+        recorded: list[str] = []
+        recorder.taps.append(lambda topic, data: recorded.append(topic))
+        with spinning(context, source, recorder, visualizer) as executor:
+            assert spin_until(executor, lambda: {CLOCK, FLEET_STATE, '/note', VIZ_FLEET}
+                              <= set(recorder.writer.topics)
+                              and states.get_subscription_count() == 1, 10.0)
+            assert clock.get_subscription_count() == 1       # the recording's: no node clock's
+            clock.publish(Clock(clock=Time(sec=5, nanosec=7)))
+            assert spin_until(executor, lambda: recorder.now_ns() == 5_000_000_007, 10.0)
+            assert recorder.get_clock().now().nanoseconds > 10**18      # its node's: the wall's
+            states.publish(fleet_state(5, [(auv_id, 1000.0 * auv_id, 2000.0)
+                                           for auv_id in range(12)]))
+            note.publish(String(data='after'))
+            assert spin_until(executor, lambda: VIZ_FLEET in recorded
+                              and recorded.count('/note') == 2, 10.0)
+    (scene,) = read_bag(bag, topics=[VIZ_FLEET])
+    assert scene.log_time_ns == 5_000_000_000 and len(scene.message.poses) == 12
+    assert [raw.log_time_ns for raw in iter_raw_messages(bag) if raw.topic == '/note'] == [
+        0, 5_000_000_007]           # before any /clock, and at the latest /clock recorded
+
+
+def test_a_recorded_clock_needs_clock_among_the_topics(tmp_path):
+    with ros_context() as context:
+        with pytest.raises(ValueError, match='recorded_clock: /clock is not among'):
+            Recorder(context=context, parameter_overrides=[
+                Parameter('output_dir', value=str(tmp_path / 'run')),
+                Parameter('recorded_clock', value=True),
+                Parameter('topics', value=[FLEET_STATE])])
 
 
 def test_recorder_refuses_an_existing_bag_by_name(tmp_path):

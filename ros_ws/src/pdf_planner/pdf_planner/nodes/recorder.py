@@ -10,6 +10,7 @@ from typing import Callable, Sequence
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -20,8 +21,8 @@ from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.support.files import DISK_FULL_EXIT
 from pdf_planner.nodes.executors import run_nodes, spin_in_bursts
 from pdf_planner.msgs.heading import decode_command_batch
-from pdf_planner.nodes.topics import (HEADING_COMMAND, HEADING_COMMANDS, SCENE, STEPPED_PUBLISHER,
-                                      auv_namespace)
+from pdf_planner.nodes.topics import (CLOCK, FLEET_STATE, HEADING_COMMAND, HEADING_COMMANDS,
+                                      SCENE, STEPPED_PUBLISHER, auv_namespace)
 from pdf_planner_msgs.msg import HeadingCommand, HeadingCommandBatch
 from pdf_planner.nodes.visualizer import VisualizerNode
 
@@ -64,10 +65,10 @@ def subscription_qos(offered: Sequence[QoSProfile], *, depth: int) -> QoSProfile
 class Recorder(Node):
     """Subscribes (raw, no deserialization) to every topic it discovers and writes a bag.
 
-    log_time of a message is its stamp where its type leads with one, else this node's clock on
-    reception: simulated time when it runs with use_sim_time:=true, as every node of a run
-    does. The bag is finalized by close(), which destroy_node() and main() (on SIGINT / SIGTERM)
-    call.
+    log_time of a message is its stamp where its type leads with one, else the recorder's clock
+    on reception: simulated time with recorded_clock:=true (as the mission runner starts it) or
+    use_sim_time:=true. The bag is finalized by close(), which destroy_node() and main() (on
+    SIGINT / SIGTERM) call.
     """
 
     def __init__(self, **kwargs) -> None:
@@ -94,12 +95,19 @@ class Recorder(Node):
                             "batches (from the planners in the simulator's process): recorded "
                             'from there on their /auv_<id>/heading_command topics, which are '
                             'then not subscribed to; unset: none')).value
+        self.recorded_clock = self.declare_parameter('recorded_clock', False, ParameterDescriptor(
+            description=f'run on simulated time taken from the {CLOCK} messages recorded: '
+                        'use_sim_time:=true without a second reader of every /clock')).value
         self.visualize = self.declare_parameter('visualize', False, ParameterDescriptor(
             description='also run the visualizer node in this process (its standard-type scene '
                         'topics are recorded; no other process reads every fleet state)')).value
         output = self.get_parameter('output_dir').value or time.strftime(
             'rosbag2_%Y_%m_%d-%H_%M_%S')
         self._wanted = set(topics.value or [])
+        if self.recorded_clock and not self.records(CLOCK):
+            raise ValueError(f'recorded_clock: {CLOCK} is not among the topics recorded')
+        self._clock_ns = 0
+        """[ns] The latest /clock recorded: the recorder's clock with recorded_clock."""
         self._batched = {f'{auv_namespace(auv_id)}/{HEADING_COMMAND}' for auv_id in batched or []}
         self._depth = int(self.get_parameter('queue_depth').value)
         if self._depth < 1:
@@ -126,6 +134,17 @@ class Recorder(Node):
         self.get_logger().info(f'recording into {self.writer.path}')
         self.discover()
 
+    def records(self, topic: str) -> bool:
+        """Whether topic is recorded once it has a publisher (a tap then gets every message)."""
+        return topic not in EXCLUDED_TOPICS and (not self._wanted or topic in self._wanted)
+
+    def now_ns(self) -> int:
+        """[ns] The recorder's clock: the latest /clock recorded with recorded_clock (0 before
+        the first, as a node's simulated clock), else the node's."""
+        if self.recorded_clock:
+            return self._clock_ns
+        return self.get_clock().now().nanoseconds
+
     def _positive(self, name: str) -> float:
         value = float(self.get_parameter(name).value)
         if value <= 0.0:
@@ -142,9 +161,8 @@ class Recorder(Node):
         if self._bag_closed:
             return
         for topic, types in self.get_topic_names_and_types():
-            if (topic in self._ignored or topic in self.writer.topics or topic in EXCLUDED_TOPICS
-                    or topic in self._batched or topic in self._batch_topics
-                    or (self._wanted and topic not in self._wanted)):
+            if (topic in self._ignored or topic in self.writer.topics or not self.records(topic)
+                    or topic in self._batched or topic in self._batch_topics):
                 continue
             if self._batched and topic == HEADING_COMMANDS:
                 self._batch_topics.add(topic)
@@ -190,7 +208,7 @@ class Recorder(Node):
         below 0 or more than STAMP_LEAD_LIMIT_NS ahead of the clock is not trusted.
         """
         if now_ns is None:
-            now_ns = self.get_clock().now().nanoseconds
+            now_ns = self.now_ns()
         if stamp_ns is None or not 0 <= stamp_ns <= now_ns + STAMP_LEAD_LIMIT_NS:
             return now_ns
         return stamp_ns
@@ -203,7 +221,7 @@ class Recorder(Node):
         except ValueError as error:
             self.get_logger().warning(f'dropped a {HEADING_COMMANDS} batch: {error}')
             return
-        now_ns = self.get_clock().now().nanoseconds       # one reading for the batch
+        now_ns = self.now_ns()       # one reading for the batch
         for auv_id, payload in commands:
             topic = f'{auv_namespace(auv_id)}/{HEADING_COMMAND}'
             if topic not in self._batched:
@@ -224,6 +242,8 @@ class Recorder(Node):
         if not self._bag_closed:
             try:
                 stamp_ns = self.writer.stamp_ns(topic, data)     # parsed once per message
+                if topic == CLOCK and stamp_ns is not None:
+                    self._clock_ns = stamp_ns
                 self.writer.write(topic, data, log_time_ns=self.log_time_ns(stamp_ns, now_ns),
                                   publish_time_ns=stamp_ns)
             except OSError as error:
@@ -317,19 +337,28 @@ def record_until_drained(recorder: Recorder, stopped: threading.Event, *others: 
     spin_in_bursts(recorder, *others, until=drained, period_s=BURST_PERIOD_S)
 
 
+def create_recording(context: Context | None = None,
+                     parameter_overrides: list[Parameter] | None = None) -> list[Node]:
+    """The recorder, and with visualize the visualizer it feeds: the visualizer draws the
+    fleet states and commands the recorder taps (no reader of its own for /fleet_state unless
+    it is not recorded), and its scenes of types rclpy lacks go into the bag directly."""
+    recorder = Recorder(context=context, parameter_overrides=parameter_overrides)
+    if not recorder.visualize:
+        return [recorder]
+    visualizer = VisualizerNode(context=context, parameter_overrides=parameter_overrides,
+                                fleet_topic=not recorder.records(FLEET_STATE))
+    visualizer.raw_sinks.append(recorder.record_local)
+    recorder.taps.append(visualizer.on_recorded)
+    return [recorder, visualizer]
+
+
 def main(args: list[str] | None = None) -> None:
     """Record until SIGINT or SIGTERM and what is still queued then, then finalize the bag
     (also on any other exit); exit DISK_FULL_EXIT if the bag could not be written."""
     nodes: list[Node] = []
 
     def make_nodes() -> list[Node]:
-        recorder = Recorder()
-        nodes.append(recorder)
-        if recorder.visualize:
-            visualizer = VisualizerNode()
-            visualizer.raw_sinks.append(recorder.record_local)
-            recorder.taps.append(visualizer.on_recorded)
-            nodes.append(visualizer)
+        nodes.extend(create_recording())
         return nodes
 
     run_nodes('recorder', make_nodes, args=args,

@@ -82,7 +82,10 @@ def polyline(points_m: np.ndarray) -> list[Point]:
 class VisualizerNode(Node):
     """Publishes the scene of the mission every period_s of simulated time."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, *, fleet_topic: bool = True, **kwargs: Any) -> None:
+        """fleet_topic: whether it reads /fleet_state itself; not in the recorder's process,
+        whose tap hands it every fleet state recorded (on_recorded): one reader fewer for the
+        simulator to send each step to."""
         super().__init__('visualizer', **kwargs)
         scenario_path = self.declare_parameter(
             'scenario', str(default_scenario_path()),
@@ -144,8 +147,10 @@ class VisualizerNode(Node):
         self.fix_publishers: dict[int, Any] = {}
         for auv_id in range(auv_count):
             self.fix_publisher(auv_id)      # now, so that a recorder finds them before step 0
-        self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet,
-                                 topics.STEPPED_PUBLISHER, raw=True)   # as deep as its writer's
+        self.fleet_topic = fleet_topic
+        if fleet_topic:
+            self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet,
+                                     topics.STEPPED_PUBLISHER, raw=True)   # as its writer's
         self.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf,
                                  topics.LATCHED_INPUT)
         self.create_subscription(ObstacleMap, topics.OBSTACLES, self.on_obstacles,
@@ -160,7 +165,11 @@ class VisualizerNode(Node):
                           round(time_s * 1e9), latched=is_latched(publisher.qos_profile))
 
     def on_recorded(self, topic: str, data: bytes) -> None:
-        """A message the recorder of this process took: keep each AUV's latest command."""
+        """A message the recorder of this process took: keep each AUV's latest command; draw
+        a fleet state unless this node reads them itself (fleet_topic)."""
+        if topic == topics.FLEET_STATE and not self.fleet_topic:
+            self.on_fleet(data)
+            return
         auv_id = self.command_topics.get(topic)
         if auv_id is not None:
             self.commands[auv_id] = data

@@ -144,7 +144,7 @@ def run(arguments: argparse.Namespace) -> int:
         keep_fds = domain.descriptors()
         if not arguments.no_record:
             nodes.append(start_node('recorder', 'recorder', {
-                **common, 'output_dir': (out / 'bag').resolve(), 'use_sim_time': True,
+                **common, 'output_dir': (out / 'bag').resolve(), 'recorded_clock': True,
                 'visualize': True,
                 'live_port': -1 if arguments.live_view is None else arguments.live_view,
                 **batched_commands(hosted_planners(arguments, auv_count))},
