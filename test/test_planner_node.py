@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 
 from pdf_planner.core.density.mixture import MixtureSchedule
@@ -18,8 +19,8 @@ from pdf_planner.nodes import topics
 from pdf_planner.msgs.mixture import encode_mixture
 from pdf_planner.nodes.planner import GRAPH_LOOK_PERIOD_S, PlannerNode
 from pdf_planner.nodes.planner_group import create_group
-from pdf_planner_msgs.msg import (GaussianMixture as GaussianMixtureMsg, ObstacleDetection,
-                                  ObstacleMap)
+from pdf_planner_msgs.msg import (GaussianMixture as GaussianMixtureMsg, HeadingCommand,
+                                  ObstacleDetection, ObstacleMap)
 from interface_samples import fleet_state
 from mission_fixtures import small_scenario
 from planner_harness import CURRENT_MPS, POSITIONS, SCENARIO, Harness
@@ -285,3 +286,35 @@ def test_the_planners_of_a_process_share_one_client_that_looks_for_the_service_o
         assert looks == [100.0, now_s[0]] and len(sent) == 3
         for node in group:
             node.destroy_node()
+
+
+def test_the_commands_of_a_step_reach_the_readers_of_the_process_together():
+    """A simulator hosting the planners takes a step's commands in one call, once all have
+    answered; a step that waited for its inputs is handed on when each planner answers it."""
+    with ros_context() as context:
+        harness = Harness(context)
+        group = create_group(context, [Parameter('auv_ids', value=[2, 0, 1]),
+                                       Parameter('energy_weight', value=0.0)])
+        handed: list[list] = []
+        group[1].inputs.outbox.readers.append(handed.append)
+        with spinning(context, harness, *group) as executor:
+            assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0
+                              and harness.obstacles.get_subscription_count() > 0)
+            harness.obstacles.publish(obstacle_map())
+            harness.publish_step(0, obstacles_known=0)       # no goal PDF yet: they wait
+            assert not spin_until(executor, lambda: handed, 1.0)
+            harness.pdf.publish(pdf_msg())
+            assert spin_until(executor, lambda: len(handed) == 3, 20.0)
+            harness.publish_step(1, obstacles_known=0)
+            assert spin_until(executor, lambda: len(handed) == 4, 20.0)
+            assert spin_until(executor, lambda: len(harness.headings) == 2, 20.0)
+    assert [[(auv_id, step) for auv_id, step, *_ in given] for given in handed] == [
+        [(2, 0)], [(0, 0)], [(1, 0)], [(2, 1), (0, 1), (1, 1)]]
+    published = {heading.step: heading for heading in harness.headings}   # AUV 0 has a reader
+    for given in handed:
+        for auv_id, step, heading_rad, speed_mps, payload in given:
+            command = deserialize_message(payload, HeadingCommand)
+            assert (command.auv_id, command.step) == (auv_id, step)
+            assert (command.heading_rad, command.speed_mps) == (heading_rad, speed_mps)
+            if auv_id == 0:
+                assert command == published[step]

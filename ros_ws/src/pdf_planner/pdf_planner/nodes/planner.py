@@ -81,6 +81,41 @@ class GraphLook:
         return self.answer
 
 
+HostedCommand = tuple[int, int, float, float, bytes]
+"""(auv_id, step, heading_rad, speed_mps, HeadingCommand payload) of a command handed to a
+reader in the planners' process (a simulator hosting them)."""
+
+
+class CommandOutbox:
+    """Hands the heading commands of the planners of one process to the readers there (a
+    simulator hosting them): those given while a fleet state is handed to the planners in one
+    list once all have answered it (one call for the step, not one per planner), a command
+    given later (a step that waited for its inputs) at once."""
+
+    def __init__(self) -> None:
+        self.readers: list[Callable[[list[HostedCommand]], None]] = []
+        self.held: list[HostedCommand] | None = None
+
+    def hold(self) -> None:
+        """Keep the commands given from now on until release()."""
+        self.held = []
+
+    def give(self, command: HostedCommand) -> None:
+        """A planner's command: kept while held, else handed on now."""
+        if self.held is not None:
+            self.held.append(command)
+        elif self.readers:
+            for reader in self.readers:
+                reader([command])
+
+    def release(self) -> None:
+        """Hand on the commands kept since hold(), if any, and stop keeping them."""
+        held, self.held = self.held, None
+        if held:
+            for reader in self.readers:
+                reader(held)
+
+
 class PlannerInputs:
     """What the planners of one process take from /fleet_state, /goal_pdf and /obstacles: each
     message decoded and checked once for all of them, and the goals they all assign (the
@@ -106,6 +141,8 @@ class PlannerInputs:
                       if params.attraction == 'goals' else None)
         self.planners = planners
         self.reject = reject
+        self.outbox = CommandOutbox()
+        """The planners' commands for the readers of this process."""
         if fleet_topic:
             node.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet,
                                      topics.STEPPED, raw=True)
@@ -163,8 +200,12 @@ class PlannerInputs:
             msg.auv_id, msg.x, msg.y, msg.active, msg.stale,
             own_ids=[planner.auv_id for planner in planners], fleet_count=self.fleet_count,
             previous_by_id=[planner.fleet_history(msg) for planner in planners])
-        for planner, view in zip(planners, views):
-            planner.take_fleet(msg, time_s, view)
+        self.outbox.hold()
+        try:
+            for planner, view in zip(planners, views):
+                planner.take_fleet(msg, time_s, view)
+        finally:
+            self.outbox.release()
 
     def on_pdf(self, msg: GaussianMixtureMsg) -> None:
         """Keep a validated snapshot f*(., t) with its validity [time_s, valid_until_s)."""
@@ -260,9 +301,6 @@ class PlannerNode(Node):
         self.publisher = self.create_publisher(
             HeadingCommand, topics.HEADING_COMMAND, topics.STEPPED_PUBLISHER,
             event_callbacks=PublisherEventCallbacks(matched=self.on_command_matched))
-        self.command_readers: list[Callable[[int, int, float, float, bytes], None]] = []
-        """Called with (auv_id, step, heading_rad, speed_mps, payload) of every command
-        published: a simulator in this process takes them without a DDS reader of its own."""
         params = self.planner.params
         self.get_logger().info(
             f'AUV {self.auv_id}: mode {self.baseline.mode}, w_f = {params.attraction_weight:g}, '
@@ -272,17 +310,17 @@ class PlannerNode(Node):
     def publish_command(self, msg: FleetPayload, *, heading_rad: float, speed_mps: float,
                         **terms: Any) -> None:
         """Answer step msg: publish the HeadingCommand on this AUV's topic (terms: the
-        gradients and escaping of encode_heading_command), and hand the command to the command
-        readers of this process (a simulator hosting this planner). A planner with command
-        readers publishes only while a reader is matched (a tool that subscribes): the
-        simulator takes its commands directly and the recorder in the simulator's batch."""
+        gradients and escaping of encode_heading_command), and give the command to the readers
+        of this process (a simulator hosting this planner: CommandOutbox). With such readers a
+        planner publishes only while a reader of its topic is matched (a tool that subscribes):
+        the simulator takes its commands directly and the recorder in the simulator's batch."""
         payload = encode_heading_command(
             stamp=msg.stamp, auv_id=self.auv_id, step=msg.step, heading_rad=heading_rad,
             speed_mps=speed_mps, **terms)
-        if not self.command_readers or self.command_subscribers:
+        outbox = self.inputs.outbox
+        if not outbox.readers or self.command_subscribers:
             self.publisher.publish(payload)
-        for reader in self.command_readers:
-            reader(self.auv_id, msg.step, heading_rad, speed_mps, payload)
+        outbox.give((self.auv_id, msg.step, heading_rad, speed_mps, payload))
         self.answered += 1
 
     def on_command_matched(self, info: QoSPublisherMatchedInfo) -> None:
@@ -322,8 +360,15 @@ class PlannerNode(Node):
             self.start_over()
         self.last_step = msg.step
         self.previous_positions = view.positions_by_id
-        self.pending.append((msg, time_s, view))
-        self.process()
+        if self.pending:
+            self.pending.append((msg, time_s, view))
+            self.process()
+            return
+        inputs = self.inputs_of(msg, time_s, view)
+        if inputs is None:
+            self.pending.append((msg, time_s, view))
+        else:
+            self.answer(msg, time_s, view, inputs)
 
     def start_over(self) -> None:
         """Forget the mission so far (a restarted simulator's step 0 arrived): the steps not yet
@@ -400,30 +445,37 @@ class PlannerNode(Node):
         self.process()
 
     def process(self) -> None:
-        """Answer the queued steps, in order, as far as their inputs allow."""
+        """Answer the queued steps, in order, as far as their inputs allow (a step leaves the
+        queue before it is answered: its answer may bring the next step)."""
         while self.pending:
-            msg, time_s, view = self.pending[0]
-            if not msg.active[view.rows[view.own]]:
-                self.pending.popleft()
-                self.answer_inactive(msg)
-                continue
-            own = view.positions_by_id[self.auv_id]
-            mixture = self.inputs.snapshots.at(time_s)
-            obstacles = self.inputs.obstacles.at(msg.obstacles_known, time_s)
-            current = self.current_at(own, time_s)
-            if mixture is None or obstacles is None:
-                self.report_input_wait(msg, mixture is None, obstacles is None)
+            inputs = self.inputs_of(*self.pending[0])
+            if inputs is None:
                 return
+            self.answer(*self.pending.popleft(), inputs)
+
+    def inputs_of(self, msg: FleetPayload, time_s: float,
+                  view: FleetView) -> tuple[()] | tuple[GaussianMixture, list[np.ndarray],
+                                                        np.ndarray] | None:
+        """The goal PDF, the obstacles and the current a step is planned on; None while it
+        waits for them; () if our AUV is inactive in it (it needs none)."""
+        if not msg.active[view.rows[view.own]]:
+            return ()
+        own = view.positions_by_id[self.auv_id]
+        mixture = self.inputs.snapshots.at(time_s)
+        obstacles = self.inputs.obstacles.at(msg.obstacles_known, time_s)
+        current = self.current_at(own, time_s)
+        if mixture is None or obstacles is None:
+            self.report_input_wait(msg, mixture is None, obstacles is None)
+            return None
+        if current is None:
+            current, outage = self.current.fallback(own, time_s)
+            if outage:
+                self.get_logger().error(outage)
             if current is None:
-                current, outage = self.current.fallback(own, time_s)
-                if outage:
-                    self.get_logger().error(outage)
-                if current is None:
-                    return
-            else:
-                self.current.served()
-            self.pending.popleft()
-            self.answer(msg, time_s, view, mixture, obstacles, current)
+                return None
+        else:
+            self.current.served()
+        return mixture, obstacles, current
 
     def report_input_wait(self, msg: FleetPayload, pdf_missing: bool,
                           obstacles_missing: bool) -> None:
@@ -464,13 +516,16 @@ class PlannerNode(Node):
                              speed_mps=0.0, gradient=(0.0, 0.0))
 
     def answer(self, msg: FleetPayload, time_s: float, view: FleetView,
-               mixture: GaussianMixture, obstacles: list[np.ndarray],
-               current: np.ndarray) -> None:
-        """Compute and publish the heading of one step.
+               inputs: tuple[()] | tuple[GaussianMixture, list[np.ndarray], np.ndarray]) -> None:
+        """Compute and publish the heading of one step on its inputs (inputs_of).
 
         Every peer repels (eq. 18), but an unsteered one (stale planner) cuts no FOV out of the
         PDF (eq. 14): nobody keeps it on its area, so the others move in to cover it.
         """
+        if not inputs:
+            self.answer_inactive(msg)
+            return
+        mixture, obstacles, current = inputs
         field = self.planner.field
         if field.mixture is not mixture:
             field.set_mixture(mixture)

@@ -30,7 +30,7 @@ from pdf_planner.msgs.mixture import decode_mixture
 from pdf_planner.msgs.time import Stamped, encode_clock, stamp_of
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
-from pdf_planner.nodes.planner import PlannerNode
+from pdf_planner.nodes.planner import HostedCommand, PlannerNode
 from pdf_planner.nodes.planner_group import create_group
 from pdf_planner_msgs.msg import (CollisionEvent, CurrentModelInfo, FleetState, GaussianMixture,
                                   HeadingCommand, HeadingCommandBatch, ObstacleDetection,
@@ -176,30 +176,33 @@ class SimulatorNode(Node):
 
     def host(self, planners: Sequence[PlannerNode]) -> None:
         """Step these planners of this process (the AUVs of planner_ids) by direct hand-off:
-        each fleet state goes to their inputs' on_fleet (besides /fleet_state) and each command
-        they give to take_hosted_command, and on to the recorder in one HeadingCommandBatch a
+        each fleet state goes to their inputs' on_fleet (besides /fleet_state) and the commands
+        they give to take_hosted_commands, and on to the recorder in one HeadingCommandBatch a
         step."""
         ids = sorted(planner.auv_id for planner in planners)
         if ids != sorted(self.hosted_ids):
             raise ScenarioError(f'planner_ids: {sorted(self.hosted_ids)}, but the planners '
                                 f'given are of AUVs {ids}')
-        for planner in planners:
-            planner.command_readers.append(self.take_hosted_command)
-            if planner.inputs.on_fleet not in self.fleet_readers:
-                self.fleet_readers.append(planner.inputs.on_fleet)
+        for inputs in {id(planner.inputs): planner.inputs for planner in planners}.values():
+            inputs.outbox.readers.append(self.take_hosted_commands)
+            self.fleet_readers.append(inputs.on_fleet)
         self.hosted_planners = ids
         self.batch_publisher = self.create_publisher(HeadingCommandBatch, topics.HEADING_COMMANDS,
                                                      topics.STEPPED_PUBLISHER)
 
-    def take_hosted_command(self, auv_id: int, step: int, course_rad: float, speed_mps: float,
-                            payload: bytes) -> None:
-        """A command of a planner of this process: into the step's batch for the recorder (as
-        published, taken or not), then to the barrier (take_command)."""
-        self.batch.append((auv_id, payload))
+    def take_hosted_commands(self, commands: Sequence[HostedCommand]) -> None:
+        """Commands of planners of this process (a step's, or one given later): into the
+        step's batch for the recorder (as published, taken or not), then to the barrier; the
+        step is integrated once they complete it."""
+        self.batch.extend((command[0], command[4]) for command in commands)
         if self.finished:
             self.conclude_when_answered()
-        else:
-            self.take_command(auv_id, step, course_rad, speed_mps)
+            return
+        accepted = False
+        for auv_id, step, course_rad, speed_mps, _ in commands:
+            accepted = self.record_command(auv_id, step, course_rad, speed_mps) or accepted
+        if accepted:
+            self.advance_when_complete()
 
     def publish_batch(self, stamp: Stamped) -> None:
         """Publish the commands this process's planners gave since the last batch, as one
@@ -329,10 +332,22 @@ class SimulatorNode(Node):
         self.take_command(*command)
 
     def take_command(self, auv_id: int, step: int, course_rad: float, speed_mps: float) -> None:
-        """Take one planner's command (from its topic, or from a planner of this process);
-        integrate as soon as every live planner has answered."""
+        """Take one planner's command from its topic; integrate as soon as every live planner
+        has answered."""
+        if self.record_command(auv_id, step, course_rad, speed_mps):
+            self.advance_when_complete()
+
+    def advance_when_complete(self) -> None:
+        """Integrate the open step if every live planner has answered it."""
+        if self.publish_due_s is None and self.barrier.complete(self.setup.active):
+            self.advance()
+
+    def record_command(self, auv_id: int, step: int, course_rad: float,
+                       speed_mps: float) -> bool:
+        """Give one planner's command to the barrier (logging why it is not taken); whether
+        it was accepted for the open step."""
         if not self.started or self.finished:
-            return
+            return False
         answer = self.barrier.record(auv_id=auv_id, step=step, course_rad=course_rad,
                                      speed_mps=speed_mps)
         if answer.reason and (answer.accepted or answer.rejoined):
@@ -345,9 +360,7 @@ class SimulatorNode(Node):
                 'so far)', throttle_duration_sec=1.0)
         elif answer.reason:
             self.get_logger().warning(answer.reason)
-        if (answer.accepted and self.publish_due_s is None
-                and self.barrier.complete(self.setup.active)):
-            self.advance()
+        return answer.accepted
 
     def advance(self) -> None:
         """Integrate one step with the commands gathered, sense, detect collisions, go on."""
@@ -425,7 +438,7 @@ class SimulatorNode(Node):
 
     def hand_over(self) -> None:
         """Give the open step to the planners of this process. Their answers
-        (take_hosted_command) may complete it, integrate and open the next, which this loop
+        (take_hosted_commands) may complete it, integrate and open the next, which this loop
         then gives them in turn: the steps follow one another here rather than nest. After
         HAND_OVER_BURST_S the loop yields to the executor (signals, the other topics, the
         watchdog) and resumes on a timer."""
