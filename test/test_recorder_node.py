@@ -26,8 +26,8 @@ from pdf_planner.bag import bag_metadata, BagError, iter_raw_messages, read_bag
 from interface_samples import fleet_state
 from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.nodes.recorder import Recorder, create_recording
-from pdf_planner.nodes.topics import (CLOCK, FLEET_STATE, GOAL_PDF, LATCHED, OBSTACLES, STEPPED,
-                                      VIZ_FLEET)
+from pdf_planner.nodes.topics import (CLOCK, FLEET_STATE, GOAL_PDF, LATCHED, OBSTACLES, SCENE,
+                                      STEPPED, VIZ_FLEET, VIZ_MAP)
 from ros_helpers import ros_context, spin_until, spinning
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -82,7 +82,7 @@ def test_recorder_records_latched_topics_from_before_it_started_at_simulated_tim
         assert reader.message_count == 6
 
 
-def test_a_recording_reads_each_clock_and_fleet_state_once_for_its_clock_and_visualizer(
+def test_a_recording_reads_each_clock_and_fleet_state_once_and_takes_its_scenes_directly(
         tmp_path):
     bag = tmp_path / 'run'
     with ros_context() as context:
@@ -99,9 +99,9 @@ def test_a_recording_reads_each_clock_and_fleet_state_once_for_its_clock_and_vis
         recorded: list[str] = []
         recorder.taps.append(lambda topic, data: recorded.append(topic))
         with spinning(context, source, recorder, visualizer) as executor:
-            assert spin_until(executor, lambda: {CLOCK, FLEET_STATE, '/note', VIZ_FLEET}
-                              <= set(recorder.writer.topics)
-                              and states.get_subscription_count() == 1, 10.0)
+            assert spin_until(executor, lambda: {CLOCK, FLEET_STATE} <= set(recorder.writer.topics)
+                              and recorded == ['/note'] and states.get_subscription_count() == 1,
+                              10.0)
             assert clock.get_subscription_count() == 1       # the recording's: no node clock's
             clock.publish(Clock(clock=Time(sec=5, nanosec=7)))
             assert spin_until(executor, lambda: recorder.now_ns() == 5_000_000_007, 10.0)
@@ -109,10 +109,15 @@ def test_a_recording_reads_each_clock_and_fleet_state_once_for_its_clock_and_vis
             states.publish(fleet_state(5, [(auv_id, 1000.0 * auv_id, 2000.0)
                                            for auv_id in range(12)]))
             note.publish(String(data='after'))
-            assert spin_until(executor, lambda: VIZ_FLEET in recorded
+            assert spin_until(executor, lambda: VIZ_FLEET in recorder.writer.topics
                               and recorded.count('/note') == 2, 10.0)
+        assert VIZ_FLEET in recorder.local_topics and VIZ_FLEET not in {   # taken directly
+            sub.topic_name for sub in recorder.subscriptions}
     (scene,) = read_bag(bag, topics=[VIZ_FLEET])
     assert scene.log_time_ns == 5_000_000_000 and len(scene.message.poses) == 12
+    info = bag_metadata(bag)
+    assert [info.topics[topic].offered_qos[0]['depth'] for topic in (VIZ_MAP, VIZ_FLEET)] == [
+        LATCHED.depth, SCENE.depth]         # each as its publisher offers it
     assert [raw.log_time_ns for raw in iter_raw_messages(bag) if raw.topic == '/note'] == [
         0, 5_000_000_007]           # before any /clock, and at the latest /clock recorded
 

@@ -124,6 +124,8 @@ class Recorder(Node):
         self.failure: OSError | None = None
         self._last_record_s = time.monotonic()
         self._logged_count = 0
+        self.local_topics: set[str] = set()
+        """Topics a node of this process hands to record_local: not subscribed to."""
         self.taps: list[Callable[[str, bytes], None]] = []
         """Called with (topic, CDR payload) of every message recorded: another node of this
         process reads them without a DDS reader of its own (the visualizer, the commands)."""
@@ -162,7 +164,8 @@ class Recorder(Node):
             return
         for topic, types in self.get_topic_names_and_types():
             if (topic in self._ignored or topic in self.writer.topics or not self.records(topic)
-                    or topic in self._batched or topic in self._batch_topics):
+                    or topic in self._batched or topic in self._batch_topics
+                    or topic in self.local_topics):
                 continue
             if self._batched and topic == HEADING_COMMANDS:
                 self._batch_topics.add(topic)
@@ -257,13 +260,15 @@ class Recorder(Node):
                                         f'the recording goes on: {error!r}')
 
     def record_local(self, topic: str, type_name: str, definition: str | None, data: bytes,
-                     time_ns: int) -> None:
-        """Record a CDR payload that a node of this process made but cannot publish (a type
-        rclpy lacks here: tf2_msgs), on topic at log time time_ns."""
+                     time_ns: int, offered_qos: QoSProfile = SCENE) -> None:
+        """Record a CDR payload that a node of this process made (a type rclpy lacks here,
+        tf2_msgs; a visualizer's scene), on topic at log time time_ns; definition None: the
+        installed one; offered_qos: its publisher's, if it has one."""
         if self._bag_closed or topic in self._ignored:
             return
         try:
-            self.writer.add_topic(topic, type_name, offered_qos=[SCENE], definition=definition)
+            self.writer.add_topic(topic, type_name, offered_qos=[offered_qos],
+                                  definition=definition)
             self.writer.write(topic, data, log_time_ns=time_ns)
         except BagError as error:
             self._ignore(topic, str(error))
@@ -341,13 +346,17 @@ def create_recording(context: Context | None = None,
                      parameter_overrides: list[Parameter] | None = None) -> list[Node]:
     """The recorder, and with visualize the visualizer it feeds: the visualizer draws the
     fleet states and commands the recorder taps (no reader of its own for /fleet_state unless
-    it is not recorded), and its scenes of types rclpy lacks go into the bag directly."""
+    it is not recorded), and its scenes go into the bag directly, not through a reader."""
     recorder = Recorder(context=context, parameter_overrides=parameter_overrides)
     if not recorder.visualize:
         return [recorder]
     visualizer = VisualizerNode(context=context, parameter_overrides=parameter_overrides,
                                 fleet_topic=not recorder.records(FLEET_STATE))
     visualizer.raw_sinks.append(recorder.record_local)
+    scene_topics = [topic for topic in visualizer.scene_topics if recorder.records(topic)]
+    if len(scene_topics) == len(visualizer.scene_topics):
+        visualizer.recording = recorder.record_local
+        recorder.local_topics.update(scene_topics)
     recorder.taps.append(visualizer.on_recorded)
     return [recorder, visualizer]
 

@@ -24,6 +24,8 @@ from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion, Vector3
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import NavSatFix, NavSatStatus
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
@@ -59,6 +61,10 @@ HEADING_ARROW_M = 3000.0
 
 RawSink = Callable[[str, str, str, bytes, int], None]
 """(topic, type name, ros2msg definition, CDR payload, log time [ns]) of a raw scene message."""
+
+SceneRecording = Callable[[str, str, None, bytes, int, QoSProfile], None]
+"""(topic, type name, None, CDR payload, log time [ns], offered QoS) of a scene message, for
+the recorder of this process (Recorder.record_local: the definition is the installed one)."""
 
 
 def base_link(auv_id: int) -> str:
@@ -148,6 +154,9 @@ class VisualizerNode(Node):
         for auv_id in range(auv_count):
             self.fix_publisher(auv_id)      # now, so that a recorder finds them before step 0
         self.fleet_topic = fleet_topic
+        self.recording: SceneRecording | None = None
+        """Where the scene messages are recorded in this process (the recorder's record_local);
+        they are then published only while a reader subscribes to their topic."""
         if fleet_topic:
             self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet,
                                      topics.STEPPED_PUBLISHER, raw=True)   # as its writer's
@@ -156,10 +165,23 @@ class VisualizerNode(Node):
         self.create_subscription(ObstacleMap, topics.OBSTACLES, self.on_obstacles,
                                  topics.LATCHED_INPUT)
 
+    @property
+    def scene_topics(self) -> list[str]:
+        """The topics of the standard-type scene messages (emit)."""
+        return [self.fleet_publisher.topic_name, self.marker_publisher.topic_name,
+                self.map_publisher.topic_name, self.grid_publisher.topic_name,
+                *(publisher.topic_name for publisher in self.fix_publishers.values())]
+
     def emit(self, publisher: Any, msg: Any, time_s: float) -> None:
-        """Publish msg, and send it to the live view if there is one, latched there if its
-        publisher is (live_view.is_latched: /viz/map)."""
-        publisher.publish(msg)
+        """Publish msg, record it where this process records (recording; then published only
+        while its topic has a reader: the recorder takes it without a DDS round trip in its own
+        process), and send it to the live view if there is one, latched there if its publisher
+        is (live_view.is_latched: /viz/map)."""
+        if self.recording is None or publisher.get_subscription_count():
+            publisher.publish(msg)
+        if self.recording is not None:
+            self.recording(publisher.topic_name, message_type_name(msg), None,
+                           serialize_message(msg), round(time_s * 1e9), publisher.qos_profile)
         if self.live is not None:
             self.live.log(publisher.topic_name, message_type_name(msg), msg,
                           round(time_s * 1e9), latched=is_latched(publisher.qos_profile))
