@@ -5,7 +5,7 @@ import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Iterable, KeysView, Mapping, Sequence
 
 import numpy as np
 import yaml
@@ -97,9 +97,9 @@ class BagWriter:
         return sum(topic.message_count for topic in self._topics.values())
 
     @property
-    def topics(self) -> list[str]:
-        """Names of the topics added so far."""
-        return list(self._topics)
+    def topics(self) -> KeysView[str]:
+        """Names of the topics added so far (a live view: `in` is a lookup, not a search)."""
+        return self._topics.keys()
 
     def add_scenario(self, text: str, *, name: str = '',
                      obstacles_m: Sequence[np.ndarray] = (),

@@ -2,6 +2,7 @@
 step (nodes.cdr)."""
 from __future__ import annotations
 
+import operator
 from itertools import accumulate
 from operator import itemgetter
 from typing import Sequence
@@ -70,10 +71,12 @@ def decode_command_batch(data: bytes) -> list[tuple[int, bytes]]:
         ValueError: if data is not such a payload, or its ends do not divide its payloads.
     """
     *_, auv_ids, ends, payloads = BATCH_LAYOUT.decode(data)
-    if len(ends) != len(auv_ids) or np.any(np.diff(ends.astype(np.int64), prepend=0) < 0) \
-            or (len(ends) and int(ends[-1]) != len(payloads)):
+    ends = ends.tolist()        # a dozen or so: Python is quicker than numpy for these checks
+    starts = [0, *ends[:-1]]
+    if len(ends) != len(auv_ids) or any(map(operator.lt, ends, starts)) \
+            or (ends and ends[-1] != len(payloads)):
         raise ValueError(f'HeadingCommandBatch: {len(auv_ids)} AUVs, payload ends '
-                         f'{ends.tolist()} for {len(payloads)} bytes')
-    starts = [0, *ends[:-1].tolist()]
-    return [(int(auv_id), payloads[start:end].tobytes())
-            for auv_id, start, end in zip(auv_ids.tolist(), starts, ends.tolist())]
+                         f'{ends} for {len(payloads)} bytes')
+    joined = payloads.tobytes()
+    return [(auv_id, joined[start:end])
+            for auv_id, start, end in zip(auv_ids.tolist(), starts, ends)]
