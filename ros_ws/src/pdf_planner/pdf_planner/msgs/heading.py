@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import operator
 from itertools import accumulate
-from operator import itemgetter
 from typing import Sequence
 
 import numpy as np
@@ -22,24 +21,40 @@ _ARGUMENTS = ('stamp.sec', 'stamp.nanosec', 'auv_id', 'step', 'heading_rad', 'sp
               'gradient_x', 'gradient_y', 'attraction_gradient_x', 'attraction_gradient_y',
               'obstacle_gradient_x', 'obstacle_gradient_y', 'repulsion_gradient_x',
               'repulsion_gradient_y', 'flow_gradient_x', 'flow_gradient_y', 'escaping')
-_IN_LAYOUT_ORDER = itemgetter(*(_ARGUMENTS.index(name) for name in LAYOUT.names))
-"""Reorders encode_heading_command's values (in _ARGUMENTS order) into the message's order."""
+if LAYOUT.names != _ARGUMENTS:
+    raise ImportError(f'HeadingCommand.msg: fields {LAYOUT.names}, but the codec writes '
+                      f'{_ARGUMENTS}')
+
+ZERO_GRADIENT = (0.0, 0.0)
 
 
 def encode_heading_command(*, stamp: Time, auv_id: int, step: int, heading_rad: float,
                            speed_mps: float, gradient: tuple[float, float],
-                           attraction_gradient: tuple[float, float] = (0.0, 0.0),
-                           obstacle_gradient: tuple[float, float] = (0.0, 0.0),
-                           repulsion_gradient: tuple[float, float] = (0.0, 0.0),
-                           flow_gradient: tuple[float, float] = (0.0, 0.0),
+                           attraction_gradient: tuple[float, float] = ZERO_GRADIENT,
+                           obstacle_gradient: tuple[float, float] = ZERO_GRADIENT,
+                           repulsion_gradient: tuple[float, float] = ZERO_GRADIENT,
+                           flow_gradient: tuple[float, float] = ZERO_GRADIENT,
                            escaping: bool = False) -> bytes:
     """The CDR payload of a HeadingCommand, for Publisher.publish (gradients as (x, y); stamp
     anything with sec and nanosec)."""
-    return LAYOUT.encode(_IN_LAYOUT_ORDER((
-        stamp.sec, stamp.nanosec, auv_id, step, heading_rad, speed_mps,
-        gradient[0], gradient[1], attraction_gradient[0], attraction_gradient[1],
-        obstacle_gradient[0], obstacle_gradient[1], repulsion_gradient[0], repulsion_gradient[1],
-        flow_gradient[0], flow_gradient[1], escaping)))
+    return encode_command_values(stamp.sec, stamp.nanosec, auv_id, step, heading_rad, speed_mps,
+                                 gradient, attraction_gradient, obstacle_gradient,
+                                 repulsion_gradient, flow_gradient, escaping)
+
+
+def encode_command_values(stamp_sec: int, stamp_nanosec: int, auv_id: int, step: int,
+                          heading_rad: float, speed_mps: float, gradient: Sequence[float],
+                          attraction_gradient: Sequence[float],
+                          obstacle_gradient: Sequence[float],
+                          repulsion_gradient: Sequence[float], flow_gradient: Sequence[float],
+                          escaping: bool) -> bytes:
+    """encode_heading_command with every value by position: the planners' path, once per AUV
+    and step, without keyword arguments to bind."""
+    return LAYOUT.encode((
+        stamp_sec, stamp_nanosec, auv_id, step, heading_rad, speed_mps, gradient[0],
+        gradient[1], attraction_gradient[0], attraction_gradient[1], obstacle_gradient[0],
+        obstacle_gradient[1], repulsion_gradient[0], repulsion_gradient[1], flow_gradient[0],
+        flow_gradient[1], escaping))
 
 
 def decode_heading_command(data: bytes) -> tuple[int, int, float, float]:

@@ -24,7 +24,7 @@ from pdf_planner.core.planning.planner import AuvPlanner, compile_kernels
 from pdf_planner.core.planning.potential import PeerIndex, PlannerParams
 from pdf_planner.core.scenario import Scenario, ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.msgs.fleet import FleetPayload, check_lengths, decode_fleet_state
-from pdf_planner.msgs.heading import encode_heading_command
+from pdf_planner.msgs.heading import ZERO_GRADIENT, encode_command_values
 from pdf_planner.msgs.mixture import decode_mixture
 from pdf_planner.msgs.time import seconds_of
 from pdf_planner.nodes import topics
@@ -307,16 +307,22 @@ class PlannerNode(Node):
             f'w_E = {params.energy_weight:g}, eta = {params.repulsion_gain:g}, cut-out '
             f'{params.cutout}')
 
-    def publish_command(self, msg: FleetPayload, *, heading_rad: float, speed_mps: float,
-                        **terms: Any) -> None:
-        """Answer step msg: publish the HeadingCommand on this AUV's topic (terms: the
-        gradients and escaping of encode_heading_command), and give the command to the readers
-        of this process (a simulator hosting this planner: CommandOutbox). With such readers a
+    def publish_command(self, msg: FleetPayload, heading_rad: float, speed_mps: float,
+                        gradient: Sequence[float],
+                        attraction_gradient: Sequence[float] = ZERO_GRADIENT,
+                        obstacle_gradient: Sequence[float] = ZERO_GRADIENT,
+                        repulsion_gradient: Sequence[float] = ZERO_GRADIENT,
+                        flow_gradient: Sequence[float] = ZERO_GRADIENT,
+                        escaping: bool = False) -> None:
+        """Answer step msg: publish the HeadingCommand on this AUV's topic (the gradients as
+        (x, y), as HeadingCommand holds them), and give the command to the readers of this
+        process (a simulator hosting this planner: CommandOutbox). With such readers a
         planner publishes only while a reader of its topic is matched (a tool that subscribes):
         the simulator takes its commands directly and the recorder in the simulator's batch."""
-        payload = encode_heading_command(
-            stamp=msg.stamp, auv_id=self.auv_id, step=msg.step, heading_rad=heading_rad,
-            speed_mps=speed_mps, **terms)
+        payload = encode_command_values(
+            msg.stamp_sec, msg.stamp_nanosec, self.auv_id, msg.step, heading_rad, speed_mps,
+            gradient, attraction_gradient, obstacle_gradient, repulsion_gradient, flow_gradient,
+            escaping)
         outbox = self.inputs.outbox
         if not outbox.readers or self.command_subscribers:
             self.publisher.publish(payload)
@@ -512,8 +518,7 @@ class PlannerNode(Node):
             self.out_of_mission = True
             self.get_logger().info(f'step {msg.step}: AUV {self.auv_id} is inactive, out of '
                                    'the mission: answering with speed 0, nothing planned')
-        self.publish_command(msg, heading_rad=float(self.planner.last_heading_rad),
-                             speed_mps=0.0, gradient=(0.0, 0.0))
+        self.publish_command(msg, float(self.planner.last_heading_rad), 0.0, ZERO_GRADIENT)
 
     def answer(self, msg: FleetPayload, time_s: float, view: FleetView,
                inputs: tuple[()] | tuple[GaussianMixture, list[np.ndarray], np.ndarray]) -> None:
@@ -543,14 +548,10 @@ class PlannerNode(Node):
             previous_peers=PeerIndex(view.previous_peers_m), current_mps=current,
             steered_by_id=view.steered_by_id)
         terms = decision.terms
-        gradient = terms.gradient
         self.publish_command(
-            msg, heading_rad=float(decision.heading_rad),
-            speed_mps=float(self.planner.params.speed_mps), gradient=gradient,
-            attraction_gradient=terms.attraction_gradient,
-            obstacle_gradient=terms.obstacle_gradient,
-            repulsion_gradient=terms.repulsion_gradient, flow_gradient=terms.flow_gradient,
-            escaping=bool(decision.escaping))
+            msg, float(decision.heading_rad), float(self.planner.params.speed_mps),
+            terms.gradient, terms.attraction_gradient, terms.obstacle_gradient,
+            terms.repulsion_gradient, terms.flow_gradient, bool(decision.escaping))
 
     def answer_baseline(self, msg: FleetPayload, view: FleetView,
                         mixture: GaussianMixture) -> None:
@@ -559,10 +560,8 @@ class PlannerNode(Node):
                                         self.planner.field, self.planner.last_heading_rad)
         self.planner.last_heading_rad = command.heading_rad
         self.publish_command(
-            msg, heading_rad=float(command.heading_rad), speed_mps=float(command.speed_mps),
-            gradient=-command.steering,
-            attraction_gradient=-command.steering - command.obstacle_gradient,
-            obstacle_gradient=command.obstacle_gradient)
+            msg, float(command.heading_rad), float(command.speed_mps), -command.steering,
+            -command.steering - command.obstacle_gradient, command.obstacle_gradient)
 
 
 def create_planner() -> list[Node]:
