@@ -367,3 +367,24 @@ def test_a_simulator_slow_to_exit_after_its_summary_is_stopped(tmp_path, capsys)
     assert all(node.process.poll() is not None for node in started)
     summary = json.loads((tmp_path / 'run' / 'summary.json').read_text(encoding='utf-8'))
     assert summary['completed'] and summary['total_wall_s'] < 20.0
+
+
+def test_an_exit_is_reported_only_for_a_node_not_told_to_stop(tmp_path, capsys):
+    """The recorder stops once the mission has finished, while the simulator may still be
+    exiting: that is no lost recording. One that dies unasked is reported, once."""
+    command = [sys.executable, '-c', 'pass']
+    nodes = []
+    for name in ('recorder', 'current_field'):
+        log_path = tmp_path / f'{name}.log'
+        nodes.append(runner_supervision.NodeProcess(
+            name=name, log_path=log_path, command=command,
+            process=runner_supervision.launch(command, log_path, mode='w', keep_fds=())))
+    nodes[0].stop_requested = True              # as the runner asks it once 'finished' came
+    for node in nodes:
+        node.process.wait()
+    reported: set[int] = set()
+    runner_supervision.report_exits(nodes, reported)
+    runner_supervision.report_exits(nodes, reported)
+    out = capsys.readouterr().out
+    assert 'recorder exited' not in out
+    assert out.count('current_field exited (0): planners fall back') == 1

@@ -185,11 +185,12 @@ def startup_failure(nodes: list[NodeProcess]) -> str:
 
 
 def report_exits(nodes: list[NodeProcess], reported: set[int]) -> None:
-    """Say once per process that a node of REPORTED_EXITS exited, where its log is and what
-    the run now lacks."""
+    """Say once per process that a node of REPORTED_EXITS exited unasked (not one told to
+    stop: the recorder once the mission finished, while a simulator with many planners still
+    exits), where its log is and what the run now lacks."""
     for node in nodes:
-        if (node.name in REPORTED_EXITS and node.process.poll() is not None
-                and node.process.pid not in reported):
+        if (node.name in REPORTED_EXITS and not node.stop_requested
+                and node.process.poll() is not None and node.process.pid not in reported):
             reported.add(node.process.pid)
             print(f'[mission] {node.name} exited ({node.process.returncode}): '
                   f'{REPORTED_EXITS[node.name]}; see {node.log_path}', flush=True)
