@@ -60,6 +60,7 @@ def closed_loop(setup: MissionSetup, planners: list[AuvPlanner], schedule: Mixtu
                 planner.field.set_mixture(snapshot)
         currents = model.predict(positions, time_s)
         steered = np.where(setup.active[:, None], positions, np.nan)
+        steered.flags.writeable = False     # shared, read-only, as the nodes' fleet views
         escaping = np.zeros(setup.auv_count, dtype=bool)
         peers = [PeerIndex(row) for row in positions[others]]
         for auv, planner in enumerate(planners):

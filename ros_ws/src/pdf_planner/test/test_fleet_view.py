@@ -86,3 +86,26 @@ def test_the_views_of_several_planners_at_once_equal_their_views_one_by_one():
             for field in ('refusals', 'rows', 'peers_m', 'previous_peers_m', 'positions_by_id',
                           'steered_by_id'):
                 np.testing.assert_array_equal(getattr(shared, field), getattr(alone, field))
+
+
+def test_planners_whose_auvs_are_active_and_steered_share_their_positions_by_id():
+    ids = np.array([0, 1, 2, 3], dtype=np.uint32)
+    xs, ys = np.array([10.0, 20.0, 30.0, 40.0]), np.array([1.0, 2.0, 3.0, 4.0])
+    active = np.array([True, True, False, True])
+    stale = np.array([False, True, False, False])
+    first = split_fleet_for(ids, xs, ys, active, stale, own_ids=[0, 1, 2, 3], fleet_count=4,
+                            previous_by_id=[None] * 4)
+    shared = {id(view.positions_by_id) for view in (first[0], first[3])}
+    assert len(shared) == 1 and id(first[1].positions_by_id) not in shared   # 1 is stale
+    assert id(first[2].positions_by_id) not in shared                       # 2 is inactive
+    assert not first[0].positions_by_id.flags.writeable
+    handed_back = [view.positions_by_id for view in first]      # two share one object
+    copies = [positions.copy() for positions in handed_back]
+    for together, apart in zip(
+            split_fleet_for(ids, xs + 1.0, ys, active, stale, own_ids=[0, 1, 2, 3],
+                            fleet_count=4, previous_by_id=handed_back),
+            split_fleet_for(ids, xs + 1.0, ys, active, stale, own_ids=[0, 1, 2, 3],
+                            fleet_count=4, previous_by_id=copies)):
+        for field in ('rows', 'peers_m', 'previous_peers_m', 'positions_by_id',
+                      'steered_by_id'):
+            np.testing.assert_array_equal(getattr(together, field), getattr(apart, field))

@@ -103,6 +103,25 @@ def test_goals_are_kept_until_the_snapshot_or_the_steered_set_changes():
     assert goals.goals is not first
 
 
+def test_the_same_read_only_positions_again_are_not_looked_at(monkeypatch):
+    """The planners of a process pass one shared read-only array per step (fleet_view): it
+    cannot have changed, so its NaN rows are not compared again; a writeable one is."""
+    mixture = gaussians((30.0, 20.0))
+    goals = GoalAssignment(GoalSettings(), ROI)
+    steered = np.array([[10.0, 10.0], [50.0, 30.0]]) * KM
+    steered.flags.writeable = False
+    goals.update(mixture, steered)
+    looked = []
+    monkeypatch.setattr(np, 'isnan', lambda values: looked.append(1) or ~np.isfinite(values))
+    goals.update(mixture, steered)
+    assert not looked
+    writeable = steered.copy()
+    goals.update(mixture, writeable)
+    writeable[1] = np.nan                       # changed in place: seen, and picked again
+    goals.update(mixture, writeable)
+    assert len(looked) == 2 and len(goals.goals) == 1
+
+
 def test_goal_settings_are_validated():
     assert build_section(GoalSettings, None, 'planner.goals') == GoalSettings()
     assert build_section(GoalSettings, {'exclusion_m': 2500.0},

@@ -55,37 +55,54 @@ def split_fleet_for(ids: np.ndarray, xs: np.ndarray, ys: np.ndarray, active: np.
                     previous_by_id: Sequence[np.ndarray | None]) -> list[FleetView]:
     """split_fleet for the planners of several AUVs at once (those of one process), in one
     compiled call: the views, in the order of own_ids, equal split_fleet's for each own_id
-    with its previous_by_id."""
+    with its previous_by_id.
+
+    The positions by id are the same for every planner whose AUV is active and steered (all of
+    them, mostly): those planners share one read-only array of each (a fleet of n makes n
+    arrays of n rows otherwise), and an earlier step's shared array, handed back as
+    previous_by_id, is read once for all of them.
+    """
     planners = len(own_ids)
-    previous = np.full((planners, fleet_count, 2), np.nan)
-    first_step = np.zeros(planners, dtype=np.bool_)
+    slots: dict[int, int] = {}
+    sources: list[np.ndarray] = []
+    previous_slot = np.full(planners, -1, dtype=np.int64)
     for index, last in enumerate(previous_by_id):
-        if last is None:
-            first_step[index] = True
-        else:
-            previous[index] = last
+        if last is not None:
+            slot = slots.setdefault(id(last), len(sources))
+            if slot == len(sources):
+                sources.append(last)
+            previous_slot[index] = slot
+    previous = (np.stack(sources).astype(np.float64, copy=False) if sources
+                else np.empty((0, fleet_count, 2)))
     refusals, refused, rows, used, own, peers, peer_counts, before, before_counts, by_id, \
-        steered = _split_fleet_for(
+        steered, private = _split_fleet_for(
             np.asarray(ids, dtype=np.int64), np.asarray(xs, dtype=np.float64),
             np.asarray(ys, dtype=np.float64), np.asarray(active, dtype=np.bool_),
             np.asarray(stale, dtype=np.bool_), np.asarray(own_ids, dtype=np.int64),
-            fleet_count, previous, first_step)
+            fleet_count, previous, previous_slot)
+    by_id, steered = list(by_id), list(steered)         # one object per slot, shared
+    for positions in (*by_id, *steered):
+        positions.flags.writeable = False
     return [FleetView(refusals, refused, planner_rows[:row_count], own_row,
-                      planner_peers[:peer_count], planner_before[:before_count], by_id_row,
-                      steered_row)
+                      planner_peers[:peer_count], planner_before[:before_count], by_id[slot],
+                      steered[slot])
             for planner_rows, row_count, own_row, planner_peers, peer_count, planner_before,
-            before_count, by_id_row, steered_row in zip(
+            before_count, slot in zip(
                 rows, used.tolist(), own.tolist(), peers, peer_counts.tolist(), before,
-                before_counts.tolist(), by_id, steered)]
+                before_counts.tolist(), private.tolist())]
 
 
 @njit(cache=True)
-def _split_fleet_for(ids, xs, ys, active, stale, own_ids, fleet_count, previous, first_step):
+def _split_fleet_for(ids, xs, ys, active, stale, own_ids, fleet_count, previous, previous_slot):
+    """The views' arrays; by_id and steered hold the shared positions (slot 0) and those of
+    each planner whose own AUV is valid but inactive or not steered (it counts itself in
+    them), the slot of each planner's in `private`."""
     planners = len(own_ids)
     count = len(ids)
     refusals = np.zeros(count, dtype=np.int8)
     seen = np.zeros(fleet_count, dtype=np.bool_)
     valid = np.zeros(count, dtype=np.bool_)
+    row_of_id = np.full(fleet_count, -1, dtype=np.int64)
     refused = 0
     for row in range(count):
         auv = ids[row]
@@ -99,8 +116,36 @@ def _split_fleet_for(ids, xs, ys, active, stale, own_ids, fleet_count, previous,
                 refusals[row] = NOT_FINITE
             else:
                 valid[row] = True
+                row_of_id[auv] = row
         if refusals[row] != USED:
             refused += 1
+    private = np.zeros(planners, dtype=np.int64)
+    slots = 1
+    for planner in range(planners):
+        own_id = own_ids[planner]
+        if 0 <= own_id < fleet_count:
+            row = row_of_id[own_id]
+            if row >= 0 and (not active[row] or stale[row]):
+                private[planner] = slots
+                slots += 1
+    by_id = np.full((slots, fleet_count, 2), np.nan)
+    steered = np.full((slots, fleet_count, 2), np.nan)
+    for row in range(count):
+        if valid[row] and active[row]:
+            auv = ids[row]
+            for slot in range(slots):
+                by_id[slot, auv, 0] = xs[row]
+                by_id[slot, auv, 1] = ys[row]
+                if not stale[row]:
+                    steered[slot, auv, 0] = xs[row]
+                    steered[slot, auv, 1] = ys[row]
+    for planner in range(planners):
+        slot = private[planner]
+        if slot:
+            own_id = own_ids[planner]
+            row = row_of_id[own_id]
+            by_id[slot, own_id, 0] = steered[slot, own_id, 0] = xs[row]
+            by_id[slot, own_id, 1] = steered[slot, own_id, 1] = ys[row]
     rows = np.empty((planners, count), dtype=np.int64)
     used = np.zeros(planners, dtype=np.int64)
     own = np.full(planners, -1, dtype=np.int64)
@@ -108,10 +153,9 @@ def _split_fleet_for(ids, xs, ys, active, stale, own_ids, fleet_count, previous,
     peer_counts = np.zeros(planners, dtype=np.int64)
     before = np.empty((planners, count, 2))
     before_counts = np.zeros(planners, dtype=np.int64)
-    by_id = np.full((planners, fleet_count, 2), np.nan)
-    steered = np.full((planners, fleet_count, 2), np.nan)
     for planner in range(planners):
         own_id = own_ids[planner]
+        last = previous_slot[planner]
         for row in range(count):
             if valid[row] and (active[row] or ids[row] == own_id):
                 if ids[row] == own_id:
@@ -120,12 +164,6 @@ def _split_fleet_for(ids, xs, ys, active, stale, own_ids, fleet_count, previous,
                 used[planner] += 1
         for index in range(used[planner]):
             row = rows[planner, index]
-            auv = ids[row]
-            by_id[planner, auv, 0] = xs[row]
-            by_id[planner, auv, 1] = ys[row]
-            if index == own[planner] or not stale[row]:
-                steered[planner, auv, 0] = xs[row]
-                steered[planner, auv, 1] = ys[row]
             if index == own[planner]:
                 continue
             peers[planner, peer_counts[planner], 0] = xs[row]
@@ -133,13 +171,14 @@ def _split_fleet_for(ids, xs, ys, active, stale, own_ids, fleet_count, previous,
             peer_counts[planner] += 1
             if stale[row]:
                 continue
-            if first_step[planner]:
+            auv = ids[row]
+            if last < 0:
                 before[planner, before_counts[planner], 0] = xs[row]
                 before[planner, before_counts[planner], 1] = ys[row]
                 before_counts[planner] += 1
-            elif not np.isnan(previous[planner, auv, 0]):
-                before[planner, before_counts[planner], 0] = previous[planner, auv, 0]
-                before[planner, before_counts[planner], 1] = previous[planner, auv, 1]
+            elif not np.isnan(previous[last, auv, 0]):
+                before[planner, before_counts[planner], 0] = previous[last, auv, 0]
+                before[planner, before_counts[planner], 1] = previous[last, auv, 1]
                 before_counts[planner] += 1
     return (refusals, refused, rows, used, own, peers, peer_counts, before, before_counts, by_id,
-            steered)
+            steered, private)

@@ -96,6 +96,7 @@ class GoalAssignment:
         self._density: tuple[GaussianMixture | None, np.ndarray] = (None, np.zeros(0))
         self._mixture: GaussianMixture | None = None   # what the goals were computed for
         self._unsteered = b''                           # and for whom: NaN rows, as bytes
+        self._steered: np.ndarray | None = None         # the last read-only positions given
         self.goals = np.zeros((0, 2))
         self.goal_by_id: dict[int, np.ndarray] = {}
 
@@ -129,8 +130,12 @@ class GoalAssignment:
 
     def update(self, mixture: GaussianMixture, steered_by_id: np.ndarray) -> None:
         """Goals for the AUVs whose rows of steered_by_id (fleet_count, 2) [m] are finite,
-        assigned by minimum total squared distance; kept while nothing they depend on changed.
+        assigned by minimum total squared distance; kept while nothing they depend on changed
+        (the same read-only array again, as the planners of a process share: not looked at).
         """
+        if mixture is self._mixture and steered_by_id is self._steered:
+            return
+        self._steered = None if steered_by_id.flags.writeable else steered_by_id
         unsteered = np.isnan(steered_by_id[:, 0])
         if mixture is self._mixture and unsteered.tobytes() == self._unsteered:
             return
