@@ -274,7 +274,7 @@ def test_planners_run_in_the_simulators_process_unless_told_otherwise():
     assert runner_layout.group_size('auto') == runner_layout.WITH_SIMULATOR
     assert runner_layout.hosted_planners(default, 12) == list(range(12))
     assert runner_layout.planner_processes(default, 12) == []
-    assert runner_layout.fleet_readers(default, 12) == 1      # the recorder (its visualizer: a tap)
+    assert runner_layout.fleet_readers(default, 12) == 1     # the recorder (its visualizer: a tap)
     assert runner_layout.node_names(default, 12) == [
         'recorder', 'current_field', 'mixture_optimizer', 'simulator']
     single = runner_cli.parse_arguments(['--planners-per-process', '1'])
