@@ -21,6 +21,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
 
 from pdf_planner.bag import bag_metadata, BagError, iter_raw_messages, read_bag
 from interface_samples import fleet_state
@@ -111,6 +112,9 @@ def test_a_recording_reads_each_clock_and_fleet_state_once_and_takes_its_scenes_
             note.publish(String(data='after'))
             assert spin_until(executor, lambda: VIZ_FLEET in recorder.writer.topics
                               and recorded.count('/note') == 2, 10.0)
+            maps: list[MarkerArray] = []
+            source.create_subscription(MarkerArray, VIZ_MAP, maps.append, LATCHED)
+            assert spin_until(executor, lambda: maps, 10.0)     # latched: for a late reader
         assert VIZ_FLEET in recorder.local_topics and VIZ_FLEET not in {   # taken directly
             sub.topic_name for sub in recorder.subscriptions}
     (scene,) = read_bag(bag, topics=[VIZ_FLEET])

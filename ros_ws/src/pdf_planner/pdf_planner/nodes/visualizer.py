@@ -173,18 +173,20 @@ class VisualizerNode(Node):
                 *(publisher.topic_name for publisher in self.fix_publishers.values())]
 
     def emit(self, publisher: Any, msg: Any, time_s: float) -> None:
-        """Publish msg, record it where this process records (recording; then published only
-        while its topic has a reader: the recorder takes it without a DDS round trip in its own
+        """Publish msg, record it where this process records (recording; then a scene is
+        published only while its topic has a reader, the latched map always, for a reader
+        that comes later: the recorder takes them without a DDS round trip in its own
         process), and send it to the live view if there is one, latched there if its publisher
         is (live_view.is_latched: /viz/map)."""
-        if self.recording is None or publisher.get_subscription_count():
+        latched = is_latched(publisher.qos_profile)
+        if self.recording is None or latched or publisher.get_subscription_count():
             publisher.publish(msg)
         if self.recording is not None:
             self.recording(publisher.topic_name, message_type_name(msg), None,
                            serialize_message(msg), round(time_s * 1e9), publisher.qos_profile)
         if self.live is not None:
             self.live.log(publisher.topic_name, message_type_name(msg), msg,
-                          round(time_s * 1e9), latched=is_latched(publisher.qos_profile))
+                          round(time_s * 1e9), latched=latched)
 
     def on_recorded(self, topic: str, data: bytes) -> None:
         """A message the recorder of this process took: keep each AUV's latest command; draw
