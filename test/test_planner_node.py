@@ -132,6 +132,8 @@ def test_pdf_only_planner_needs_no_current_service_and_bad_auv_id_is_refused():
 
 def test_a_step_stuck_without_its_inputs_says_what_it_waits_for(capfd):
     with running_planner(energy_weight=0.0) as (_, harness, _, executor):
+        assert spin_until(executor, lambda: harness.pdf.get_subscription_count() > 0   # the
+                          and harness.obstacles.get_subscription_count() > 0)  # line names them
         harness.publish_step(0, obstacles_known=1)      # no PDF, no obstacle map yet
         assert not spin_until(executor, lambda: harness.headings, 3.0)
         harness.pdf.publish(pdf_msg())
