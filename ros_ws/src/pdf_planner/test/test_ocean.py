@@ -73,15 +73,18 @@ def numpy_velocity_at(ocean: SyntheticShelfOcean, points: np.ndarray, time_s: fl
 
 
 @pytest.mark.parametrize('eddies', [0, 1, 3, 6])
-def test_the_compiled_flow_at_one_time_equals_numpy_bit_for_bit(eddies):
+def test_the_compiled_flow_at_one_time_equals_numpy_to_rounding(eddies):
+    """The same operations in the same order: equal but for the last bit of an exponential
+    (numpy's vectorized exp on AVX-512 hardware is not libm's, seen 1 ulp apart)."""
     ocean = SyntheticShelfOcean(length_x_m=L1, length_y_m=L2, seed=eddies,
                                 params=ShelfFlowParams(eddy_count=eddies))
     rng = np.random.default_rng(eddies)
     for time_s in (0.0, 1234.5, 32400.0):
         for count in (1, 12, 400):
             points = rng.uniform([-5000.0, -5000.0], [L1 + 5000.0, L2 + 5000.0], (count, 2))
-            np.testing.assert_array_equal(ocean.velocity(points, time_s),
-                                          numpy_velocity_at(ocean, points, time_s))
+            np.testing.assert_allclose(ocean.velocity(points, time_s),
+                                       numpy_velocity_at(ocean, points, time_s),
+                                       rtol=0.0, atol=1e-15)
 
 
 def test_synthetic_flow_is_divergence_free():
