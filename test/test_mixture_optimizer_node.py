@@ -67,35 +67,40 @@ def clock_at(seconds: float) -> Clock:
 @contextmanager
 def optimizer_with_probe(tmp_path, raw: dict | None = None):
     """The optimizer on raw (default the small scenario) and a probe node that publishes /clock
-    and keeps the snapshots received, spinning, the first snapshot in."""
+    and keeps the snapshots received, spinning, the first two snapshots in (t_0's and the
+    next period's)."""
     path = write(tmp_path, small_raw() if raw is None else raw)
     with ros_context() as context:
         optimizer = make_node(context, path)
         probe = rclpy.create_node('goal_pdf_probe', context=context)
         received: list[GaussianMixtureMsg] = []
         probe.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, received.append,
-                                  topics.LATCHED)
+                                  topics.LATCHED_INPUT)
         clock = probe.create_publisher(Clock, topics.CLOCK, 10)
         with spinning(context, optimizer, probe) as executor:
-            assert spin_until(executor, lambda: len(received) == 1, timeout_s=60.0)
+            assert spin_until(executor, lambda: len(received) == 2, timeout_s=60.0)
             yield context, optimizer, received, clock, executor
 
 
-def test_snapshots_follow_the_clock_and_reach_late_joiners(tmp_path):
+def test_snapshots_go_out_a_period_ahead_of_the_clock_and_reach_late_joiners(tmp_path):
+    """The solution's first snapshots are t_0's and the next period's; each /clock in a new
+    period brings the snapshot after it (its own is out already), a jump both; a late joiner
+    gets the last two."""
     with optimizer_with_probe(tmp_path) as (context, optimizer, received, clock, executor):
         first = received[0]
         assert (first.time_s, first.collocation_index) == (0.0, -1)
         assert math.isnan(first.track_detection_probability)
         check_distribution(first)
 
-        for seconds, expected in [(650.0, 2), (10800.0, 3), (10850.0, 3), (11450.0, 4)]:
+        for seconds, expected in [(650.0, 3), (10800.0, 5), (10850.0, 5), (11450.0, 6)]:
             clock.publish(clock_at(seconds))
             assert spin_until(executor, lambda: optimizer._latest_clock_s == seconds
                               and len(received) == expected, timeout_s=10.0), seconds
-        assert [msg.time_s for msg in received] == [0.0, 600.0, 10800.0, 11400.0]
+        assert [msg.time_s for msg in received] == [0.0, 600.0, 1200.0, 10800.0, 11400.0,
+                                                    12000.0]
         for msg in received:
             check_distribution(msg)
-        at_t1 = received[2]
+        at_t1 = received[3]
         assert at_t1.collocation_index == 0
         assert at_t1.stamp.sec == 10800
         result = optimizer.result
@@ -104,30 +109,32 @@ def test_snapshots_follow_the_clock_and_reach_late_joiners(tmp_path):
             result.optimized_probability[0])
         assert (at_t1.track_detection_probability
                 >= at_t1.uniform_track_detection_probability > 0.0)
-        assert received[3].collocation_index == -1
+        assert received[4].collocation_index == -1
 
         late = rclpy.create_node('late_joiner', context=context)
         latched: list[GaussianMixtureMsg] = []
         late.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, latched.append,
-                                 topics.LATCHED)
+                                 topics.LATCHED_INPUT)
         executor.add_node(late)
-        assert spin_until(executor, lambda: bool(latched), timeout_s=10.0)
-        assert [msg.time_s for msg in latched] == [11400.0]
+        assert spin_until(executor, lambda: len(latched) == 2, timeout_s=10.0)
+        assert [msg.time_s for msg in latched] == [11400.0, 12000.0]
         executor.remove_node(late)
         late.destroy_node()
 
 
-def test_a_clock_from_elsewhere_costs_one_snapshot_and_does_not_silence_the_node(tmp_path):
+def test_a_clock_from_elsewhere_costs_two_snapshots_and_does_not_silence_the_node(tmp_path):
     """A /clock outside the mission is ignored; one at another time of it is answered with that
-    period's snapshot, and the simulator's next /clock gets its own period's again."""
+    period's snapshot and the next, and the simulator's next /clock gets its own period's
+    again; none goes out ahead beyond the mission's end."""
     with optimizer_with_probe(tmp_path) as (_, _, received, clock, executor):
-        for seconds, expected in [(1e9, 1), (30000.0, 2), (650.0, 3), (700.0, 3),
-                                  (1250.0, 4)]:
+        for seconds, expected in [(1e9, 2), (30000.0, 4), (650.0, 6), (700.0, 6),
+                                  (1250.0, 7), (32400.0, 8)]:
             clock.publish(clock_at(seconds))
             assert spin_until(executor, lambda: len(received) == expected, timeout_s=10.0)
             assert not spin_until(executor, lambda: len(received) > expected,
                                   timeout_s=0.3), seconds
-    assert [msg.time_s for msg in received] == [0.0, 30000.0, 600.0, 1200.0]
+    assert [msg.time_s for msg in received] == [0.0, 600.0, 30000.0, 30600.0, 600.0, 1200.0,
+                                                1800.0, 32400.0]
 
 
 def solved(context, path, cache_dir: str) -> tuple[MixtureOptimizerNode, GaussianMixtureMsg]:
@@ -136,7 +143,7 @@ def solved(context, path, cache_dir: str) -> tuple[MixtureOptimizerNode, Gaussia
     probe = rclpy.create_node('goal_pdf_probe', context=context)
     received: list[GaussianMixtureMsg] = []
     probe.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, received.append,
-                              topics.LATCHED)
+                              topics.LATCHED_INPUT)
     with spinning(context, optimizer, probe) as executor:
         assert spin_until(executor, lambda: bool(received), timeout_s=60.0)
     return optimizer, received[0]
@@ -227,9 +234,12 @@ def test_a_replan_waits_for_the_fleet_state_and_a_failed_one_keeps_the_plan(tmp_
                               timeout_s=10.0)
             assert not spin_until(executor, lambda: len(received) > count, timeout_s=1.0)
             fleet.publish(state)
-            assert spin_until(executor, lambda: len(received) > count, timeout_s=60.0)
-            assert received[-1].time_s == seconds
-            return received[-1]
+            assert spin_until(executor, lambda: len(received) >= count + 2, timeout_s=60.0)
+            at_replan, ahead = received[count:]
+            assert (at_replan.time_s, ahead.time_s) == (seconds, seconds + PERIOD_S)
+            np.testing.assert_allclose(ahead.weights,
+                                       optimizer.result.schedule.at(ahead.time_s).weights)
+            return at_replan
 
         count = len(received)
         failed = snapshot_at(5400.0, fleet_state(5400, east, active=False))
@@ -248,8 +258,8 @@ def test_a_replan_waits_for_the_fleet_state_and_a_failed_one_keeps_the_plan(tmp_
         check_distribution(replanned)
 
         clock.publish(clock_at(16900.0))
-        assert spin_until(executor, lambda: received[-1].time_s == 16800.0, timeout_s=10.0)
-        np.testing.assert_allclose(received[-1].weights, new_plan.schedule.at(16800.0).weights)
+        assert spin_until(executor, lambda: received[-1].time_s == 17400.0, timeout_s=10.0)
+        np.testing.assert_allclose(received[-1].weights, new_plan.schedule.at(17400.0).weights)
         executor.remove_node(states)
         states.destroy_node()
 

@@ -58,7 +58,7 @@ def test_scenes_come_every_period_with_the_fleet_its_fovs_obstacles_and_the_goal
         listener.create_subscription(MarkerArray, topics.VIZ_MAP, received['map'].append,
                                      topics.LATCHED)
         listener.create_subscription(OccupancyGrid, topics.VIZ_GOAL_PDF,
-                                     received['grid'].append, topics.LATCHED)
+                                     received['grid'].append, topics.LATCHED_INPUT)
         listener.create_subscription(NavSatFix, '/auv_0/fix', received['fix'].append, 10)
         with spinning(context, harness, visualizer, listener) as executor:
             assert spin_until(executor, lambda: harness.fleet.get_subscription_count() > 0
@@ -76,11 +76,18 @@ def test_scenes_come_every_period_with_the_fleet_its_fovs_obstacles_and_the_goal
                 ObstacleDetection(stamp=Time(sec=25), obstacle_id=0, detected_by_auv_id=3,
                                   vertices_x=[0.0, 1.0, 1.0], vertices_y=[0.0, 0.0, 1.0])]))
             assert spin_until(executor, lambda: 0 in visualizer.sensed)
+            ahead = MixtureSchedule.from_scenario(SCENARIO).at(30.0)    # published ahead: drawn
+            harness.pdf.publish(encode_mixture(ahead, time_s=30.0,      # when the fleet is there
+                                               valid_until_s=90.0, stamp=Time(sec=30)))
+            assert spin_until(executor, lambda: visualizer.grids_ahead)
+            assert not spin_until(executor, lambda: len(received['grid']) > 1, timeout_s=0.3)
             bad = fleet_state(30, [(0, math.nan, 8000.0)])
             harness.fleet.publish(bad)
             harness.publish_step(31, obstacles_known=1)
             assert spin_until(executor, lambda: len(received['poses']) == 4
-                              and len(received['markers']) == 4 and len(received['map']) == 2)
+                              and len(received['markers']) == 4 and len(received['map']) == 2
+                              and len(received['grid']) == 2)
+    assert [grid.header.stamp.sec for grid in received['grid']] == [0, 30]
     assert [pose_array.header.stamp.sec for pose_array in received['poses']] == [0, 10, 20, 31]
     first = received['poses'][0]
     assert first.header.frame_id == 'map' and len(first.poses) == len(POSITIONS)

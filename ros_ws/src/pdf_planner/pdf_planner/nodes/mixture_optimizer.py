@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -44,17 +45,22 @@ class MixtureOptimizerNode(Node):
     deployment; with optimizer.objective mission, the schedule the fleet detects most with over
     the mission: core.reachability) or loads the cached solution, then publishes the PDF.
 
-    Snapshots go to topics.GOAL_PDF (latched): one as soon as the optimization ends, at the
-    latest /clock time (t_0 if none yet), then one at every multiple of snapshot_period_s of
-    simulated time; each is valid until the next. A solution is cached under the hash of the
-    scenario sections it depends on (core.detection.results.cache_key), so a rerun starts at once.
+    Snapshots go to topics.GOAL_PDF (latched, topics.SNAPSHOTS): one at every multiple of
+    snapshot_period_s of simulated time, each valid until the next, and each published one
+    period ahead: when the optimization ends, those of the latest /clock's period (t_0's if
+    none yet) and of the next; whenever simulated time enters a period, the next one's. So the
+    planners hold a period's snapshot when their steps reach it, and no step waits for this
+    node's answer to a /clock (4 ms each, 540 times in the paper's 9 h, before). A solution is
+    cached under the hash of the scenario sections it depends on
+    (core.detection.results.cache_key), so a rerun starts at once.
 
     With optimizer.replan_period_s the snapshot at each replan time t_r waits for the
     fleet state of t_r: the reachable NLP (and the mission objective's choice) is solved again
     from the active AUVs' positions over the later collocation times
     (core.optimizer.replan_schedule, in a worker thread), and that
     snapshot and the later ones come from the new plan; from the old one if the replan fails,
-    so the fleet never waits in vain. Replans are not cached.
+    so the fleet never waits in vain. No snapshot is published ahead into a period a replan
+    still may change (at or after a replan waited for). Replans are not cached.
     """
 
     def __init__(self, **kwargs) -> None:
@@ -94,13 +100,13 @@ class MixtureOptimizerNode(Node):
         self._lock = threading.Lock()
         self._stopping = threading.Event()
         self._latest_clock_s: float | None = None
-        self._published_s = math.nan          # start of the period last published
+        self._published: deque[int] = deque(maxlen=2)   # the periods last published, by index
         self._pending_replans = dict(self.replans)      # {step: t_r} whose state is to come
         self._replanning_s: float | None = None         # t_r of the replan under way
         self._replanner: threading.Thread | None = None
         self._timing = StepTiming.from_scenario(self.scenario)
         self.publisher = self.create_publisher(GaussianMixtureMsg, topics.GOAL_PDF,
-                                               topics.LATCHED)
+                                               topics.SNAPSHOTS)
         self.create_subscription(Clock, topics.CLOCK, self._on_clock,
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         if self.replans:
@@ -177,7 +183,7 @@ class MixtureOptimizerNode(Node):
 
     def _publish_result(self, result: OptimizationResult, origin: str) -> None:
         """Log the solution and where it comes from, keep it and publish the snapshot at the
-        latest /clock time."""
+        latest /clock time and the next period's."""
         self.get_logger().info(
             f'{origin}: time-integrated P_t '
             f'{result.time_integrated_probability:.6f} against '
@@ -187,6 +193,8 @@ class MixtureOptimizerNode(Node):
             start_s = (self._latest_clock_s if self._latest_clock_s is not None
                        else self.scenario.time.start_s)
             self._publish(start_s)
+            self._published.append(self._period_index(start_s))
+            self._publish_ahead(self._period_index(start_s))
 
     def _on_clock(self, msg: Clock) -> None:
         """Publish a snapshot whenever simulated time enters another period (but the one of a
@@ -209,15 +217,32 @@ class MixtureOptimizerNode(Node):
 
     def _publish_due(self) -> None:
         """Publish the snapshot of the latest /clock's period unless it is out already or waits
-        for the replan at its start (lock held)."""
+        for the replan at its start, then the next period's (_publish_ahead) (lock held)."""
         if self.result is None or self._latest_clock_s is None:
             return
-        start_s = self._period_start(self._latest_clock_s)
-        waiting = [*self._pending_replans.values(), self._replanning_s]
-        if start_s != self._published_s and not any(
-                replan_s is not None and abs(start_s - replan_s) <= COLLOCATION_MATCH_S
-                for replan_s in waiting):
-            self._publish(start_s)
+        index = self._period_index(self._latest_clock_s)
+        if index not in self._published and not self._replan_awaited(index, index):
+            self._publish(index * self.period_s)
+            self._published.append(index)
+        self._publish_ahead(index)
+
+    def _publish_ahead(self, index: int) -> None:
+        """Publish the snapshot of the period after period index, if it is not out already,
+        starts within the mission and no replan awaited at either period may change it (lock
+        held)."""
+        ahead = index + 1
+        if (ahead not in self._published and ahead * self.period_s <= self.scenario.time.end_s
+                and not self._replan_awaited(index, ahead)):
+            self._publish(ahead * self.period_s)
+            self._published.append(ahead)
+
+    def _replan_awaited(self, first: int, last: int) -> bool:
+        """Whether a replan still to come or under way starts a period first..last (lock
+        held)."""
+        return any(
+            replan_s is not None and first * self.period_s - COLLOCATION_MATCH_S <= replan_s
+            <= last * self.period_s + COLLOCATION_MATCH_S
+            for replan_s in [*self._pending_replans.values(), self._replanning_s])
 
     def _on_fleet(self, data: bytes) -> None:
         """Start the replan from a fleet state at a replan time, in a worker thread (the executor
@@ -256,8 +281,8 @@ class MixtureOptimizerNode(Node):
 
     def _replan(self, plan: OptimizationResult, start: FleetStart) -> None:
         """Worker thread: re-solve plan from start, log it, publish the snapshot at the replan
-        time (or at the latest /clock's period, if the clock went past it) from the new plan,
-        or from plan if the replan failed."""
+        time (or at the latest /clock's period, if the clock went past it) and the next period's
+        from the new plan, or from plan if the replan failed."""
         began = time.perf_counter()
         try:
             phis = self._collocation_phis()
@@ -276,8 +301,12 @@ class MixtureOptimizerNode(Node):
             self.result = replanned
             self._replanning_s = None
             latest_s = self._latest_clock_s
-            self._publish(start.time_s if latest_s is None
-                          else max(start.time_s, self._period_start(latest_s)))
+            start_s = (start.time_s if latest_s is None
+                       else max(start.time_s, self._period_start(latest_s)))
+            self._published.clear()         # the new plan's snapshots replace the old one's
+            self._publish(start_s)
+            self._published.append(self._period_index(start_s))
+            self._publish_ahead(self._period_index(start_s))
 
     def _log_replan(self, plan: OptimizationResult, replanned: OptimizationResult,
                     start: FleetStart, elapsed_s: float) -> None:
@@ -303,7 +332,11 @@ class MixtureOptimizerNode(Node):
 
     def _period_start(self, time_s: float) -> float:
         """Start of the snapshot period of time_s."""
-        return math.floor(time_s / self.period_s) * self.period_s
+        return self._period_index(time_s) * self.period_s
+
+    def _period_index(self, time_s: float) -> int:
+        """The number of the snapshot period of time_s (0 from t = 0)."""
+        return math.floor(time_s / self.period_s)
 
     def _publish(self, time_s: float) -> None:
         """Publish the snapshot at time_s (lock held)."""
@@ -319,7 +352,6 @@ class MixtureOptimizerNode(Node):
             stamp=stamp_of(time_s),
             collocation_index=index, track_detection_probability=optimized,
             uniform_track_detection_probability=uniform))
-        self._published_s = self._period_start(time_s)
 
     @property
     def optimizing(self) -> bool:

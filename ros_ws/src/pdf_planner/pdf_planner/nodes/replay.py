@@ -20,7 +20,8 @@ from pdf_planner.bag import bag_metadata, BagError, iter_raw_messages, message_c
     RawBagMessage, TopicInfo
 from pdf_planner.msgs.time import stamp_of_ns
 from pdf_planner.nodes.executors import run_nodes
-from pdf_planner.nodes.topics import CLOCK, CURRENT_MODEL, GOAL_PDF, LATCHED, OBSTACLES, STEPPED
+from pdf_planner.nodes.topics import (CLOCK, CURRENT_MODEL, GOAL_PDF, LATCHED, OBSTACLES,
+                                      SNAPSHOTS, STEPPED)
 
 LATCHED_TOPICS = frozenset({GOAL_PDF, OBSTACLES, CURRENT_MODEL})
 REPLAY_DEPTH = 1000     # deep keep-last history: --rate 0 bursts must not overwrite unacked data
@@ -28,13 +29,14 @@ CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
 
 
 def replay_qos(name: str, topic: TopicInfo | None) -> QoSProfile:
-    """Latched QoS (depth 1) for our latched topics; any other topic REPLAY_DEPTH deep with the
-    durability its publishers offered (the stepped topics are transient-local too, see
-    topics.STEPPED), best effort only if all its recorded publishers were."""
+    """Latched QoS for our latched topics (depth 1; the goal PDF's 2, topics.SNAPSHOTS); any
+    other topic REPLAY_DEPTH deep with the durability its publishers offered (the stepped topics
+    are transient-local too, see topics.STEPPED), best effort only if all its recorded
+    publishers were."""
     offered = topic.offered_qos if topic is not None else ()
     latched = (topic is not None and topic.latched) or (not offered and name in LATCHED_TOPICS)
     if latched and name in LATCHED_TOPICS:
-        return LATCHED
+        return SNAPSHOTS if name == GOAL_PDF else LATCHED
     best_effort = bool(offered) and all(qos.get('reliability') == 'best_effort'
                                         for qos in offered)
     return QoSProfile(

@@ -155,7 +155,7 @@ class SimulatorNode(Node):
         self.inputs_seen: set[str] = set()
         if wait_for_inputs or self.replan_steps:
             self.create_subscription(GaussianMixture, topics.GOAL_PDF, self.on_goal_pdf,
-                                     topics.LATCHED)
+                                     topics.LATCHED_INPUT)   # snapshots come two at a time
         if wait_for_inputs:
             self.create_subscription(CurrentModelInfo, topics.CURRENT_MODEL,
                                      lambda _: self.inputs_seen.add(topics.CURRENT_MODEL),

@@ -7,7 +7,7 @@ CLOCK = '/clock'                        # rosgraph_msgs/Clock, owned by the simu
 FLEET_STATE = '/fleet_state'            # FleetState, one per simulation step
 HEADING_COMMAND = 'heading_command'     # HeadingCommand, relative: /auv_<id>/heading_command
 HEADING_COMMANDS = '/heading_commands'  # HeadingCommandBatch: those of the simulator's planners
-GOAL_PDF = '/goal_pdf'                  # GaussianMixture snapshots, latched
+GOAL_PDF = '/goal_pdf'                  # GaussianMixture snapshots, latched (SNAPSHOTS)
 OBSTACLES = '/obstacles'                # ObstacleMap of every obstacle sensed so far, latched
 COLLISIONS = '/collisions'              # CollisionEvent
 CURRENT_MODEL = '/current_model'        # CurrentModelInfo, latched
@@ -22,6 +22,12 @@ LATCHED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Late joiners get the last message (the goal PDF, the obstacle map, the current model)."""
+
+SNAPSHOTS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=2,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""The goal PDF's publisher: latched, keeping the snapshot of the current period and of the next,
+which the mixture optimizer publishes a period ahead, so that a late joiner gets both."""
 
 LATCHED_INPUT = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10,

@@ -7,7 +7,8 @@ geometry_msgs/PoseArray of the fleet on /viz/fleet, visualization_msgs/MarkerArr
 time they gain a point, the recent tracks: one list marker each, whatever the fleet's size) and a
 sensor_msgs/NavSatFix per AUV on /auv_<id>/fix (core.geodesy: the fleet on the Earth, for a Map
 panel); on /viz/map, latched, the boundary of W and the obstacles, sensed or (dimmed) not yet,
-whenever that changes; each goal-PDF snapshot as nav_msgs/OccupancyGrid on /viz/goal_pdf; and
+whenever that changes; each goal-PDF snapshot as nav_msgs/OccupancyGrid on /viz/goal_pdf (one
+published ahead of its time when the fleet reaches that time); and
 /tf, map -> auv_<id>/base_link, to its raw sinks (tf2_msgs has no wheel: msgs.tf). The recorder
 runs it in its own process (`visualize:=true`, as the mission runner starts it) and hands it the
 heading commands it records, so that the bag holds these topics and no other reader of every
@@ -131,6 +132,10 @@ class VisualizerNode(Node):
         self.scene_s = math.nan          # simulated time of the last scene, and of the next
         self.next_scene_s = math.nan
         self.scenes = 0
+        self.fleet_time_s = -math.inf       # simulated time of the latest fleet state
+        self.grids_ahead: list[tuple[float, OccupancyGrid]] = []
+        """Goal-PDF grids of snapshots published ahead of their time, until the fleet is there."""
+        self.grids_drawn = 0
         self.live = LiveView(host=live_host, port=live_port) if live_port >= 0 else None
         self.raw_sinks: list[RawSink] = []
         """Where the scene's messages of types rclpy lacks here (/tf) go: the recorder of this
@@ -229,7 +234,9 @@ class VisualizerNode(Node):
                            if detection.obstacle_id < len(self.obstacles))
 
     def on_pdf(self, msg: GaussianMixtureMsg) -> None:
-        """Publish a snapshot f*(., t) as an occupancy grid over W (a bad one is skipped)."""
+        """Publish a snapshot f*(., t) as an occupancy grid over W (a bad one is skipped): the
+        first at once, a later one once the fleet's time reaches t (the mixture optimizer
+        publishes each a period ahead)."""
         try:
             mixture = decode_mixture(msg)
         except ValueError as error:
@@ -237,12 +244,28 @@ class VisualizerNode(Node):
             return
         values, cell_m = density_grid(mixture, self.roi, cell_m=self.cell_m)
         rows, columns = values.shape
-        self.emit(self.grid_publisher, OccupancyGrid(
+        grid = OccupancyGrid(
             header=self.header(msg.time_s),
             info=MapMetaData(map_load_time=stamp_of(msg.time_s),
                              resolution=float(cell_m), width=columns, height=rows,
                              origin=Pose(orientation=Quaternion(w=1.0))),
-            data=values.ravel().tolist()), msg.time_s)
+            data=values.ravel().tolist())
+        if self.grids_drawn and msg.time_s > self.fleet_time_s:
+            self.grids_ahead.append((msg.time_s, grid))
+            self.grids_ahead.sort(key=lambda entry: entry[0])
+        else:
+            self.draw_grid(msg.time_s, grid)
+
+    def draw_grid(self, time_s: float, grid: OccupancyGrid) -> None:
+        """Emit the goal-PDF grid of the snapshot at time_s."""
+        self.emit(self.grid_publisher, grid, time_s)
+        self.grids_drawn += 1
+
+    def draw_grids_reached(self, time_s: float) -> None:
+        """Emit the grids held whose time the fleet has reached (time_s), in their order."""
+        self.fleet_time_s = time_s
+        while self.grids_ahead and self.grids_ahead[0][0] <= time_s:
+            self.draw_grid(*self.grids_ahead.pop(0))
 
     def on_fleet(self, data: bytes) -> None:
         """Publish a scene when the step's time reaches the next period (a bad state skipped)."""
@@ -253,6 +276,7 @@ class VisualizerNode(Node):
             self.get_logger().warning(f'skipped a FleetState: {error}')
             return
         time_s = seconds_of(msg.stamp)
+        self.draw_grids_reached(time_s)
         if self.scene_s <= time_s < self.next_scene_s:
             return                  # not due yet (a time before the last: a restart, drawn)
         if not (np.all(np.isfinite(msg.x)) and np.all(np.isfinite(msg.y))):
