@@ -18,17 +18,22 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from pdf_planner.bag import bag_metadata, BagError, iter_raw_messages, read_bag
+from pdf_planner.bag.feed import FeedSender
 from interface_samples import fleet_state
+from pdf_planner.msgs.heading import encode_command_batch, encode_heading_command
+from pdf_planner.msgs.time import encode_clock
 from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.nodes.recorder import Recorder, create_recording
-from pdf_planner.nodes.topics import (CLOCK, FLEET_STATE, GOAL_PDF, LATCHED, OBSTACLES, SCENE,
-                                      STEPPED, VIZ_FLEET, VIZ_MAP)
+from pdf_planner.nodes.topics import (CLOCK, FLEET_STATE, GOAL_PDF, HEADING_COMMANDS, LATCHED,
+                                      OBSTACLES, SCENE, STEP_FEED_TOPICS, STEPPED,
+                                      STEPPED_PUBLISHER, VIZ_FLEET, VIZ_MAP)
 from ros_helpers import ros_context, spin_until, spinning
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -124,6 +129,96 @@ def test_a_recording_reads_each_clock_and_fleet_state_once_and_takes_its_scenes_
         LATCHED.depth, SCENE.depth]         # each as its publisher offers it
     assert [raw.log_time_ns for raw in iter_raw_messages(bag) if raw.topic == '/note'] == [
         0, 5_000_000_007]           # before any /clock, and at the latest /clock recorded
+
+
+def fed_step(sender: FeedSender, step: int, auv_ids: list[int]) -> None:
+    """One step as the simulator feeds it: /clock, /fleet_state and the batched commands."""
+    stamp = Time(sec=step)
+    sender.add(CLOCK, encode_clock(stamp))
+    sender.add(FLEET_STATE, serialize_message(
+        fleet_state(step, [(auv_id, 10.0 * step, 0.0) for auv_id in auv_ids])))
+    sender.add(HEADING_COMMANDS, encode_command_batch(
+        stamp=stamp, step=step, auv_ids=auv_ids, payloads=[
+            encode_heading_command(stamp=stamp, auv_id=auv_id, step=step, heading_rad=0.5,
+                                   speed_mps=2.0, gradient=(1.0, 0.0)) for auv_id in auv_ids]))
+
+
+def test_a_recorder_takes_the_steps_from_the_simulators_feed_not_from_dds(tmp_path):
+    bag = tmp_path / 'run'
+    name = f'pdf_planner_test_{os.getpid()}_recorder_feed'
+    with ros_context() as context:
+        recorder = Recorder(context=context, parameter_overrides=[
+            Parameter('output_dir', value=str(bag)), Parameter('discovery_period_s', value=0.05),
+            Parameter('recorded_clock', value=True), Parameter('step_feed', value=name),
+            Parameter('batched_commands', value=[0, 1])])
+        source = Node('source', context=context)
+        dds_clock = source.create_publisher(Clock, CLOCK, STEPPED)    # what the feed replaces
+        sender = FeedSender(name, STEP_FEED_TOPICS)
+        assert sender.connect()
+        with spinning(context, source, recorder) as executor:
+            for step in range(3):
+                fed_step(sender, step, [0, 1])
+                assert sender.flush() == ''
+            sender.add(CLOCK, encode_clock(Time(sec=3)))
+            sender.flush()
+            sender.close()
+            assert spin_until(executor, lambda: recorder.feed.ended
+                              and recorder.message_count == 13, 10.0)
+            assert recorder.now_ns() == 3_000_000_000
+            dds_clock.publish(Clock(clock=Time(sec=99)))
+            assert not spin_until(executor, lambda: recorder.message_count > 13, 0.5)
+        assert not {CLOCK, FLEET_STATE, HEADING_COMMANDS} & {
+            subscription.topic_name for subscription in recorder.subscriptions}
+    info = bag_metadata(bag)
+    assert info.topics[CLOCK].message_count == 4 and info.topics[FLEET_STATE].message_count == 3
+    assert info.topics[FLEET_STATE].offered_qos[0]['depth'] == STEPPED_PUBLISHER.depth
+    assert HEADING_COMMANDS not in info.topics
+    commands = [(raw.topic, raw.log_time_ns) for raw in iter_raw_messages(bag)
+                if raw.topic.endswith('/heading_command')]
+    assert commands == [(f'/auv_{auv_id}/heading_command', step * 1_000_000_000)
+                        for step in range(3) for auv_id in (0, 1)]
+    assert [message.step for _, _, _, message in read_bag(bag, topics=[FLEET_STATE])] == [0, 1, 2]
+
+
+def test_a_feed_of_unknown_topics_is_refused_with_an_error_and_the_rest_recorded(tmp_path):
+    bag = tmp_path / 'run'
+    name = f'pdf_planner_test_{os.getpid()}_recorder_bad_feed'
+    with ros_context() as context:
+        recorder = Recorder(context=context, parameter_overrides=[
+            Parameter('output_dir', value=str(bag)), Parameter('step_feed', value=name)])
+        sender = FeedSender(name, STEP_FEED_TOPICS + ('/extra',))
+        assert sender.connect()
+        sender.add(CLOCK, encode_clock(Time(sec=1)))
+        sender.add('/extra', b'not agreed on')
+        sender.flush()
+        with spinning(context, recorder) as executor:
+            assert spin_until(executor, lambda: recorder.feed.ended, 10.0)
+            assert recorder.message_count == 1
+        sender.close()
+    assert [message.clock.sec for *_, message in read_bag(bag, topics=[CLOCK])] == [1]
+
+
+def test_a_stopped_recorder_reads_the_feed_to_its_end_before_it_finalizes_the_bag(tmp_path):
+    bag = tmp_path / 'run'
+    name = f'pdf_planner_test_{os.getpid()}_recorder_drain'
+    steps = 2000
+    with recorder_process(bag, '-p', f'step_feed:={name}', '-p', 'recorded_clock:=true',
+                          '-p', 'batched_commands:=[0]') as process:
+        sender = FeedSender(name, STEP_FEED_TOPICS)
+        assert wait_for(sender.connect, 30.0)
+        for step in range(steps):
+            fed_step(sender, step, [0])
+            assert sender.flush() == ''
+        process.send_signal(signal.SIGINT)      # before the feed's end: it is still read
+        time.sleep(0.5)
+        fed_step(sender, steps, [0])
+        sender.flush()
+        sender.close()
+        assert process.wait(timeout=30) == 0, process.stderr.read()
+    info = bag_metadata(bag)
+    assert info.finalized
+    assert [info.topics[topic].message_count for topic in (
+        CLOCK, FLEET_STATE, '/auv_0/heading_command')] == [steps + 1] * 3
 
 
 def test_a_recorded_clock_needs_clock_among_the_topics(tmp_path):

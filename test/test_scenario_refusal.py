@@ -274,14 +274,14 @@ def test_planners_run_in_the_simulators_process_unless_told_otherwise():
     assert runner_layout.group_size('auto') == runner_layout.WITH_SIMULATOR
     assert runner_layout.hosted_planners(default, 12) == list(range(12))
     assert runner_layout.planner_processes(default, 12) == []
-    assert runner_layout.fleet_readers(default, 12) == 1     # the recorder (its visualizer: a tap)
+    assert runner_layout.fleet_readers(default, 12) == 0     # the recorder has the step feed
     assert runner_layout.node_names(default, 12) == [
         'recorder', 'current_field', 'mixture_optimizer', 'simulator']
     single = runner_cli.parse_arguments(['--planners-per-process', '1'])
     assert runner_layout.hosted_planners(single, 3) == []
     assert runner_layout.planner_processes(single, 3) == [
         ('planner_0', [0]), ('planner_1', [1]), ('planner_2', [2])]
-    assert runner_layout.fleet_readers(single, 3) == 4
+    assert runner_layout.fleet_readers(single, 3) == 3
     grouped = runner_cli.parse_arguments(['--planners-per-process', '51', '--no-record'])
     processes = runner_layout.planner_processes(grouped, 202)
     assert [name for name, _ in processes] == ['planners_0-50', 'planners_51-101',
@@ -290,4 +290,4 @@ def test_planners_run_in_the_simulators_process_unless_told_otherwise():
     assert runner_layout.fleet_readers(grouped, 202) == 4
     external = runner_cli.parse_arguments(['--external-planners'])
     assert runner_layout.hosted_planners(external, 12) == []
-    assert runner_layout.fleet_readers(external, 12) == 13
+    assert runner_layout.fleet_readers(external, 12) == 12

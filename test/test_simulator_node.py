@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 
 import numpy as np
@@ -10,8 +11,11 @@ import pytest
 from builtin_interfaces.msg import Time
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
 
 from mission_fixtures import small_scenario
+from pdf_planner.bag.feed import FeedReceiver
 from pdf_planner.core.vehicle.deployment import Deployment
 from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.scenario import ScenarioError, load_scenario
@@ -107,6 +111,34 @@ def test_a_malformed_heading_payload_is_dropped_and_the_mission_goes_on(tmp_path
             assert spin_until(executor, lambda: len(planners.states) == 21, timeout_s=10.0)
     assert [state.step for state in planners.states] == list(range(21))
     assert not any(any(state.stale) for state in planners.states)
+
+
+def test_with_a_step_feed_the_simulator_starts_once_it_is_connected_and_feeds_every_step(
+        tmp_path):
+    scenario = small_scenario(tmp_path, auv_count=2, end_s=20.0)
+    name = f'pdf_planner_test_{os.getpid()}_simulator_feed'
+    with ros_context() as context:
+        planners = FakePlanners(context=context, courses=[0.0, 1.0])
+        sim = simulator(context, scenario, tmp_path / 'summary.json', step_feed=name,
+                        min_fleet_subscribers=1)
+        fed: list[tuple[str, bytes]] = []
+        with spinning(context, planners, sim) as executor:
+            assert spin_until(executor, lambda: sim.readers[topics.FLEET_STATE] == 1, 10.0)
+            assert not spin_until(executor, lambda: sim.started, timeout_s=1.0)  # no recorder
+            receiver = FeedReceiver(name, topics.STEP_FEED_TOPICS)
+            assert spin_until(executor, lambda: fed.extend(receiver.receive()) or receiver.ended,
+                              timeout_s=60.0)
+            assert sim.concluded
+            assert spin_until(executor, lambda: len(planners.states) == 21, timeout_s=10.0)
+        receiver.close()
+    clocks = [deserialize_message(data, Clock) for topic, data in fed if topic == topics.CLOCK]
+    assert [clock.clock.sec for clock in clocks] == [0] + list(range(21))  # placed, then steps
+    fed_states = [deserialize_message(data, FleetState)
+                  for topic, data in fed if topic == topics.FLEET_STATE]
+    assert [state.step for state in fed_states] == list(range(21))
+    assert [(state.step, list(state.x)) for state in planners.states] == [   # as DDS had them
+        (state.step, list(state.x)) for state in fed_states]
+    assert not any(topic == topics.HEADING_COMMANDS for topic, _ in fed)   # no hosted planner
 
 
 def test_silent_planner_goes_stale_and_its_auv_keeps_its_command(tmp_path):

@@ -21,13 +21,23 @@ from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.support.files import DISK_FULL_EXIT
 from pdf_planner.nodes.executors import run_nodes, spin_in_bursts
 from pdf_planner.msgs.heading import decode_command_batch
-from pdf_planner.nodes.topics import (CLOCK, FLEET_STATE, HEADING_COMMAND, HEADING_COMMANDS,
-                                      SCENE, STEPPED_PUBLISHER, auv_namespace)
+from pdf_planner.bag.feed import FeedReceiver
+from pdf_planner.nodes.topics import (CLOCK, CLOCK_PUBLISHER, FLEET_STATE, HEADING_COMMAND,
+                                      HEADING_COMMANDS, SCENE, STEP_FEED_TOPICS,
+                                      STEPPED_PUBLISHER, auv_namespace)
 from pdf_planner_msgs.msg import HeadingCommand, HeadingCommandBatch
 from pdf_planner.nodes.visualizer import VisualizerNode
 
 EXCLUDED_TOPICS = frozenset({'/rosout', '/parameter_events'})
 """Topics never recorded: ROS's own log and parameter traffic."""
+
+FEED_PERIOD_S = 0.005
+"""[s] How often the step feed is read (what arrived since is recorded in one go)."""
+
+FED_TYPES = {CLOCK: ('rosgraph_msgs/msg/Clock', CLOCK_PUBLISHER),
+             FLEET_STATE: ('pdf_planner_msgs/msg/FleetState', STEPPED_PUBLISHER)}
+"""Type and publisher QoS of the topics the step feed carries as they are (the batches are
+recorded on their AUVs' topics)."""
 
 HEADING_COMMAND_TYPE = message_type_name(HeadingCommand())
 """The type of the per-AUV topics the commands of a HeadingCommandBatch are recorded on."""
@@ -98,6 +108,10 @@ class Recorder(Node):
         self.recorded_clock = self.declare_parameter('recorded_clock', False, ParameterDescriptor(
             description=f'run on simulated time taken from the {CLOCK} messages recorded: '
                         'use_sim_time:=true without a second reader of every /clock')).value
+        feed_name = self.declare_parameter('step_feed', '', ParameterDescriptor(
+            description=f'take {", ".join(STEP_FEED_TOPICS)} from the simulator through the '
+                        'step feed of this name (pdf_planner.bag.feed), not from DDS; empty: '
+                        'no feed')).value
         self.visualize = self.declare_parameter('visualize', False, ParameterDescriptor(
             description='also run the visualizer node in this process (its standard-type scene '
                         'topics are recorded; no other process reads every fleet state)')).value
@@ -130,6 +144,12 @@ class Recorder(Node):
         """Called with (topic, CDR payload) of every message recorded: another node of this
         process reads them without a DDS reader of its own (the visualizer, the commands)."""
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.feed = FeedReceiver(feed_name, STEP_FEED_TOPICS) if feed_name else None
+        """The simulator's step feed, whose topics are not subscribed to."""
+        self._feed_error_logged = False
+        if self.feed is not None:
+            self.local_topics.update(STEP_FEED_TOPICS)
+            self.create_timer(FEED_PERIOD_S, self._take_feed, clock=steady)
         self.create_timer(discovery_period_s, self.discover, clock=steady)
         self.create_timer(flush_period_s, self._flush, clock=steady)
         self.create_timer(LOG_PERIOD_S, self._log_progress, clock=steady)
@@ -215,6 +235,29 @@ class Recorder(Node):
         if stamp_ns is None or not 0 <= stamp_ns <= now_ns + STAMP_LEAD_LIMIT_NS:
             return now_ns
         return stamp_ns
+
+    def _take_feed(self) -> None:
+        """Record what came through the step feed since the last call, in order."""
+        messages = self.feed.receive()
+        for topic, data in messages:
+            if topic == HEADING_COMMANDS:
+                self._record_batch(data)
+            elif self.records(topic) and self._fed_topic_added(topic):
+                self._record(topic, data)
+        if self.feed.error and not self._feed_error_logged:
+            self._feed_error_logged = True
+            self.get_logger().error(f'{self.feed.error}; what came after is not recorded')
+
+    def _fed_topic_added(self, topic: str) -> bool:
+        """Whether a topic of the step feed is in the bag (added on its first message)."""
+        if topic in self.writer.topics:
+            return True
+        if self._bag_closed:
+            return False
+        type_name, offered = FED_TYPES[topic]
+        self.writer.add_topic(topic, type_name, offered_qos=[offered])
+        self.get_logger().info(f'recording {topic} ({type_name}) from the step feed')
+        return True
 
     def _record_batch(self, data: bytes) -> None:
         """Record each command of a HeadingCommandBatch on its AUV's topic, as its planner
@@ -317,16 +360,19 @@ class Recorder(Node):
                                f'{self.writer.path}')
 
     def destroy_node(self) -> None:
-        """Finalize the bag, then destroy the node."""
+        """Finalize the bag, close the step feed, then destroy the node."""
         self.close()
+        if self.feed is not None:
+            self.feed.close()
         super().destroy_node()
 
 
 def record_until_drained(recorder: Recorder, stopped: threading.Event, *others: Node) -> None:
     """Take messages in bursts (for the recorder and the other nodes of its process) until a
-    stop signal and what is still queued then: until none arrived for DRAIN_QUIET_S, at most
-    DRAIN_LIMIT_S after the signal (a recorder that fell behind its publishers catches up); at
-    once if the bag cannot be written."""
+    stop signal and what is still queued then: until the step feed's sender (if one connected)
+    has closed its end and none arrived for DRAIN_QUIET_S, at most DRAIN_LIMIT_S after the
+    signal (a recorder that fell behind its publishers catches up); at once if the bag cannot
+    be written."""
     stopped_at_s: list[float] = []
 
     def drained() -> bool:
@@ -336,7 +382,8 @@ def record_until_drained(recorder: Recorder, stopped: threading.Event, *others: 
             return False
         if not stopped_at_s:
             stopped_at_s.append(time.monotonic())
-        return (recorder.quiet_for(DRAIN_QUIET_S)
+        fed = recorder.feed is None or not recorder.feed.open
+        return ((fed and recorder.quiet_for(DRAIN_QUIET_S))
                 or time.monotonic() - stopped_at_s[0] > DRAIN_LIMIT_S)
 
     spin_in_bursts(recorder, *others, until=drained, period_s=BURST_PERIOD_S)

@@ -12,9 +12,11 @@ from rclpy.clock import Clock as SteadyClock, ClockType
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile
+from rclpy.event_handler import PublisherEventCallbacks, QoSPublisherMatchedInfo
+from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
 
+from pdf_planner.bag.feed import FeedSender
 from pdf_planner.core.vehicle.deployment import Deployment
 from pdf_planner.core.simulation.lockstep import STAMP_TOLERANCE, LockstepBarrier, StepPacer
 from pdf_planner.core.simulation.mission import MissionSetup, MissionStatistics, compile_kernels
@@ -74,6 +76,11 @@ class SimulatorNode(Node):
         self.declare_parameter('min_fleet_subscribers', 0, ParameterDescriptor(
             description='start only once /fleet_state has this many subscribers (a recorder '
             'counts), so that no step goes unrecorded'))
+        feed_name = self.declare_parameter('step_feed', '', ParameterDescriptor(
+            description=f'hand {", ".join(topics.STEP_FEED_TOPICS)} to the recorder listening '
+                        'under this step-feed name (pdf_planner.bag.feed), and start only once '
+                        'connected; they are then published only while a reader subscribes '
+                        '(/clock always); empty: no feed')).value
         self.declare_parameter('progress_period_s', 5.0, ParameterDescriptor(
             description='[s] wall time between progress log lines'))
         self.declare_parameter('summary_path', '', ParameterDescriptor(
@@ -130,10 +137,15 @@ class SimulatorNode(Node):
         self.statistics = MissionStatistics(auv_count=self.auv_count)
         self.known_obstacles: list[ObstacleDetection] = []
 
-        self.clock_publisher = self.create_publisher(
-            Clock, topics.CLOCK, QoSProfile(depth=topics.STEPPED_PUBLISHER.depth))
-        self.fleet_publisher = self.create_publisher(FleetState, topics.FLEET_STATE,
-                                                     topics.STEPPED_PUBLISHER)
+        self.feed = FeedSender(feed_name, topics.STEP_FEED_TOPICS) if feed_name else None
+        """The recorder's step feed: each step's messages go there in one send."""
+        self.readers = {topics.FLEET_STATE: 0, topics.HEADING_COMMANDS: 0}
+        """Readers matched with the fleet state's and the batch's publishers (their matched
+        events): with a step feed, those topics are published only while not 0."""
+        self.clock_publisher = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_PUBLISHER)
+        self.fleet_publisher = self.create_publisher(
+            FleetState, topics.FLEET_STATE, topics.STEPPED_PUBLISHER,
+            event_callbacks=self.reader_count_of(topics.FLEET_STATE))
         self.obstacle_publisher = self.create_publisher(ObstacleMap, topics.OBSTACLES,
                                                         topics.LATCHED)
         self.collision_publisher = self.create_publisher(CollisionEvent, topics.COLLISIONS,
@@ -167,7 +179,7 @@ class SimulatorNode(Node):
         self.last_progress_s = self.wall_start_s
         self.run_wall_start_s = math.nan
         self.obstacle_publisher.publish(ObstacleMap(stamp=stamp_of(self.time_s)))
-        self.clock_publisher.publish(encode_clock(stamp_of(self.time_s)))
+        self.send(self.clock_publisher, topics.CLOCK, encode_clock(stamp_of(self.time_s)))
         self.watchdog = self.create_timer(0.01, self.on_watchdog)
         self.get_logger().info(
             f'scenario {scenario.name}: {self.auv_count} AUVs ({self.deployment.rule} '
@@ -187,8 +199,36 @@ class SimulatorNode(Node):
             inputs.outbox.readers.append(self.take_hosted_commands)
             self.fleet_readers.append(inputs.on_fleet)
         self.hosted_planners = ids
-        self.batch_publisher = self.create_publisher(HeadingCommandBatch, topics.HEADING_COMMANDS,
-                                                     topics.STEPPED_PUBLISHER)
+        self.batch_publisher = self.create_publisher(
+            HeadingCommandBatch, topics.HEADING_COMMANDS, topics.STEPPED_PUBLISHER,
+            event_callbacks=self.reader_count_of(topics.HEADING_COMMANDS))
+
+    def reader_count_of(self, topic: str) -> PublisherEventCallbacks:
+        """Callbacks that keep the count of readers matched with topic's publisher."""
+
+        def matched(info: QoSPublisherMatchedInfo) -> None:
+            self.readers[topic] = info.current_count
+
+        return PublisherEventCallbacks(matched=matched)
+
+    def send(self, publisher: Publisher, topic: str, payload: bytes) -> None:
+        """Publish a stepped message, or with a step feed hand it to the feed (sent at the end
+        of the step, feed_out) and publish it only while a reader subscribes (/clock always:
+        the mixture optimizer and every node on simulated time read it)."""
+        if self.feed is None:
+            publisher.publish(payload)
+            return
+        if topic == topics.CLOCK or self.readers[topic]:
+            publisher.publish(payload)
+        self.feed.add(topic, payload)
+
+    def feed_out(self) -> None:
+        """Send the step feed's messages of this step in one go (logging once if it broke)."""
+        if self.feed is not None:
+            failure = self.feed.flush()
+            if failure:
+                self.get_logger().error(f'the recorder\'s step feed broke ({failure}): the '
+                                        'rest of the run is not recorded')
 
     def take_hosted_commands(self, commands: Sequence[HostedCommand]) -> None:
         """Commands of planners of this process (a step's, or one given later): into the
@@ -211,7 +251,7 @@ class SimulatorNode(Node):
             return
         ids, payloads = zip(*self.batch)
         self.batch = []
-        self.batch_publisher.publish(encode_command_batch(
+        self.send(self.batch_publisher, topics.HEADING_COMMANDS, encode_command_batch(
             stamp=stamp, step=self.step_index, auv_ids=ids, payloads=payloads))
 
     def place(self, setup: MissionSetup) -> None:
@@ -279,7 +319,8 @@ class SimulatorNode(Node):
             present = self.planners_present()
             missing = sorted(self.inputs_needed - self.inputs_seen)
             ready = (present == self.auv_count and not missing
-                     and self.fleet_publisher.get_subscription_count() >= self.min_subscribers)
+                     and self.fleet_publisher.get_subscription_count() >= self.min_subscribers
+                     and (self.feed is None or self.feed.connect()))
             timed_out = now_s - self.wall_start_s > self.startup_timeout_s
             if timed_out and missing:
                 # The goal PDF and the current model are waited for however long their nodes
@@ -290,6 +331,9 @@ class SimulatorNode(Node):
                 return
             if ready or timed_out:
                 self.get_logger().info(f'starting with {present}/{self.auv_count} planners')
+                if self.feed is not None and not self.feed.connect():
+                    self.get_logger().error('no recorder listens on the step feed: the run is '
+                                            'not recorded')
                 if self.progress is not None:
                     self.progress.write('started', planners=present, auvs=self.auv_count)
                 self.started = True
@@ -415,9 +459,10 @@ class SimulatorNode(Node):
         """
         self.publish_due_s = None
         stamp = stamp_of(self.time_s)
-        self.clock_publisher.publish(encode_clock(stamp))
+        self.send(self.clock_publisher, topics.CLOCK, encode_clock(stamp))
         payload = self.fleet_message(stamp)
-        self.fleet_publisher.publish(payload)
+        self.send(self.fleet_publisher, topics.FLEET_STATE, payload)
+        self.feed_out()
         if deadline_s is not None:
             allowed_s = deadline_s
         elif self.step_index in self.replan_steps:
@@ -470,9 +515,10 @@ class SimulatorNode(Node):
         """Publish the final state and stop stepping; conclude once the planners of this
         process have answered it (conclude_when_answered)."""
         stamp = stamp_of(self.time_s)
-        self.clock_publisher.publish(encode_clock(stamp))
+        self.send(self.clock_publisher, topics.CLOCK, encode_clock(stamp))
         payload = self.fleet_message(stamp)
-        self.fleet_publisher.publish(payload)
+        self.send(self.fleet_publisher, topics.FLEET_STATE, payload)
+        self.feed_out()
         self.finished = True
         self.run_wall_end_s = time.monotonic()
         self.final_deadline_s = self.run_wall_end_s + self.step_deadline_s
@@ -489,6 +535,9 @@ class SimulatorNode(Node):
                               and time.monotonic() < self.final_deadline_s):
             return
         self.publish_batch(stamp_of(self.time_s))
+        self.feed_out()
+        if self.feed is not None:
+            self.feed.close()       # the recorder reads to its end
         self.concluded = True
         self.log_progress(time.monotonic())
         summary = self.write_summary(completed=True)

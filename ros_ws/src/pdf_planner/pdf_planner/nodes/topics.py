@@ -53,6 +53,14 @@ queue overflowing while its process waits for a core) is repaired from it on the
 at the next heartbeat of config/fastdds_lockstep.xml, when a fast mission of a few AUVs may
 already be 100 samples on. Readers keep 100: a late joiner takes the last 100 only."""
 
+CLOCK_PUBLISHER = QoSProfile(depth=STEPPED_PUBLISHER.depth)
+"""The simulator's /clock: reliable and volatile, as rosgraph's users take it, as deep as the
+stepped topics' history."""
+
+STEP_FEED_TOPICS = (CLOCK, FLEET_STATE, HEADING_COMMANDS)
+"""What the simulator hands a recorder through the step feed (pdf_planner.bag.feed), in the
+order both ends agree on."""
+
 SCENE = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=50,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -53,11 +53,11 @@ def planner_processes(arguments: argparse.Namespace,
 
 def fleet_readers(arguments: argparse.Namespace, auv_count: int) -> int:
     """Subscribers of /fleet_state the simulator waits for before step 0: one per planner
-    process (external planners: one per AUV) and the recorder (the visualizer in its process
-    draws what it records)."""
-    planners = (auv_count if arguments.external_planners
-                else len(planner_processes(arguments, auv_count)))
-    return planners + (0 if arguments.no_record else 1)
+    process (external planners: one per AUV). The recorder takes the fleet states from the
+    step feed, which the simulator waits for too (the visualizer in its process draws what it
+    records)."""
+    return (auv_count if arguments.external_planners
+            else len(planner_processes(arguments, auv_count)))
 
 
 def node_names(arguments: argparse.Namespace, auv_count: int) -> list[str]:

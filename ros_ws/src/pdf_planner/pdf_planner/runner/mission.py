@@ -68,6 +68,12 @@ def planner_ids(ids: list[int]) -> dict[str, object]:
     return {'planner_ids': ids} if ids else {}
 
 
+def step_feed_name() -> str:
+    """The name of this run's step feed from the simulator to the recorder (unique on the
+    machine while the runner lives: pdf_planner.bag.feed)."""
+    return f'pdf_planner_runner_{os.getpid()}_step_feed'
+
+
 def follow_progress(progress: ProgressReader) -> set[str]:
     """Print the simulator's new progress records; the events they report ('started' when
     stepping starts, 'finished' once the mission and its summary are done)."""
@@ -142,9 +148,10 @@ def run(arguments: argparse.Namespace) -> int:
     try:
         common = {'scenario': scenario_path}
         keep_fds = domain.descriptors()
+        feed = {} if arguments.no_record else {'step_feed': step_feed_name()}
         if not arguments.no_record:
             nodes.append(start_node('recorder', 'recorder', {
-                **common, 'output_dir': (out / 'bag').resolve(), 'recorded_clock': True,
+                **common, **feed, 'output_dir': (out / 'bag').resolve(), 'recorded_clock': True,
                 'visualize': True,
                 'live_port': -1 if arguments.live_view is None else arguments.live_view,
                 **batched_commands(hosted_planners(arguments, auv_count))},
@@ -160,7 +167,7 @@ def run(arguments: argparse.Namespace) -> int:
             **common, 'summary_path': summary_path, 'step_deadline_s': arguments.step_deadline,
             'progress_period_s': arguments.progress_period, 'progress_path': progress_path,
             'max_real_time_factor': arguments.max_real_time_factor,
-            'min_fleet_subscribers': fleet_readers(arguments, auv_count),
+            'min_fleet_subscribers': fleet_readers(arguments, auv_count), **feed,
             **planner_ids(hosted_planners(arguments, auv_count))},
             log_dir=log_dir, keep_fds=keep_fds)
         nodes.append(simulator)
