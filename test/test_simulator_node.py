@@ -39,6 +39,7 @@ class FakePlanners(Node):
         self.states: list[FleetState] = []
         self.obstacle_maps: list[ObstacleMap] = []
         self.collisions: list[CollisionEvent] = []
+        self.clock_s: list[float] = []     # /clock over DDS
         self.publishers_by_auv = [
             self.create_publisher(HeadingCommand,
                                   f'{topics.auv_namespace(auv_id)}/{topics.HEADING_COMMAND}',
@@ -49,6 +50,8 @@ class FakePlanners(Node):
                                  topics.LATCHED)
         self.create_subscription(CollisionEvent, topics.COLLISIONS, self.collisions.append,
                                  topics.STEPPED)
+        self.create_subscription(Clock, topics.CLOCK, lambda msg: self.clock_s.append(
+            msg.clock.sec + msg.clock.nanosec * 1e-9), topics.CLOCK_PUBLISHER)
 
     def on_state(self, state: FleetState) -> None:
         self.states.append(state)
@@ -79,8 +82,10 @@ def test_every_step_is_published_and_energy_matches_eq_3(tmp_path):
         with spinning(context, planners, sim) as executor:
             assert spin_until(executor, lambda: sim.finished, timeout_s=60.0)
             assert spin_until(executor, lambda: len(planners.states) == 121, timeout_s=10.0)
+            assert spin_until(executor, lambda: planners.clock_s[-1:] == [120.0], 10.0)
     steps = [state.step for state in planners.states]
     assert steps == list(range(121))
+    assert planners.clock_s[-121:] == [float(step) for step in range(121)]   # no feed: each
     for state in planners.states:
         assert list(state.auv_id) == [0, 1, 2]
         assert state.stamp.sec == state.step
@@ -139,6 +144,28 @@ def test_with_a_step_feed_the_simulator_starts_once_it_is_connected_and_feeds_ev
     assert [(state.step, list(state.x)) for state in planners.states] == [   # as DDS had them
         (state.step, list(state.x)) for state in fed_states]
     assert not any(topic == topics.HEADING_COMMANDS for topic, _ in fed)   # no hosted planner
+
+
+def test_with_a_step_feed_dds_has_a_thinned_clock_that_still_shows_a_step_waited_at(tmp_path):
+    scenario = small_scenario(tmp_path, auv_count=2, end_s=40.0)
+    name = f'pdf_planner_test_{os.getpid()}_simulator_clock'
+    with ros_context() as context:
+        planners = FakePlanners(context=context, courses=[0.0, 1.0])
+        planners.silent_at_step = 30        # the lockstep waits there until its deadline
+        sim = simulator(context, scenario, tmp_path / 'summary.json', step_feed=name,
+                        min_fleet_subscribers=1, clock_wall_period_s=0.2)
+        receiver = FeedReceiver(name, topics.STEP_FEED_TOPICS)
+        fed: list[tuple[str, bytes]] = []
+        with spinning(context, planners, sim) as executor:
+            assert spin_until(executor, lambda: fed.extend(receiver.receive()) or receiver.ended,
+                              timeout_s=60.0)
+            assert spin_until(executor, lambda: planners.clock_s[-1:] == [40.0], timeout_s=10.0)
+        receiver.close()
+    fed_clocks = [deserialize_message(data, Clock) for topic, data in fed if topic == topics.CLOCK]
+    assert [clock.clock.sec for clock in fed_clocks] == [0] + list(range(41))   # the bag: all
+    assert 30.0 in planners.clock_s                 # published while the step waited
+    assert len(planners.clock_s) < 20               # 42 clocks in about 0.6 s of wall time
+    assert planners.clock_s == sorted(planners.clock_s)
 
 
 def test_silent_planner_goes_stale_and_its_auv_keeps_its_command(tmp_path):

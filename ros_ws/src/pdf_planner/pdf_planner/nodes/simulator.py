@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.clock import Clock as SteadyClock, ClockType
 from rclpy.context import Context
 from rclpy.node import Node
@@ -53,6 +53,12 @@ HAND_OVER_RESUME_S = 0.001
 """The executor's turn after a burst [s], a timer's period: a timer of period 0 fires without
 end in rclpy's timer thread until its callback cancels it."""
 
+CLOCK_WALL_PERIOD_S = 0.01
+"""[s] The clock_wall_period_s parameter's default: /clock over DDS at 100 Hz of wall time
+(about every 15th step of the paper's mission), the step feed carrying every step's to the
+bag. A /clock at every step cost the stepping a DDS write to another process and woke the
+mixture optimizer's process each time (docs/performance.md)."""
+
 COLLISION_KINDS = {OBSTACLE: CollisionEvent.KIND_OBSTACLE, AUV: CollisionEvent.KIND_VEHICLE,
                    BOUNDARY: CollisionEvent.KIND_BOUNDARY}
 
@@ -80,7 +86,14 @@ class SimulatorNode(Node):
             description=f'hand {", ".join(topics.STEP_FEED_TOPICS)} to the recorder listening '
                         'under this step-feed name (pdf_planner.bag.feed), and start only once '
                         'connected; they are then published only while a reader subscribes '
-                        '(/clock always); empty: no feed')).value
+                        '(/clock at clock_wall_period_s); empty: no feed')).value
+        self.clock_wall_period_s = float(self.declare_parameter(
+            'clock_wall_period_s', CLOCK_WALL_PERIOD_S, ParameterDescriptor(
+                description='[s] with a step feed, the least wall time between two /clock '
+                            'messages over DDS (the feed records every step\'s; a step waited '
+                            'at goes out too): the clock nodes on simulated time see; 0: every '
+                            'step', floating_point_range=[FloatingPointRange(
+                                from_value=0.0, to_value=1.0)])).value)
         self.declare_parameter('progress_period_s', 5.0, ParameterDescriptor(
             description='[s] wall time between progress log lines'))
         self.declare_parameter('summary_path', '', ParameterDescriptor(
@@ -179,7 +192,10 @@ class SimulatorNode(Node):
         self.last_progress_s = self.wall_start_s
         self.run_wall_start_s = math.nan
         self.obstacle_publisher.publish(ObstacleMap(stamp=stamp_of(self.time_s)))
-        self.send(self.clock_publisher, topics.CLOCK, encode_clock(stamp_of(self.time_s)))
+        self.clock_out_wall_s = -math.inf
+        self.clock_out_s = math.nan
+        """Wall and simulated time of the last /clock published over DDS."""
+        self.send_clock(stamp_of(self.time_s), always=True)
         self.watchdog = self.create_timer(0.01, self.on_watchdog)
         self.get_logger().info(
             f'scenario {scenario.name}: {self.auv_count} AUVs ({self.deployment.rule} '
@@ -212,15 +228,42 @@ class SimulatorNode(Node):
         return PublisherEventCallbacks(matched=matched)
 
     def send(self, publisher: Publisher, topic: str, payload: bytes) -> None:
-        """Publish a stepped message, or with a step feed hand it to the feed (sent at the end
-        of the step, feed_out) and publish it only while a reader subscribes (/clock always:
-        the mixture optimizer and every node on simulated time read it)."""
+        """Publish a stepped message (/fleet_state, the batch), or with a step feed hand it to
+        the feed (sent at the end of the step, feed_out) and publish it only while a reader
+        subscribes."""
         if self.feed is None:
             publisher.publish(payload)
             return
-        if topic == topics.CLOCK or self.readers[topic]:
+        if self.readers[topic]:
             publisher.publish(payload)
         self.feed.add(topic, payload)
+
+    def send_clock(self, stamp: Stamped, *, always: bool = False) -> None:
+        """/clock at stamp: without a step feed published every step; with one, handed to the
+        feed and published over DDS only if clock_wall_period_s has passed since the last
+        (always: the placement's and the last step's). The mixture optimizer and every node on
+        simulated time read it there: at rosbag2's or Gazebo's rate, not at every step of a
+        simulator that steps a thousand times faster than real time (catch_up_clock sends the
+        time of a step the lockstep waits at)."""
+        payload = encode_clock(stamp)
+        now_s = time.monotonic()
+        if (always or self.feed is None
+                or now_s - self.clock_out_wall_s >= self.clock_wall_period_s):
+            self.clock_publisher.publish(payload)
+            self.clock_out_wall_s = now_s
+            self.clock_out_s = self.time_s
+        if self.feed is not None:
+            self.feed.add(topics.CLOCK, payload)
+
+    def catch_up_clock(self, now_s: float) -> None:
+        """Publish the current time over DDS if its /clock was held back (send_clock) and
+        clock_wall_period_s has passed: a step the planners are slow to answer, or that waits
+        for its goal PDF, is never hidden from the nodes on simulated time."""
+        if (self.clock_out_s != self.time_s
+                and now_s - self.clock_out_wall_s >= self.clock_wall_period_s):
+            self.clock_publisher.publish(encode_clock(stamp_of(self.time_s)))
+            self.clock_out_wall_s = now_s
+            self.clock_out_s = self.time_s
 
     def feed_out(self) -> None:
         """Send the step feed's messages of this step in one go (logging once if it broke)."""
@@ -350,6 +393,8 @@ class SimulatorNode(Node):
                     'its AUV keeps its last command')
             if self.barrier.complete(self.setup.active):
                 self.advance()
+            elif self.feed is not None:
+                self.catch_up_clock(now_s)
         if now_s - self.last_progress_s >= self.progress_period_s:
             self.last_progress_s = now_s
             self.log_progress(now_s)
@@ -459,7 +504,7 @@ class SimulatorNode(Node):
         """
         self.publish_due_s = None
         stamp = stamp_of(self.time_s)
-        self.send(self.clock_publisher, topics.CLOCK, encode_clock(stamp))
+        self.send_clock(stamp)
         payload = self.fleet_message(stamp)
         self.send(self.fleet_publisher, topics.FLEET_STATE, payload)
         self.feed_out()
@@ -515,7 +560,7 @@ class SimulatorNode(Node):
         """Publish the final state and stop stepping; conclude once the planners of this
         process have answered it (conclude_when_answered)."""
         stamp = stamp_of(self.time_s)
-        self.send(self.clock_publisher, topics.CLOCK, encode_clock(stamp))
+        self.send_clock(stamp, always=True)
         payload = self.fleet_message(stamp)
         self.send(self.fleet_publisher, topics.FLEET_STATE, payload)
         self.feed_out()
