@@ -117,6 +117,22 @@ def test_replay_synthesizes_clock_from_log_times_and_paces_by_rate(tmp_path):
     assert duration_s >= 0.95 * STEPS * 0.1 / 2.0       # 3 s of simulated time at rate 2
 
 
+def test_waiting_for_subscribers_does_not_wait_for_a_clock_nobody_asked_for(tmp_path):
+    recorded = write_bag(tmp_path / 'run', with_clock=True)
+    with ros_context() as context:
+        listener = Listener(context, {GOAL_PDF: GaussianMixture})
+        replay = Replay(context=context, parameter_overrides=[
+            Parameter('bag', value=str(tmp_path / 'run')), Parameter('rate', value=0.0),
+            Parameter('topics', value=[GOAL_PDF]), Parameter('wait_for_subscribers', value=1),
+            Parameter('wait_timeout_s', value=60.0)])
+        with spinning(context, listener, replay) as executor:
+            assert spin_until(executor, replay.wait_for_subscribers, timeout_s=30.0)
+            replay.play()
+            assert spin_until(executor, lambda: listener.count() == len(recorded[GOAL_PDF]),
+                              timeout_s=10.0)
+    assert listener.received[GOAL_PDF] == recorded[GOAL_PDF]
+
+
 def test_late_subscriber_gets_the_latched_goal_after_replay(tmp_path):
     recorded = write_bag(tmp_path / 'run', with_clock=True)
     with ros_context() as context:

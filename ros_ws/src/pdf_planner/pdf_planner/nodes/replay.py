@@ -75,7 +75,8 @@ class Replay(Node):
         topics = self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
             description='topics to replay; unset for all (/clock is always published)'))
         self.declare_parameter('wait_for_subscribers', 0, ParameterDescriptor(
-            description='before playing, wait until every topic has this many subscribers'))
+            description='before playing, wait until every topic replayed (/clock only if '
+                        'asked for) has this many subscribers'))
         self.declare_parameter('wait_timeout_s', 10.0, ParameterDescriptor(
             description='[s] wall time to wait for subscribers before playing anyway'))
         bag = self.get_parameter('bag').value
@@ -114,10 +115,13 @@ class Replay(Node):
         """Set it (e.g. from a signal handler) to end play() early."""
 
     def wait_for_subscribers(self) -> bool:
-        """Wait (wall time, wait_timeout_s at most) until each publisher has enough subscribers."""
+        """Wait (wall time, wait_timeout_s at most) until each topic replayed has enough
+        subscribers: /clock only if it was asked for (or all the bag's topics were); the replay
+        publishes it in any case, for nodes on simulated time, which need not be there."""
         deadline = time.monotonic() + self._wait_timeout_s
+        awaited = [self._topic_publishers[topic] for topic in self.topics]
         while any(publisher.get_subscription_count() < self._min_subscribers
-                  for publisher in self._topic_publishers.values()):
+                  for publisher in awaited):
             if time.monotonic() >= deadline or self.stop.is_set():
                 return False
             self.stop.wait(0.01)
