@@ -81,6 +81,22 @@ def test_a_receiver_gone_breaks_the_feed_once_with_a_reason():
     assert not sender.connected
 
 
+def test_a_receiver_that_reads_nothing_breaks_the_feed_after_the_send_timeout():
+    name = feed_name('hung')
+    receiver = FeedReceiver(name, TOPICS)
+    sender = FeedSender(name, TOPICS, send_timeout_s=0.2)
+    assert sender.connect()
+    receiver.receive()                                 # accepts, then reads no more
+    began_s = time.monotonic()
+    reasons = []
+    while not any(reasons) and time.monotonic() - began_s < 10.0:
+        sender.add('/fleet_state', bytes(1 << 20))
+        reasons.append(sender.flush())
+    assert reasons[-1] == 'the recorder read nothing for 0.2 s'
+    assert not sender.connected and sender.closed_because == reasons[-1]
+    receiver.close()
+
+
 def test_a_frame_of_an_unknown_topic_ends_the_feed_with_an_error_after_what_came_before():
     name = feed_name('unknown')
     receiver = FeedReceiver(name, TOPICS)

@@ -24,6 +24,10 @@ while the recorder writes."""
 RECEIVE_BYTES = 1 << 20
 """Bytes taken from the socket at a time."""
 
+SEND_TIMEOUT_S = 30.0
+"""[s] How long a send may wait for a recorder that reads nothing before the feed is given up
+(a hung recorder must not stop the mission; the loss is logged, not silent)."""
+
 
 def _address(name: str) -> str:
     """The abstract-namespace address of a feed name."""
@@ -35,10 +39,12 @@ def _address(name: str) -> str:
 class FeedSender:
     """The simulator's end: frames added during a step go out in one send (flush)."""
 
-    def __init__(self, name: str, topics: Sequence[str]) -> None:
+    def __init__(self, name: str, topics: Sequence[str], *,
+                 send_timeout_s: float = SEND_TIMEOUT_S) -> None:
         """Not connected yet (connect); topics: the topics a frame may carry, in the order the
-        receiver agrees on."""
+        receiver agrees on; send_timeout_s: how long a flush waits for a full feed to drain."""
         self.address = _address(name)
+        self.send_timeout_s = send_timeout_s
         self.index = {topic: index for index, topic in enumerate(topics)}
         self.socket: socket.socket | None = None
         self.pending: list[bytes] = []
@@ -54,6 +60,7 @@ class FeedSender:
         if self.socket is not None:
             return True
         sender = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        sender.settimeout(self.send_timeout_s)
         try:
             sender.connect(self.address)
         except (ConnectionRefusedError, FileNotFoundError):
@@ -69,8 +76,8 @@ class FeedSender:
         self.pending.append(payload)
 
     def flush(self) -> str:
-        """Send what was added (blocking while the receiver's side is full); the reason, once,
-        if the feed breaks (later frames are dropped), else ''."""
+        """Send what was added (blocking while the receiver's side is full, send_timeout_s at
+        most); the reason, once, if the feed breaks (later frames are dropped), else ''."""
         if not self.pending:
             return ''
         data, self.pending = b''.join(self.pending), []
@@ -78,6 +85,10 @@ class FeedSender:
             return ''
         try:
             self.socket.sendall(data)
+        except TimeoutError:
+            self.close()
+            self.closed_because = f'the recorder read nothing for {self.send_timeout_s:g} s'
+            return self.closed_because
         except OSError as error:
             self.close()
             self.closed_because = f'{error.strerror or error}'
