@@ -30,7 +30,7 @@ from interface_samples import fleet_state
 from pdf_planner.msgs.heading import encode_command_batch, encode_heading_command
 from pdf_planner.msgs.time import encode_clock
 from pdf_planner.core.scenario import default_scenario_path
-from pdf_planner.nodes.recorder import Recorder, create_recording
+from pdf_planner.nodes.recorder import DRAIN_QUIET_S, Recorder, create_recording
 from pdf_planner.nodes.topics import (CLOCK, FLEET_STATE, GOAL_PDF, HEADING_COMMANDS, LATCHED,
                                       OBSTACLES, SCENE, STEP_FEED_TOPICS, STEPPED,
                                       STEPPED_PUBLISHER, VIZ_FLEET, VIZ_MAP)
@@ -209,8 +209,8 @@ def test_a_stopped_recorder_reads_the_feed_to_its_end_before_it_finalizes_the_ba
         for step in range(steps):
             fed_step(sender, step, [0])
             assert sender.flush() == ''
-        process.send_signal(signal.SIGINT)      # before the feed's end: it is still read
-        time.sleep(0.5)
+        process.send_signal(signal.SIGINT)      # before the feed's end: it is still read,
+        time.sleep(2 * DRAIN_QUIET_S)           # after a pause that ends a drain without one
         fed_step(sender, steps, [0])
         sender.flush()
         sender.close()

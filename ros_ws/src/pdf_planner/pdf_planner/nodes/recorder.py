@@ -14,6 +14,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMessage
 
 from pdf_planner.bag import BagError, BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE_BYTES, \
     message_class, message_type_name
@@ -25,7 +26,7 @@ from pdf_planner.bag.feed import FeedReceiver
 from pdf_planner.nodes.topics import (CLOCK, CLOCK_PUBLISHER, FLEET_STATE, HEADING_COMMAND,
                                       HEADING_COMMANDS, SCENE, STEP_FEED_TOPICS,
                                       STEPPED_PUBLISHER, auv_namespace)
-from pdf_planner_msgs.msg import HeadingCommand, HeadingCommandBatch
+from pdf_planner_msgs.msg import FleetState, HeadingCommand, HeadingCommandBatch
 from pdf_planner.nodes.visualizer import VisualizerNode
 
 EXCLUDED_TOPICS = frozenset({'/rosout', '/parameter_events'})
@@ -34,8 +35,8 @@ EXCLUDED_TOPICS = frozenset({'/rosout', '/parameter_events'})
 FEED_PERIOD_S = 0.005
 """[s] How often the step feed is read (what arrived since is recorded in one go)."""
 
-FED_TYPES = {CLOCK: ('rosgraph_msgs/msg/Clock', CLOCK_PUBLISHER),
-             FLEET_STATE: ('pdf_planner_msgs/msg/FleetState', STEPPED_PUBLISHER)}
+FED_TYPES = {CLOCK: (message_type_name(ClockMessage()), CLOCK_PUBLISHER),
+             FLEET_STATE: (message_type_name(FleetState()), STEPPED_PUBLISHER)}
 """Type and publisher QoS of the topics the step feed carries as they are (the batches are
 recorded on their AUVs' topics)."""
 
