@@ -1,4 +1,4 @@
-"""One planner's view of a fleet state (core.fleet_view): rows used, refused, peers, previous."""
+"""One planner's view of a fleet state (core.fleet_view): own row, refused, peers, previous."""
 from __future__ import annotations
 
 import numpy as np
@@ -21,7 +21,7 @@ def view(ids, xs, ys, active=None, stale=None, *, own_id=1, fleet_count=4, previ
 def test_a_clean_state_gives_own_position_and_peers_in_message_order():
     result = view([3, 1, 0], [30.0, 10.0, 0.0], [3.0, 1.0, 0.0])
     assert result.refused == 0 and result.refusals.tolist() == [USED] * 3
-    assert result.rows.tolist() == [0, 1, 2] and result.own == 1
+    assert result.own_row == 1
     np.testing.assert_array_equal(result.peers_m, [[30.0, 3.0], [0.0, 0.0]])
     np.testing.assert_array_equal(result.previous_peers_m, result.peers_m)    # first step
     np.testing.assert_array_equal(result.positions_by_id[[0, 1, 3]],
@@ -33,19 +33,20 @@ def test_bad_rows_are_refused_with_their_reason_and_the_first_row_of_an_id_count
     result = view([1, 9, 1, 2, 3], [10.0, 0.0, 11.0, NAN, 30.0], [1.0, 0.0, 1.0, 2.0, 3.0])
     assert result.refusals.tolist() == [USED, UNKNOWN_ID, REPEATED_ID, NOT_FINITE, USED]
     assert result.refused == 3
-    assert result.rows.tolist() == [0, 4]
+    assert result.own_row == 0
+    np.testing.assert_array_equal(result.peers_m, [[30.0, 3.0]])
     np.testing.assert_array_equal(result.positions_by_id[1], [10.0, 1.0])
 
 
 def test_inactive_peers_are_left_out_but_an_inactive_own_vehicle_is_kept():
     result = view([0, 1, 2], [0.0, 10.0, 20.0], [0.0, 1.0, 2.0], active=[False, False, True])
-    assert result.refused == 0 and result.rows.tolist() == [1, 2] and result.own == 0
+    assert result.refused == 0 and result.own_row == 1
     np.testing.assert_array_equal(result.peers_m, [[20.0, 2.0]])
 
 
 def test_without_its_own_vehicle_the_view_says_so():
-    assert view([0, 2], [0.0, 20.0], [0.0, 2.0]).own == -1
-    assert view([1], [NAN], [0.0]).own == -1
+    assert view([0, 2], [0.0, 20.0], [0.0, 2.0]).own_row == -1
+    assert view([1], [NAN], [0.0]).own_row == -1
 
 
 def test_previous_peers_are_the_steered_peers_last_positions():
@@ -61,7 +62,7 @@ def test_previous_peers_are_the_steered_peers_last_positions():
 
 def test_an_empty_state_has_no_rows():
     result = view([], [], [])
-    assert result.own == -1 and result.rows.size == 0 and result.peers_m.shape == (0, 2)
+    assert result.own_row == -1 and result.peers_m.shape == (0, 2)
 
 
 def test_the_views_of_several_planners_at_once_equal_their_views_one_by_one():
@@ -82,8 +83,8 @@ def test_the_views_of_several_planners_at_once_equal_their_views_one_by_one():
         for own_id, before, shared in zip(own_ids, previous, together):
             alone = split_fleet(ids, xs, ys, active, stale, own_id=int(own_id),
                                 fleet_count=count + 1, previous_by_id=before)
-            assert shared.own == alone.own and shared.refused == alone.refused
-            for field in ('refusals', 'rows', 'peers_m', 'previous_peers_m', 'positions_by_id',
+            assert shared.own_row == alone.own_row and shared.refused == alone.refused
+            for field in ('refusals', 'peers_m', 'previous_peers_m', 'positions_by_id',
                           'steered_by_id'):
                 np.testing.assert_array_equal(getattr(shared, field), getattr(alone, field))
 
@@ -106,6 +107,6 @@ def test_planners_whose_auvs_are_active_and_steered_share_their_positions_by_id(
                             fleet_count=4, previous_by_id=handed_back),
             split_fleet_for(ids, xs + 1.0, ys, active, stale, own_ids=[0, 1, 2, 3],
                             fleet_count=4, previous_by_id=copies)):
-        for field in ('rows', 'peers_m', 'previous_peers_m', 'positions_by_id',
+        for field in ('peers_m', 'previous_peers_m', 'positions_by_id',
                       'steered_by_id'):
             np.testing.assert_array_equal(getattr(together, field), getattr(apart, field))

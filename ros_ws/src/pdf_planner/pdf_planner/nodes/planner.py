@@ -402,7 +402,7 @@ class PlannerNode(Node):
             self.reject(f'step {msg.step}: {", ".join(reasons)}: the whole state refused, no '
                         'answer')
             return False
-        if view.own < 0:
+        if view.own_row < 0:
             self.reject(f'step {msg.step}: no valid state of AUV {self.auv_id}, no answer')
             return False
         return True
@@ -464,7 +464,7 @@ class PlannerNode(Node):
                                                         np.ndarray] | None:
         """The goal PDF, the obstacles and the current a step is planned on; None while it
         waits for them; () if our AUV is inactive in it (it needs none)."""
-        if not msg.active[view.rows[view.own]]:
+        if not msg.active[view.own_row]:
             return ()
         own = view.positions_by_id[self.auv_id]
         mixture = self.inputs.snapshots.at(time_s)

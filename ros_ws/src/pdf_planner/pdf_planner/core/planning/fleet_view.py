@@ -9,6 +9,7 @@ from the message.
 """
 from __future__ import annotations
 
+from itertools import repeat
 from typing import NamedTuple, Sequence
 
 import numpy as np
@@ -28,9 +29,8 @@ class FleetView(NamedTuple):
 
     refusals: np.ndarray        # (n,) int8 per row: USED or why it is refused
     refused: int                # rows refused
-    rows: np.ndarray            # (k,) rows used: valid, and active or the planner's own
-    own: int                    # index in rows of the planner's AUV, -1 if it has no valid row
-    peers_m: np.ndarray         # (k - 1, 2) the other used rows' positions at t_k [m]
+    own_row: int                # the row of the planner's AUV, -1 if it has no valid row
+    peers_m: np.ndarray         # (k, 2) the other valid, active rows' positions at t_k [m]
     previous_peers_m: np.ndarray    # (b, 2) steered peers' positions at t_(k-1) [m]
     positions_by_id: np.ndarray     # (fleet_count, 2) used positions by id, NaN elsewhere
     steered_by_id: np.ndarray       # (fleet_count, 2) the same for the steered ones (and own)
@@ -63,6 +63,30 @@ def split_fleet_for(ids: np.ndarray, xs: np.ndarray, ys: np.ndarray, active: np.
     previous_by_id, is read once for all of them.
     """
     planners = len(own_ids)
+    previous, previous_slot = _previous_sources(previous_by_id, planners, fleet_count)
+    refusals, refused, own_rows, peers, peer_counts, before, before_counts, by_id, steered, \
+        private = _split_fleet_for(
+            _as(ids, np.int64), _as(xs, np.float64), _as(ys, np.float64),
+            _as(active, np.bool_), _as(stale, np.bool_), np.asarray(own_ids, dtype=np.int64),
+            fleet_count, previous, previous_slot)
+    by_id.flags.writeable = steered.flags.writeable = False
+    by_id, steered = list(by_id), list(steered)         # one object per slot, shared
+    slots = private.tolist()
+    return list(map(FleetView, repeat(refusals, planners), repeat(refused, planners),
+                    own_rows.tolist(), _leading(peers, peer_counts),
+                    _leading(before, before_counts), [by_id[slot] for slot in slots],
+                    [steered[slot] for slot in slots]))
+
+
+def _previous_sources(previous_by_id: Sequence[np.ndarray | None], planners: int,
+                      fleet_count: int) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct arrays of previous_by_id stacked, and the slot of each planner's (-1:
+    None); the common case, one array shared by all, without a copy."""
+    first = previous_by_id[0] if planners else None
+    if all(last is first for last in previous_by_id):
+        if first is None:
+            return np.empty((0, fleet_count, 2)), np.full(planners, -1, dtype=np.int64)
+        return _as(first, np.float64)[np.newaxis], np.zeros(planners, dtype=np.int64)
     slots: dict[int, int] = {}
     sources: list[np.ndarray] = []
     previous_slot = np.full(planners, -1, dtype=np.int64)
@@ -74,22 +98,23 @@ def split_fleet_for(ids: np.ndarray, xs: np.ndarray, ys: np.ndarray, active: np.
             previous_slot[index] = slot
     previous = (np.stack(sources).astype(np.float64, copy=False) if sources
                 else np.empty((0, fleet_count, 2)))
-    refusals, refused, rows, used, own, peers, peer_counts, before, before_counts, by_id, \
-        steered, private = _split_fleet_for(
-            np.asarray(ids, dtype=np.int64), np.asarray(xs, dtype=np.float64),
-            np.asarray(ys, dtype=np.float64), np.asarray(active, dtype=np.bool_),
-            np.asarray(stale, dtype=np.bool_), np.asarray(own_ids, dtype=np.int64),
-            fleet_count, previous, previous_slot)
-    by_id, steered = list(by_id), list(steered)         # one object per slot, shared
-    for positions in (*by_id, *steered):
-        positions.flags.writeable = False
-    return [FleetView(refusals, refused, planner_rows[:row_count], own_row,
-                      planner_peers[:peer_count], planner_before[:before_count], by_id[slot],
-                      steered[slot])
-            for planner_rows, row_count, own_row, planner_peers, peer_count, planner_before,
-            before_count, slot in zip(
-                rows, used.tolist(), own.tolist(), peers, peer_counts.tolist(), before,
-                before_counts.tolist(), private.tolist())]
+    return previous, previous_slot
+
+
+def _as(values: np.ndarray, dtype: type) -> np.ndarray:
+    """values as an array of dtype, not copied if it is one."""
+    if isinstance(values, np.ndarray) and values.dtype == dtype:
+        return values
+    return np.asarray(values, dtype=dtype)
+
+
+def _leading(rows: np.ndarray, counts: np.ndarray) -> list[np.ndarray]:
+    """rows[i][:counts[i]] for each i (one slice of the whole when the counts are equal, as
+    they are for every planner whose AUV is active)."""
+    counts = counts.tolist()
+    if counts and min(counts) == max(counts):
+        return list(rows[:, :counts[0]])
+    return [row[:count] for row, count in zip(rows, counts)]
 
 
 @njit(cache=True)
@@ -146,9 +171,7 @@ def _split_fleet_for(ids, xs, ys, active, stale, own_ids, fleet_count, previous,
             row = row_of_id[own_id]
             by_id[slot, own_id, 0] = steered[slot, own_id, 0] = xs[row]
             by_id[slot, own_id, 1] = steered[slot, own_id, 1] = ys[row]
-    rows = np.empty((planners, count), dtype=np.int64)
-    used = np.zeros(planners, dtype=np.int64)
-    own = np.full(planners, -1, dtype=np.int64)
+    own_rows = np.full(planners, -1, dtype=np.int64)
     peers = np.empty((planners, count, 2))
     peer_counts = np.zeros(planners, dtype=np.int64)
     before = np.empty((planners, count, 2))
@@ -157,14 +180,12 @@ def _split_fleet_for(ids, xs, ys, active, stale, own_ids, fleet_count, previous,
         own_id = own_ids[planner]
         last = previous_slot[planner]
         for row in range(count):
-            if valid[row] and (active[row] or ids[row] == own_id):
-                if ids[row] == own_id:
-                    own[planner] = used[planner]
-                rows[planner, used[planner]] = row
-                used[planner] += 1
-        for index in range(used[planner]):
-            row = rows[planner, index]
-            if index == own[planner]:
+            if not valid[row]:
+                continue
+            if ids[row] == own_id:
+                own_rows[planner] = row
+                continue
+            if not active[row]:
                 continue
             peers[planner, peer_counts[planner], 0] = xs[row]
             peers[planner, peer_counts[planner], 1] = ys[row]
@@ -180,5 +201,5 @@ def _split_fleet_for(ids, xs, ys, active, stale, own_ids, fleet_count, previous,
                 before[planner, before_counts[planner], 0] = previous[last, auv, 0]
                 before[planner, before_counts[planner], 1] = previous[last, auv, 1]
                 before_counts[planner] += 1
-    return (refusals, refused, rows, used, own, peers, peer_counts, before, before_counts, by_id,
-            steered, private)
+    return (refusals, refused, own_rows, peers, peer_counts, before, before_counts, by_id, steered,
+            private)
