@@ -91,6 +91,21 @@ def test_a_batch_holds_each_command_payload_as_published_and_rclpy_reads_it():
                                                      payloads=[])) == []
 
 
+def test_items_packed_in_one_call_are_the_payload_encode_writes_and_rclpy_reads():
+    rng = np.random.default_rng(8)
+    layout = MessageLayout(HeadingCommandBatch)
+    for _ in range(50):
+        count, size = (int(value) for value in rng.integers(0, 6, size=2))
+        values = (int(rng.integers(-2**31, 2**31)), int(rng.integers(0, 10**9)),
+                  int(rng.integers(0, 2**63)), rng.integers(0, 2**32, count).tolist(),
+                  rng.integers(0, 2**32, count).tolist(), rng.bytes(size))
+        packed = layout.encode_items(values)
+        assert packed == layout.encode(values[:5] + (np.frombuffer(values[5], np.uint8),))
+        batch = deserialize_message(packed, HeadingCommandBatch)
+        assert (list(batch.auv_ids), list(batch.payload_ends), bytes(batch.payloads)) == \
+            (values[3], values[4], values[5])
+
+
 def test_a_batch_whose_ends_do_not_fit_its_payloads_is_refused():
     message = HeadingCommandBatch(auv_ids=[1, 2], payload_ends=[8, 4], payloads=bytes(8))
     with pytest.raises(ValueError, match='payload ends'):

@@ -98,11 +98,14 @@ class MessageLayout:
             offset += padding + size
         self._little = struct.Struct('<' + body)
         self._big = struct.Struct('>' + body)
+        self._body = body
         self.payload_bytes = HEADER_BYTES + self._little.size
         self._shapes: dict[tuple[bool, int], _SequenceShape] = {}
         self._plans: dict[tuple[int, ...], _EncodePlan] = {}
+        self._packers: dict[tuple[int, ...], struct.Struct] = {}
         self._fixed_count = len(self.names) - len(self._sequences)
-        self._end_padding = bytes(-self._little.size % 4)
+        self._whole = struct.Struct('<4s' + body + 'x' * (-self._little.size % 4))
+        """A payload without sequences: header, values, end padding."""
 
     def index(self, name: str) -> int:
         """Position of a field in the value tuples."""
@@ -112,7 +115,7 @@ class MessageLayout:
         """A little-endian CDR payload of values; struct.error if one does not fit its type
         (a sequence: numpy's error), ValueError for a sequence that is not 1-D."""
         if not self._sequences:
-            return LITTLE_ENDIAN_HEADER + self._little.pack(*values) + self._end_padding
+            return self._whole.pack(LITTLE_ENDIAN_HEADER, *values)
         sequences = values[self._fixed_count:]
         counts = tuple(len(value) for value in sequences)
         plan = self._plans.get(counts)
@@ -128,6 +131,43 @@ class MessageLayout:
                                      f'{np.shape(value)}, not 1-D')
                 payload[offset:end] = items
         return bytes(payload)
+
+    def encode_items(self, values: tuple[Any, ...]) -> bytes:
+        """encode's payload for sequences of Python numbers (a uint8 one as bytes) in one
+        struct call: quicker than encode's numpy copies for a few items a sequence (a command
+        batch), slower for arrays (each item is boxed). A uint8 sequence is packed as bytes."""
+        sequences = values[self._fixed_count:]
+        counts = tuple(map(len, sequences))
+        packer = self._packers.get(counts)
+        if packer is None:
+            packer = self._items_packer(counts)
+        items = [LITTLE_ENDIAN_HEADER, *values[:self._fixed_count]]
+        for (code, _), count, value in zip(self._sequences, counts, sequences):
+            items.append(count)
+            if code == 'B':
+                if count:
+                    items.append(value if isinstance(value, bytes) else bytes(value))
+            else:
+                items.extend(value)
+        return packer.pack(*items)
+
+    def _items_packer(self, counts: tuple[int, ...]) -> struct.Struct:
+        """encode_items' struct for sequences of these counts (remembered), laid out as
+        _encode_plan lays them out."""
+        body, offset = self._body, self._little.size
+        for (code, size), count in zip(self._sequences, counts):
+            padding = -offset % 4
+            body += 'x' * padding + 'I'
+            offset += padding + 4
+            if count:
+                padding = -offset % size
+                body += 'x' * padding + (f'{count}s' if code == 'B' else f'{count}{code}')
+                offset += padding + count * size
+        packer = struct.Struct('<4s' + body + 'x' * (-offset % 4))
+        if len(self._packers) >= MAX_CACHED_SHAPES:
+            self._packers.clear()
+        self._packers[counts] = packer
+        return packer
 
     def _encode_plan(self, counts: tuple[int, ...]) -> _EncodePlan:
         """Header, count words and padding of a payload whose sequences have these counts, and

@@ -6,7 +6,6 @@ import operator
 from itertools import accumulate
 from typing import Sequence
 
-import numpy as np
 from builtin_interfaces.msg import Time
 
 from pdf_planner.msgs.cdr import MessageLayout
@@ -74,9 +73,8 @@ def encode_command_batch(*, stamp: Time, step: int, auv_ids: Sequence[int],
                          payloads: Sequence[bytes]) -> bytes:
     """The CDR payload of a HeadingCommandBatch: the HeadingCommand payloads of one step, back
     to back, with the AUV and the end of each."""
-    return BATCH_LAYOUT.encode((stamp.sec, stamp.nanosec, step, auv_ids,
-                                list(accumulate(map(len, payloads))),
-                                np.frombuffer(b''.join(payloads), dtype=np.uint8)))
+    return BATCH_LAYOUT.encode_items((stamp.sec, stamp.nanosec, step, auv_ids,
+                                      list(accumulate(map(len, payloads))), b''.join(payloads)))
 
 
 def decode_command_batch(data: bytes) -> list[tuple[int, bytes]]:
