@@ -35,12 +35,17 @@ def test_each_steps_frames_arrive_whole_and_in_order_then_the_end():
     assert receiver.receive() == [] and receiver.open          # accepted, nothing sent yet
     large = bytes(range(256)) * 4096                   # 1 MiB: split over many reads
     sent = []
+    gathered = 0
     for step in range(50):
         for topic in TOPICS:
             payload = large if step == 7 and topic == '/fleet_state' else f'{step}'.encode()
             sender.add(topic, payload)
             sent.append((topic, payload))
-        assert sender.flush() == ''
+            gathered += FRAME_HEADER.size + len(payload)
+        assert sender.pending_bytes == gathered
+        if step % 3 == 2 or step == 49:                # several steps in one send, too
+            assert sender.flush() == '' and sender.pending_bytes == 0
+            gathered = 0
     assert sender.flush() == ''                        # nothing added: nothing sent
     sender.close()
     assert receive_until(receiver, len(sent) + 1) == sent

@@ -5,7 +5,7 @@ import pytest
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
-from pdf_planner.msgs.time import encode_clock, seconds_of, stamp_of, stamp_of_ns
+from pdf_planner.msgs.time import encode_clock, seconds_of, stamp_fields_of, stamp_of, stamp_of_ns
 
 
 @pytest.mark.parametrize('time_s, sec, nanosec', [
@@ -15,8 +15,9 @@ from pdf_planner.msgs.time import encode_clock, seconds_of, stamp_of, stamp_of_n
 ])
 def test_stamps_round_to_the_nanosecond_and_carry(time_s, sec, nanosec):
     stamp = stamp_of(time_s)
-    assert (stamp.sec, stamp.nanosec) == (sec, nanosec)
+    assert (stamp.sec, stamp.nanosec) == (sec, nanosec) == stamp_fields_of(time_s)
     assert seconds_of(stamp) == pytest.approx(time_s, abs=1e-9)
+    assert encode_clock(stamp) == encode_clock(stamp_fields_of(time_s))
 
 
 def test_nanoseconds_and_seconds_agree():

@@ -37,7 +37,7 @@ def _address(name: str) -> str:
 
 
 class FeedSender:
-    """The simulator's end: frames added during a step go out in one send (flush)."""
+    """The simulator's end: frames added go out in one send (flush), a step's or several's."""
 
     def __init__(self, name: str, topics: Sequence[str], *,
                  send_timeout_s: float = SEND_TIMEOUT_S) -> None:
@@ -48,6 +48,8 @@ class FeedSender:
         self.index = {topic: index for index, topic in enumerate(topics)}
         self.socket: socket.socket | None = None
         self.pending: list[bytes] = []
+        self.pending_bytes = 0
+        """Bytes of the frames added since the last flush."""
         self.closed_because = ''
         """Why the feed broke (the recorder went away), '' while it works."""
 
@@ -74,13 +76,14 @@ class FeedSender:
         """Queue one message of topic (one of the agreed topics) for the next flush."""
         self.pending.append(FRAME_HEADER.pack(self.index[topic], len(payload)))
         self.pending.append(payload)
+        self.pending_bytes += FRAME_HEADER.size + len(payload)
 
     def flush(self) -> str:
         """Send what was added (blocking while the receiver's side is full, send_timeout_s at
         most); the reason, once, if the feed breaks (later frames are dropped), else ''."""
         if not self.pending:
             return ''
-        data, self.pending = b''.join(self.pending), []
+        data, self.pending, self.pending_bytes = b''.join(self.pending), [], 0
         if self.socket is None:
             return ''
         try:

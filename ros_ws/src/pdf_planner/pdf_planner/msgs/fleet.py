@@ -3,12 +3,12 @@ from __future__ import annotations
 
 from collections import namedtuple
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
 
 from pdf_planner.msgs.cdr import MessageLayout
+from pdf_planner.msgs.time import Stamp
 from pdf_planner_msgs.msg import FleetState
 
 FLOAT_FIELDS = ('x', 'y', 'ground_velocity_x', 'ground_velocity_y', 'surge_velocity',
@@ -69,13 +69,6 @@ def decode_fleet_arrays(msg: FleetState | FleetPayload) -> FleetArrays:
         auv_ids=np.asarray(msg.auv_id, dtype=np.int64), positions_m=positions_m,
         energy=np.asarray(msg.energy, dtype=float), active=np.asarray(msg.active, dtype=bool),
         stale=np.asarray(msg.stale, dtype=bool))
-
-
-class Stamp(NamedTuple):
-    """A builtin_interfaces/Time's fields, without building the rclpy message."""
-
-    sec: int
-    nanosec: int
 
 
 class FleetPayload(namedtuple('FleetPayload', [name.replace('.', '_') for name in LAYOUT.names])):

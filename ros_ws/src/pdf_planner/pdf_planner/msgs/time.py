@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
@@ -21,14 +21,28 @@ class Stamped(Protocol):
     nanosec: int
 
 
-def stamp_of(time_s: float) -> Time:
-    """The Time of time_s [s]: whole seconds, and the rest rounded to the nanosecond (carried
-    into the seconds when it rounds to a whole one)."""
+class Stamp(NamedTuple):
+    """A builtin_interfaces/Time's fields, without building the rclpy message."""
+
+    sec: int
+    nanosec: int
+
+
+def stamp_fields_of(time_s: float) -> Stamp:
+    """stamp_of's fields, without the rclpy message (a few microseconds less: the simulator's
+    messages of every step are encoded from these)."""
     seconds = math.floor(time_s)
     nanoseconds = int(round((time_s - seconds) * NANOSECONDS))
     if nanoseconds == NANOSECONDS:
         seconds, nanoseconds = seconds + 1, 0
-    return Time(sec=int(seconds), nanosec=nanoseconds)
+    return Stamp(int(seconds), nanoseconds)
+
+
+def stamp_of(time_s: float) -> Time:
+    """The Time of time_s [s]: whole seconds, and the rest rounded to the nanosecond (carried
+    into the seconds when it rounds to a whole one)."""
+    seconds, nanoseconds = stamp_fields_of(time_s)
+    return Time(sec=seconds, nanosec=nanoseconds)
 
 
 def stamp_of_ns(nanoseconds: int) -> Time:

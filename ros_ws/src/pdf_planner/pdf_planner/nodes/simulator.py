@@ -29,7 +29,7 @@ from pdf_planner.support.progress import ProgressWriter, progress_line
 from pdf_planner.msgs.fleet import encode_fleet_state
 from pdf_planner.msgs.heading import decode_heading_command, encode_command_batch
 from pdf_planner.msgs.mixture import decode_mixture
-from pdf_planner.msgs.time import Stamped, encode_clock, stamp_of
+from pdf_planner.msgs.time import Stamped, encode_clock, stamp_fields_of, stamp_of
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
 from pdf_planner.nodes.planner import HostedCommand, PlannerNode
@@ -58,6 +58,13 @@ CLOCK_WALL_PERIOD_S = 0.01
 (about every 15th step of the paper's mission), the step feed carrying every step's to the
 bag. A /clock at every step cost the stepping a DDS write to another process and woke the
 mixture optimizer's process each time (docs/performance.md)."""
+
+FEED_BATCH_BYTES = 16384
+"""Bytes of step-feed frames gathered while the steps are handed to this process's planners
+before they go to the recorder in one send (about 6 steps of the paper's fleet): a send a step
+cost the simulator a system call and the recorder a wake-up each. What is gathered is sent as
+soon as the hand-over stops (a burst's end, a wait for inputs or answers), so nothing stays
+in it while the simulator waits."""
 
 COLLISION_KINDS = {OBSTACLE: CollisionEvent.KIND_OBSTACLE, AUV: CollisionEvent.KIND_VEHICLE,
                    BOUNDARY: CollisionEvent.KIND_BOUNDARY}
@@ -151,7 +158,8 @@ class SimulatorNode(Node):
         self.known_obstacles: list[ObstacleDetection] = []
 
         self.feed = FeedSender(feed_name, topics.STEP_FEED_TOPICS) if feed_name else None
-        """The recorder's step feed: each step's messages go there in one send."""
+        """The recorder's step feed: the messages of a step, or of several (FEED_BATCH_BYTES),
+        go there in one send."""
         self.readers = {topics.FLEET_STATE: 0, topics.HEADING_COMMANDS: 0}
         """Readers matched with the fleet state's and the batch's publishers (their matched
         events): with a step feed, those topics are published only while not 0."""
@@ -195,7 +203,7 @@ class SimulatorNode(Node):
         self.clock_out_wall_s = -math.inf
         self.clock_out_s = math.nan
         """Wall and simulated time of the last /clock published over DDS."""
-        self.send_clock(stamp_of(self.time_s), always=True)
+        self.send_clock(stamp_fields_of(self.time_s), always=True)
         self.watchdog = self.create_timer(0.01, self.on_watchdog)
         self.get_logger().info(
             f'scenario {scenario.name}: {self.auv_count} AUVs ({self.deployment.rule} '
@@ -229,7 +237,7 @@ class SimulatorNode(Node):
 
     def send(self, publisher: Publisher, topic: str, payload: bytes) -> None:
         """Publish a stepped message (/fleet_state, the batch), or with a step feed hand it to
-        the feed (sent at the end of the step, feed_out) and publish it only while a reader
+        the feed (sent by feed_out) and publish it only while a reader
         subscribes."""
         if self.feed is None:
             publisher.publish(payload)
@@ -261,13 +269,14 @@ class SimulatorNode(Node):
         for its goal PDF, is never hidden from the nodes on simulated time."""
         if (self.clock_out_s != self.time_s
                 and now_s - self.clock_out_wall_s >= self.clock_wall_period_s):
-            self.clock_publisher.publish(encode_clock(stamp_of(self.time_s)))
+            self.clock_publisher.publish(encode_clock(stamp_fields_of(self.time_s)))
             self.clock_out_wall_s = now_s
             self.clock_out_s = self.time_s
 
-    def feed_out(self) -> None:
-        """Send the step feed's messages of this step in one go (logging once if it broke)."""
-        if self.feed is not None:
+    def feed_out(self, *, gather: bool = False) -> None:
+        """Send the step feed's messages gathered in one go (logging once if it broke); with
+        gather, only once they reach FEED_BATCH_BYTES."""
+        if self.feed is not None and (not gather or self.feed.pending_bytes >= FEED_BATCH_BYTES):
             failure = self.feed.flush()
             if failure:
                 self.get_logger().error(f'the recorder\'s step feed broke ({failure}): the '
@@ -453,7 +462,7 @@ class SimulatorNode(Node):
 
     def advance(self) -> None:
         """Integrate one step with the commands gathered, sense, detect collisions, go on."""
-        self.publish_batch(stamp_of(self.time_s))
+        self.publish_batch(stamp_fields_of(self.time_s))
         step_result = self.setup.integrate(
             course_cmd_rad=self.barrier.course_rad, speed_cmd_mps=self.barrier.speed_mps,
             time_s=self.time_s, dt_s=self.step_s)
@@ -503,11 +512,11 @@ class SimulatorNode(Node):
                 for the goal PDF the optimizer solves from this very state).
         """
         self.publish_due_s = None
-        stamp = stamp_of(self.time_s)
+        stamp = stamp_fields_of(self.time_s)
         self.send_clock(stamp)
         payload = self.fleet_message(stamp)
         self.send(self.fleet_publisher, topics.FLEET_STATE, payload)
-        self.feed_out()
+        self.feed_out(gather=bool(self.fleet_readers))     # hand_over sends the rest
         if deadline_s is not None:
             allowed_s = deadline_s
         elif self.step_index in self.replan_steps:
@@ -531,7 +540,7 @@ class SimulatorNode(Node):
         (take_hosted_commands) may complete it, integrate and open the next, which this loop
         then gives them in turn: the steps follow one another here rather than nest. After
         HAND_OVER_BURST_S the loop yields to the executor (signals, the other topics, the
-        watchdog) and resumes on a timer."""
+        watchdog) and resumes on a timer. The step-feed frames gathered go out as it stops."""
         self.handing_over = True
         try:
             burst_end_s = time.monotonic() + HAND_OVER_BURST_S
@@ -544,6 +553,7 @@ class SimulatorNode(Node):
                     reader(payload)
         finally:
             self.handing_over = False
+            self.feed_out()
 
     def fleet_message(self, stamp: Stamped) -> bytes:
         """The FleetState payload of the current step."""
@@ -559,7 +569,7 @@ class SimulatorNode(Node):
     def finish(self) -> None:
         """Publish the final state and stop stepping; conclude once the planners of this
         process have answered it (conclude_when_answered)."""
-        stamp = stamp_of(self.time_s)
+        stamp = stamp_fields_of(self.time_s)
         self.send_clock(stamp, always=True)
         payload = self.fleet_message(stamp)
         self.send(self.fleet_publisher, topics.FLEET_STATE, payload)
@@ -579,7 +589,7 @@ class SimulatorNode(Node):
         if self.concluded or (len(self.batch) < len(self.hosted_planners)
                               and time.monotonic() < self.final_deadline_s):
             return
-        self.publish_batch(stamp_of(self.time_s))
+        self.publish_batch(stamp_fields_of(self.time_s))
         self.feed_out()
         if self.feed is not None:
             self.feed.close()       # the recorder reads to its end
