@@ -43,10 +43,10 @@ class _SequenceShape(NamedTuple):
 
 class _EncodePlan(NamedTuple):
     """A payload's bytes but its values, for the sequence counts it was made for: encoding
-    copies it and writes the values in."""
+    joins the fixed fields, each gap and each sequence's items, in one copy."""
 
-    template: bytes                             # header, count words, padding; values zero
-    arrays: list[tuple[np.dtype, int, int]]     # (item dtype, first byte, end byte) each
+    gaps: list[bytes]                   # before each sequence (padding, count word), then the end
+    arrays: list[tuple[np.dtype, int]]  # (item dtype, bytes of its items) of each sequence
 
 
 def _message_class(namespaced: NamespacedType) -> type:
@@ -106,6 +106,8 @@ class MessageLayout:
         self._fixed_count = len(self.names) - len(self._sequences)
         self._whole = struct.Struct('<4s' + body + 'x' * (-self._little.size % 4))
         """A payload without sequences: header, values, end padding."""
+        self._fixed = struct.Struct('<4s' + body)
+        """The header and the fields before the sequences."""
 
     def index(self, name: str) -> int:
         """Position of a field in the value tuples."""
@@ -121,16 +123,17 @@ class MessageLayout:
         plan = self._plans.get(counts)
         if plan is None:
             plan = self._encode_plan(counts)
-        payload = bytearray(plan.template)
-        self._little.pack_into(payload, HEADER_BYTES, *values[:self._fixed_count])
-        for (dtype, offset, end), value in zip(plan.arrays, sequences):
-            if end > offset:
+        parts = [self._fixed.pack(LITTLE_ENDIAN_HEADER, *values[:self._fixed_count])]
+        for (dtype, size), gap, value in zip(plan.arrays, plan.gaps, sequences):
+            parts.append(gap)
+            if size:
                 items = np.asarray(value, dtype).tobytes()
-                if len(items) != end - offset:      # a slice of another size would resize
+                if len(items) != size:
                     raise ValueError(f'{self.message_class.__name__}: a sequence of shape '
                                      f'{np.shape(value)}, not 1-D')
-                payload[offset:end] = items
-        return bytes(payload)
+                parts.append(items)
+        parts.append(plan.gaps[-1])
+        return b''.join(parts)
 
     def encode_items(self, values: tuple[Any, ...]) -> bytes:
         """encode's payload for sequences of Python numbers (a uint8 one as bytes) in one
@@ -170,18 +173,23 @@ class MessageLayout:
         return packer
 
     def _encode_plan(self, counts: tuple[int, ...]) -> _EncodePlan:
-        """Header, count words and padding of a payload whose sequences have these counts, and
-        where their items go (remembered for the next payload of these counts)."""
-        template = bytearray(LITTLE_ENDIAN_HEADER) + bytes(self._little.size)
-        arrays: list[tuple[np.dtype, int, int]] = []
+        """The count words and padding of a payload whose sequences have these counts, and the
+        size of their items (remembered for the next payload of these counts)."""
+        offset = self._little.size          # from the end of the header
+        gaps: list[bytes] = []
+        arrays: list[tuple[np.dtype, int]] = []
         for (code, size), count in zip(self._sequences, counts):
-            template += bytes(-(len(template) - HEADER_BYTES) % 4) + struct.pack('<I', count)
+            gap = bytes(-offset % 4) + struct.pack('<I', count)
+            offset += len(gap)
             if count:
-                template += bytes(-(len(template) - HEADER_BYTES) % size)
-            arrays.append((np.dtype('<' + code), len(template), len(template) + count * size))
-            template += bytes(count * size)
-        template += bytes(-(len(template) - HEADER_BYTES) % 4)
-        plan = _EncodePlan(bytes(template), arrays)
+                padding = -offset % size
+                gap += bytes(padding)
+                offset += padding
+            gaps.append(gap)
+            arrays.append((np.dtype('<' + code), count * size))
+            offset += count * size
+        gaps.append(bytes(-offset % 4))
+        plan = _EncodePlan(gaps, arrays)
         if len(self._plans) >= MAX_CACHED_SHAPES:
             self._plans.clear()
         self._plans[counts] = plan

@@ -17,6 +17,13 @@ FLOAT_FIELDS = ('x', 'y', 'ground_velocity_x', 'ground_velocity_y', 'surge_veloc
 
 LAYOUT = MessageLayout(FleetState)
 
+_ARGUMENTS = ('stamp.sec', 'stamp.nanosec', 'step', 'obstacles_known', 'auv_id', 'x', 'y',
+              'ground_velocity_x', 'ground_velocity_y', 'surge_velocity', 'sway_velocity',
+              'heading_rad', 'yaw_rate', 'energy', 'active', 'stale')
+if LAYOUT.names != _ARGUMENTS:
+    raise ImportError(f'FleetState.msg: fields {LAYOUT.names}, but the codec writes '
+                      f'{_ARGUMENTS}')
+
 
 @dataclass(frozen=True)
 class FleetArrays:
@@ -37,15 +44,11 @@ def encode_fleet_state(*, stamp: Time | Stamp, step: int, obstacles_known: int,
                        stale: np.ndarray) -> bytes:
     """The CDR payload of a FleetState from (N,) and (N, 2) arrays of the fleet's state, for
     Publisher.publish (on the simulator's critical path: no rclpy message object)."""
-    values = {'stamp.sec': stamp.sec, 'stamp.nanosec': stamp.nanosec, 'step': int(step),
-              'obstacles_known': int(obstacles_known), 'auv_id': auv_ids,
-              'x': positions_m[:, 0], 'y': positions_m[:, 1],
-              'ground_velocity_x': ground_velocity_mps[:, 0],
-              'ground_velocity_y': ground_velocity_mps[:, 1],
-              'surge_velocity': body_velocity_mps[:, 0], 'sway_velocity': body_velocity_mps[:, 1],
-              'heading_rad': headings_rad, 'yaw_rate': yaw_rate_radps, 'energy': energy,
-              'active': active, 'stale': stale}
-    return LAYOUT.encode(tuple(values[name] for name in LAYOUT.names))
+    return LAYOUT.encode((
+        stamp.sec, stamp.nanosec, int(step), int(obstacles_known), auv_ids, positions_m[:, 0],
+        positions_m[:, 1], ground_velocity_mps[:, 0], ground_velocity_mps[:, 1],
+        body_velocity_mps[:, 0], body_velocity_mps[:, 1], headings_rad, yaw_rate_radps, energy,
+        active, stale))
 
 
 def check_lengths(msg: FleetState | FleetPayload) -> int:
