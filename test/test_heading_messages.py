@@ -10,7 +10,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from pdf_planner.msgs.cdr import MessageLayout
 from pdf_planner.msgs.heading import (LAYOUT, decode_command_batch, decode_heading_command,
-                                      encode_command_batch, encode_heading_command)
+                                      encode_command, encode_command_batch,
+                                      encode_heading_command)
 from pdf_planner_msgs.msg import HeadingCommand, HeadingCommandBatch, ObstacleMap
 
 
@@ -79,16 +80,18 @@ def test_a_message_with_a_sequence_of_messages_has_no_layout():
 def test_a_batch_holds_each_command_payload_as_published_and_rclpy_reads_it():
     rng = np.random.default_rng(3)
     commands = [random_command(rng) for _ in range(5)]
-    payloads = [serialize_message(command) for command in commands]
+    payloads = [encode_command(values_of(command)) for command in commands]
     data = encode_command_batch(stamp=Time(sec=7, nanosec=5), step=42,
-                                auv_ids=[4, 0, 9, 2, 7], payloads=payloads)
+                                auv_ids=[4, 0, 9, 2, 7],
+                                commands=[values_of(command) for command in commands])
     assert decode_command_batch(data) == list(zip([4, 0, 9, 2, 7], payloads))
+    assert [deserialize_message(payload, HeadingCommand) for payload in payloads] == commands
     batch = deserialize_message(data, HeadingCommandBatch)
     assert (batch.stamp.sec, batch.stamp.nanosec, batch.step) == (7, 5, 42)
     assert list(batch.payload_ends) == np.cumsum([len(p) for p in payloads]).tolist()
     assert bytes(batch.payloads) == b''.join(payloads)
     assert decode_command_batch(encode_command_batch(stamp=Time(), step=0, auv_ids=[],
-                                                     payloads=[])) == []
+                                                     commands=[])) == []
 
 
 def test_items_packed_in_one_call_are_the_payload_encode_writes_and_rclpy_reads():

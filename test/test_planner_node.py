@@ -16,6 +16,7 @@ from pdf_planner.core.density.mixture import MixtureSchedule
 from pdf_planner.core.ocean.windows import CurrentCacheSettings, plan_window
 from pdf_planner.core.scenario import ScenarioError
 from pdf_planner.nodes import topics
+from pdf_planner.msgs.heading import encode_command
 from pdf_planner.msgs.mixture import encode_mixture
 from pdf_planner.nodes.planner import GRAPH_LOOK_PERIOD_S, PlannerNode
 from pdf_planner.nodes.planner_group import create_group
@@ -314,8 +315,8 @@ def test_the_commands_of_a_step_reach_the_readers_of_the_process_together():
         [(2, 0)], [(0, 0)], [(1, 0)], [(2, 1), (0, 1), (1, 1)]]
     published = {heading.step: heading for heading in harness.headings}   # AUV 0 has a reader
     for given in handed:
-        for auv_id, step, heading_rad, speed_mps, payload in given:
-            command = deserialize_message(payload, HeadingCommand)
+        for auv_id, step, heading_rad, speed_mps, values in given:
+            command = deserialize_message(encode_command(values), HeadingCommand)
             assert (command.auv_id, command.step) == (auv_id, step)
             assert (command.heading_rad, command.speed_mps) == (heading_rad, speed_mps)
             if auv_id == 0:

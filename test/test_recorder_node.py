@@ -27,7 +27,7 @@ from visualization_msgs.msg import MarkerArray
 from pdf_planner.bag import bag_metadata, BagError, iter_raw_messages, read_bag
 from pdf_planner.bag.feed import FeedSender
 from interface_samples import fleet_state
-from pdf_planner.msgs.heading import encode_command_batch, encode_heading_command
+from pdf_planner.msgs.heading import ZERO_GRADIENT, command_values, encode_command_batch
 from pdf_planner.msgs.time import encode_clock
 from pdf_planner.core.scenario import default_scenario_path
 from pdf_planner.nodes.recorder import DRAIN_QUIET_S, Recorder, create_recording
@@ -138,9 +138,9 @@ def fed_step(sender: FeedSender, step: int, auv_ids: list[int]) -> None:
     sender.add(FLEET_STATE, serialize_message(
         fleet_state(step, [(auv_id, 10.0 * step, 0.0) for auv_id in auv_ids])))
     sender.add(HEADING_COMMANDS, encode_command_batch(
-        stamp=stamp, step=step, auv_ids=auv_ids, payloads=[
-            encode_heading_command(stamp=stamp, auv_id=auv_id, step=step, heading_rad=0.5,
-                                   speed_mps=2.0, gradient=(1.0, 0.0)) for auv_id in auv_ids]))
+        stamp=stamp, step=step, auv_ids=auv_ids, commands=[
+            command_values(stamp.sec, stamp.nanosec, auv_id, step, 0.5, 2.0, (1.0, 0.0),
+                           *[ZERO_GRADIENT] * 4, False) for auv_id in auv_ids]))
 
 
 def test_a_recorder_takes_the_steps_from_the_simulators_feed_not_from_dds(tmp_path):

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import importlib
 import struct
-from typing import Any, Iterator, NamedTuple
+from typing import Any, Iterator, NamedTuple, Sequence
 
 import numpy as np
 from rosidl_parser.definition import BasicType, NamespacedType, UnboundedSequence
@@ -102,10 +102,12 @@ class MessageLayout:
         self.payload_bytes = HEADER_BYTES + self._little.size
         self._shapes: dict[tuple[bool, int], _SequenceShape] = {}
         self._plans: dict[tuple[int, ...], _EncodePlan] = {}
-        self._packers: dict[tuple[int, ...], struct.Struct] = {}
+        self._packers: dict[tuple, struct.Struct] = {}
         self._fixed_count = len(self.names) - len(self._sequences)
         self._whole = struct.Struct('<4s' + body + 'x' * (-self._little.size % 4))
         """A payload without sequences: header, values, end padding."""
+        self.padded_bytes = self._whole.size
+        """The size of encode's payload of a message without sequences."""
         self._fixed = struct.Struct('<4s' + body)
         """The header and the fields before the sequences."""
 
@@ -144,32 +146,63 @@ class MessageLayout:
         packer = self._packers.get(counts)
         if packer is None:
             packer = self._items_packer(counts)
+        return packer.pack(*self._items(values, counts))
+
+    def _items(self, values: tuple[Any, ...], counts: tuple[int, ...]) -> list[Any]:
+        """The header, the fixed values and each sequence's count and items (a uint8 one's as
+        bytes), as encode_items' struct takes them."""
         items = [LITTLE_ENDIAN_HEADER, *values[:self._fixed_count]]
-        for (code, _), count, value in zip(self._sequences, counts, sequences):
+        for (code, _), count, value in zip(self._sequences, counts,
+                                           values[self._fixed_count:]):
             items.append(count)
             if code == 'B':
                 if count:
                     items.append(value if isinstance(value, bytes) else bytes(value))
             else:
                 items.extend(value)
+        return items
+
+    def encode_nested(self, values: tuple[Any, ...], nested: MessageLayout,
+                      records: Sequence[tuple[Any, ...]]) -> bytes:
+        """encode_items' payload of values and, as its last sequence (uint8, not in values),
+        the payloads of records of the message `nested` (one without sequences) back to back:
+        a command batch packed in the one struct call, without a payload per command."""
+        sequences = values[self._fixed_count:]
+        counts = (*map(len, sequences), len(records))
+        key = (counts, id(nested))
+        packer = self._packers.get(key)
+        if packer is None:
+            packer = self._items_packer(counts, nested=nested)
+        items = self._items(values, counts)
+        items.append(len(records) * nested.padded_bytes)
+        for record in records:
+            items.append(LITTLE_ENDIAN_HEADER)
+            items.extend(record)
         return packer.pack(*items)
 
-    def _items_packer(self, counts: tuple[int, ...]) -> struct.Struct:
+    def _items_packer(self, counts: tuple[int, ...], *,
+                      nested: MessageLayout | None = None) -> struct.Struct:
         """encode_items' struct for sequences of these counts (remembered), laid out as
-        _encode_plan lays them out."""
+        _encode_plan lays them out; with nested, encode_nested's (the last count: records)."""
         body, offset = self._body, self._little.size
-        for (code, size), count in zip(self._sequences, counts):
+        for index, ((code, size), count) in enumerate(zip(self._sequences, counts)):
             padding = -offset % 4
             body += 'x' * padding + 'I'
             offset += padding + 4
-            if count:
+            if nested is not None and index == len(counts) - 1:
+                if code != 'B':
+                    raise TypeError(f'{self.message_class.__name__}: the last sequence is not '
+                                    f'of uint8, no place for nested payloads')
+                body += nested._whole.format.lstrip('<') * count
+                offset += count * nested.padded_bytes
+            elif count:
                 padding = -offset % size
                 body += 'x' * padding + (f'{count}s' if code == 'B' else f'{count}{code}')
                 offset += padding + count * size
         packer = struct.Struct('<4s' + body + 'x' * (-offset % 4))
         if len(self._packers) >= MAX_CACHED_SHAPES:
             self._packers.clear()
-        self._packers[counts] = packer
+        self._packers[counts if nested is None else (counts, id(nested))] = packer
         return packer
 
     def _encode_plan(self, counts: tuple[int, ...]) -> _EncodePlan:

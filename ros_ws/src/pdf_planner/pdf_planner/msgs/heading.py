@@ -3,7 +3,6 @@ step (nodes.cdr)."""
 from __future__ import annotations
 
 import operator
-from itertools import accumulate
 from typing import Sequence
 
 from builtin_interfaces.msg import Time
@@ -36,24 +35,28 @@ def encode_heading_command(*, stamp: Time, auv_id: int, step: int, heading_rad: 
                            escaping: bool = False) -> bytes:
     """The CDR payload of a HeadingCommand, for Publisher.publish (gradients as (x, y); stamp
     anything with sec and nanosec)."""
-    return encode_command_values(stamp.sec, stamp.nanosec, auv_id, step, heading_rad, speed_mps,
-                                 gradient, attraction_gradient, obstacle_gradient,
-                                 repulsion_gradient, flow_gradient, escaping)
+    return encode_command(command_values(
+        stamp.sec, stamp.nanosec, auv_id, step, heading_rad, speed_mps, gradient,
+        attraction_gradient, obstacle_gradient, repulsion_gradient, flow_gradient, escaping))
 
 
-def encode_command_values(stamp_sec: int, stamp_nanosec: int, auv_id: int, step: int,
-                          heading_rad: float, speed_mps: float, gradient: Sequence[float],
-                          attraction_gradient: Sequence[float],
-                          obstacle_gradient: Sequence[float],
-                          repulsion_gradient: Sequence[float], flow_gradient: Sequence[float],
-                          escaping: bool) -> bytes:
-    """encode_heading_command with every value by position: the planners' path, once per AUV
-    and step, without keyword arguments to bind."""
-    return LAYOUT.encode((
-        stamp_sec, stamp_nanosec, auv_id, step, heading_rad, speed_mps, gradient[0],
-        gradient[1], attraction_gradient[0], attraction_gradient[1], obstacle_gradient[0],
-        obstacle_gradient[1], repulsion_gradient[0], repulsion_gradient[1], flow_gradient[0],
-        flow_gradient[1], escaping))
+def command_values(stamp_sec: int, stamp_nanosec: int, auv_id: int, step: int,
+                   heading_rad: float, speed_mps: float, gradient: Sequence[float],
+                   attraction_gradient: Sequence[float], obstacle_gradient: Sequence[float],
+                   repulsion_gradient: Sequence[float], flow_gradient: Sequence[float],
+                   escaping: bool) -> tuple:
+    """A HeadingCommand's values in its fields' order, every argument by position: what a
+    planner gives the simulator of its process (encode_command_batch), once per AUV and step,
+    and encodes (encode_command) only to publish it."""
+    return (stamp_sec, stamp_nanosec, auv_id, step, heading_rad, speed_mps, gradient[0],
+            gradient[1], attraction_gradient[0], attraction_gradient[1], obstacle_gradient[0],
+            obstacle_gradient[1], repulsion_gradient[0], repulsion_gradient[1],
+            flow_gradient[0], flow_gradient[1], escaping)
+
+
+def encode_command(values: tuple) -> bytes:
+    """The CDR payload of a HeadingCommand of command_values."""
+    return LAYOUT.encode(values)
 
 
 def decode_heading_command(data: bytes) -> tuple[int, int, float, float]:
@@ -70,11 +73,14 @@ BATCH_LAYOUT = MessageLayout(HeadingCommandBatch)
 
 
 def encode_command_batch(*, stamp: Time, step: int, auv_ids: Sequence[int],
-                         payloads: Sequence[bytes]) -> bytes:
-    """The CDR payload of a HeadingCommandBatch: the HeadingCommand payloads of one step, back
-    to back, with the AUV and the end of each."""
-    return BATCH_LAYOUT.encode_items((stamp.sec, stamp.nanosec, step, auv_ids,
-                                      list(accumulate(map(len, payloads))), b''.join(payloads)))
+                         commands: Sequence[tuple]) -> bytes:
+    """The CDR payload of a HeadingCommandBatch: the payloads of the HeadingCommands of one
+    step (their command_values), each as encode_command writes it, back to back, with the AUV
+    and the end of each; packed in one go."""
+    size = LAYOUT.padded_bytes
+    return BATCH_LAYOUT.encode_nested(
+        (stamp.sec, stamp.nanosec, step, auv_ids, range(size, (len(commands) + 1) * size, size)),
+        LAYOUT, commands)
 
 
 def decode_command_batch(data: bytes) -> list[tuple[int, bytes]]:

@@ -24,7 +24,7 @@ from pdf_planner.core.planning.planner import AuvPlanner, compile_kernels
 from pdf_planner.core.planning.potential import PeerIndex, PlannerParams
 from pdf_planner.core.scenario import Scenario, ScenarioError, default_scenario_path, load_scenario
 from pdf_planner.msgs.fleet import FleetPayload, check_lengths, decode_fleet_state
-from pdf_planner.msgs.heading import ZERO_GRADIENT, encode_command_values
+from pdf_planner.msgs.heading import ZERO_GRADIENT, command_values, encode_command
 from pdf_planner.msgs.mixture import decode_mixture
 from pdf_planner.msgs.time import seconds_of
 from pdf_planner.nodes import topics
@@ -81,9 +81,9 @@ class GraphLook:
         return self.answer
 
 
-HostedCommand = tuple[int, int, float, float, bytes]
-"""(auv_id, step, heading_rad, speed_mps, HeadingCommand payload) of a command handed to a
-reader in the planners' process (a simulator hosting them)."""
+HostedCommand = tuple[int, int, float, float, tuple]
+"""(auv_id, step, heading_rad, speed_mps, the HeadingCommand's command_values) of a command
+handed to a reader in the planners' process (a simulator hosting them)."""
 
 
 class CommandOutbox:
@@ -319,14 +319,14 @@ class PlannerNode(Node):
         process (a simulator hosting this planner: CommandOutbox). With such readers a
         planner publishes only while a reader of its topic is matched (a tool that subscribes):
         the simulator takes its commands directly and the recorder in the simulator's batch."""
-        payload = encode_command_values(
+        values = command_values(
             msg.stamp_sec, msg.stamp_nanosec, self.auv_id, msg.step, heading_rad, speed_mps,
             gradient, attraction_gradient, obstacle_gradient, repulsion_gradient, flow_gradient,
             escaping)
         outbox = self.inputs.outbox
         if not outbox.readers or self.command_subscribers:
-            self.publisher.publish(payload)
-        outbox.give((self.auv_id, msg.step, heading_rad, speed_mps, payload))
+            self.publisher.publish(encode_command(values))
+        outbox.give((self.auv_id, msg.step, heading_rad, speed_mps, values))
         self.answered += 1
 
     def on_command_matched(self, info: QoSPublisherMatchedInfo) -> None:

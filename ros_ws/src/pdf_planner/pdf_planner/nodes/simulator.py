@@ -177,7 +177,7 @@ class SimulatorNode(Node):
                 self.on_heading, topics.STEPPED, raw=True)
             for auv_id in range(self.auv_count) if auv_id not in self.hosted_ids]
         self.hosted_planners: list[int] = []
-        self.batch: list[tuple[int, bytes]] = []       # (auv_id, payload) since the last batch
+        self.batch: list[tuple[int, tuple]] = []   # (auv_id, command_values) since the last batch
         self.batch_publisher = None
         self.fleet_readers: list[Callable[[bytes], None]] = []
         self.handed_step: bytes | None = None      # the open step, for this process's planners
@@ -301,10 +301,10 @@ class SimulatorNode(Node):
         HeadingCommandBatch stamped with the step they answered (none: nothing)."""
         if not self.batch:
             return
-        ids, payloads = zip(*self.batch)
+        ids, commands = zip(*self.batch)
         self.batch = []
         self.send(self.batch_publisher, topics.HEADING_COMMANDS, encode_command_batch(
-            stamp=stamp, step=self.step_index, auv_ids=ids, payloads=payloads))
+            stamp=stamp, step=self.step_index, auv_ids=ids, commands=commands))
 
     def place(self, setup: MissionSetup) -> None:
         """Take the fleet as deployed (its lockstep starts from the initial headings)."""
