@@ -47,6 +47,7 @@ class LockstepBarrier:
         self.deadline_s = math.inf
         self._accepted = 0              # commands accepted for the open step
         self._live: int | None = None   # AUVs waited for at the open step (None: to count)
+        self._waited = np.zeros(auv_count, dtype=bool)     # which, once counted
 
     def begin_step(self, step: int, *, deadline_s: float) -> None:
         """Open step `step`; answers must arrive before wall time deadline_s."""
@@ -101,12 +102,11 @@ class LockstepBarrier:
         step cannot be complete, and the arrays need not be looked at for each command.
         """
         if self._live is None:
-            self._live = int(np.count_nonzero(np.asarray(active, dtype=bool) & ~self.stale))
+            self._waited = np.asarray(active, dtype=bool) & ~self.stale
+            self._live = int(np.count_nonzero(self._waited))
         if self._accepted < self._live:
             return False
-        active = np.asarray(active, dtype=bool)
-        waiting = active & ~self.stale & ~self.answered
-        return not waiting.any()
+        return not (self._waited > self.answered).any()      # one waited for, not answered
 
     def expire(self, now_s: float, active: np.ndarray) -> list[int]:
         """Mark planners that missed the deadline stale; return the ids newly marked."""
