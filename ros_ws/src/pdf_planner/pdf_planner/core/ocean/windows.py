@@ -68,8 +68,8 @@ class CurrentWindow:
 
     def at(self, point: np.ndarray, time_s: float) -> np.ndarray:
         """(2,) current [m/s] at point and time_s, clamped to the grid's box."""
-        return np.array(_trilinear(*self._grids, float(time_s), float(point[1]),
-                                   float(point[0])))
+        x, y = point.tolist()
+        return np.array(_trilinear(*self._grids, float(time_s), y, x))
 
 
 @njit(cache=True)
