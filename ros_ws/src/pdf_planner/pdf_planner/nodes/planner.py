@@ -548,10 +548,11 @@ class PlannerNode(Node):
             previous_peers=PeerIndex(view.previous_peers_m), current_mps=current,
             steered_by_id=view.steered_by_id)
         terms = decision.terms
-        self.publish_command(
+        self.publish_command(       # the gradients as lists: read at once, not item by item
             msg, float(decision.heading_rad), float(self.planner.params.speed_mps),
-            terms.gradient, terms.attraction_gradient, terms.obstacle_gradient,
-            terms.repulsion_gradient, terms.flow_gradient, bool(decision.escaping))
+            terms.gradient.tolist(), terms.attraction_gradient.tolist(),
+            terms.obstacle_gradient.tolist(), terms.repulsion_gradient.tolist(),
+            terms.flow_gradient.tolist(), bool(decision.escaping))
 
     def answer_baseline(self, msg: FleetPayload, view: FleetView,
                         mixture: GaussianMixture) -> None:
