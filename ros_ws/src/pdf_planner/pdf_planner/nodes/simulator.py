@@ -18,7 +18,8 @@ from rosgraph_msgs.msg import Clock
 
 from pdf_planner.bag.feed import FeedSender
 from pdf_planner.core.vehicle.deployment import Deployment
-from pdf_planner.core.simulation.lockstep import STAMP_TOLERANCE, LockstepBarrier, StepPacer
+from pdf_planner.core.simulation.lockstep import (ACCEPTED, STAMP_TOLERANCE, Answer,
+                                                  LockstepBarrier, StepPacer)
 from pdf_planner.core.simulation.mission import MissionSetup, MissionStatistics, compile_kernels
 from pdf_planner.core.detection.optimizer_settings import OptimizerSettings, replan_times
 from pdf_planner.core.planning.planner import compile_kernels as compile_planner_kernels
@@ -290,9 +291,16 @@ class SimulatorNode(Node):
         if self.finished:
             self.conclude_when_answered()
             return
+        if not self.started:
+            return
+        record = self.barrier.record
         accepted = False
         for auv_id, step, course_rad, speed_mps, _ in commands:
-            accepted = self.record_command(auv_id, step, course_rad, speed_mps) or accepted
+            answer = record(auv_id=auv_id, step=step, course_rad=course_rad,
+                            speed_mps=speed_mps)
+            if answer is not ACCEPTED:
+                self.report(answer)
+            accepted = accepted or answer.accepted
         if accepted:
             self.advance_when_complete()
 
@@ -448,6 +456,12 @@ class SimulatorNode(Node):
             return False
         answer = self.barrier.record(auv_id=auv_id, step=step, course_rad=course_rad,
                                      speed_mps=speed_mps)
+        if answer is not ACCEPTED:
+            self.report(answer)
+        return answer.accepted
+
+    def report(self, answer: Answer) -> None:
+        """Log why the barrier refused a command, or what it noted taking it."""
         if answer.reason and (answer.accepted or answer.rejoined):
             self.get_logger().info(answer.reason)
         elif answer.out_of_step:
@@ -458,7 +472,6 @@ class SimulatorNode(Node):
                 'so far)', throttle_duration_sec=1.0)
         elif answer.reason:
             self.get_logger().warning(answer.reason)
-        return answer.accepted
 
     def advance(self) -> None:
         """Integrate one step with the commands gathered, sense, detect collisions, go on."""
