@@ -407,11 +407,11 @@ class PlannerNode(Node):
             return False
         return True
 
-    def current_at(self, point: np.ndarray, time_s: float) -> np.ndarray | None:
+    def current_at(self, point: np.ndarray, time_s: float) -> tuple[float, float] | None:
         """v(point, time_s) from the current windows, None (asked for) to wait; zero if the
         planner does not use the current."""
         if not self.needs_current:
-            return np.zeros(2)
+            return (0.0, 0.0)
         return self.current.current_at(point, time_s)
 
     def send(self, plan: WindowRequest) -> bool:
@@ -461,7 +461,7 @@ class PlannerNode(Node):
 
     def inputs_of(self, msg: FleetPayload, time_s: float,
                   view: FleetView) -> tuple[()] | tuple[GaussianMixture, list[np.ndarray],
-                                                        np.ndarray] | None:
+                                                        tuple[float, float]] | None:
         """The goal PDF, the obstacles and the current a step is planned on; None while it
         waits for them; () if our AUV is inactive in it (it needs none)."""
         if not msg.active[view.own_row]:
@@ -521,7 +521,8 @@ class PlannerNode(Node):
         self.publish_command(msg, float(self.planner.last_heading_rad), 0.0, ZERO_GRADIENT)
 
     def answer(self, msg: FleetPayload, time_s: float, view: FleetView,
-               inputs: tuple[()] | tuple[GaussianMixture, list[np.ndarray], np.ndarray]) -> None:
+               inputs: tuple[()] | tuple[GaussianMixture, list[np.ndarray],
+                                         tuple[float, float]]) -> None:
         """Compute and publish the heading of one step on its inputs (inputs_of).
 
         Every peer repels (eq. 18), but an unsteered one (stale planner) cuts no FOV out of the

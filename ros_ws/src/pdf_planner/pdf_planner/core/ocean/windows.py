@@ -66,10 +66,11 @@ class CurrentWindow:
         x, y = point.tolist()
         return t_low <= time_s <= t_high and x_low <= x <= x_high and y_low <= y <= y_high
 
-    def at(self, point: np.ndarray, time_s: float) -> np.ndarray:
-        """(2,) current [m/s] at point and time_s, clamped to the grid's box."""
+    def at(self, point: np.ndarray, time_s: float) -> tuple[float, float]:
+        """The current (u, v) [m/s] at point and time_s, clamped to the grid's box (a tuple:
+        every planner asks each step, and the potential reads the two floats)."""
         x, y = point.tolist()
-        return np.array(_trilinear(*self._grids, float(time_s), y, x))
+        return _trilinear(*self._grids, float(time_s), y, x)
 
 
 @njit(cache=True)
@@ -186,7 +187,7 @@ class CurrentWindowClient:
         return plan_window(index, point, time_s, start_s=self.start_s, settings=self.settings,
                            speed_mps=self.speed_mps, roi=self.roi)
 
-    def current_at(self, point: np.ndarray, time_s: float) -> np.ndarray | None:
+    def current_at(self, point: np.ndarray, time_s: float) -> tuple[float, float] | None:
         """v(point, time_s) [m/s] from the windows held, None (the window asked for) to wait."""
         index = window_index(time_s, start_s=self.start_s, horizon_s=self.settings.horizon_s)
         window = self.windows.get(index)
@@ -251,7 +252,8 @@ class CurrentWindowClient:
         """A step got its current from a window: it no longer waits."""
         self.wait_since_s = None
 
-    def fallback(self, point: np.ndarray, time_s: float) -> tuple[np.ndarray | None, str | None]:
+    def fallback(self, point: np.ndarray,
+                 time_s: float) -> tuple[tuple[float, float] | None, str | None]:
         """The current to plan a step on once it has waited current_timeout_s (the last window's,
         clamped, or zero), None before; and the message to log when the outage begins."""
         now_s = self.clock()
@@ -266,5 +268,5 @@ class CurrentWindowClient:
             source = 'zero current' if latest is None else f'cached window {latest}'
             message = (f'current service silent for {now_s - self.wait_since_s:.1f} s: '
                        f'planning on the {source} until it answers')
-        return (np.zeros(2) if latest is None else self.windows[latest].at(point, time_s),
+        return ((0.0, 0.0) if latest is None else self.windows[latest].at(point, time_s),
                 message)

@@ -14,7 +14,7 @@ from pdf_planner.core.planning.fleet_view import split_fleet
 from pdf_planner.core.planning.goals import GoalAssignment, GoalSettings
 from pdf_planner.core.planning.local_minima import EscapeParams, LocalMinimumEscape
 from pdf_planner.core.planning.loiter import Loiter, LoiterParams
-from pdf_planner.core.planning.potential import (PeerIndex, PlannerParams, PotentialField,
+from pdf_planner.core.planning.potential import (Current, PeerIndex, PlannerParams, PotentialField,
                                                  PotentialTerms)
 from pdf_planner.core.scenario import Roi, Scenario
 from pdf_planner.core.vehicle.dynamics import wrap_angle
@@ -79,7 +79,7 @@ class AuvPlanner:
             self.goals.set_obstacles(polygons, grown_by_m=self.params.auv_radius_m)
 
     def step(self, position_m: np.ndarray, time_s: float, *, peers: PeerIndex,
-             previous_peers: PeerIndex, current_mps: np.ndarray,
+             previous_peers: PeerIndex, current_mps: Current,
              steered_by_id: np.ndarray | None = None) -> HeadingDecision:
         """Heading for this step (eq. 22), updating the escape state.
 
@@ -88,7 +88,7 @@ class AuvPlanner:
             time_s: t_k [s].
             peers: the other AUVs at t_k.
             previous_peers: the other AUVs at t_(k-1).
-            current_mps: (2,) current v(x_j, t_k) [m/s].
+            current_mps: current v(x_j, t_k) (u, v) [m/s], a (2,) array or a pair.
             steered_by_id: (fleet_count, 2) positions at t_k [m] of the AUVs being steered,
                 this one included, NaN for the others: whom the goals attraction assigns
                 goals to (None: keep the goals it has).
@@ -133,7 +133,7 @@ class AuvPlanner:
 
     def _loiter(self, position_m: np.ndarray, time_s: float, descent_rad: float | None, *,
                 peers: PeerIndex, previous_peers: PeerIndex,
-                current_mps: np.ndarray) -> float | None:
+                current_mps: Current) -> float | None:
         """The loiter course when the AUV holds station, None when it follows eq. 22 (whose
         heading now is descent_rad): core.loiter. It starts to hold station when, on station,
         eq. 22 turns by more than 90 deg from one step to the next (the AUV has just passed

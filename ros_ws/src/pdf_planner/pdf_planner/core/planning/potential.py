@@ -56,6 +56,9 @@ LENGTH_SCALE_M = 1000.0
 RHO_FLOOR_M = 1.0
 """Distances below this (and inside a C-obstacle) are clamped here so U stays finite."""
 
+Current = np.ndarray | tuple[float, float]
+"""A current velocity (u, v) [m/s]: a (2,) array, or the pair a current window answers with."""
+
 PLANNER_DEFAULTS = PlannerSettings()
 """The `planner` section's defaults (core.settings)."""
 
@@ -443,7 +446,7 @@ class PotentialField:
             self.params.repulsion_gain, influence)
         return value, np.array([gradient_x, gradient_y])
 
-    def flow_gradient(self, current_mps: np.ndarray) -> np.ndarray:
+    def flow_gradient(self, current_mps: Current) -> np.ndarray:
         """grad (w_E phi~) = -w_E v / (V r) [1/m], since v = -grad phi and phi~ = phi / (V r)."""
         return (-self.params.energy_weight / (self.params.speed_mps * self.params.fov_radius_m)
                 * np.asarray(current_mps, dtype=float))
@@ -489,14 +492,15 @@ class PotentialField:
         return density > 0.0 and float(np.linalg.norm(gradient)) / density * radius < tolerance
 
     def evaluate(self, point: np.ndarray, *, peers: PeerIndex, previous_peers: PeerIndex,
-                 current_mps: np.ndarray) -> PotentialTerms:
+                 current_mps: Current) -> PotentialTerms:
         """All terms of eq. 21 at point [m], in one call of the compiled terms.
 
         Args:
             point: (2,) AUV position x_j(t_k) [m].
             peers: the other AUVs at t_k (eq. 19).
             previous_peers: the other AUVs at t_(k-1) (cut-outs of eq. 14).
-            current_mps: (2,) current velocity v(x_j, t_k) [m/s] (eq. 20).
+            current_mps: current velocity v(x_j, t_k) (u, v) [m/s] (eq. 20), a (2,) array or
+                a pair (a planner's current window answers with a pair).
         """
         point = np.asarray(point, dtype=float)
         mixture, obstacles, goal, inputs = self._terms_inputs
