@@ -84,6 +84,9 @@ def test_the_views_of_several_planners_at_once_equal_their_views_one_by_one():
             alone = split_fleet(ids, xs, ys, active, stale, own_id=int(own_id),
                                 fleet_count=count + 1, previous_by_id=before)
             assert shared.own_row == alone.own_row and shared.refused == alone.refused
+            for peers in (shared.peers_m, shared.previous_peers_m):     # PeerIndex.of_rows'
+                assert peers.dtype == np.float64 and peers.flags.c_contiguous
+                assert peers.ndim == 2 and peers.shape[1] == 2
             for field in ('refusals', 'peers_m', 'previous_peers_m', 'positions_by_id',
                           'steered_by_id'):
                 np.testing.assert_array_equal(getattr(shared, field), getattr(alone, field))

@@ -545,8 +545,8 @@ class PlannerNode(Node):
             self.answer_baseline(msg, view, mixture)
             return
         decision = self.planner.step(
-            view.positions_by_id[self.auv_id], time_s, peers=PeerIndex(view.peers_m),
-            previous_peers=PeerIndex(view.previous_peers_m), current_mps=current,
+            view.positions_by_id[self.auv_id], time_s, peers=PeerIndex.of_rows(view.peers_m),
+            previous_peers=PeerIndex.of_rows(view.previous_peers_m), current_mps=current,
             steered_by_id=view.steered_by_id)
         terms = decision.terms
         self.publish_command(       # the gradients as lists: read at once, not item by item

@@ -339,6 +339,14 @@ class PeerIndex:
         """Hold (N, 2) peer positions [m] (the AUV itself excluded)."""
         self.positions_m = np.ascontiguousarray(positions_m, dtype=float).reshape(-1, 2)
 
+    @classmethod
+    def of_rows(cls, positions_m: np.ndarray) -> PeerIndex:
+        """A PeerIndex holding positions_m as it is: (N, 2) float64, C-contiguous, as a fleet
+        view's peers are (two a planner and step, without the conversion's checks)."""
+        index = cls.__new__(cls)
+        index.positions_m = positions_m
+        return index
+
     def around(self, point: np.ndarray, radius_m: float) -> np.ndarray:
         """Positions (k, 2) [m] of a superset of the peers within radius_m of point: all of
         them (the terms skip those farther)."""
