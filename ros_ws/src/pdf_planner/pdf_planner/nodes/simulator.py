@@ -238,8 +238,7 @@ class SimulatorNode(Node):
 
     def send(self, publisher: Publisher, topic: str, payload: bytes) -> None:
         """Publish a stepped message (/fleet_state, the batch), or with a step feed hand it to
-        the feed (sent by feed_out) and publish it only while a reader
-        subscribes."""
+        the feed (sent by feed_out) and publish it only while a reader subscribes."""
         if self.feed is None:
             publisher.publish(payload)
             return
@@ -258,9 +257,7 @@ class SimulatorNode(Node):
         now_s = time.monotonic()
         if (always or self.feed is None
                 or now_s - self.clock_out_wall_s >= self.clock_wall_period_s):
-            self.clock_publisher.publish(payload)
-            self.clock_out_wall_s = now_s
-            self.clock_out_s = self.time_s
+            self.publish_clock(payload, now_s)
         if self.feed is not None:
             self.feed.add(topics.CLOCK, payload)
 
@@ -270,9 +267,13 @@ class SimulatorNode(Node):
         for its goal PDF, is never hidden from the nodes on simulated time."""
         if (self.clock_out_s != self.time_s
                 and now_s - self.clock_out_wall_s >= self.clock_wall_period_s):
-            self.clock_publisher.publish(encode_clock(stamp_fields_of(self.time_s)))
-            self.clock_out_wall_s = now_s
-            self.clock_out_s = self.time_s
+            self.publish_clock(encode_clock(stamp_fields_of(self.time_s)), now_s)
+
+    def publish_clock(self, payload: bytes, now_s: float) -> None:
+        """Publish the current time's /clock over DDS, noting when (clock_out_wall_s)."""
+        self.clock_publisher.publish(payload)
+        self.clock_out_wall_s = now_s
+        self.clock_out_s = self.time_s
 
     def feed_out(self, *, gather: bool = False) -> None:
         """Send the step feed's messages gathered in one go (logging once if it broke); with
