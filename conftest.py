@@ -1,7 +1,9 @@
 """Test-session isolation: a DDS domain of our own (claimed, see pdf_planner.runner.domains),
 discovery on this host, no stray processes."""
+import gc
 import os
 import signal
+import sys
 import tempfile
 import warnings
 from pathlib import Path
@@ -52,3 +54,14 @@ def reap_stray_processes():
             pass
     if leftovers:
         warnings.warn(f'killed {len(leftovers)} processes left behind by this test')
+
+
+@pytest.fixture(autouse=True)
+def release_a_failed_test():
+    """After a failed test, drop the traceback pytest keeps for post-mortem debugging
+    (sys.last_*) and collect: its frames hold the test's nodes, whose DDS participant would
+    otherwise live on and hand its latched messages to the next tests of the session."""
+    yield
+    if getattr(sys, 'last_value', None) is not None:
+        sys.last_type = sys.last_value = sys.last_traceback = None
+        gc.collect()
