@@ -255,6 +255,21 @@ def test_a_restarted_simulator_is_followed_from_its_step_0():
     assert harness.headings[3].obstacle_gradient_x == 0.0   # the old mission's block forgotten
 
 
+def test_steps_that_never_arrived_are_named_and_the_rest_answered(capfd):
+    """A reader more than its history behind loses the oldest steps (a replay faster than its
+    planner): the planner says which, and answers those that came."""
+    with pdf_only_planner() as (_, harness, executor):
+        harness.obstacles.publish(obstacle_map())
+        for step in (0, 1, 4, 5):
+            harness.publish_step(step, obstacles_known=0)
+        assert spin_until(executor, lambda: len(harness.headings) == 4, 20.0)
+        harness.publish_step(0, obstacles_known=0)      # a new mission: no gap to tell
+        assert spin_until(executor, lambda: len(harness.headings) == 5, 20.0)
+    assert [heading.step for heading in harness.headings] == [0, 1, 4, 5, 0]
+    log = capfd.readouterr().err
+    assert re.findall(r'steps (\d+)-(\d+) of /fleet_state never arrived', log) == [('2', '3')], log
+
+
 def test_the_planners_of_a_process_share_one_client_that_looks_for_the_service_once_a_period(
         monkeypatch):
     """A response reaches every client of the process, and the graph lookup costs time that

@@ -141,6 +141,9 @@ class PlannerInputs:
                       if params.attraction == 'goals' else None)
         self.planners = planners
         self.reject = reject
+        self.logger = node.get_logger()
+        self.last_step = -1
+        """The latest step taken (-1: none yet), against which a gap is told."""
         self.outbox = CommandOutbox()
         """The planners' commands for the readers of this process."""
         if fleet_topic:
@@ -195,6 +198,7 @@ class PlannerInputs:
         if problem:
             self.reject(f'a FleetState: {problem}')
             return
+        self.take_step(msg.step)
         planners = self.planners()
         views = split_fleet_for(
             msg.auv_id, msg.x, msg.y, msg.active, msg.stale,
@@ -206,6 +210,18 @@ class PlannerInputs:
                 planner.take_fleet(msg, time_s, view)
         finally:
             self.outbox.release()
+
+    def take_step(self, step: int) -> None:
+        """Note step as the latest; say which steps never arrived if it skips some: a reader
+        that falls more than its history (topics.STEPPED) behind its publisher loses the oldest
+        (a replay faster than its planners), and those steps get no answer."""
+        if self.last_step >= 0 and step > self.last_step + 1:
+            self.logger.warning(
+                f'steps {self.last_step + 1}-{step - 1} of {topics.FLEET_STATE} never arrived, '
+                f'so they get no answer (this process fell more than {topics.STEPPED.depth} '
+                'steps behind their publisher: a replay faster than its planners?)')
+        if step > self.last_step or step == 0:
+            self.last_step = step
 
     def on_pdf(self, msg: GaussianMixtureMsg) -> None:
         """Keep a validated snapshot f*(., t) with its validity [time_s, valid_until_s)."""
