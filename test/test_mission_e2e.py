@@ -22,6 +22,7 @@ import rclpy
 from rclpy.parameter import Parameter
 
 from pdf_planner.bag import read_bag
+from pdf_planner.core.planning.planner import compile_kernels
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.current_field import CurrentFieldNode
 from pdf_planner.nodes.planner import PlannerNode
@@ -196,6 +197,7 @@ def test_a_planner_fed_from_the_replayed_bag_reproduces_the_recorded_headings(mi
     cache_dir = out.parent / 'cache' / 'pdf_planner' / 'current_models'
     scenario = str(out / 'scenario.yaml')
     replayed: dict[int, float] = {}
+    compile_kernels()        # as the planner executable does: no step waits for the loading
     with ros_context() as context:
         current = CurrentFieldNode(context=context, parameter_overrides=[
             Parameter('scenario', value=scenario), Parameter('cache_dir', value=str(cache_dir))])
@@ -210,12 +212,17 @@ def test_a_planner_fed_from_the_replayed_bag_reproduces_the_recorded_headings(mi
             Parameter('bag', value=str(bag)), Parameter('rate', value=100.0),
             Parameter('topics', value=['/fleet_state', '/goal_pdf', '/obstacles']),
             Parameter('wait_for_subscribers', value=1)])
-        with spinning(context, current, planner, listener) as executor:
-            player = threading.Thread(target=replay.play)
-            player.start()
-            assert spin_until(executor, lambda: len(replayed) == len(recorded), timeout_s=120.0)
-            player.join()
-        replay.destroy_node()
+        player = threading.Thread(target=replay.play)
+        try:
+            with spinning(context, current, planner, listener) as executor:
+                player.start()
+                assert spin_until(executor, lambda: len(replayed) == len(recorded),
+                                  timeout_s=120.0), sorted(set(recorded) - set(replayed))[:20]
+        finally:
+            replay.stop.set()
+            if player.is_alive():
+                player.join()
+            replay.destroy_node()
     assert sorted(replayed) == sorted(recorded)
     np.testing.assert_allclose([replayed[step] for step in sorted(recorded)],
                                [recorded[step] for step in sorted(recorded)], atol=1e-12)
