@@ -56,12 +56,19 @@ def reap_stray_processes():
         warnings.warn(f'killed {len(leftovers)} processes left behind by this test')
 
 
+def pytest_collection_finish(session):
+    """Freeze what collection made (the modules imported and their objects): the collection
+    after each test then walks only what tests made (30 ms a test here, not 120)."""
+    gc.collect()
+    gc.freeze()
+
+
 @pytest.fixture(autouse=True)
-def release_a_failed_test():
-    """After a failed test, drop the traceback pytest keeps for post-mortem debugging
-    (sys.last_*) and collect: its frames hold the test's nodes, whose DDS participant would
-    otherwise live on and hand its latched messages to the next tests of the session."""
+def collect_what_a_test_left():
+    """After each test, collect what it left in reference cycles: its nodes among them, whose
+    DDS participant would otherwise live on into the next tests of the session, matching their
+    endpoints (seen: a second /clock subscriber) and handing them its latched messages. A failed
+    test's frames go first: pytest keeps them for post-mortem debugging (sys.last_*)."""
     yield
-    if getattr(sys, 'last_value', None) is not None:
-        sys.last_type = sys.last_value = sys.last_traceback = None
-        gc.collect()
+    sys.last_type = sys.last_value = sys.last_traceback = None
+    gc.collect()

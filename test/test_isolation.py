@@ -1,4 +1,5 @@
-"""Test-session isolation (conftest.py, pytest.ini): a failed test takes its nodes with it."""
+"""Test-session isolation (conftest.py, pytest.ini): a test, failed or not, takes its nodes
+with it."""
 from __future__ import annotations
 
 import os
@@ -32,13 +33,31 @@ def test_the_next_test_hears_nothing_of_it():
         with spinning(context, node) as executor:
             spin_until(executor, lambda: bool(heard), timeout_s=3.0)
     assert heard == []
+
+
+def test_a_test_that_leaves_its_node_in_a_cycle():
+    with ros_context() as context:
+        node = rclpy.create_node('left_behind', context=context)
+        node.subscription = node.create_subscription(String, '/left_behind', print, 1)
+        node.itself = node
+
+
+def test_the_next_test_meets_no_reader_of_it():
+    with ros_context() as context:
+        node = rclpy.create_node('next', context=context)
+        publisher = node.create_publisher(String, '/left_behind', 1)
+        with spinning(context, node) as executor:
+            spin_until(executor, lambda: publisher.get_subscription_count() > 0, timeout_s=3.0)
+            assert publisher.get_subscription_count() == 0
 '''
 
 
-def test_a_failed_test_hands_no_latched_message_to_the_next(tmp_path):
+def test_no_test_leaves_its_participant_to_the_next(tmp_path):
     """A failure is one failure: its frames (pytest's post-mortem traceback, and a plugin's
     record of it) would keep its participant alive, and its latched messages reach every later
-    late joiner of the session (seen: one failure turning into fifteen)."""
+    late joiner of the session (seen: one failure turning into fifteen). A node a test leaves
+    in a reference cycle lives until a collection, its readers matched by the next tests
+    (seen: a second /clock subscriber)."""
     (tmp_path / 'test_pair.py').write_text(TESTS, encoding='utf-8')
     search_path = os.pathsep.join(
         [str(ROOT), str(ROOT / 'test'), os.environ.get('PYTHONPATH', '')])
@@ -48,5 +67,5 @@ def test_a_failed_test_hands_no_latched_message_to_the_next(tmp_path):
          str(tmp_path / 'test_pair.py')],
         cwd=tmp_path, capture_output=True, text=True, timeout=120,
         env={**os.environ, 'PYTHONPATH': search_path})
-    assert '1 failed, 1 passed' in result.stdout, result.stdout + result.stderr
+    assert '1 failed, 3 passed' in result.stdout, result.stdout + result.stderr
     assert 'test_a_failing_test_that_latched_a_message' in result.stdout
