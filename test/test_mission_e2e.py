@@ -218,9 +218,10 @@ def test_a_planner_fed_from_the_replayed_bag_reproduces_the_recorded_headings(mi
                 player.start()
                 assert spin_until(executor, lambda: len(replayed) == len(recorded),
                                   timeout_s=120.0), sorted(set(recorded) - set(replayed))[:20]
+                player.join()
         finally:
-            replay.stop.set()
-            if player.is_alive():
+            replay.stop.set()          # a failed test's replay ends with it
+            if player.ident is not None:
                 player.join()
             replay.destroy_node()
     assert sorted(replayed) == sorted(recorded)
