@@ -146,6 +146,24 @@ def test_with_a_step_feed_the_simulator_starts_once_it_is_connected_and_feeds_ev
     assert not any(topic == topics.HEADING_COMMANDS for topic, _ in fed)   # no hosted planner
 
 
+def test_the_simulator_starts_once_every_planners_commands_have_their_recorder(tmp_path):
+    """A recorder finds a planner's topic in the graph, possibly after the simulator matched
+    it: min_command_subscribers holds step 0 until each topic has that reader too."""
+    scenario = small_scenario(tmp_path, auv_count=2, end_s=10.0)
+    with ros_context() as context:
+        planners = FakePlanners(context=context, courses=[0.0, 1.0])
+        sim = simulator(context, scenario, tmp_path / 'summary.json', min_command_subscribers=1)
+        recorder = Node('command_recorder', context=context)
+        with spinning(context, planners, sim, recorder) as executor:
+            assert spin_until(executor, lambda: sim.planners_present() == 2, 10.0)
+            recorder.create_subscription(HeadingCommand, f'/auv_0/{topics.HEADING_COMMAND}',
+                                         lambda msg: None, topics.STEPPED)
+            assert not spin_until(executor, lambda: sim.started, timeout_s=1.0)  # AUV 1's: none
+            recorder.create_subscription(HeadingCommand, f'/auv_1/{topics.HEADING_COMMAND}',
+                                         lambda msg: None, topics.STEPPED)
+            assert spin_until(executor, lambda: sim.finished, timeout_s=30.0)
+
+
 def test_with_a_step_feed_dds_has_a_thinned_clock_that_still_shows_a_step_waited_at(tmp_path):
     scenario = small_scenario(tmp_path, auv_count=2, end_s=40.0)
     name = f'pdf_planner_test_{os.getpid()}_simulator_clock'

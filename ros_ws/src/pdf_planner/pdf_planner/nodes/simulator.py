@@ -90,6 +90,10 @@ class SimulatorNode(Node):
         self.declare_parameter('min_fleet_subscribers', 0, ParameterDescriptor(
             description='start only once /fleet_state has this many subscribers (a recorder '
             'counts), so that no step goes unrecorded'))
+        self.declare_parameter('min_command_subscribers', 0, ParameterDescriptor(
+            description='start only once the heading-command topic of every planner outside '
+            'this process has this many subscribers besides the simulator (a recorder counts), '
+            'so that no command goes unrecorded'))
         feed_name = self.declare_parameter('step_feed', '', ParameterDescriptor(
             description=f'hand {", ".join(topics.STEP_FEED_TOPICS)} to the recorder listening '
                         'under this step-feed name (pdf_planner.bag.feed), and start only once '
@@ -137,6 +141,7 @@ class SimulatorNode(Node):
         progress_path = self.get_parameter('progress_path').value
         self.progress = ProgressWriter(Path(progress_path)) if progress_path else None
         self.min_subscribers = self.get_parameter('min_fleet_subscribers').value
+        self.min_command_subscribers = self.get_parameter('min_command_subscribers').value
         try:
             self.pacer = StepPacer(step_s=self.step_s, max_real_time_factor=float(
                 self.get_parameter('max_real_time_factor').value))
@@ -368,6 +373,15 @@ class SimulatorNode(Node):
             1 for subscription in self.heading_subscriptions
             if subscription.get_publisher_count() > 0)
 
+    def command_readers_present(self) -> bool:
+        """Whether every planner's heading-command topic outside this process has
+        min_command_subscribers subscribers besides ours: the recorder finds a planner's topic
+        in the ROS graph, which can show it seconds after our subscription matched it (a
+        mission of a few AUVs may be over by then)."""
+        return all(self.count_subscribers(subscription.topic_name) > self.min_command_subscribers
+                   for subscription in self.heading_subscriptions) \
+            if self.min_command_subscribers > 0 else True
+
     def on_watchdog(self) -> None:
         """Start once planners are up; mark planners stale past the deadline; log progress."""
         now_s = time.monotonic()
@@ -381,7 +395,8 @@ class SimulatorNode(Node):
             missing = sorted(self.inputs_needed - self.inputs_seen)
             ready = (present == self.auv_count and not missing
                      and self.fleet_publisher.get_subscription_count() >= self.min_subscribers
-                     and (self.feed is None or self.feed.connect()))
+                     and (self.feed is None or self.feed.connect())
+                     and self.command_readers_present())
             timed_out = now_s - self.wall_start_s > self.startup_timeout_s
             if timed_out and missing:
                 # The goal PDF and the current model are waited for however long their nodes
@@ -395,6 +410,10 @@ class SimulatorNode(Node):
                 if self.feed is not None and not self.feed.connect():
                     self.get_logger().error('no recorder listens on the step feed: the run is '
                                             'not recorded')
+                if not self.command_readers_present():
+                    self.get_logger().warning('the heading commands of some planners have no '
+                                              'reader but this simulator: the recorder may '
+                                              'miss them')
                 if self.progress is not None:
                     self.progress.write('started', planners=present, auvs=self.auv_count)
                 self.started = True

@@ -167,7 +167,8 @@ def run(arguments: argparse.Namespace) -> int:
             **common, 'summary_path': summary_path, 'step_deadline_s': arguments.step_deadline,
             'progress_period_s': arguments.progress_period, 'progress_path': progress_path,
             'max_real_time_factor': arguments.max_real_time_factor,
-            'min_fleet_subscribers': fleet_readers(arguments, auv_count), **feed,
+            'min_fleet_subscribers': fleet_readers(arguments, auv_count),
+            'min_command_subscribers': 0 if arguments.no_record else 1, **feed,
             **planner_ids(hosted_planners(arguments, auv_count))},
             log_dir=log_dir, keep_fds=keep_fds)
         nodes.append(simulator)
