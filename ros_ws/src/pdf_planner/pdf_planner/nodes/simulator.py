@@ -373,14 +373,16 @@ class SimulatorNode(Node):
             1 for subscription in self.heading_subscriptions
             if subscription.get_publisher_count() > 0)
 
-    def command_readers_present(self) -> bool:
-        """Whether every planner's heading-command topic outside this process has
+    def unread_command_topics(self) -> list[str]:
+        """The heading-command topics of the planners outside this process that lack
         min_command_subscribers subscribers besides ours: the recorder finds a planner's topic
         in the ROS graph, which can show it seconds after our subscription matched it (a
         mission of a few AUVs may be over by then)."""
-        return all(self.count_subscribers(subscription.topic_name) > self.min_command_subscribers
-                   for subscription in self.heading_subscriptions) \
-            if self.min_command_subscribers > 0 else True
+        if self.min_command_subscribers <= 0:
+            return []
+        return [subscription.topic_name for subscription in self.heading_subscriptions
+                if self.count_subscribers(subscription.topic_name)
+                <= self.min_command_subscribers]
 
     def on_watchdog(self) -> None:
         """Start once planners are up; mark planners stale past the deadline; log progress."""
@@ -396,7 +398,7 @@ class SimulatorNode(Node):
             ready = (present == self.auv_count and not missing
                      and self.fleet_publisher.get_subscription_count() >= self.min_subscribers
                      and (self.feed is None or self.feed.connect())
-                     and self.command_readers_present())
+                     and not self.unread_command_topics())
             timed_out = now_s - self.wall_start_s > self.startup_timeout_s
             if timed_out and missing:
                 # The goal PDF and the current model are waited for however long their nodes
@@ -410,10 +412,10 @@ class SimulatorNode(Node):
                 if self.feed is not None and not self.feed.connect():
                     self.get_logger().error('no recorder listens on the step feed: the run is '
                                             'not recorded')
-                if not self.command_readers_present():
-                    self.get_logger().warning('the heading commands of some planners have no '
-                                              'reader but this simulator: the recorder may '
-                                              'miss them')
+                unread = self.unread_command_topics()
+                if unread:
+                    self.get_logger().warning(f'{", ".join(unread)}: no reader but this '
+                                              'simulator, the recorder may miss them')
                 if self.progress is not None:
                     self.progress.write('started', planners=present, auvs=self.auv_count)
                 self.started = True
