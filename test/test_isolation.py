@@ -58,13 +58,13 @@ def test_no_test_leaves_its_participant_to_the_next(tmp_path):
     late joiner of the session (seen: one failure turning into fifteen). A node a test leaves
     in a reference cycle lives until a collection, its readers matched by the next tests
     (seen: a second /clock subscriber)."""
-    (tmp_path / 'test_pair.py').write_text(TESTS, encoding='utf-8')
+    (tmp_path / 'test_sequence.py').write_text(TESTS, encoding='utf-8')
     search_path = os.pathsep.join(
         [str(ROOT), str(ROOT / 'test'), os.environ.get('PYTHONPATH', '')])
     result = subprocess.run(
         [sys.executable, '-m', 'pytest', '-q', '-n', '0', '-p', 'no:cacheprovider',
          '-c', str(ROOT / 'pytest.ini'), '--rootdir', str(tmp_path), '-p', 'conftest',
-         str(tmp_path / 'test_pair.py')],
+         str(tmp_path / 'test_sequence.py')],
         cwd=tmp_path, capture_output=True, text=True, timeout=120,
         env={**os.environ, 'PYTHONPATH': search_path})
     assert '1 failed, 3 passed' in result.stdout, result.stdout + result.stderr
