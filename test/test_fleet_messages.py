@@ -6,23 +6,43 @@ import pytest
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
 
-from pdf_planner.msgs.fleet import (FLOAT_FIELDS, LAYOUT, decode_fleet_arrays, encode_fleet_state,
-                                    decode_fleet_state)
+from pdf_planner.msgs.fleet import (FLOAT_FIELDS, LAYOUT, decode_fleet_arrays, decode_fleet_state,
+                                    encode_fleet_payload, encode_fleet_state, fleet_payload)
 from pdf_planner_msgs.msg import FleetState
 
 COUNT = 4
 
 
-def message() -> FleetState:
+def fleet_arguments() -> dict[str, object]:
+    """encode_fleet_state's arguments for COUNT AUVs in random states."""
     rng = np.random.default_rng(3)
-    return deserialize_message(encode_fleet_state(
+    return dict(
         stamp=Time(sec=9, nanosec=5), step=9, obstacles_known=2, auv_ids=np.arange(COUNT),
         positions_m=rng.uniform(0.0, 9e4, (COUNT, 2)),
         ground_velocity_mps=rng.normal(size=(COUNT, 2)),
         body_velocity_mps=rng.normal(size=(COUNT, 2)), headings_rad=rng.normal(size=COUNT),
         yaw_rate_radps=rng.normal(size=COUNT), energy=rng.uniform(0.0, 1e5, COUNT),
-        active=np.array([True, False, True, True]), stale=np.array([False, False, True, False])),
-        FleetState)
+        active=np.array([True, False, True, True]), stale=np.array([False, False, True, False]))
+
+
+def message() -> FleetState:
+    return deserialize_message(encode_fleet_state(**fleet_arguments()), FleetState)
+
+
+def test_the_values_handed_over_are_those_a_planner_decodes_and_keep_after_the_fleet_moves():
+    arguments = fleet_arguments()
+    arguments['auv_ids'] = np.arange(COUNT, dtype=np.uint32)
+    handed = fleet_payload(**arguments)
+    payload = encode_fleet_payload(handed)
+    assert payload == encode_fleet_state(**arguments)
+    decoded = decode_fleet_state(payload)
+    for name, value, read in zip(handed._fields, handed, decoded):
+        assert np.asarray(value).dtype == np.asarray(read).dtype, name
+        np.testing.assert_array_equal(value, read, err_msg=name)
+    arguments['positions_m'] += 1.0         # the simulator's next step, in place
+    arguments['active'][:] = False
+    np.testing.assert_array_equal(handed.x, decoded.x)
+    assert handed.active.tolist() == [True, False, True, True]
 
 
 def test_arrays_survive_serialization_exactly():

@@ -81,6 +81,9 @@ class GraphLook:
         return self.answer
 
 
+SharedInputs = tuple[GaussianMixture | None, list[np.ndarray] | None]
+"""(goal-PDF snapshot, obstacles) of a step, as PlannerInputs.shared_inputs looks them up."""
+
 HostedCommand = tuple[int, int, float, float, tuple]
 """(auv_id, step, heading_rad, speed_mps, the HeadingCommand's command_values) of a command
 handed to a reader in the planners' process (a simulator hosting them)."""
@@ -188,6 +191,15 @@ class PlannerInputs:
         except ValueError as error:
             self.reject(f'a FleetState: {error}')
             return
+        self.take_fleet_state(msg)
+
+    def take_fleet_state(self, msg: FleetPayload) -> None:
+        """A step for every planner, read (on_fleet) or handed over as its values by the
+        simulator of this process (no payload to decode), checked as on_fleet says.
+
+        Its goal-PDF snapshot and obstacles are looked up once for all the planners, which
+        take the step in turn without another input arriving in between.
+        """
         time_s = seconds_of(msg.stamp)
         problem = self.timing.refusal(msg.step, time_s)
         if not problem:
@@ -204,12 +216,18 @@ class PlannerInputs:
             msg.auv_id, msg.x, msg.y, msg.active, msg.stale,
             own_ids=[planner.auv_id for planner in planners], fleet_count=self.fleet_count,
             previous_by_id=[planner.fleet_history(msg) for planner in planners])
+        shared = self.shared_inputs(msg, time_s)
         self.outbox.hold()
         try:
             for planner, view in zip(planners, views):
-                planner.take_fleet(msg, time_s, view)
+                planner.take_fleet(msg, time_s, view, shared)
         finally:
             self.outbox.release()
+
+    def shared_inputs(self, msg: FleetPayload, time_s: float) -> SharedInputs:
+        """The goal-PDF snapshot valid at a step and the obstacles sensed by then (each None
+        while it is waited for): the same for every planner of the process."""
+        return self.snapshots.at(time_s), self.obstacles.at(msg.obstacles_known, time_s)
 
     def take_step(self, step: int) -> None:
         """Note step as the latest; say which steps never arrived if it skips some: a reader
@@ -364,29 +382,32 @@ class PlannerNode(Node):
         """Whether msg is step 0 again after later steps: a restarted simulator."""
         return msg.step == 0 and self.last_step > 0
 
-    def take_fleet(self, msg: FleetPayload, time_s: float, view: FleetView) -> None:
+    def take_fleet(self, msg: FleetPayload, time_s: float, view: FleetView,
+                   shared: SharedInputs | None) -> None:
         """Queue a step that PlannerInputs took (view: its rows for this planner, split against
-        fleet_history); it is answered once its obstacles, PDF and current are at hand.
+        fleet_history; shared: its snapshot and obstacles); it is answered once its obstacles,
+        PDF and current are at hand.
 
         Refused without changing anything: a row that is not valid, a step not later than the
         last one taken. Step 0 again, after later ones, is a restarted simulator: the planner
         starts over.
         """
         restart = self.restarted(msg)
-        if not self.usable(msg, view):
+        if (view.refused or view.own_row < 0) and not self.usable(msg, view):
             return
         if msg.step <= self.last_step and not restart:
             self.reject(f'step {msg.step}: repeated or out of order (last step {self.last_step})')
             return
         if restart:
             self.start_over()
+            shared = None       # looked up again: the obstacles sensed are forgotten
         self.last_step = msg.step
         self.previous_positions = view.positions_by_id
         if self.pending:
             self.pending.append((msg, time_s, view))
             self.process()
             return
-        inputs = self.inputs_of(msg, time_s, view)
+        inputs = self.inputs_of(msg, time_s, view, shared)
         if inputs is None:
             self.pending.append((msg, time_s, view))
         else:
@@ -475,16 +496,18 @@ class PlannerNode(Node):
                 return
             self.answer(*self.pending.popleft(), inputs)
 
-    def inputs_of(self, msg: FleetPayload, time_s: float,
-                  view: FleetView) -> tuple[()] | tuple[GaussianMixture, list[np.ndarray],
-                                                        tuple[float, float]] | None:
+    def inputs_of(self, msg: FleetPayload, time_s: float, view: FleetView,
+                  shared: SharedInputs | None = None
+                  ) -> tuple[()] | tuple[GaussianMixture, list[np.ndarray],
+                                         tuple[float, float]] | None:
         """The goal PDF, the obstacles and the current a step is planned on; None while it
-        waits for them; () if our AUV is inactive in it (it needs none)."""
+        waits for them; () if our AUV is inactive in it (it needs none). shared: the step's
+        snapshot and obstacles as PlannerInputs looked them up (None: looked up here, for a
+        step that waited)."""
         if not msg.active[view.own_row]:
             return ()
         own = view.positions_by_id[self.auv_id]
-        mixture = self.inputs.snapshots.at(time_s)
-        obstacles = self.inputs.obstacles.at(msg.obstacles_known, time_s)
+        mixture, obstacles = shared or self.inputs.shared_inputs(msg, time_s)
         current = self.current_at(own, time_s)
         if mixture is None or obstacles is None:
             self.report_input_wait(msg, mixture is None, obstacles is None)

@@ -27,7 +27,7 @@ from pdf_planner.core.scenario import ScenarioError, default_scenario_path, load
 from pdf_planner.core.vehicle.sensing import AUV, BOUNDARY, OBSTACLE
 from pdf_planner.support.files import write_json_atomically
 from pdf_planner.support.progress import ProgressWriter, progress_line
-from pdf_planner.msgs.fleet import encode_fleet_state
+from pdf_planner.msgs.fleet import FleetPayload, encode_fleet_payload, fleet_payload
 from pdf_planner.msgs.heading import decode_heading_command, encode_command_batch
 from pdf_planner.msgs.mixture import decode_mixture
 from pdf_planner.msgs.time import Stamped, encode_clock, stamp_fields_of, stamp_of
@@ -123,6 +123,9 @@ class SimulatorNode(Node):
         self.scenario = scenario
         self.deployment = Deployment.from_scenario(scenario)
         self.auv_count = self.deployment.count
+        self.auv_ids = np.arange(self.auv_count, dtype=np.uint32)
+        self.auv_ids.flags.writeable = False
+        """FleetState.auv_id of every step (the fleet in id order)."""
         wait_for_inputs = self.get_parameter('wait_for_inputs').value
         if self.deployment.needs_goal_pdf and not wait_for_inputs:
             raise ScenarioError('fleet.initial_positions: sampled needs the goal PDF, but '
@@ -185,8 +188,8 @@ class SimulatorNode(Node):
         self.hosted_planners: list[int] = []
         self.batch: list[tuple[int, tuple]] = []   # (auv_id, command_values) since the last batch
         self.batch_publisher = None
-        self.fleet_readers: list[Callable[[bytes], None]] = []
-        self.handed_step: bytes | None = None      # the open step, for this process's planners
+        self.fleet_readers: list[Callable[[FleetPayload], None]] = []
+        self.handed_step: FleetPayload | None = None    # the open step, for its planners
         self.handing_over = False
         self.resume_timer = self.create_timer(HAND_OVER_RESUME_S, self.resume_hand_over,
                                               clock=SteadyClock(clock_type=ClockType.STEADY_TIME))
@@ -218,7 +221,8 @@ class SimulatorNode(Node):
 
     def host(self, planners: Sequence[PlannerNode]) -> None:
         """Step these planners of this process (the AUVs of planner_ids) by direct hand-off:
-        each fleet state goes to their inputs' on_fleet (besides /fleet_state) and the commands
+        each fleet state's values go to their inputs' take_fleet_state (besides /fleet_state)
+        and the commands
         they give to take_hosted_commands, and on to the recorder in one HeadingCommandBatch a
         step."""
         ids = sorted(planner.auv_id for planner in planners)
@@ -227,7 +231,7 @@ class SimulatorNode(Node):
                                 f'given are of AUVs {ids}')
         for inputs in {id(planner.inputs): planner.inputs for planner in planners}.values():
             inputs.outbox.readers.append(self.take_hosted_commands)
-            self.fleet_readers.append(inputs.on_fleet)
+            self.fleet_readers.append(inputs.take_fleet_state)
         self.hosted_planners = ids
         self.batch_publisher = self.create_publisher(
             HeadingCommandBatch, topics.HEADING_COMMANDS, topics.STEPPED_PUBLISHER,
@@ -549,8 +553,8 @@ class SimulatorNode(Node):
         self.publish_due_s = None
         stamp = stamp_fields_of(self.time_s)
         self.send_clock(stamp)
-        payload = self.fleet_message(stamp)
-        self.send(self.fleet_publisher, topics.FLEET_STATE, payload)
+        state = self.fleet_state(stamp)
+        self.send(self.fleet_publisher, topics.FLEET_STATE, encode_fleet_payload(state))
         self.feed_out(gather=bool(self.fleet_readers))     # hand_over sends the rest
         if deadline_s is not None:
             allowed_s = deadline_s
@@ -560,7 +564,7 @@ class SimulatorNode(Node):
             allowed_s = self.step_deadline_s
         self.barrier.begin_step(self.step_index, deadline_s=time.monotonic() + allowed_s)
         if self.fleet_readers:
-            self.handed_step = payload
+            self.handed_step = state
             if not self.handing_over:
                 self.hand_over()
 
@@ -583,19 +587,20 @@ class SimulatorNode(Node):
                 if time.monotonic() > burst_end_s:
                     self.resume_timer.reset()
                     return
-                payload, self.handed_step = self.handed_step, None
+                state, self.handed_step = self.handed_step, None
                 for reader in self.fleet_readers:
-                    reader(payload)
+                    reader(state)
         finally:
             self.handing_over = False
             self.feed_out()
 
-    def fleet_message(self, stamp: Stamped) -> bytes:
-        """The FleetState payload of the current step."""
+    def fleet_state(self, stamp: Stamped) -> FleetPayload:
+        """The FleetState values of the current step (as this process's planners take them,
+        and encoded for /fleet_state and the feed)."""
         fleet = self.setup.dynamics
-        return encode_fleet_state(
+        return fleet_payload(
             stamp=stamp, step=self.step_index, obstacles_known=len(self.known_obstacles),
-            auv_ids=np.arange(self.setup.auv_count), positions_m=fleet.positions_m,
+            auv_ids=self.auv_ids, positions_m=fleet.positions_m,
             ground_velocity_mps=fleet.ground_velocity_mps,
             body_velocity_mps=fleet.body_velocity_mps, headings_rad=fleet.headings_rad,
             yaw_rate_radps=fleet.yaw_rate_radps, energy=fleet.energy, active=self.setup.active,
@@ -606,15 +611,15 @@ class SimulatorNode(Node):
         process have answered it (conclude_when_answered)."""
         stamp = stamp_fields_of(self.time_s)
         self.send_clock(stamp, always=True)
-        payload = self.fleet_message(stamp)
-        self.send(self.fleet_publisher, topics.FLEET_STATE, payload)
+        state = self.fleet_state(stamp)
+        self.send(self.fleet_publisher, topics.FLEET_STATE, encode_fleet_payload(state))
         self.feed_out()
         self.finished = True
         self.run_wall_end_s = time.monotonic()
         self.final_deadline_s = self.run_wall_end_s + self.step_deadline_s
         self.handed_step = None
         for reader in self.fleet_readers:   # they answer it, as planners of other processes do
-            reader(payload)
+            reader(state)
         self.conclude_when_answered()
 
     def conclude_when_answered(self) -> None:
