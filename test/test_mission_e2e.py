@@ -53,11 +53,12 @@ def planner_pid(scenario: Path, auv_id: int) -> int | None:
 
 
 class Mission(NamedTuple):
-    """The run's output directory and the simulated time of the progress line at which one
-    planner was killed."""
+    """The run's output directory, the simulated time of the progress line at which one
+    planner was killed, and what the runner printed."""
 
     out: Path
     killed_at_s: float
+    output: str
 
 
 @pytest.fixture(scope='module')
@@ -87,15 +88,19 @@ def mission(tmp_path_factory) -> Mission:
             killed_at_s = float(t_sim)
     assert runner.wait(timeout=300) == 0, ''.join(lines)
     assert killed_at_s is not None and killed_at_s < END_S - 200.0, ''.join(lines)
-    return Mission(out, killed_at_s)
+    return Mission(out, killed_at_s, ''.join(lines))
 
 
 def test_short_mission_end_to_end_with_a_planner_killed(mission):
-    out, killed_at_s = mission
+    out, killed_at_s, output = mission
     summary = json.loads((out / 'summary.json').read_text(encoding='utf-8'))
     assert summary['simulated_s'] == END_S
     assert summary['collision_count'] == 0, summary['collisions']
     assert summary['stale_planners_at_end'] == [KILLED_AUV]
+    unanswered = summary['unanswered_steps']     # the killed planner's steps, nobody else's
+    assert unanswered[KILLED_AUV] > 0 and sum(unanswered) == unanswered[KILLED_AUV]
+    assert (f'without their planner\'s answer (it missed step_deadline_s and went stale): '
+            f'AUV {KILLED_AUV} {unanswered[KILLED_AUV]}.') in output
     assert all(energy > 0.0 for energy in summary['energy_per_auv'])
     assert min(summary['min_auv_separation_m']) > 100.0
     for name in ['simulator', 'recorder', 'current_field', 'mixture_optimizer', 'planner_0']:

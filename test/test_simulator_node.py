@@ -198,6 +198,10 @@ def test_silent_planner_goes_stale_and_its_auv_keeps_its_command(tmp_path):
     assert sim.barrier.stale.tolist() == [False, True]
     assert list(planners.states[0].stale) == [False, False]
     assert list(planners.states[-1].stale) == [False, True]          # the planners are told
+    summary = json.loads((tmp_path / 'summary.json').read_text(encoding='utf-8'))
+    stale_from = next(state.step for state in planners.states if state.stale[1])
+    # every step from the one AUV 1 missed to the last was integrated on its last command
+    assert summary['unanswered_steps'] == [0, 30 - stale_from + 1]
     last = planners.states[-1]
     assert abs(math.remainder(math.atan2(last.ground_velocity_y[1], last.ground_velocity_x[1])
                               - math.pi / 2, 2 * math.pi)) < 0.2

@@ -502,6 +502,7 @@ class SimulatorNode(Node):
     def advance(self) -> None:
         """Integrate one step with the commands gathered, sense, detect collisions, go on."""
         self.publish_batch(stamp_fields_of(self.time_s))
+        self.barrier.integrated(self.setup.active)
         step_result = self.setup.integrate(
             course_cmd_rad=self.barrier.course_rad, speed_cmd_mps=self.barrier.speed_mps,
             time_s=self.time_s, dt_s=self.step_s)
@@ -653,7 +654,8 @@ class SimulatorNode(Node):
         end_s = self.run_wall_end_s if self.finished else time.monotonic()
         wall_s = end_s - self.run_wall_start_s if self.started else 0.0
         summary = self.statistics.summary(setup=self.setup, simulated_s=self.time_s,
-                                          wall_s=wall_s, stale=self.barrier.stale)
+                                          wall_s=wall_s, stale=self.barrier.stale,
+                                          unanswered_steps=self.barrier.unanswered_steps)
         summary['completed'] = completed
         if self.summary_path:
             write_json_atomically(Path(self.summary_path), summary)

@@ -68,6 +68,19 @@ def planner_ids(ids: list[int]) -> dict[str, object]:
     return {'planner_ids': ids} if ids else {}
 
 
+def report_unanswered_steps(unanswered_steps: list[int]) -> None:
+    """Warn if any step was integrated without a planner's answer (summary.json's
+    unanswered_steps): its AUV kept its last command, so this run's trajectories depend on the
+    machine's timing, and another run of the same scenario may differ."""
+    late = {auv: count for auv, count in enumerate(unanswered_steps) if count}
+    if late:
+        counts = ', '.join(f'AUV {auv} {count}' for auv, count in late.items())
+        print(f'[mission] WARNING: steps integrated without their planner\'s answer (it '
+              f'missed step_deadline_s and went stale): {counts}. Those AUVs kept their last '
+              'command, so this run is not the scenario\'s reproducible one', file=sys.stderr,
+              flush=True)
+
+
 def step_feed_name() -> str:
     """The name of this run's step feed from the simulator to the recorder (unique on the
     machine while the runner lives: pdf_planner.bag.feed)."""
@@ -236,6 +249,7 @@ def run(arguments: argparse.Namespace) -> int:
     write_json_atomically(summary_path, summary)
     if failure:
         return 1
+    report_unanswered_steps(summary.get('unanswered_steps', []))
     outcome = 'done' if summary.get('completed') else 'stopped early'
     print(f'[mission] {outcome} in {wall_s:.1f} s wall: real-time factor '
           f'{summary["real_time_factor"]:.0f}, {summary["collision_count"]} collisions, '

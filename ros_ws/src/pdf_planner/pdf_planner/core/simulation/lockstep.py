@@ -43,6 +43,10 @@ class LockstepBarrier:
         self.speed_mps = np.full(auv_count, float(speed_mps))
         self.stale = np.zeros(auv_count, dtype=bool)
         self.answered = np.zeros(auv_count, dtype=bool)
+        self.unanswered_steps = np.zeros(auv_count, dtype=np.int64)
+        """Steps integrated, per AUV, on its last command because its planner was stale: each
+        makes the trajectories depend on the machine's timing, not on the scenario alone."""
+        self._any_stale = False         # whether stale has any True (checked at every step)
         self.step = -1
         self.deadline_s = math.inf
         self._accepted = 0              # commands accepted for the open step
@@ -75,8 +79,7 @@ class LockstepBarrier:
         if not (math.isfinite(course_rad) and math.isfinite(speed_mps)) or speed_mps < 0.0:
             return Answer(False, f'auv {auv_id}: invalid command ({course_rad}, {speed_mps})')
         if step == self.step - 1 and self.stale[auv_id]:
-            self.stale[auv_id] = False
-            self._live = None
+            self._back(auv_id)
             return Answer(False, f'auv {auv_id}: planner back after being stale (answered step '
                                  f'{step}, waited for from open step {self.step})', rejoined=True)
         if step != self.step:
@@ -89,10 +92,21 @@ class LockstepBarrier:
         self.course_rad[auv_id] = course_rad
         self.speed_mps[auv_id] = speed_mps
         if self.stale[auv_id]:
-            self.stale[auv_id] = False
-            self._live = None
+            self._back(auv_id)
             return Answer(True, f'auv {auv_id}: planner back after being stale')
         return ACCEPTED
+
+    def _back(self, auv_id: int) -> None:
+        """A stale planner is live again."""
+        self.stale[auv_id] = False
+        self._live = None
+        self._any_stale = bool(self.stale.any())
+
+    def integrated(self, active: np.ndarray) -> None:
+        """The open step was integrated: count it in unanswered_steps for every active AUV
+        whose planner did not answer it (a stale one's)."""
+        if self._any_stale:
+            self.unanswered_steps += np.asarray(active, dtype=bool) & ~self.answered
 
     def complete(self, active: np.ndarray) -> bool:
         """True once every active AUV with a live planner has answered the open step (active
@@ -115,6 +129,7 @@ class LockstepBarrier:
         late = np.asarray(active, dtype=bool) & ~self.stale & ~self.answered
         self.stale |= late
         self._live = None
+        self._any_stale = bool(self.stale.any())
         return [int(index) for index in np.flatnonzero(late)]
 
 

@@ -131,7 +131,7 @@ class MissionStatistics:
                                 'other_id': event.other, 'distance_m': event.distance_m})
 
     def summary(self, *, setup: MissionSetup, simulated_s: float, wall_s: float,
-                stale: np.ndarray) -> dict[str, object]:
+                stale: np.ndarray, unanswered_steps: np.ndarray) -> dict[str, object]:
         """The JSON-ready summary of the run."""
         energy = setup.dynamics.energy
         elapsed_s = simulated_s - setup.start_s
@@ -148,6 +148,7 @@ class MissionStatistics:
             'collision_count': len(self.collisions),
             'collisions': self.collisions,
             'stale_planners_at_end': [int(index) for index in np.flatnonzero(stale)],
+            'unanswered_steps': [int(count) for count in unanswered_steps],
             'active_at_end': [bool(value) for value in setup.active],
             'current_data_source': setup.ocean.data_source(),
         }
