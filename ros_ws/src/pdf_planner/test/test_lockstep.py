@@ -126,3 +126,37 @@ def test_the_open_steps_deadline_moves_and_no_other_steps():
     assert not lock.set_deadline(5, 14.0)
     assert lock.expire(15.0, active) == []                        # AUV 0 is waited for still
     assert lock.expire(20.5, active) == [0]
+
+
+def answer_each(lock: LockstepBarrier, step: int, auv_ids: list[int]) -> None:
+    for auv_id in auv_ids:
+        assert lock.record(auv_id=auv_id, step=step, course_rad=0.5, speed_mps=2.0).accepted
+
+
+def test_the_steps_integrated_on_a_stale_planners_last_command_are_counted_for_its_auv():
+    lock = barrier()
+    all_active = np.ones(3, dtype=bool)
+    lock.begin_step(0, deadline_s=10.0)
+    answer_each(lock, 0, [0, 1, 2])
+    assert lock.complete(all_active)
+    lock.integrated(all_active)
+    assert lock.unanswered_steps.tolist() == [0, 0, 0]
+
+    lock.begin_step(1, deadline_s=10.0)
+    answer_each(lock, 1, [0, 1])
+    assert not lock.complete(all_active)
+    assert lock.expire(11.0, all_active) == [2]
+    assert lock.complete(all_active)
+    lock.integrated(all_active)
+
+    auv_1_stopped = np.array([True, False, True])   # an inactive AUV does not move: no count
+    lock.begin_step(2, deadline_s=20.0)
+    answer_each(lock, 2, [0])
+    assert lock.complete(auv_1_stopped)
+    lock.integrated(auv_1_stopped)
+
+    lock.begin_step(3, deadline_s=30.0)
+    answer_each(lock, 3, [0, 2])                    # AUV 2's planner is back
+    assert not lock.stale.any()
+    lock.integrated(auv_1_stopped)
+    assert lock.unanswered_steps.tolist() == [0, 0, 2]

@@ -319,3 +319,19 @@ def test_bad_fleet_inputs_are_refused():
     with pytest.raises(ValueError, match=r'dt_s: must be finite and > 0'):
         fleet_of(1).step(course_cmd_rad=np.zeros(1), speed_cmd_mps=np.ones(1),
                          current_mps=np.zeros((1, 2)), dt_s=0.0, active=np.ones(1, bool))
+
+
+def test_the_state_fields_of_a_step_are_the_properties_by_column_and_new_arrays():
+    fleet = fleet_of(3, headings=[0.0, 3.0, -3.1])
+    fly(fleet, seconds=20, course=[1.0, -2.0, 3.1], current=(0.2, -0.1))
+    fields = fleet.state_fields()
+    expected = [*fleet.positions_m.T, *fleet.ground_velocity_mps.T, *fleet.body_velocity_mps.T,
+                fleet.headings_rad, fleet.yaw_rate_radps, fleet.energy]
+    assert len(fields) == len(expected) == 9
+    for field, values in zip(fields, expected):
+        assert field.flags.c_contiguous      # as the compiled fleet split takes it
+        np.testing.assert_array_equal(field, values)
+    before = [field.copy() for field in fields]
+    fly(fleet, seconds=1, course=0.0, current=(0.2, -0.1))
+    for field, values in zip(fields, before):
+        np.testing.assert_array_equal(field, values)    # kept: the next step changes none

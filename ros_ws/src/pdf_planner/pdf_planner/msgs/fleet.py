@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from collections import namedtuple
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -52,23 +53,17 @@ def encode_fleet_state(*, stamp: Time | Stamp, step: int, obstacles_known: int,
 
 
 def fleet_payload(*, stamp: Time | Stamp, step: int, obstacles_known: int,
-                  auv_ids: np.ndarray, positions_m: np.ndarray,
-                  ground_velocity_mps: np.ndarray, body_velocity_mps: np.ndarray,
-                  headings_rad: np.ndarray, yaw_rate_radps: np.ndarray, energy: np.ndarray,
-                  active: np.ndarray, stale: np.ndarray) -> FleetPayload:
-    """A FleetState's values as decode_fleet_state reads them from its payload, taken from the
-    fleet's arrays (encode_fleet_state's arguments) and copied, since the fleet's own change with
+                  auv_ids: np.ndarray, fields: Sequence[np.ndarray], active: np.ndarray,
+                  stale: np.ndarray) -> FleetPayload:
+    """A FleetState's values as decode_fleet_state reads them from its payload, without one:
+    fields are the arrays of FLOAT_FIELDS in order, new ones that the values keep
+    (FleetDynamics.state_fields); active and stale are copied, since the fleet's change with
     the next step while a planner may keep a step queued; auv_ids as given (the simulator's
-    never change). The planners of the simulator's process take a step so, without a payload
-    to decode; encode_fleet_payload writes the payload of the same values."""
-    positions, ground, body = (np.array(values.T, dtype=np.float64)
-                               for values in (positions_m, ground_velocity_mps, body_velocity_mps))
-    return FleetPayload(
-        stamp.sec, stamp.nanosec, int(step), int(obstacles_known), auv_ids, positions[0],
-        positions[1], ground[0], ground[1], body[0], body[1],
-        np.array(headings_rad, dtype=np.float64), np.array(yaw_rate_radps, dtype=np.float64),
-        np.array(energy, dtype=np.float64), np.array(active, dtype=np.bool_),
-        np.array(stale, dtype=np.bool_))
+    never change). The planners of the simulator's process take a step so, with no payload to
+    decode; encode_fleet_payload writes the payload of the same values."""
+    return FleetPayload(stamp.sec, stamp.nanosec, int(step), int(obstacles_known), auv_ids,
+                        *fields, np.array(active, dtype=np.bool_),
+                        np.array(stale, dtype=np.bool_))
 
 
 def encode_fleet_payload(values: FleetPayload) -> bytes:

@@ -598,14 +598,10 @@ class SimulatorNode(Node):
     def fleet_state(self, stamp: Stamped) -> FleetPayload:
         """The FleetState values of the current step (as this process's planners take them,
         and encoded for /fleet_state and the feed)."""
-        fleet = self.setup.dynamics
         return fleet_payload(
             stamp=stamp, step=self.step_index, obstacles_known=len(self.known_obstacles),
-            auv_ids=self.auv_ids, positions_m=fleet.positions_m,
-            ground_velocity_mps=fleet.ground_velocity_mps,
-            body_velocity_mps=fleet.body_velocity_mps, headings_rad=fleet.headings_rad,
-            yaw_rate_radps=fleet.yaw_rate_radps, energy=fleet.energy, active=self.setup.active,
-            stale=self.barrier.stale)
+            auv_ids=self.auv_ids, fields=self.setup.dynamics.state_fields(),
+            active=self.setup.active, stale=self.barrier.stale)
 
     def finish(self) -> None:
         """Publish the final state and stop stepping; conclude once the planners of this

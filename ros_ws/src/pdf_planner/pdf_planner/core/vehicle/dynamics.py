@@ -289,6 +289,17 @@ class FleetDynamics:
         velocity = (self._nu[0] + 1j * self._nu[1]) * np.exp(1j * self._heading) + self._current
         return velocity.view(np.float64).reshape(-1, 2)
 
+    def state_fields(self) -> tuple[np.ndarray, ...]:
+        """(x, y, ground velocity x and y, surge, sway, heading, yaw rate, energy), each a new
+        (n,) array: the columns of positions_m, ground_velocity_mps and body_velocity_mps, then
+        headings_rad, yaw_rate_radps and energy, as FleetState lists them, in one call (the
+        simulator's every step) rather than six that copy and are copied again."""
+        nu = self._nu.copy()
+        ground = (nu[0] + 1j * nu[1]) * np.exp(1j * self._heading) + self._current
+        return (self._position.real.copy(), self._position.imag.copy(), ground.real.copy(),
+                ground.imag.copy(), nu[0], nu[1], wrap_angle(self._heading), nu[2],
+                self._energy.copy())
+
     @property
     def thrust_n(self) -> np.ndarray:
         """(n,) propeller thrust of the last sub-step [N]."""
