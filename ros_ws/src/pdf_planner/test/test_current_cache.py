@@ -34,8 +34,12 @@ def test_window_interpolates_a_linear_field_exactly_and_covers_the_reach():
         assert window.covers(where, when)
         np.testing.assert_allclose(window.at(where, when), linear_field(*where, when),
                                    rtol=1e-9, atol=1e-12)
+        assert window.at_if_covered(*where.tolist(), when) == window.at(where, when)
     assert not window.covers(point, 1900.0)
-    assert not window.covers(point + [REACH_MARGIN * 2.0 * 600.0 + 10.0, 0.0], 1500.0)
+    assert window.at_if_covered(*point.tolist(), 1900.0) is None
+    outside = point + [REACH_MARGIN * 2.0 * 600.0 + 10.0, 0.0]
+    assert not window.covers(outside, 1500.0)
+    assert window.at_if_covered(*outside.tolist(), 1500.0) is None
 
 
 def test_window_is_clipped_to_the_roi_and_answers_are_checked():

@@ -62,14 +62,24 @@ class CurrentWindow:
 
     def covers(self, point: np.ndarray, time_s: float) -> bool:
         """True if (point, time_s) lies in the grid's box (tolerance 1 m, 1 ms)."""
-        t_low, t_high, x_low, x_high, y_low, y_high = self._box
         x, y = point.tolist()
+        return self._inside(x, y, time_s)
+
+    def _inside(self, x: float, y: float, time_s: float) -> bool:
+        t_low, t_high, x_low, x_high, y_low, y_high = self._box
         return t_low <= time_s <= t_high and x_low <= x <= x_high and y_low <= y <= y_high
 
     def at(self, point: np.ndarray, time_s: float) -> tuple[float, float]:
         """The current (u, v) [m/s] at point and time_s, clamped to the grid's box (a tuple:
         every planner asks each step, and the potential reads the two floats)."""
         x, y = point.tolist()
+        return _trilinear(*self._grids, float(time_s), y, x)
+
+    def at_if_covered(self, x: float, y: float, time_s: float) -> tuple[float, float] | None:
+        """at((x, y), time_s) where covers says the point lies in the box, else None: the
+        planner's one call a step, on the point's floats."""
+        if not self._inside(x, y, time_s):
+            return None
         return _trilinear(*self._grids, float(time_s), y, x)
 
 
@@ -191,10 +201,13 @@ class CurrentWindowClient:
         """v(point, time_s) [m/s] from the windows held, None (the window asked for) to wait."""
         index = window_index(time_s, start_s=self.start_s, horizon_s=self.settings.horizon_s)
         window = self.windows.get(index)
-        if window is not None and window.covers(point, time_s):
-            if time_s >= self.start_s + (index + 0.5) * self.settings.horizon_s:
-                self.prefetch(index + 1, point, time_s)
-            return window.at(point, time_s)
+        if window is not None:
+            x, y = point.tolist()
+            current = window.at_if_covered(x, y, time_s)
+            if current is not None:
+                if time_s >= self.start_s + (index + 0.5) * self.settings.horizon_s:
+                    self.prefetch(index + 1, point, time_s)
+                return current
         if index in self.requested and (window is None or index in self.in_flight):
             return None
         self.windows.pop(index, None)

@@ -112,9 +112,12 @@ class LockstepBarrier:
         """True once every active AUV with a live planner has answered the open step (active
         is the same within a step).
 
-        Checked by count first: with fewer commands accepted than planners waited for, the
-        step cannot be complete, and the arrays need not be looked at for each command.
+        Checked by count first: with every AUV's command accepted (the common case) it is
+        complete, and with fewer than planners waited for it cannot be; only in between are the
+        arrays looked at.
         """
+        if self._accepted == self.auv_count:
+            return True
         if self._live is None:
             self._waited = np.asarray(active, dtype=bool) & ~self.stale
             self._live = int(np.count_nonzero(self._waited))
