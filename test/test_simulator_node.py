@@ -85,7 +85,9 @@ def test_every_step_is_published_and_energy_matches_eq_3(tmp_path):
             assert spin_until(executor, lambda: planners.clock_s[-1:] == [120.0], 10.0)
     steps = [state.step for state in planners.states]
     assert steps == list(range(121))
-    assert planners.clock_s[-121:] == [float(step) for step in range(121)]   # no feed: each
+    told = [time_s for index, time_s in enumerate(planners.clock_s)     # a step waited at
+            if not index or time_s != planners.clock_s[index - 1]]       # may repeat its own
+    assert told[-121:] == [float(step) for step in range(121)]          # no feed: each step's
     for state in planners.states:
         assert list(state.auv_id) == [0, 1, 2]
         assert state.stamp.sec == state.step
@@ -184,6 +186,26 @@ def test_with_a_step_feed_dds_has_a_thinned_clock_that_still_shows_a_step_waited
     assert 30.0 in planners.clock_s                 # published while the step waited
     assert len(planners.clock_s) < 20               # 42 clocks in about 0.6 s of wall time
     assert planners.clock_s == sorted(planners.clock_s)
+
+
+def test_a_clock_reader_that_missed_a_steps_clock_gets_it_while_the_lockstep_waits(tmp_path):
+    """/clock is volatile: a reader matched after a step's /clock went out (a mixture optimizer
+    discovered late) still learns that time while the lockstep waits there, as the optimizer
+    must to publish the snapshot the step may wait for."""
+    scenario = small_scenario(tmp_path, auv_count=2, end_s=40.0)
+    with ros_context() as context:
+        planners = FakePlanners(context=context, courses=[0.0, 1.0])
+        planners.silent_at_step = 10        # the lockstep waits there until its deadline
+        sim = simulator(context, scenario, tmp_path / 'summary.json', step_deadline_s=5.0)
+        late = Node('late_clock_reader', context=context)
+        heard: list[int] = []
+        with spinning(context, planners, sim, late) as executor:
+            assert spin_until(executor, lambda: 10.0 in planners.clock_s, timeout_s=30.0)
+            late.create_subscription(Clock, topics.CLOCK,
+                                     lambda msg: heard.append(msg.clock.sec),
+                                     topics.CLOCK_PUBLISHER)
+            assert spin_until(executor, lambda: 10 in heard, timeout_s=3.0), heard
+            assert sim.step_index == 10 and not sim.barrier.stale.any()    # still waiting
 
 
 def test_silent_planner_goes_stale_and_its_auv_keeps_its_command(tmp_path):

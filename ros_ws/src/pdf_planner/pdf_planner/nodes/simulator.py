@@ -60,6 +60,14 @@ CLOCK_WALL_PERIOD_S = 0.01
 bag. A /clock at every step cost the stepping a DDS write to another process and woke the
 mixture optimizer's process each time (docs/performance.md)."""
 
+CLOCK_REPEAT_S = 0.1
+"""[s] Wall time after which the /clock of a step the lockstep waits at goes out over DDS
+again. /clock is volatile: a reader matched after that step's /clock went out (a mixture
+optimizer whose subscription the simulator's publisher discovered late) learns nothing of the
+time until the next step, and the step may wait for that very reader's answer (the goal-PDF
+snapshot the optimizer publishes a period ahead): seen once as a 120 s wait until the deadline,
+every planner then stale for a step and the run no longer the scenario's."""
+
 FEED_BATCH_BYTES = 16384
 """Bytes of step-feed frames gathered while the steps are handed to this process's planners
 before they go to the recorder in one send (about 6 steps of the paper's fleet): a send a step
@@ -271,11 +279,16 @@ class SimulatorNode(Node):
             self.feed.add(topics.CLOCK, payload)
 
     def catch_up_clock(self, now_s: float) -> None:
-        """Publish the current time over DDS if its /clock was held back (send_clock) and
-        clock_wall_period_s has passed: a step the planners are slow to answer, or that waits
-        for its goal PDF, is never hidden from the nodes on simulated time."""
-        if (self.clock_out_s != self.time_s
-                and now_s - self.clock_out_wall_s >= self.clock_wall_period_s):
+        """While the lockstep waits at a step, publish its time over DDS: once clock_wall_period_s
+        has passed if its /clock was held back (send_clock), and again every CLOCK_REPEAT_S
+        (at least clock_wall_period_s) after the last. A step the planners are slow to answer,
+        or that waits for its goal PDF, is never hidden from the nodes on simulated time, not
+        even from one that missed its /clock."""
+        if self.clock_out_s != self.time_s:
+            due_s = self.clock_wall_period_s
+        else:
+            due_s = max(CLOCK_REPEAT_S, self.clock_wall_period_s)
+        if now_s - self.clock_out_wall_s >= due_s:
             self.publish_clock(encode_clock(stamp_fields_of(self.time_s)), now_s)
 
     def publish_clock(self, payload: bytes, now_s: float) -> None:
@@ -436,7 +449,7 @@ class SimulatorNode(Node):
                     'its AUV keeps its last command')
             if self.barrier.complete(self.setup.active):
                 self.advance()
-            elif self.feed is not None:
+            else:
                 self.catch_up_clock(now_s)
         if now_s - self.last_progress_s >= self.progress_period_s:
             self.last_progress_s = now_s
