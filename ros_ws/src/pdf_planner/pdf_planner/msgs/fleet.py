@@ -43,13 +43,13 @@ def encode_fleet_state(*, stamp: Time | Stamp, step: int, obstacles_known: int,
                        headings_rad: np.ndarray,
                        yaw_rate_radps: np.ndarray, energy: np.ndarray, active: np.ndarray,
                        stale: np.ndarray) -> bytes:
-    """The CDR payload of a FleetState from (N,) and (N, 2) arrays of the fleet's state, for
-    Publisher.publish (on the simulator's critical path: no rclpy message object)."""
-    return LAYOUT.encode((
-        stamp.sec, stamp.nanosec, int(step), int(obstacles_known), auv_ids, positions_m[:, 0],
-        positions_m[:, 1], ground_velocity_mps[:, 0], ground_velocity_mps[:, 1],
-        body_velocity_mps[:, 0], body_velocity_mps[:, 1], headings_rad, yaw_rate_radps, energy,
-        active, stale))
+    """The CDR payload of a FleetState from (N,) and (N, 2) arrays of the fleet's state (no
+    rclpy message object): fleet_payload's values, encoded."""
+    return encode_fleet_payload(fleet_payload(
+        stamp=stamp, step=step, obstacles_known=obstacles_known, auv_ids=auv_ids,
+        fields=(*np.transpose(positions_m), *np.transpose(ground_velocity_mps),
+                *np.transpose(body_velocity_mps), headings_rad, yaw_rate_radps, energy),
+        active=active, stale=stale))
 
 
 def fleet_payload(*, stamp: Time | Stamp, step: int, obstacles_known: int,

@@ -393,7 +393,7 @@ class PlannerNode(Node):
         starts over.
         """
         restart = self.restarted(msg)
-        if (view.refused or view.own_row < 0) and not self.usable(msg, view):
+        if not self.usable(msg, view):
             return
         if msg.step <= self.last_step and not restart:
             self.reject(f'step {msg.step}: repeated or out of order (last step {self.last_step})')

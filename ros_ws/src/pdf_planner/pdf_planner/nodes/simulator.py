@@ -230,9 +230,8 @@ class SimulatorNode(Node):
     def host(self, planners: Sequence[PlannerNode]) -> None:
         """Step these planners of this process (the AUVs of planner_ids) by direct hand-off:
         each fleet state's values go to their inputs' take_fleet_state (besides /fleet_state)
-        and the commands
-        they give to take_hosted_commands, and on to the recorder in one HeadingCommandBatch a
-        step."""
+        and the commands they give to take_hosted_commands, and on to the recorder in one
+        HeadingCommandBatch a step."""
         ids = sorted(planner.auv_id for planner in planners)
         if ids != sorted(self.hosted_ids):
             raise ScenarioError(f'planner_ids: {sorted(self.hosted_ids)}, but the planners '
