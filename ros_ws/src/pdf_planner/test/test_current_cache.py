@@ -134,3 +134,20 @@ def test_a_silent_service_is_replaced_by_the_last_window_after_the_timeout_then_
     assert 'current service silent for 5.5 s: planning on the cached window 0' in message
     assert windows.fallback(point, 701.0)[1] is None    # the outage is said once
     assert 'current service back: window 1' in answer(windows, service.sent[-1])
+
+
+def test_a_step_served_from_a_window_ends_the_wait_so_the_next_wait_counts_afresh():
+    service, clock = FakeService(), [0.0]
+    windows = client(service, clock)
+    point = np.array([30000.0, 40000.0])
+    windows.current_at(point, 10.0)
+    answer(windows, service.sent[0])
+    assert windows.current_at(point, 700.0) is None          # window 1: asked for, no answer
+    clock[0] = 4.0
+    assert windows.fallback(point, 700.0) == (None, None)    # waiting since 4.0 s
+    assert windows.current_at(point, 12.0) is not None       # a step served: the wait is over
+    clock[0] = 9.5                                            # 5.5 s after the first wait began
+    assert windows.fallback(point, 700.0) == (None, None)    # a new wait, since 9.5 s
+    clock[0] = 15.0
+    current, message = windows.fallback(point, 700.0)
+    assert current is not None and 'silent for 5.5 s' in message

@@ -65,3 +65,20 @@ def test_obstacles_asked_again_for_a_step_are_the_same_until_one_is_taken():
     memory.map_held(2)
     again = memory.at(2, 30.0)
     assert again is not first and [polygon[0, 0] for polygon in again] == [0.0, 9000.0]
+
+
+def test_the_same_obstacles_at_later_steps_come_as_the_same_list_and_a_change_as_a_new_one():
+    memory = ObstacleMemory()
+    memory.add(0, sensed_s=10.0, vertices=SQUARE)
+    memory.add(1, sensed_s=50.0, vertices=SQUARE + 5000.0)
+    memory.map_held(2)
+    at_20 = memory.at(2, 20.0)
+    assert len(at_20) == 1
+    assert memory.at(2, 30.0) is at_20                  # a later step, still obstacle 0 alone
+    at_60 = memory.at(2, 60.0)                          # obstacle 1 sensed by then: a change
+    assert at_60 is not at_20 and len(at_60) == 2
+    assert memory.at(2, 90.0) is at_60                  # all of them, at any later time
+    assert memory.at(2, 20.0) == at_20 and memory.at(2, 20.0) is not at_60   # an earlier step
+    memory.add(1, sensed_s=50.0, vertices=SQUARE + 6000.0)  # taken again: another list
+    replaced = memory.at(2, 90.0)
+    assert replaced is not at_60 and replaced[1][0, 0] == 6000.0

@@ -60,6 +60,11 @@ INPUT_WAIT_LOG_PERIOD_S = 5.0
 """Wall seconds between a planner's lines about the same wait."""
 
 
+def no_current(point: np.ndarray, time_s: float) -> tuple[float, float]:
+    """The current of a planner that does not use it: zero."""
+    return (0.0, 0.0)
+
+
 class GraphLook:
     """A graph query's answer, asked again only once period_s of clock() has passed since the
     last time (GRAPH_LOOK_PERIOD_S)."""
@@ -314,15 +319,20 @@ class PlannerNode(Node):
         self.baseline = BaselineSettings.from_scenario(self.scenario)
         self.steering = baseline_of(self.baseline, self.scenario.roi,
                                     speed_max_mps=self.planner.params.speed_mps)
-        self.needs_current = (self.steering is None
-                              and self.planner.params.energy_weight > 0.0)
         self.pending: deque[tuple[FleetPayload, float, FleetView]] = deque()
-        self.obstacle_key: tuple[int, int, int] | None = None
+        self.obstacles_set: list[np.ndarray] | None = None
+        """The obstacles list the planner (and a baseline's steering) was last given."""
         self.current = CurrentWindowClient(
             self.planner.current, start_s=self.scenario.time.start_s,
             end_s=self.scenario.time.end_s, speed_mps=self.planner.params.speed_mps,
             roi=self.scenario.roi, send=self.send, current_timeout_s=CURRENT_TIMEOUT_S,
             request_timeout_s=REQUEST_TIMEOUT_S, clock=time.monotonic)
+        self.needs_current = (self.steering is None
+                              and self.planner.params.energy_weight > 0.0)
+        self.current_at: Callable[[np.ndarray, float], tuple[float, float] | None] = (
+            self.current.current_at if self.needs_current else no_current)
+        """v(point, time_s) from the current windows, None (asked for) to wait; zero for a
+        planner that does not use the current (a baseline, or w_E = 0)."""
         self.out_of_mission = False
         self.input_wait: tuple[int, float, float] | None = None
         """(step, wall time it began waiting, wall time its next line is due)."""
@@ -423,7 +433,7 @@ class PlannerNode(Node):
         self.inputs.start_over()
         self.planner = AuvPlanner.from_scenario(self.scenario, auv_id=self.auv_id,
                                                 goals=self.inputs.goals, **self.weight_overrides)
-        self.obstacle_key = None
+        self.obstacles_set = None
         self.steering = baseline_of(self.baseline, self.scenario.roi,
                                     speed_max_mps=self.planner.params.speed_mps)
         self.out_of_mission = False
@@ -443,13 +453,6 @@ class PlannerNode(Node):
             self.reject(f'step {msg.step}: no valid state of AUV {self.auv_id}, no answer')
             return False
         return True
-
-    def current_at(self, point: np.ndarray, time_s: float) -> tuple[float, float] | None:
-        """v(point, time_s) from the current windows, None (asked for) to wait; zero if the
-        planner does not use the current."""
-        if not self.needs_current:
-            return (0.0, 0.0)
-        return self.current.current_at(point, time_s)
 
     def send(self, plan: WindowRequest) -> bool:
         """Call the service for one window now; False (retried) if it is not up."""
@@ -518,8 +521,6 @@ class PlannerNode(Node):
                 self.get_logger().error(outage)
             if current is None:
                 return None
-        else:
-            self.current.served()
         return mixture, obstacles, current
 
     def report_input_wait(self, msg: FleetPayload, pdf_missing: bool,
@@ -574,12 +575,11 @@ class PlannerNode(Node):
         field = self.planner.field
         if field.mixture is not mixture:
             field.set_mixture(mixture)
-        key = (id(self.inputs.obstacles), self.inputs.obstacles.version, len(obstacles))
-        if key != self.obstacle_key:
+        if obstacles is not self.obstacles_set:     # ObstacleMemory.at: a new list, a change
             self.planner.set_obstacles(obstacles)
             if self.steering is not None:
                 self.steering.set_obstacles(obstacles)
-            self.obstacle_key = key
+            self.obstacles_set = obstacles
         if self.steering is not None:
             self.answer_baseline(msg, view, mixture)
             return

@@ -198,13 +198,15 @@ class CurrentWindowClient:
                            speed_mps=self.speed_mps, roi=self.roi)
 
     def current_at(self, point: np.ndarray, time_s: float) -> tuple[float, float] | None:
-        """v(point, time_s) [m/s] from the windows held, None (the window asked for) to wait."""
+        """v(point, time_s) [m/s] from the windows held (a step served so no longer waits:
+        fallback's wait ends), None (the window asked for) to wait."""
         index = window_index(time_s, start_s=self.start_s, horizon_s=self.settings.horizon_s)
         window = self.windows.get(index)
         if window is not None:
             x, y = point.tolist()
             current = window.at_if_covered(x, y, time_s)
             if current is not None:
+                self.wait_since_s = None
                 if time_s >= self.start_s + (index + 0.5) * self.settings.horizon_s:
                     self.prefetch(index + 1, point, time_s)
                 return current
@@ -260,10 +262,6 @@ class CurrentWindowClient:
     def refused(self, plan: WindowRequest) -> None:
         """The service answered plan with a refusal: ask again at the next retry."""
         self.in_flight.pop(plan.index, None)
-
-    def served(self) -> None:
-        """A step got its current from a window: it no longer waits."""
-        self.wait_since_s = None
 
     def fallback(self, point: np.ndarray,
                  time_s: float) -> tuple[tuple[float, float] | None, str | None]:

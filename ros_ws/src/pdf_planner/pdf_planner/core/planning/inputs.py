@@ -73,13 +73,20 @@ class ObstacleMemory:
         """The obstacles sensed by time_s in id order, None to wait: a step that knows of more
         obstacles than a map has brought so far.
 
-        The last answer is kept: the planners of a process ask for the same step in turn.
+        The same obstacles come as the same list, a change as a new one: a planner gives its
+        potential the obstacles again only when the list is another. With no obstacle taken
+        since the last answer, as many obstacles are the same ones (those sensed by a time are
+        among those sensed by any later time), and all of them are all at any later time.
         """
         if self.entries < known:
             return None
-        if self._last is not None and self._last[:2] == (self.version, time_s):
-            return self._last[2]
+        last = self._last
+        if last is not None and last[0] == self.version and (
+                time_s == last[1] or (time_s > last[1] and len(last[2]) == len(self.polygons))):
+            return last[2]
         sensed = [vertices for _, (sensed_s, vertices) in sorted(self.polygons.items())
                   if sensed_s <= time_s + 1e-9]
+        if last is not None and last[0] == self.version and len(sensed) == len(last[2]):
+            sensed = last[2]
         self._last = (self.version, time_s, sensed)
         return sensed
