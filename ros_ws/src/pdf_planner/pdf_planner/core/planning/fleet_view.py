@@ -72,10 +72,10 @@ def split_fleet_for(ids: np.ndarray, xs: np.ndarray, ys: np.ndarray, active: np.
     by_id.flags.writeable = steered.flags.writeable = False
     by_id, steered = list(by_id), list(steered)         # one object per slot, shared
     slots = private.tolist()
-    return list(map(FleetView, repeat(refusals, planners), repeat(refused, planners),
-                    own_rows.tolist(), _leading(peers, peer_counts),
-                    _leading(before, before_counts), [by_id[slot] for slot in slots],
-                    [steered[slot] for slot in slots]))
+    return list(map(tuple.__new__, repeat(FleetView), zip(   # a view without a Python call
+        repeat(refusals, planners), repeat(refused, planners), own_rows.tolist(),
+        _leading(peers, peer_counts), _leading(before, before_counts),
+        [by_id[slot] for slot in slots], [steered[slot] for slot in slots])))
 
 
 def _previous_sources(previous_by_id: Sequence[np.ndarray | None], planners: int,
