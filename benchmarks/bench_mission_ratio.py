@@ -1,11 +1,14 @@
 """The paper mission through the mission runner beside its in-process floor, in alternation.
 
-Each round runs the floor (benchmarks/bench_mission_floor.py: the same closed loop, core modules
-called in one process) and then the mission through the runner, recorded, for each process
-layout asked for (--planners-per-process values). Prints per round and layout: the floor's
-closed loop, the mission's stepping (summary.json wall_s), its start-up (until the first step)
-and shutdown, the whole command, and stepping / floor; then the energy (eq. 3) and when each
-node process logged first and each start-up milestone came. The first mission of a fresh cache
+Each round runs the mission through the runner, recorded, for each process layout asked for
+(--planners-per-process values), and the floor (benchmarks/bench_mission_floor.py: the same
+closed loop, core modules called in one process) before the first mission and after each: every
+mission lies between two floors, and its stepping is set against their mean, so that the
+machine's drift over a round (its speed here changes by up to 1.4x between runs) cancels as far
+as it is steady. Prints per round and layout: the floors' closed loops before and after, the
+mission's stepping (summary.json wall_s), its start-up (until the first step) and shutdown, the
+whole command, and stepping / floor; then the energy (eq. 3) and when each node process logged
+first and each start-up milestone came. The first mission of a fresh cache
 (--cold) trains the current model and optimizes the weights: its start-up is printed apart.
 Usage: python benchmarks/bench_mission_ratio.py [--hours H] [--rounds 2]
        [--layouts simulator 1] [--cold]
@@ -107,24 +110,30 @@ def main() -> None:
         environment['XDG_CACHE_HOME'] = str(work / 'cache')
     print(f'{os.cpu_count()} cores, {arguments.hours or "scenario"} h, layouts '
           f'{arguments.layouts}, {arguments.rounds} rounds', flush=True)
-    print(f'{"round":>5} {"layout":>9} {"floor s":>8} {"stepping s":>10} {"ratio":>6} '
+    print(f'{"round":>5} {"layout":>9} {"floors s":>12} {"stepping s":>10} {"ratio":>6} '
           f'{"start-up s":>10} {"shutdown s":>10} {"whole s":>8} {"stale":>5}', flush=True)
     ratios: dict[str, list[float]] = {layout: [] for layout in arguments.layouts}
+    floor_before = floor_s(arguments.hours)
     for round_index in range(arguments.rounds):
         for layout in arguments.layouts:
-            floor = floor_s(arguments.hours)
             run = mission(work / f'run_{round_index}_{layout}', arguments.hours, layout,
                           environment)
-            ratio = run['stepping'] / floor
+            floor_after = floor_s(arguments.hours)
+            ratio = run['stepping'] / (0.5 * (floor_before + floor_after))
             ratios[layout].append(ratio)
             cold = ' (cold: trained and optimized)' if arguments.cold and not (
                 round_index or layout != arguments.layouts[0]) else ''
-            print(f'{round_index:>5} {layout:>9} {floor:>8.1f} {run["stepping"]:>10.1f} '
+            floors = f'{floor_before:.2f}, {floor_after:.2f}'
+            print(f'{round_index:>5} {layout:>9} {floors:>12} {run["stepping"]:>10.1f} '
                   f'{ratio:>6.2f} {run["startup"]:>10.1f} {run["shutdown"]:>10.1f} '
                   f'{run["whole"]:>8.1f} {run["stale"]:>5}{cold}', flush=True)
+            floor_before = floor_after
             print(f'      energy {run["energy"]!r} m^2/s; start-up {run["phases"]}', flush=True)
     for layout, values in ratios.items():
-        print(f'median stepping / floor, layout {layout}: {statistics.median(values):.2f}')
+        quartiles = statistics.quantiles(values, n=4) if len(values) > 1 else values * 3
+        print(f'stepping / floor, layout {layout}: median {statistics.median(values):.2f} '
+              f'(quartiles {quartiles[0]:.2f} and {quartiles[2]:.2f}; '
+              f'{sum(value > 2.0 for value in values)} of {len(values)} rounds above 2.0)')
 
 
 if __name__ == '__main__':
