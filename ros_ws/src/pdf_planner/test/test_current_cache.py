@@ -120,13 +120,21 @@ def test_an_unanswered_or_refused_request_is_sent_again_after_its_timeout():
         windows.answered(service.sent[-1], [0.0], [0.0])
 
 
-def test_a_silent_service_is_replaced_by_the_last_window_after_the_timeout_then_taken_back():
-    service, clock = FakeService(), [0.0]
+def waiting_for_window_1(clock: list[float]):
+    """A client holding window 0 whose step at 700 s waits for window 1 (asked for, not
+    answered), with its service and the AUV's point."""
+    service = FakeService()
     windows = client(service, clock)
     point = np.array([30000.0, 40000.0])
     windows.current_at(point, 10.0)
     answer(windows, service.sent[0])
-    assert windows.current_at(point, 700.0) is None     # window 1: asked for, not answered
+    assert windows.current_at(point, 700.0) is None
+    return windows, service, point
+
+
+def test_a_silent_service_is_replaced_by_the_last_window_after_the_timeout_then_taken_back():
+    clock = [0.0]
+    windows, service, point = waiting_for_window_1(clock)
     assert windows.fallback(point, 700.0) == (None, None)
     clock[0] = 5.5
     current, message = windows.fallback(point, 700.0)
@@ -137,12 +145,8 @@ def test_a_silent_service_is_replaced_by_the_last_window_after_the_timeout_then_
 
 
 def test_a_step_served_from_a_window_ends_the_wait_so_the_next_wait_counts_afresh():
-    service, clock = FakeService(), [0.0]
-    windows = client(service, clock)
-    point = np.array([30000.0, 40000.0])
-    windows.current_at(point, 10.0)
-    answer(windows, service.sent[0])
-    assert windows.current_at(point, 700.0) is None          # window 1: asked for, no answer
+    clock = [0.0]
+    windows, _, point = waiting_for_window_1(clock)
     clock[0] = 4.0
     assert windows.fallback(point, 700.0) == (None, None)    # waiting since 4.0 s
     assert windows.current_at(point, 12.0) is not None       # a step served: the wait is over
