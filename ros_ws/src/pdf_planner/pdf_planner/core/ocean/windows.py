@@ -198,8 +198,8 @@ class CurrentWindowClient:
                            speed_mps=self.speed_mps, roi=self.roi)
 
     def current_at(self, point: np.ndarray, time_s: float) -> tuple[float, float] | None:
-        """v(point, time_s) [m/s] from the windows held (a step served so no longer waits:
-        fallback's wait ends), None (the window asked for) to wait."""
+        """v(point, time_s) [m/s] from the windows held, None (the window asked for) to wait;
+        a step served from a window ends the wait that fallback times."""
         index = window_index(time_s, start_s=self.start_s, horizon_s=self.settings.horizon_s)
         window = self.windows.get(index)
         if window is not None:
