@@ -3,10 +3,12 @@
 For each n, the paper's scenario with `fleet.count = n` deployed on the grid rule runs through
 the mission runner (the planners where --planners-per-process puts them, by default in the
 simulator's process; recording on unless --no-record), while the resident memory of all its node
-processes is sampled. Then the same scenario's closed loop runs in one process
-(benchmarks/bench_mission_floor.py). Prints, per n: wall ms per simulated step, real-time
-factor, start-up, peak resident memory, stale planners, whether the bag is complete, the floor's
-ms per step and the ratio of the two; and draws them against n into a PNG.
+processes is sampled. The same scenario's closed loop also runs in one process
+(benchmarks/bench_mission_floor.py), once before the mission and once after, so that the
+machine's drift over the pair cancels as far as it is steady. Prints, per n: wall ms per
+simulated step, real-time factor, start-up, peak resident memory, stale planners, whether the
+bag is complete, the floor's ms per step (the mean of the two runs) and the ratio of the two;
+and draws them against n into a PNG.
 The current model is trained once (cached under XDG_CACHE_HOME, kept between runs here).
 Usage: python benchmarks/bench_scale.py [--auvs 12 50 100 200] [--seconds 300]
        [--planners-per-process auto] [--no-record] [--no-floor] [--png FILE]
@@ -134,7 +136,7 @@ def bag_complete(bag: Path, steps: int) -> bool:
 
 
 def floor_step_ms(scenario: Path) -> float:
-    """ms per step of the same closed loop in one process (bench_mission_floor.py)."""
+    """ms per step of the same closed loop in one process (bench_mission_floor.py), one run."""
     result = subprocess.run([sys.executable, str(ROOT / 'benchmarks' / 'bench_mission_floor.py'),
                              '--scenario', str(scenario)], capture_output=True, text=True,
                             check=True)
@@ -197,6 +199,7 @@ def main() -> None:
     for count in arguments.auvs:
         scenario = write_scenario(work, count, arguments.seconds)
         began = time.monotonic()
+        floor_before = None if arguments.no_floor else floor_step_ms(scenario)
         summary, startup, rss, processes = run_mission(
             scenario, work / f'run_{count}', per_process=arguments.planners_per_process,
             record=record, environment=environment)
@@ -208,7 +211,8 @@ def main() -> None:
             real_time_factor=summary['real_time_factor'], startup_s=startup, peak_rss_mb=rss,
             stale=len(summary['stale_planners_at_end']),
             bag_complete=bag_complete(Path(summary['bag']), steps) if record else None,
-            floor_step_ms=None if arguments.no_floor else floor_step_ms(scenario))
+            floor_step_ms=None if floor_before is None else 0.5 * (
+                floor_before + floor_step_ms(scenario)))
         runs.append(run)
         ratio = (f'{run.step_ms / run.floor_step_ms:12.1f}' if run.floor_step_ms else
                  f'{"-":>12}')
