@@ -4,7 +4,7 @@ Each round runs the mission through the runner, recorded, for each process layou
 (--planners-per-process values), and the floor (benchmarks/bench_mission_floor.py: the same
 closed loop, core modules called in one process) before the first mission and after each: every
 mission lies between two floors, and its stepping is set against their mean, so that the
-machine's drift over a round (its speed here changes by up to 1.4x between runs) cancels as far
+machine's drift over a round (its speed here changed by up to 1.7x between runs) cancels as far
 as it is steady. Prints per round and layout: the floors' closed loops before and after, the
 mission's stepping (summary.json wall_s), its start-up (until the first step) and shutdown, the
 whole command, and stepping / floor; then the energy (eq. 3) and when each node process logged

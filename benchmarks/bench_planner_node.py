@@ -86,18 +86,14 @@ def main() -> None:
     time_s = setup.start_s
     for step in range(arguments.steps):
         sent.clear()
+        state = fleet_payload(
+            stamp=stamp_fields_of(time_s), step=step, obstacles_known=0, auv_ids=auv_ids,
+            fields=setup.dynamics.state_fields(), active=setup.active, stale=stale)
         if arguments.hosted:
-            state = fleet_payload(
-                stamp=stamp_fields_of(time_s), step=step, obstacles_known=0,
-                auv_ids=auv_ids, fields=setup.dynamics.state_fields(), active=setup.active,
-                stale=stale)
             began = time.perf_counter()
             nodes[0].inputs.take_fleet_state(state)
         else:
-            data = encode_fleet_payload(fleet_payload(
-                stamp=stamp_fields_of(time_s), step=step, obstacles_known=0,
-                auv_ids=auv_ids, fields=setup.dynamics.state_fields(), active=setup.active,
-                stale=stale))
+            data = encode_fleet_payload(state)
             began = time.perf_counter()
             for node in nodes:
                 node.inputs.on_fleet(data)
