@@ -80,13 +80,13 @@ class ObstacleMemory:
         """
         if self.entries < known:
             return None
-        last = self._last
-        if last is not None and last[0] == self.version and (
+        last = self._last if self._last is not None and self._last[0] == self.version else None
+        if last is not None and (
                 time_s == last[1] or (time_s > last[1] and len(last[2]) == len(self.polygons))):
             return last[2]
         sensed = [vertices for _, (sensed_s, vertices) in sorted(self.polygons.items())
                   if sensed_s <= time_s + 1e-9]
-        if last is not None and last[0] == self.version and len(sensed) == len(last[2]):
+        if last is not None and len(sensed) == len(last[2]):
             sensed = last[2]
         self._last = (self.version, time_s, sensed)
         return sensed

@@ -286,8 +286,11 @@ class FleetDynamics:
     @property
     def ground_velocity_mps(self) -> np.ndarray:
         """(n, 2) velocity over ground x_dot = R(psi) nu + v [m/s], with the last current used."""
-        velocity = (self._nu[0] + 1j * self._nu[1]) * np.exp(1j * self._heading) + self._current
-        return velocity.view(np.float64).reshape(-1, 2)
+        return self._ground_velocity().view(np.float64).reshape(-1, 2)
+
+    def _ground_velocity(self) -> np.ndarray:
+        """(n,) complex velocity over ground x_dot = R(psi) nu + v [m/s], a new array."""
+        return (self._nu[0] + 1j * self._nu[1]) * np.exp(1j * self._heading) + self._current
 
     def state_fields(self) -> tuple[np.ndarray, ...]:
         """(x, y, ground velocity x and y, surge, sway, heading, yaw rate, energy), each a new
@@ -295,7 +298,7 @@ class FleetDynamics:
         headings_rad, yaw_rate_radps and energy, as FleetState lists them, in one call (the
         simulator's every step) rather than six that copy and are copied again."""
         nu = self._nu.copy()
-        ground = (nu[0] + 1j * nu[1]) * np.exp(1j * self._heading) + self._current
+        ground = self._ground_velocity()
         return (self._position.real.copy(), self._position.imag.copy(), ground.real.copy(),
                 ground.imag.copy(), nu[0], nu[1], wrap_angle(self._heading), nu[2],
                 self._energy.copy())
