@@ -64,43 +64,56 @@ def clock_at(seconds: float) -> Clock:
     return Clock(clock=Time(sec=int(seconds), nanosec=0))
 
 
+AHEAD = topics.SNAPSHOTS_AHEAD
+
+
+def periods(first: int, last: int) -> list[float]:
+    """The start times of snapshot periods first..last [s]."""
+    return [index * PERIOD_S for index in range(first, last + 1)]
+
+
 @contextmanager
-def optimizer_with_probe(tmp_path, raw: dict | None = None):
+def optimizer_with_probe(tmp_path, raw: dict | None = None, *, first_count: int = AHEAD + 1):
     """The optimizer on raw (default the small scenario) and a probe node that publishes /clock
-    and keeps the snapshots received, spinning, the first two snapshots in (t_0's and the
-    next period's)."""
+    and keeps the snapshots received, spinning, the first first_count snapshots in (t_0's and
+    the AHEAD next periods', without a replan in between)."""
     path = write(tmp_path, small_raw() if raw is None else raw)
     with ros_context() as context:
         optimizer = make_node(context, path)
         probe = rclpy.create_node('goal_pdf_probe', context=context)
         received: list[GaussianMixtureMsg] = []
         probe.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, received.append,
-                                  topics.LATCHED_INPUT)
+                                  topics.SNAPSHOT_INPUT)
         clock = probe.create_publisher(Clock, topics.CLOCK, 10)
         with spinning(context, optimizer, probe) as executor:
-            assert spin_until(executor, lambda: len(received) == 2, timeout_s=60.0)
+            assert spin_until(executor, lambda: len(received) == first_count, timeout_s=60.0)
+            assert not spin_until(executor, lambda: len(received) > first_count, timeout_s=0.3)
             yield context, optimizer, received, clock, executor
 
 
-def test_snapshots_go_out_a_period_ahead_of_the_clock_and_reach_late_joiners(tmp_path):
-    """The solution's first snapshots are t_0's and the next period's; each /clock in a new
-    period brings the snapshot after it (its own is out already), a jump both; a late joiner
-    gets the last two."""
+def test_snapshots_go_out_periods_ahead_of_the_clock_and_reach_late_joiners(tmp_path):
+    """The solution's first snapshots are t_0's and the AHEAD next periods'; each /clock in a
+    new period brings the one AHEAD periods after it (the others are out already), a jump all
+    of them; a late joiner gets the last AHEAD + 1."""
+    assert 1 <= AHEAD < 17      # the jump below lands past what is out already
     with optimizer_with_probe(tmp_path) as (context, optimizer, received, clock, executor):
+        assert [msg.time_s for msg in received] == periods(0, AHEAD)
         first = received[0]
         assert (first.time_s, first.collocation_index) == (0.0, -1)
         assert math.isnan(first.track_detection_probability)
         check_distribution(first)
 
-        for seconds, expected in [(650.0, 3), (10800.0, 5), (10850.0, 5), (11450.0, 6)]:
+        for seconds, expected in [(650.0, AHEAD + 2), (10800.0, 2 * AHEAD + 3),
+                                  (10850.0, 2 * AHEAD + 3), (11450.0, 2 * AHEAD + 4)]:
             clock.publish(clock_at(seconds))
             assert spin_until(executor, lambda: optimizer._latest_clock_s == seconds
                               and len(received) == expected, timeout_s=10.0), seconds
-        assert [msg.time_s for msg in received] == [0.0, 600.0, 1200.0, 10800.0, 11400.0,
-                                                    12000.0]
+        assert [msg.time_s for msg in received] == (periods(0, AHEAD + 1)
+                                                    + periods(18, 19 + AHEAD))
         for msg in received:
             check_distribution(msg)
-        at_t1 = received[3]
+        by_time = {msg.time_s: msg for msg in received}
+        at_t1 = by_time[10800.0]
         assert at_t1.collocation_index == 0
         assert at_t1.stamp.sec == 10800
         result = optimizer.result
@@ -109,32 +122,34 @@ def test_snapshots_go_out_a_period_ahead_of_the_clock_and_reach_late_joiners(tmp
             result.optimized_probability[0])
         assert (at_t1.track_detection_probability
                 >= at_t1.uniform_track_detection_probability > 0.0)
-        assert received[4].collocation_index == -1
+        assert by_time[11400.0].collocation_index == -1
 
         late = rclpy.create_node('late_joiner', context=context)
         latched: list[GaussianMixtureMsg] = []
         late.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, latched.append,
-                                 topics.LATCHED_INPUT)
+                                 topics.SNAPSHOT_INPUT)
         executor.add_node(late)
-        assert spin_until(executor, lambda: len(latched) == 2, timeout_s=10.0)
-        assert [msg.time_s for msg in latched] == [11400.0, 12000.0]
+        assert spin_until(executor, lambda: len(latched) == AHEAD + 1, timeout_s=10.0)
+        assert [msg.time_s for msg in latched] == periods(19, 19 + AHEAD)
         executor.remove_node(late)
         late.destroy_node()
 
 
-def test_a_clock_from_elsewhere_costs_two_snapshots_and_does_not_silence_the_node(tmp_path):
+def test_a_clock_from_elsewhere_costs_snapshots_and_does_not_silence_the_node(tmp_path):
     """A /clock outside the mission is ignored; one at another time of it is answered with that
-    period's snapshot and the next, and the simulator's next /clock gets its own period's
-    again; none goes out ahead beyond the mission's end."""
+    period's snapshot and the next ones, and the simulator's next /clock gets its own period's
+    and the next ones again; none goes out ahead beyond the mission's end (32400 s)."""
     with optimizer_with_probe(tmp_path) as (_, _, received, clock, executor):
-        for seconds, expected in [(1e9, 2), (30000.0, 4), (650.0, 6), (700.0, 6),
-                                  (1250.0, 7), (32400.0, 8)]:
+        for seconds, new in [(1e9, []), (30000.0, periods(50, 54)), (650.0, periods(1, AHEAD + 1)),
+                             (700.0, []), (1250.0, periods(AHEAD + 2, AHEAD + 2)),
+                             (32400.0, periods(54, 54))]:
+            count = len(received)
             clock.publish(clock_at(seconds))
-            assert spin_until(executor, lambda: len(received) == expected, timeout_s=10.0)
-            assert not spin_until(executor, lambda: len(received) > expected,
+            assert spin_until(executor, lambda: len(received) == count + len(new),
+                              timeout_s=10.0), seconds
+            assert not spin_until(executor, lambda: len(received) > count + len(new),
                                   timeout_s=0.3), seconds
-    assert [msg.time_s for msg in received] == [0.0, 600.0, 30000.0, 30600.0, 600.0, 1200.0,
-                                                1800.0, 32400.0]
+            assert [msg.time_s for msg in received[count:]] == new, seconds
 
 
 def solved(context, path, cache_dir: str) -> tuple[MixtureOptimizerNode, GaussianMixtureMsg]:
@@ -222,7 +237,11 @@ def test_a_replan_waits_for_the_fleet_state_and_a_failed_one_keeps_the_plan(tmp_
     raw = small_raw()
     raw['optimizer'].update(replan_period_s=5400.0, **mode)
     east = [(auv_id, 58000.0 + 500.0 * auv_id, 17000.0) for auv_id in range(12)]
-    with optimizer_with_probe(tmp_path, raw) as (context, optimizer, received, clock, executor):
+    between = round(5400.0 / PERIOD_S)     # the periods from one replan to the next
+    assert AHEAD >= between                 # so that the ones ahead end at the replan
+    with optimizer_with_probe(tmp_path, raw, first_count=between) as (
+            context, optimizer, received, clock, executor):
+        assert [msg.time_s for msg in received] == periods(0, between - 1)
         states = rclpy.create_node('fleet_probe', context=context)
         fleet = states.create_publisher(FleetState, topics.FLEET_STATE, topics.STEPPED_PUBLISHER)
         executor.add_node(states)
@@ -234,11 +253,17 @@ def test_a_replan_waits_for_the_fleet_state_and_a_failed_one_keeps_the_plan(tmp_
                               timeout_s=10.0)
             assert not spin_until(executor, lambda: len(received) > count, timeout_s=1.0)
             fleet.publish(state)
-            assert spin_until(executor, lambda: len(received) >= count + 2, timeout_s=60.0)
-            at_replan, ahead = received[count:]
-            assert (at_replan.time_s, ahead.time_s) == (seconds, seconds + PERIOD_S)
-            np.testing.assert_allclose(ahead.weights,
-                                       optimizer.result.schedule.at(ahead.time_s).weights)
+            assert spin_until(executor, lambda: len(received) >= count + between,
+                              timeout_s=60.0)
+            assert not spin_until(executor, lambda: len(received) > count + between,
+                                  timeout_s=0.3)
+            at_replan, *ahead = received[count:]
+            first = round(seconds / PERIOD_S)
+            assert [msg.time_s for msg in received[count:]] == periods(
+                first, first + between - 1)     # up to the next replan's period
+            for msg in ahead:
+                np.testing.assert_allclose(msg.weights,
+                                           optimizer.result.schedule.at(msg.time_s).weights)
             return at_replan
 
         count = len(received)
@@ -257,9 +282,12 @@ def test_a_replan_waits_for_the_fleet_state_and_a_failed_one_keeps_the_plan(tmp_
                                    atol=0.05)
         check_distribution(replanned)
 
-        clock.publish(clock_at(16900.0))
-        assert spin_until(executor, lambda: received[-1].time_s == 17400.0, timeout_s=10.0)
-        np.testing.assert_allclose(received[-1].weights, new_plan.schedule.at(17400.0).weights)
+        count = len(received)
+        clock.publish(clock_at(16900.0))        # all is out up to the next replan's period
+        assert spin_until(executor, lambda: optimizer._latest_clock_s == 16900.0,
+                          timeout_s=10.0)
+        assert not spin_until(executor, lambda: len(received) > count, timeout_s=0.5)
+        assert received[-1].time_s == 21600.0 - PERIOD_S
         executor.remove_node(states)
         states.destroy_node()
 

@@ -69,13 +69,17 @@ def test_recorder_records_latched_topics_from_before_it_started_at_simulated_tim
             states.publish(FleetState(stamp=Time(sec=7), step=7))         # ahead of /clock
             states.publish(FleetState(stamp=Time(sec=10**6), step=8))     # far ahead: wrong
             states.publish(b'\x00\x01\x00\x00\x05')                     # too short a stamp
-            assert spin_until(executor, lambda: recorder.message_count == 6, 10.0)
+            goal.publish(GaussianMixture(stamp=Time(sec=60), time_s=60.0, weights=[1.0]))
+            assert spin_until(executor, lambda: recorder.message_count == 7, 10.0)
     assert (bag / 'metadata.yaml').is_file()
-    assert sorted(tapped) == sorted([GOAL_PDF, OBSTACLES, CLOCK] + [FLEET_STATE] * 3)
+    assert sorted(tapped) == sorted([GOAL_PDF, OBSTACLES, CLOCK] + [FLEET_STATE] * 3
+                                    + [GOAL_PDF])
     assert broken_viewer not in recorder.taps                # dropped; the recording went on
-    recorded = {message.topic: message for message in read_bag(bag, topics=[GOAL_PDF, OBSTACLES])}
-    assert recorded[GOAL_PDF].message.weights.tolist() == [0.5, 0.5]
-    assert recorded[GOAL_PDF].log_time_ns == 0          # before the first /clock
+    snapshots = list(read_bag(bag, topics=[GOAL_PDF]))
+    assert [snapshot.message.weights.tolist() for snapshot in snapshots] == [[0.5, 0.5], [1.0]]
+    assert [snapshot.log_time_ns for snapshot in snapshots] == [
+        0, 5_000_000_007]          # before the first /clock; published ahead: at the clock
+    recorded = {message.topic: message for message in read_bag(bag, topics=[OBSTACLES])}
     assert recorded[OBSTACLES].message.stamp.sec == 1
     assert recorded[OBSTACLES].log_time_ns == 1_000_000_000   # its stamp, not the clock's 0
     assert [raw.log_time_ns for raw in iter_raw_messages(bag) if raw.topic == FLEET_STATE] == [
@@ -85,7 +89,7 @@ def test_recorder_records_latched_topics_from_before_it_started_at_simulated_tim
     assert info.topics[FLEET_STATE].offered_qos[0]['reliability'] == 'reliable'
     assert '/rosout' not in info.topics and info.scenario_text
     with Reader(bag) as reader:
-        assert reader.message_count == 6
+        assert reader.message_count == 7
 
 
 def test_a_recording_reads_each_clock_and_fleet_state_once_and_takes_its_scenes_directly(

@@ -46,11 +46,13 @@ class MixtureOptimizerNode(Node):
     the mission: core.reachability) or loads the cached solution, then publishes the PDF.
 
     Snapshots go to topics.GOAL_PDF (latched, topics.SNAPSHOTS): one at every multiple of
-    snapshot_period_s of simulated time, each valid until the next, and each published one
-    period ahead: when the optimization ends, those of the latest /clock's period (t_0's if
-    none yet) and of the next; whenever simulated time enters a period, the next one's. So the
-    planners hold a period's snapshot when their steps reach it, and no step waits for this
-    node's answer to a /clock (4 ms each, 540 times in the paper's 9 h, before). A solution is
+    snapshot_period_s of simulated time, each valid until the next, and each published
+    topics.SNAPSHOTS_AHEAD periods ahead: when the optimization ends, those of the latest
+    /clock's period (t_0's if none yet) and of the SNAPSHOTS_AHEAD next; whenever simulated
+    time enters a period, those of the SNAPSHOTS_AHEAD after it not out yet. So the planners
+    hold a period's snapshot when their steps reach it, and no step waits for this node's
+    answer to a /clock (4 ms each, 540 times in the paper's 9 h, before) nor for its executor's
+    turn to take the snapshot (topics.SNAPSHOTS_AHEAD). A solution is
     cached under the hash of the scenario sections it depends on
     (core.detection.results.cache_key), so a rerun starts at once.
 
@@ -100,7 +102,8 @@ class MixtureOptimizerNode(Node):
         self._lock = threading.Lock()
         self._stopping = threading.Event()
         self._latest_clock_s: float | None = None
-        self._published: deque[int] = deque(maxlen=2)   # the periods last published, by index
+        self._published: deque[int] = deque(maxlen=topics.SNAPSHOTS.depth)
+        """The periods last published, by index."""
         self._pending_replans = dict(self.replans)      # {step: t_r} whose state is to come
         self._replanning_s: float | None = None         # t_r of the replan under way
         self._replanner: threading.Thread | None = None
@@ -183,7 +186,7 @@ class MixtureOptimizerNode(Node):
 
     def _publish_result(self, result: OptimizationResult, origin: str) -> None:
         """Log the solution and where it comes from, keep it and publish the snapshot at the
-        latest /clock time and the next period's."""
+        latest /clock time and the next periods' (_publish_ahead)."""
         self.get_logger().info(
             f'{origin}: time-integrated P_t '
             f'{result.time_integrated_probability:.6f} against '
@@ -217,7 +220,7 @@ class MixtureOptimizerNode(Node):
 
     def _publish_due(self) -> None:
         """Publish the snapshot of the latest /clock's period unless it is out already or waits
-        for the replan at its start, then the next period's (_publish_ahead) (lock held)."""
+        for the replan at its start, then the next periods' (_publish_ahead) (lock held)."""
         if self.result is None or self._latest_clock_s is None:
             return
         index = self._period_index(self._latest_clock_s)
@@ -227,14 +230,16 @@ class MixtureOptimizerNode(Node):
         self._publish_ahead(index)
 
     def _publish_ahead(self, index: int) -> None:
-        """Publish the snapshot of the period after period index, if it is not out already,
-        starts within the mission and no replan awaited at either period may change it (lock
-        held)."""
-        ahead = index + 1
-        if (ahead not in self._published and ahead * self.period_s <= self.scenario.time.end_s
-                and not self._replan_awaited(index, ahead)):
-            self._publish(ahead * self.period_s)
-            self._published.append(ahead)
+        """Publish the snapshots of the topics.SNAPSHOTS_AHEAD periods after period index that
+        are not out already, up to the first that starts after the mission or that a replan
+        awaited from period index on may change (lock held)."""
+        for ahead in range(index + 1, index + 1 + topics.SNAPSHOTS_AHEAD):
+            if (ahead * self.period_s > self.scenario.time.end_s
+                    or self._replan_awaited(index, ahead)):
+                return
+            if ahead not in self._published:
+                self._publish(ahead * self.period_s)
+                self._published.append(ahead)
 
     def _replan_awaited(self, first: int, last: int) -> bool:
         """Whether a replan still to come or under way starts a period first..last (lock
@@ -281,7 +286,7 @@ class MixtureOptimizerNode(Node):
 
     def _replan(self, plan: OptimizationResult, start: FleetStart) -> None:
         """Worker thread: re-solve plan from start, log it, publish the snapshot at the replan
-        time (or at the latest /clock's period, if the clock went past it) and the next period's
+        time (or at the latest /clock's period, if the clock went past it) and the next periods'
         from the new plan, or from plan if the replan failed."""
         began = time.perf_counter()
         try:

@@ -33,8 +33,10 @@ from pdf_planner_msgs.msg import FleetState, GaussianMixture as GaussianMixtureM
 from pdf_planner_msgs.msg import HeadingCommand, ObstacleMap
 from pdf_planner_msgs.srv import CurrentVelocity
 
-SNAPSHOT_HISTORY = 4
-"""PDF snapshots kept, so a queued step still finds the one valid at its time."""
+SNAPSHOT_HISTORY = topics.SNAPSHOT_INPUT.depth
+"""PDF snapshots kept: those the optimizer has out (the current period's and
+topics.SNAPSHOTS_AHEAD more), twice, so that a queued step still finds the one valid at its
+time, even after a burst of snapshots for other times (a /clock from elsewhere)."""
 
 RETRY_PERIOD_S = 0.5
 """Wall seconds between retries of a current query the service could not take."""
@@ -158,7 +160,7 @@ class PlannerInputs:
             node.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet,
                                      topics.STEPPED, raw=True)
         self.pdf_subscription = node.create_subscription(
-            GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf, topics.LATCHED_INPUT)
+            GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf, topics.SNAPSHOT_INPUT)
         self.obstacle_subscription = node.create_subscription(
             ObstacleMap, topics.OBSTACLES, self.on_obstacles, topics.LATCHED_INPUT)
         self.client = node.create_client(CurrentVelocity, topics.CURRENT_VELOCITY,

@@ -23,9 +23,9 @@ from pdf_planner.support.files import DISK_FULL_EXIT
 from pdf_planner.nodes.executors import run_nodes, spin_in_bursts
 from pdf_planner.msgs.heading import decode_command_batch
 from pdf_planner.bag.feed import FeedReceiver
-from pdf_planner.nodes.topics import (CLOCK, CLOCK_PUBLISHER, FLEET_STATE, HEADING_COMMAND,
-                                      HEADING_COMMANDS, SCENE, STEP_FEED_TOPICS,
-                                      STEPPED_PUBLISHER, auv_namespace)
+from pdf_planner.nodes.topics import (CLOCK, CLOCK_PUBLISHER, FLEET_STATE, GOAL_PDF,
+                                      HEADING_COMMAND, HEADING_COMMANDS, SCENE,
+                                      STEP_FEED_TOPICS, STEPPED_PUBLISHER, auv_namespace)
 from pdf_planner_msgs.msg import FleetState, HeadingCommand, HeadingCommandBatch
 from pdf_planner.nodes.visualizer import VisualizerNode
 
@@ -47,6 +47,13 @@ LOG_PERIOD_S = 10.0
 """Wall seconds between the recorder's progress log lines."""
 
 STAMP_LEAD_LIMIT_NS = 3600 * 10**9   # a stamp this far ahead of the recorder's clock is wrong
+
+PUBLISHED_AHEAD = frozenset({GOAL_PDF})
+"""Topics whose stamp is the time a message is for, published well before it (the goal PDF's
+snapshots, topics.SNAPSHOTS_AHEAD periods ahead): logged at the recorder's clock, when they
+came, as rosbag2 logs every message, so that a player hands them over ahead too, in the order
+they were recorded in (at its stamp, a snapshot lay minutes of log time after the fleet states
+written behind it, and a player paced by log time held them all back until then)."""
 
 BURST_PERIOD_S = 0.01
 """Messages are taken in bursts this far apart [s] (nodes.executors.spin_in_bursts)."""
@@ -224,8 +231,8 @@ class Recorder(Node):
         return time.monotonic() - self._last_record_s >= seconds
 
     def log_time_ns(self, stamp_ns: int | None, now_ns: int | None = None) -> int:
-        """The message's own simulated stamp where it has one, else the recorder's clock
-        (now_ns: its reading, if the caller took one for several messages).
+        """The message's own simulated stamp where it has one (not for PUBLISHED_AHEAD), else
+        the recorder's clock (now_ns: its reading, if the caller took one for several messages).
 
         The recorder's /clock runs behind the simulator's (seconds of simulated time in a fast
         mission), so a stamped message is logged at its stamp, where a player puts it. A stamp
@@ -291,8 +298,9 @@ class Recorder(Node):
                 stamp_ns = self.writer.stamp_ns(topic, data)     # parsed once per message
                 if topic == CLOCK and stamp_ns is not None:
                     self._clock_ns = stamp_ns
-                self.writer.write(topic, data, log_time_ns=self.log_time_ns(stamp_ns, now_ns),
-                                  publish_time_ns=stamp_ns)
+                logged_ns = self.log_time_ns(
+                    None if topic in PUBLISHED_AHEAD else stamp_ns, now_ns)
+                self.writer.write(topic, data, log_time_ns=logged_ns, publish_time_ns=stamp_ns)
             except OSError as error:
                 self._write_failed(error)
         for tap in list(self.taps):

@@ -29,7 +29,7 @@ CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
 
 
 def replay_qos(name: str, topic: TopicInfo | None) -> QoSProfile:
-    """Latched QoS for our latched topics (depth 1; the goal PDF's 2, topics.SNAPSHOTS); any
+    """Latched QoS for our latched topics (depth 1; the goal PDF's topics.SNAPSHOTS); any
     other topic REPLAY_DEPTH deep with the durability its publishers offered (the stepped topics
     are transient-local too, see topics.STEPPED), best effort only if all its recorded
     publishers were."""

@@ -65,7 +65,7 @@ CLOCK_REPEAT_S = 0.1
 again. /clock is volatile: a reader matched after that step's /clock went out (a mixture
 optimizer whose subscription the simulator's publisher discovered late) learns nothing of the
 time until the next step, and the step may wait for that very reader's answer (the goal-PDF
-snapshot the optimizer publishes a period ahead): seen once as a 120 s wait until the deadline,
+snapshot the optimizer publishes ahead): seen once as a 120 s wait until the deadline,
 every planner then stale for a step and the run no longer the scenario's."""
 
 FEED_BATCH_BYTES = 16384
@@ -205,7 +205,7 @@ class SimulatorNode(Node):
         self.inputs_seen: set[str] = set()
         if wait_for_inputs or self.replan_steps:
             self.create_subscription(GaussianMixture, topics.GOAL_PDF, self.on_goal_pdf,
-                                     topics.LATCHED_INPUT)   # snapshots come two at a time
+                                     topics.SNAPSHOT_INPUT)
         if wait_for_inputs:
             self.create_subscription(CurrentModelInfo, topics.CURRENT_MODEL,
                                      lambda _: self.inputs_seen.add(topics.CURRENT_MODEL),

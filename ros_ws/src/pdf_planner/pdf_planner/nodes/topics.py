@@ -23,11 +23,28 @@ LATCHED = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Late joiners get the last message (the goal PDF, the obstacle map, the current model)."""
 
+SNAPSHOTS_AHEAD = 16
+"""Goal-PDF snapshot periods the mixture optimizer publishes ahead of the latest /clock's.
+
+The planners of the simulator's process take a snapshot only at their executor's turn, between
+two bursts of steps (simulator.HAND_OVER_BURST_S, 0.2 s of wall time: about 8 periods of the
+paper's mission). With one period ahead, their steps stopped at every period's start for the
+executor to bring its snapshot: 540 stops in the paper's 9 h, 0.6-0.9 s of waiting a mission
+(docs/performance.md). Sixteen periods cover a burst and the time a /clock takes to reach the
+optimizer."""
+
 SNAPSHOTS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=2,
+    history=HistoryPolicy.KEEP_LAST, depth=SNAPSHOTS_AHEAD + 1,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""The goal PDF's publisher: latched, keeping the snapshot of the current period and of the next,
-which the mixture optimizer publishes a period ahead, so that a late joiner gets both."""
+"""The goal PDF's publisher: latched, keeping the snapshot of the current period and of the
+SNAPSHOTS_AHEAD next, so that a late joiner gets them all."""
+
+SNAPSHOT_INPUT = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=2 * SNAPSHOTS.depth,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Subscriptions to the goal PDF: matches SNAPSHOTS and holds twice what it keeps, so that
+neither the first snapshots, which come all at once, nor a second burst (a /clock from
+elsewhere) evicts one before it is taken."""
 
 LATCHED_INPUT = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10,

@@ -166,7 +166,7 @@ class VisualizerNode(Node):
             self.create_subscription(FleetState, topics.FLEET_STATE, self.on_fleet,
                                      topics.STEPPED_PUBLISHER, raw=True)   # as its writer's
         self.create_subscription(GaussianMixtureMsg, topics.GOAL_PDF, self.on_pdf,
-                                 topics.LATCHED_INPUT)
+                                 topics.SNAPSHOT_INPUT)
         self.create_subscription(ObstacleMap, topics.OBSTACLES, self.on_obstacles,
                                  topics.LATCHED_INPUT)
 
@@ -236,7 +236,7 @@ class VisualizerNode(Node):
     def on_pdf(self, msg: GaussianMixtureMsg) -> None:
         """Publish a snapshot f*(., t) as an occupancy grid over W (a bad one is skipped): the
         first at once, a later one once the fleet's time reaches t (the mixture optimizer
-        publishes each a period ahead)."""
+        publishes them topics.SNAPSHOTS_AHEAD periods ahead)."""
         try:
             mixture = decode_mixture(msg)
         except ValueError as error:
