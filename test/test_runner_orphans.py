@@ -24,8 +24,11 @@ def session_claim_kept(monkeypatch):
 
 
 def free_domain() -> int:
-    """A domain id no one holds now, not this session's (the runner must claim one itself)."""
-    held = claim_free(50)
+    """A domain id no one holds now, not this session's (the runner must claim one itself),
+    searched from an id of this xdist worker's own: two workers that searched from the same id
+    found the same free one, and one's runner then refused the domain the other's held."""
+    worker = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0').removeprefix('gw') or 0)
+    held = claim_free(50 + 25 * (worker % 2))
     domain_id = held.domain_id
     held.release()
     return domain_id
