@@ -21,7 +21,8 @@ FIX = 'fix'                             # sensor_msgs/NavSatFix, relative: /auv_
 LATCHED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""Late joiners get the last message (the goal PDF, the obstacle map, the current model)."""
+"""Late joiners get the last message (the obstacle map, the current model; the goal PDF's snapshots
+are SNAPSHOTS)."""
 
 SNAPSHOTS_AHEAD = 16
 """Goal-PDF snapshot periods the mixture optimizer publishes ahead of the latest /clock's.
