@@ -3,18 +3,17 @@
 No tf2_msgs wheel exists for the PyPI install of Jazzy, so rclpy cannot publish /tf here; the
 visualizer writes the fleet's transforms into the bag and the live view directly, where
 Foxglove and any rosbag2 reader take them as tf2_msgs/msg/TFMessage. Encoding: CDR (XCDR1,
-little endian) as rmw_fastrtps_cpp writes it; every primitive aligned to its size from the end
-of the 4-byte encapsulation header.
+little endian) as rmw_fastrtps_cpp writes it (msgs.scene's CdrWriter), padded to a multiple of
+4 bytes.
 """
 from __future__ import annotations
 
-import struct
 from typing import Sequence
 
 import numpy as np
 
 from pdf_planner.bag import message_definition
-from pdf_planner.msgs.cdr import HEADER_BYTES, LITTLE_ENDIAN_HEADER
+from pdf_planner.msgs.scene import CdrWriter
 
 TF_TOPIC = '/tf'
 TF_MESSAGE_TYPE = 'tf2_msgs/msg/TFMessage'
@@ -37,24 +36,11 @@ def encode_tf_message(*, stamp_ns: int, parent_frame: str, child_frames: Sequenc
         raise ValueError(f'{len(child_frames)} child frames, {len(positions)} positions and '
                          f'{len(yaws)} yaws: expected one of each per transform')
     seconds, nanoseconds = divmod(int(stamp_ns), 1_000_000_000)
-    payload = bytearray(LITTLE_ENDIAN_HEADER)
-
-    def align(size: int) -> None:
-        payload.extend(b'\0' * (-(len(payload) - HEADER_BYTES) % size))
-
-    def put_string(text: str) -> None:
-        encoded = text.encode('utf-8') + b'\0'
-        align(4)
-        payload.extend(struct.pack('<I', len(encoded)) + encoded)
-
-    payload.extend(struct.pack('<I', len(child_frames)))
+    writer = CdrWriter()
+    writer.pack('I', len(child_frames))
     for child, (x_m, y_m), yaw in zip(child_frames, positions, yaws):
-        align(4)
-        payload.extend(struct.pack('<iI', seconds, nanoseconds))
-        put_string(parent_frame)
-        put_string(child)
-        align(8)
-        payload.extend(struct.pack('<7d', x_m, y_m, 0.0, 0.0, 0.0, np.sin(0.5 * yaw),
-                                   np.cos(0.5 * yaw)))
-    align(4)
-    return bytes(payload)
+        writer.header(seconds, nanoseconds, parent_frame)
+        writer.string(child)
+        writer.pack('d', x_m, y_m, 0.0, 0.0, 0.0, np.sin(0.5 * yaw), np.cos(0.5 * yaw))
+    writer.align(4)
+    return writer.done()
