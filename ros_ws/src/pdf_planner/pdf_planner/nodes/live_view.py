@@ -14,12 +14,10 @@ arranges the panels). Run the mission at a pace a person can follow, e.g.
 from __future__ import annotations
 
 import threading
-from typing import Any
 
 import foxglove
 from foxglove.websocket import ChannelView, Client, ServerListener
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile
-from rclpy.serialization import serialize_message
 
 from pdf_planner.bag import message_definition
 
@@ -53,12 +51,6 @@ class LiveView(ServerListener):
     def port(self) -> int:
         """The port the server listens on."""
         return int(self.server.port)
-
-    def log(self, topic: str, type_name: str, msg: Any, time_ns: int, *,
-            latched: bool = False) -> None:
-        """Send msg (a ROS message of type_name, e.g. geometry_msgs/msg/PoseArray) on topic,
-        logged at simulated time time_ns (latched: see log_cdr)."""
-        self.log_cdr(topic, type_name, None, serialize_message(msg), time_ns, latched=latched)
 
     def log_cdr(self, topic: str, type_name: str, definition: str | None, data: bytes,
                 time_ns: int, *, latched: bool = False) -> None:

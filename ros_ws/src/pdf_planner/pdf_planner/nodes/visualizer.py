@@ -21,14 +21,14 @@ import math
 from typing import Any, Callable
 
 import numpy as np
-from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion, Vector3
+from geometry_msgs.msg import Pose, PoseArray, Quaternion
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import NavSatFix, NavSatStatus
-from std_msgs.msg import ColorRGBA, Header
+from std_msgs.msg import Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from pdf_planner.bag import message_type_name
@@ -42,8 +42,11 @@ from pdf_planner.core.vehicle.sensing import scenario_polygons
 from pdf_planner.msgs.fleet import check_lengths, decode_fleet_state
 from pdf_planner.msgs.heading import decode_heading_command
 from pdf_planner.msgs.mixture import decode_mixture
+from pdf_planner.msgs.scene import (MARKER_ARRAY_TYPE, NAV_SAT_FIX_TYPE, POSE_ARRAY_TYPE,
+                                    PointMarker, encode_marker_array, encode_nav_sat_fix,
+                                    encode_pose_array)
 from pdf_planner.msgs.tf import TF_MESSAGE_TYPE, TF_TOPIC, encode_tf_message, tf_message_definition
-from pdf_planner.msgs.time import seconds_of, stamp_of
+from pdf_planner.msgs.time import Stamp, seconds_of, stamp_fields_of, stamp_of
 from pdf_planner.nodes import topics
 from pdf_planner.nodes.executors import run_nodes
 from pdf_planner.nodes.live_view import LiveView, is_latched
@@ -55,6 +58,9 @@ FRAME_ID = 'map'
 STATUS_COLOURS = {ACTIVE: (0.1, 0.7, 0.3, 0.25), STALE: (1.0, 0.6, 0.0, 0.35),
                   INACTIVE: (0.5, 0.5, 0.5, 0.25)}
 """FOV disk colour (r, g, b, alpha) by AUV status."""
+
+NO_COLOUR = (0.0, 0.0, 0.0, 0.0)
+"""A marker's colour where its points have their own (std_msgs/ColorRGBA's default)."""
 
 HEADING_ARROW_M = 3000.0
 """Length of the heading arrows [m]."""
@@ -71,19 +77,6 @@ the recorder of this process (Recorder.record_local: the definition is the insta
 def base_link(auv_id: int) -> str:
     """The body frame of an AUV (the child of map in /tf, the frame of its NavSatFix)."""
     return f'auv_{auv_id}/base_link'
-
-
-def colour(r: float, g: float, b: float, a: float) -> ColorRGBA:
-    return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
-
-
-def yaw_quaternion(yaw_rad: float) -> Quaternion:
-    """The rotation by yaw_rad about +z."""
-    return Quaternion(z=math.sin(0.5 * yaw_rad), w=math.cos(0.5 * yaw_rad))
-
-
-def polyline(points_m: np.ndarray) -> list[Point]:
-    return [Point(x=float(x), y=float(y)) for x, y in points_m]
 
 
 class VisualizerNode(Node):
@@ -177,21 +170,27 @@ class VisualizerNode(Node):
                 self.map_publisher.topic_name, self.grid_publisher.topic_name,
                 *(publisher.topic_name for publisher in self.fix_publishers.values())]
 
-    def emit(self, publisher: Any, msg: Any, time_s: float) -> None:
-        """Publish msg, record it where this process records (recording; then a scene is
-        published only while its topic has a reader, the latched map always, for a reader
-        that comes later: the recorder takes them without a DDS round trip in its own
-        process), and send it to the live view if there is one, latched there if its publisher
-        is (live_view.is_latched: /viz/map)."""
+    def emit(self, publisher: Any, msg: Any, time_s: float, *,
+             type_name: str | None = None) -> None:
+        """Publish msg (a message, or with its type_name its CDR payload: msgs.scene), record
+        it where this process records (recording; then a scene is published only while its
+        topic has a reader, the latched map always, for a reader that comes later: the
+        recorder takes them without a DDS round trip in its own process), and send it to the
+        live view if there is one, latched there if its publisher is (live_view.is_latched:
+        /viz/map)."""
         latched = is_latched(publisher.qos_profile)
         if self.recording is None or latched or publisher.get_subscription_count():
             publisher.publish(msg)
+        if self.recording is None and self.live is None:
+            return
+        data = serialize_message(msg) if type_name is None else msg
+        type_name = type_name or message_type_name(msg)
         if self.recording is not None:
-            self.recording(publisher.topic_name, message_type_name(msg), None,
-                           serialize_message(msg), round(time_s * 1e9), publisher.qos_profile)
+            self.recording(publisher.topic_name, type_name, None, data, round(time_s * 1e9),
+                           publisher.qos_profile)
         if self.live is not None:
-            self.live.log(publisher.topic_name, message_type_name(msg), msg,
-                          round(time_s * 1e9), latched=latched)
+            self.live.log_cdr(publisher.topic_name, type_name, None, data,
+                              round(time_s * 1e9), latched=latched)
 
     def on_recorded(self, topic: str, data: bytes) -> None:
         """A message the recorder of this process took: keep each AUV's latest command; draw
@@ -286,26 +285,34 @@ class VisualizerNode(Node):
         self.scene_s = time_s
         self.next_scene_s = (math.floor(time_s / self.period_s) + 1.0) * self.period_s
         positions = np.column_stack([msg.x, msg.y])
-        header = self.header(time_s)
+        stamp = stamp_fields_of(time_s)
         headings = np.asarray(msg.heading_rad, dtype=float)
         status = auv_status(msg.active, msg.stale)
         if self.live is not None:
             self.live.advance(round(time_s * 1e9))
-        self.emit(self.fleet_publisher, PoseArray(header=header, poses=[
-            Pose(position=Point(x=float(x), y=float(y)), orientation=yaw_quaternion(heading))
-            for (x, y), heading in zip(positions, headings)]), time_s)
+        self.emit(self.fleet_publisher, encode_pose_array(
+            stamp_sec=stamp.sec, stamp_nanosec=stamp.nanosec, frame_id=FRAME_ID,
+            positions_m=positions, yaws_rad=headings), time_s, type_name=POSE_ARRAY_TYPE)
         self.publish_transforms(time_s, msg.auv_id, positions, headings)
-        markers = self.fleet_markers(header, positions, headings, status,
+        markers = self.fleet_markers(positions, headings, status,
                                      self.commanded_headings(msg.auv_id))
         if self.tracks.add(time_s, positions):
-            markers.append(self.line_list(header, 'track', segments(self.tracks.tracks()),
+            markers.append(self.line_list('track', segments(self.tracks.tracks()),
                                           width_m=150.0, rgba=(0.1, 0.3, 0.6, 0.8)))
-        self.emit(self.marker_publisher, MarkerArray(markers=markers), time_s)
+        self.emit_markers(self.marker_publisher, markers, time_s, stamp)
         if self.map_shown != self.sensed:
-            self.emit(self.map_publisher, MarkerArray(markers=self.map_markers(header)), time_s)
+            self.emit_markers(self.map_publisher, self.map_markers(), time_s, stamp)
             self.map_shown = set(self.sensed)
-        self.publish_fixes(header, time_s, msg.auv_id, positions, status)
+        self.publish_fixes(stamp, time_s, msg.auv_id, positions, status)
         self.scenes += 1
+
+    def emit_markers(self, publisher: Any, markers: list[PointMarker], time_s: float,
+                     stamp: Stamp) -> None:
+        """Emit one MarkerArray of markers, stamped stamp in the map frame."""
+        self.emit(publisher, encode_marker_array(markers, stamp_sec=stamp.sec,
+                                                 stamp_nanosec=stamp.nanosec,
+                                                 frame_id=FRAME_ID),
+                  time_s, type_name=MARKER_ARRAY_TYPE)
 
     def publish_transforms(self, time_s: float, auv_ids: np.ndarray, positions: np.ndarray,
                            headings: np.ndarray) -> None:
@@ -320,47 +327,43 @@ class VisualizerNode(Node):
         for sink in self.raw_sinks:
             sink(TF_TOPIC, TF_MESSAGE_TYPE, self.tf_definition, data, time_ns)
 
-    def fleet_markers(self, header: Header, positions: np.ndarray, headings: np.ndarray,
-                      status: np.ndarray, commanded: np.ndarray) -> list[Marker]:
+    def fleet_markers(self, positions: np.ndarray, headings: np.ndarray, status: np.ndarray,
+                      commanded: np.ndarray) -> list[PointMarker]:
         """The FOV disks (one sphere list, flattened, coloured by status), the headings and the
         commanded headings where known (a line list each): three markers whatever n."""
-        disks = Marker(header=header, ns='fov', id=0, type=Marker.SPHERE_LIST,
-                       action=Marker.ADD, pose=Pose(orientation=Quaternion(w=1.0)),
-                       scale=Vector3(x=2.0 * self.fov_radius_m, y=2.0 * self.fov_radius_m,
-                                     z=50.0),
-                       points=polyline(positions),
-                       colors=[colour(*STATUS_COLOURS[int(value)]) for value in status])
+        disks = PointMarker(
+            'fov', Marker.SPHERE_LIST,
+            (2.0 * self.fov_radius_m, 2.0 * self.fov_radius_m, 50.0), NO_COLOUR, positions,
+            np.array([STATUS_COLOURS[int(value)] for value in status], dtype=np.float32))
         tips = positions + HEADING_ARROW_M * np.column_stack([np.cos(headings), np.sin(headings)])
-        arrows = self.line_list(header, 'heading', np.stack([positions, tips], axis=1),
-                                width_m=300.0, rgba=(0.1, 0.1, 0.1, 1.0))
+        arrows = self.line_list('heading', np.stack([positions, tips], axis=1), width_m=300.0,
+                                rgba=(0.1, 0.1, 0.1, 1.0))
         known = np.isfinite(commanded)
         targets = positions[known] + HEADING_ARROW_M * np.column_stack(
             [np.cos(commanded[known]), np.sin(commanded[known])])
-        commands = self.line_list(header, 'heading_command',
+        commands = self.line_list('heading_command',
                                   np.stack([positions[known], targets], axis=1),
                                   width_m=200.0, rgba=(0.9, 0.4, 0.0, 1.0))
         return [disks, arrows, commands]
 
-    def map_markers(self, header: Header) -> list[Marker]:
+    def map_markers(self) -> list[PointMarker]:
         """The boundary of W, the obstacles sensed and, dimmed, those not sensed yet."""
         sensed = [outline for index, outline in enumerate(self.obstacles) if index in self.sensed]
         unsensed = [outline for index, outline in enumerate(self.obstacles)
                     if index not in self.sensed]
-        return [self.line_list(header, 'roi', outline_segments([roi_outline(self.roi)]),
+        return [self.line_list('roi', outline_segments([roi_outline(self.roi)]),
                                width_m=300.0, rgba=(0.2, 0.4, 0.9, 1.0)),
-                self.line_list(header, 'obstacles_sensed', outline_segments(sensed),
+                self.line_list('obstacles_sensed', outline_segments(sensed),
                                width_m=250.0, rgba=(0.9, 0.1, 0.1, 1.0)),
-                self.line_list(header, 'obstacles_unsensed', outline_segments(unsensed),
+                self.line_list('obstacles_unsensed', outline_segments(unsensed),
                                width_m=250.0, rgba=(0.6, 0.6, 0.6, 0.4))]
 
     @staticmethod
-    def line_list(header: Header, namespace: str, pairs_m: np.ndarray, *, width_m: float,
-                  rgba: tuple[float, float, float, float]) -> Marker:
+    def line_list(namespace: str, pairs_m: np.ndarray, *, width_m: float,
+                  rgba: tuple[float, float, float, float]) -> PointMarker:
         """One LINE_LIST marker of the segments pairs_m (k, 2, 2) [m]."""
-        return Marker(header=header, ns=namespace, id=0, type=Marker.LINE_LIST,
-                      action=Marker.ADD, pose=Pose(orientation=Quaternion(w=1.0)),
-                      scale=Vector3(x=width_m), color=colour(*rgba),
-                      points=polyline(np.asarray(pairs_m, dtype=float).reshape(-1, 2)))
+        return PointMarker(namespace, Marker.LINE_LIST, (width_m, 0.0, 0.0), rgba,
+                           np.asarray(pairs_m, dtype=float).reshape(-1, 2))
 
     def fix_publisher(self, auv_id: int) -> Any:
         """The NavSatFix publisher of auv_id, created on first use."""
@@ -369,18 +372,17 @@ class VisualizerNode(Node):
                 NavSatFix, f'{topics.auv_namespace(auv_id)}/{topics.FIX}', topics.SCENE)
         return self.fix_publishers[auv_id]
 
-    def publish_fixes(self, header: Header, time_s: float, auv_ids: np.ndarray,
+    def publish_fixes(self, stamp: Stamp, time_s: float, auv_ids: np.ndarray,
                       positions: np.ndarray, status: np.ndarray) -> None:
         """One NavSatFix per AUV on /auv_<id>/fix, its frame auv_<id>/base_link."""
         lons, lats = self.frame.to_geodetic_deg(positions[:, 0], positions[:, 1])
         for row, auv_id in enumerate(np.asarray(auv_ids).tolist()):
-            self.emit(self.fix_publisher(auv_id), NavSatFix(
-                header=Header(stamp=header.stamp, frame_id=base_link(auv_id)),
-                status=NavSatStatus(status=NavSatStatus.STATUS_NO_FIX
-                                    if status[row] == INACTIVE else NavSatStatus.STATUS_FIX,
-                                    service=NavSatStatus.SERVICE_GPS),
-                latitude=float(lats[row]), longitude=float(lons[row]), altitude=math.nan,
-                position_covariance_type=NavSatFix.COVARIANCE_TYPE_UNKNOWN), time_s)
+            self.emit(self.fix_publisher(auv_id), encode_nav_sat_fix(
+                stamp_sec=stamp.sec, stamp_nanosec=stamp.nanosec, frame_id=base_link(auv_id),
+                status=NavSatStatus.STATUS_NO_FIX if status[row] == INACTIVE
+                else NavSatStatus.STATUS_FIX, service=NavSatStatus.SERVICE_GPS,
+                latitude_deg=float(lats[row]), longitude_deg=float(lons[row]),
+                altitude_m=math.nan), time_s, type_name=NAV_SAT_FIX_TYPE)
 
 
 def main(args: list[str] | None = None) -> None:
