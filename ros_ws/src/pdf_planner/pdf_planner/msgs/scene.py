@@ -45,11 +45,10 @@ class CdrWriter:
         self.payload.extend(struct.pack('<I', len(encoded)))
         self.payload.extend(encoded)
 
-    def array(self, values: np.ndarray, *, count: bool = True) -> None:
-        """The items of values in C order (float64 or float32 rows), after their count as a
-        sequence's (count) or none (a fixed array), aligned to the item size."""
-        if count:
-            self.pack('I', len(values))
+    def array(self, values: np.ndarray) -> None:
+        """A sequence of messages of one primitive type (values' rows, float64 or float32):
+        its count, then the items in C order, aligned to their size."""
+        self.pack('I', len(values))
         if values.size:
             self.align(values.dtype.itemsize)
             self.payload.extend(values.tobytes())
