@@ -4,7 +4,9 @@ rclpy builds a Python message object per publish and per reception, which costs 
 planner's math for the lockstep's small messages (a HeadingCommand per AUV through the simulator
 and a FleetState into every planner, each step; figures in docs/performance.md). A MessageLayout
 derives the layout of a message of primitives and sequences of primitives from the message
-class itself (rosidl's SLOT_TYPES), so the .msg file stays the one definition of the layout.
+class itself (rosidl's SLOT_TYPES), so the .msg file stays the one definition of the layout;
+a CdrWriter writes, field by field, the messages it cannot lay out (strings, sequences of
+messages: msgs.tf, msgs.scene).
 Encoding: CDR (XCDR1) as rmw_fastrtps_cpp writes it, a 4-byte encapsulation header, every
 primitive aligned to its size from the end of the header, a sequence as a uint32 count then its
 items, the payload padded to a multiple of 4 bytes.
@@ -272,3 +274,45 @@ class MessageLayout:
             position + 4 for position in count_offsets])]
         count_words = struct.Struct(order + ''.join(f'{gap}xI' for gap in gaps))
         return _SequenceShape(tuple(count for _, count, _ in arrays), count_words, arrays)
+
+
+class CdrWriter:
+    """A CDR payload written field by field, each primitive aligned to its size from the end of
+    the encapsulation header."""
+
+    def __init__(self) -> None:
+        self.payload = bytearray(LITTLE_ENDIAN_HEADER)
+
+    def align(self, size: int) -> None:
+        """Pad to a multiple of size bytes after the header."""
+        self.payload.extend(b'\0' * (-(len(self.payload) - HEADER_BYTES) % size))
+
+    def pack(self, code: str, *values: float | int) -> None:
+        """Primitives of one struct code ('d', 'i', 'B', ...), aligned to its size."""
+        self.align(struct.calcsize(code))
+        self.payload.extend(struct.pack(f'<{len(values)}{code}', *values))
+
+    def string(self, text: str) -> None:
+        """A string: its length with the terminating NUL, then its UTF-8 bytes and the NUL."""
+        encoded = text.encode('utf-8') + b'\0'
+        self.align(4)
+        self.payload.extend(struct.pack('<I', len(encoded)))
+        self.payload.extend(encoded)
+
+    def array(self, values: np.ndarray) -> None:
+        """A sequence of messages of one primitive type (values' rows, float64 or float32):
+        its count, then the items in C order, aligned to their size."""
+        self.pack('I', len(values))
+        if values.size:
+            self.align(values.dtype.itemsize)
+            self.payload.extend(values.tobytes())
+
+    def header(self, stamp_sec: int, stamp_nanosec: int, frame_id: str) -> None:
+        """A std_msgs/Header."""
+        self.pack('i', stamp_sec)
+        self.pack('I', stamp_nanosec)
+        self.string(frame_id)
+
+    def done(self) -> bytes:
+        """The payload as written (serialize_message pads none after the last field)."""
+        return bytes(self.payload)

@@ -10,58 +10,15 @@ it; tests read every encoder's payload back with deserialize_message and rosbags
 """
 from __future__ import annotations
 
-import struct
 from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from pdf_planner.msgs.cdr import HEADER_BYTES, LITTLE_ENDIAN_HEADER
+from pdf_planner.msgs.cdr import CdrWriter
 
 POSE_ARRAY_TYPE = 'geometry_msgs/msg/PoseArray'
 MARKER_ARRAY_TYPE = 'visualization_msgs/msg/MarkerArray'
 NAV_SAT_FIX_TYPE = 'sensor_msgs/msg/NavSatFix'
-
-
-class CdrWriter:
-    """A CDR payload written field by field, each primitive aligned to its size from the end of
-    the encapsulation header."""
-
-    def __init__(self) -> None:
-        self.payload = bytearray(LITTLE_ENDIAN_HEADER)
-
-    def align(self, size: int) -> None:
-        """Pad to a multiple of size bytes after the header."""
-        self.payload.extend(b'\0' * (-(len(self.payload) - HEADER_BYTES) % size))
-
-    def pack(self, code: str, *values: float | int) -> None:
-        """Primitives of one struct code ('d', 'i', 'B', ...), aligned to its size."""
-        self.align(struct.calcsize(code))
-        self.payload.extend(struct.pack(f'<{len(values)}{code}', *values))
-
-    def string(self, text: str) -> None:
-        """A string: its length with the terminating NUL, then its UTF-8 bytes and the NUL."""
-        encoded = text.encode('utf-8') + b'\0'
-        self.align(4)
-        self.payload.extend(struct.pack('<I', len(encoded)))
-        self.payload.extend(encoded)
-
-    def array(self, values: np.ndarray) -> None:
-        """A sequence of messages of one primitive type (values' rows, float64 or float32):
-        its count, then the items in C order, aligned to their size."""
-        self.pack('I', len(values))
-        if values.size:
-            self.align(values.dtype.itemsize)
-            self.payload.extend(values.tobytes())
-
-    def header(self, stamp_sec: int, stamp_nanosec: int, frame_id: str) -> None:
-        """A std_msgs/Header."""
-        self.pack('i', stamp_sec)
-        self.pack('I', stamp_nanosec)
-        self.string(frame_id)
-
-    def done(self) -> bytes:
-        """The payload as written (serialize_message pads none after the last field)."""
-        return bytes(self.payload)
 
 
 def planar_poses(positions_m: np.ndarray, yaws_rad: np.ndarray) -> np.ndarray:

@@ -3,8 +3,8 @@
 No tf2_msgs wheel exists for the PyPI install of Jazzy, so rclpy cannot publish /tf here; the
 visualizer writes the fleet's transforms into the bag and the live view directly, where
 Foxglove and any rosbag2 reader take them as tf2_msgs/msg/TFMessage. Encoding: CDR (XCDR1,
-little endian) as rmw_fastrtps_cpp writes it (msgs.scene's CdrWriter), padded to a multiple of
-4 bytes.
+little endian) as rmw_fastrtps_cpp writes it (msgs.cdr's CdrWriter), padded to a multiple
+of 4 bytes.
 """
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from typing import Sequence
 import numpy as np
 
 from pdf_planner.bag import message_definition
-from pdf_planner.msgs.scene import CdrWriter
+from pdf_planner.msgs.cdr import CdrWriter
 
 TF_TOPIC = '/tf'
 TF_MESSAGE_TYPE = 'tf2_msgs/msg/TFMessage'
