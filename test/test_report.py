@@ -103,6 +103,8 @@ def test_a_comparison_directory_gives_every_figure_and_the_table(tmp_path, capsy
                  'fig7_energy.png', 'fig_track_detection.png', 'fig_following.png'):
         assert (out / name).stat().st_size > 10000, name
         assert f'({name})' in (out / 'report.md').read_text(encoding='utf-8')
+    assert f'Fig. 4: goal PDF at t = {END_S / 3600.0:.2f} h' in (    # the run ends before 2 h
+        out / 'report.md').read_text(encoding='utf-8')
     rows = list(csv.DictReader((out / 'metrics.csv').open(encoding='utf-8')))
     assert sorted(row['run'] for row in rows) == ['pdf', 'pdf_equal_weights', 'we_4', 'wf0',
                                                   'wf0_equal_weights']

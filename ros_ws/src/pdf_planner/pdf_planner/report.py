@@ -550,9 +550,14 @@ def _data_quiver(axis: Any, ocean: GriddedOcean, roi: Any, time_s: float) -> Non
                     velocity[chosen][:, 1], color=colour, scale=4.0, width=0.003)
 
 
-def figure_pdf(run: RunData, out: Path, *, time_s: float = 7200.0) -> Path:
-    """Fig. 4: the goal PDF f*(x, t) at t = 2 h (or the run's end)."""
-    time_s = min(time_s, float(run.times_s[-1]))
+def figure_pdf_time_s(run: RunData) -> float:
+    """The time of Fig. 4: 2 h, as in the paper, or the run's end if it ends sooner."""
+    return min(7200.0, float(run.times_s[-1]))
+
+
+def figure_pdf(run: RunData, out: Path) -> Path:
+    """Fig. 4: the goal PDF f*(x, t) at figure_pdf_time_s."""
+    time_s = figure_pdf_time_s(run)
     figure, axis = plt.subplots(figsize=(7.5, 6.2))
     image = _pdf_image(axis, run.snapshot_at(time_s), run.scenario)
     _roi_axes(axis, run.scenario, run.obstacles_m)
@@ -729,7 +734,8 @@ def report(directory: Path, *, tracks_per_time: int, seed: int | None) -> Path:
     main_run = runs.get('pdf', next(iter(runs.values())))
     current_figure, fit_errors = figure_current(main_run, out)
     figures = [('Fig. 3: ocean current', current_figure),
-               ('Fig. 4: goal PDF at t = 2 h', figure_pdf(main_run, out)),
+               (f'Fig. 4: goal PDF at t = {figure_pdf_time_s(main_run) / 3600.0:.2f} h',
+                figure_pdf(main_run, out)),
                ('Fig. 5: AUV positions over the PDF', figure_positions(main_run, out))]
     pairs = [('wf0', 'pdf', ''), ('wf0_equal_weights', 'pdf_equal_weights', ', equal weights')]
     pairs = [(runs[without], runs[with_pdf], label) for without, with_pdf, label in pairs
