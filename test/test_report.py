@@ -4,6 +4,7 @@ from __future__ import annotations
 import csv
 import json
 import re
+import warnings
 from pathlib import Path
 
 import netCDF4
@@ -41,12 +42,13 @@ def network() -> CurrentModel:
 
 def write_run(directory: Path, *, current: dict | None = None, speed_mps: float = 2.0,
               offset_m: float = 0.0, spacing_m: float = 20000.0, component: int | None = None,
-              **planner: object) -> None:
+              end_s: float = END_S, **planner: object) -> None:
     """A run directory: scenario, summary.json and a bag of AUVs on straight eastward lines at
     speed_mps (0: they stay), spacing_m apart north-south from offset_m north; current: fields
-    of the scenario's current section to change; component: f* that one mixture component."""
+    of the scenario's current section to change; component: f* that one mixture component;
+    end_s: the run's length."""
     raw = yaml.safe_load(default_scenario_path().read_text(encoding='utf-8'))
-    raw['time']['end_s'] = END_S
+    raw['time']['end_s'] = end_s
     raw['current'].update(current or {})
     raw['fleet']['count'] = AUV_COUNT
     raw['fleet']['initial_positions_m'] = raw['fleet']['initial_positions_m'][:AUV_COUNT]
@@ -67,9 +69,9 @@ def write_run(directory: Path, *, current: dict | None = None, speed_mps: float 
         writer.write_message('/current_model', encode_current_model(network(), version=1),
                              log_time_ns=0)
         writer.write_message('/goal_pdf', encode_mixture(
-            mixture, time_s=0.0, valid_until_s=END_S + 60.0, stamp=Time(),
+            mixture, time_s=0.0, valid_until_s=end_s + 60.0, stamp=Time(),
             track_detection_probability=0.05), log_time_ns=0)
-        for step, time_s in enumerate(np.arange(0.0, END_S + 1.0, STEP_S)):
+        for step, time_s in enumerate(np.arange(0.0, end_s + 1.0, STEP_S)):
             stamp = Time(sec=int(time_s))
             auvs = np.arange(AUV_COUNT)
             positions = np.column_stack([np.full(AUV_COUNT, 10000.0 + speed_mps * time_s),
@@ -183,6 +185,18 @@ def test_a_run_carries_the_served_network_and_its_fleet_sorted_by_id(tmp_path):
     assert run.current_model is not None
     assert run.current_model.model_id == network().model_id
     np.testing.assert_array_equal(run.positions_m[0, :, 1], 20000.0 * (np.arange(AUV_COUNT) + 1))
+
+
+def test_runs_shorter_than_a_track_get_a_report_that_says_so(tmp_path):
+    write_run(tmp_path / 'pdf', end_s=1800.0)       # Delta T is the scenario's 1 h
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')              # no empty legend, nothing else warned
+        assert main([str(tmp_path), '--tracks-per-time', '50']) == 0
+    out = tmp_path / 'report'
+    assert (out / 'fig_track_detection.png').stat().st_size > 10000
+    assert 'Fig. 4: goal PDF at t = 0.50 h' in (out / 'report.md').read_text(encoding='utf-8')
+    metrics = json.loads((tmp_path / 'pdf' / 'metrics.json').read_text(encoding='utf-8'))
+    assert metrics['series']['track_start_s'] == []
 
 
 def test_a_directory_without_runs_is_an_error_not_a_traceback(tmp_path, capsys):

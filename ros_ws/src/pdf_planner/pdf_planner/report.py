@@ -646,9 +646,15 @@ def figure_energy(runs: list[RunData], out: Path) -> Path:
     return _save(figure, out / 'fig7_energy.png')
 
 
-def figure_detection(metrics: list[dict[str, Any]], out: Path) -> Path:
-    """Track-detection probability over track start time, each run with its standard error."""
+def figure_detection(metrics: list[dict[str, Any]], out: Path, *,
+                     track_duration_s: float) -> Path:
+    """Track-detection probability over track start time, each run with its standard error;
+    runs shorter than a track (track_duration_s, Delta T) have none, which the figure says."""
     figure, axis = plt.subplots(figsize=(8.5, 5.0))
+    if not any(row['series']['track_start_s'] for row in metrics):
+        axis.text(0.5, 0.5, f'No track fits in these runs: a track lasts ΔT = '
+                  f'{track_duration_s / 3600.0:g} h\n(track_detection.track_duration_s), '
+                  'longer than the runs.', transform=axis.transAxes, ha='center', va='center')
     for row in metrics:
         series = row['series']
         if not series['track_start_s']:
@@ -664,7 +670,8 @@ def figure_detection(metrics: list[dict[str, Any]], out: Path) -> Path:
     axis.set_ylabel('P(track detected by ≥ k sensors)')
     axis.set_ylim(bottom=0.0)
     axis.grid(alpha=0.3)
-    axis.legend(fontsize=8)
+    if axis.lines:
+        axis.legend(fontsize=8)
     axis.set_title('Cooperative track detection by the recorded network (Monte Carlo)')
     return _save(figure, out / 'fig_track_detection.png')
 
@@ -763,7 +770,8 @@ def report(directory: Path, *, tracks_per_time: int, seed: int | None) -> Path:
             plotted.append(row)
             drawn |= set() if match is None else {match['group']}
     figures.append(('Track-detection probability over time (of a group of draws, its first)',
-                    figure_detection(plotted, out)))
+                    figure_detection(plotted, out, track_duration_s=parse_track_detection(
+                        main_run.scenario)[0].duration_s)))
     figures.append(('Following the goal PDF: f* mass in the FOVs and energy distance to f*',
                     figure_following(plotted, out)))
     lines = [f'# Mission report: {directory.name}', '',
