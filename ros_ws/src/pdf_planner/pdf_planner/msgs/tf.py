@@ -14,6 +14,7 @@ import numpy as np
 
 from pdf_planner.bag import message_definition
 from pdf_planner.msgs.cdr import CdrWriter
+from pdf_planner.msgs.scene import planar_poses
 
 TF_TOPIC = '/tf'
 TF_MESSAGE_TYPE = 'tf2_msgs/msg/TFMessage'
@@ -38,9 +39,9 @@ def encode_tf_message(*, stamp_ns: int, parent_frame: str, child_frames: Sequenc
     seconds, nanoseconds = divmod(int(stamp_ns), 1_000_000_000)
     writer = CdrWriter()
     writer.pack('I', len(child_frames))
-    for child, (x_m, y_m), yaw in zip(child_frames, positions, yaws):
+    for child, pose in zip(child_frames, planar_poses(positions, yaws).tolist()):
         writer.header(seconds, nanoseconds, parent_frame)
         writer.string(child)
-        writer.pack('d', x_m, y_m, 0.0, 0.0, 0.0, np.sin(0.5 * yaw), np.cos(0.5 * yaw))
+        writer.pack('d', *pose)         # translation and rotation: a Pose's seven values
     writer.align(4)
     return writer.done()
